@@ -1,0 +1,46 @@
+// What a module knows about itself: its frames, its two links and its drive (seed Section III).
+// This is everything the module-side control law may use, plus what Communications B and D carry.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "vdcbus/core/types.hpp"
+
+namespace vdc {
+
+// A rigid link: mass, centre of mass and inertia about the centre of mass, all in the link's
+// body frame (B_k for the proximal link, T_k for the distal link).
+struct RigidBody {
+    double mass = 0.0;
+    Vec3 com = Vec3::Zero();
+    Mat3 inertia = Mat3::Zero();  // tensor about the com, body-frame axes (URDF <inertia> entries)
+};
+
+// θ_k = [I_m, k_c, k_v, c] (seed eq. 21): rotor inertia reflected to the joint, Coulomb and
+// viscous friction, and a constant offset for asymmetric friction.
+struct Drive {
+    double rotor_inertia = 0.0;  // kg·m²
+    double coulomb = 0.0;        // N·m
+    double viscous = 0.0;        // N·m·s/rad
+    double offset = 0.0;         // N·m
+};
+
+struct JointLimits {
+    double position_min = 0.0;  // rad
+    double position_max = 0.0;  // rad
+    double velocity = 0.0;      // rad/s, symmetric
+    double torque = 0.0;        // N·m, symmetric
+};
+
+struct ModuleDescriptor {
+    std::string name;
+    Mat3 mount_R = Mat3::Identity();  // ᵀᵏ⁻¹R_Bᵏ: how the module is bolted to the previous tip
+    Pose joint_frame;                 // pose of A_k in B_k at q_k = 0; joint axis = A_k's z
+    Pose tip_frame;                   // pose of T_k in A_k (constant)
+    RigidBody proximal_link;          // in B_k
+    RigidBody distal_link;            // in T_k
+    Drive drive;
+    JointLimits limits;
+};
+
+}  // namespace vdc
