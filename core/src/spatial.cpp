@@ -1,0 +1,1 @@
+#include "vdcbus/core/types.hpp"
