@@ -41,6 +41,12 @@ struct ModuleDescriptor {
     RigidBody distal_link;            // in T_k
     Drive drive;
     JointLimits limits;
+    // The URDF roll-pitch-yaw angles a robot file gave for mount_R, joint_frame.R and
+    // tip_frame.R. Only the robot-file writer reads them, so that a descriptor read (module →
+    // master) reproduces the file's numbers bit for bit; the control law uses the matrices.
+    Vec3 mount_rpy = Vec3::Zero();
+    Vec3 joint_rpy = Vec3::Zero();
+    Vec3 tip_rpy = Vec3::Zero();
 };
 
 }  // namespace vdc
