@@ -1,0 +1,72 @@
+// SocketCAN transport (CAN_RAW): CAN FD (interface mtu 72) or classic CAN (mtu 16).
+// Address::can_id carries the identifier in Linux's encoding (11-bit, or 29-bit | CAN_EFF_FLAG).
+// A payload is one CAN frame's data: <= 8 bytes classic, <= 64 bytes FD (FD payloads are padded
+// with zeros to the next valid FD length, 12/16/20/24/32/48/64, as a controller would).
+// Longer messages are segmented by the protocol (protocol/include/vdcbus/protocol/can*.hpp).
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "vdcbus/drivers/transport.hpp"
+
+namespace vdc::drv {
+
+struct CanFilter {
+    std::uint32_t id = 0;    // can_id to match (with CAN_EFF_FLAG for 29-bit ids)
+    std::uint32_t mask = 0;  // bits of can_id that must match (CAN_EFF_FLAG | CAN_EFF_MASK etc.)
+};
+
+struct CanConfig {
+    std::string interface;            // e.g. "can0", "vcan0"
+    bool fd = true;                   // CAN FD (needs interface mtu 72); false = classic CAN
+    bool bitrate_switch = false;      // set CANFD_BRS on sent FD frames (data phase bitrate)
+    std::vector<CanFilter> filters;   // CAN_RAW_FILTER; empty = receive every identifier
+    // CAN_RAW_ERR_FILTER classes (linux/can/error.h); default: all of them.
+    std::uint32_t error_mask = 0x1FFFFFFFU;
+};
+
+// Error frames seen since construction (they are counted, never returned by receive()).
+struct CanBusErrors {
+    std::uint64_t error_frames = 0;
+    std::uint32_t last_class = 0;            // can_id & CAN_ERR_MASK of the last error frame
+    std::array<std::uint8_t, 8> last_data{};  // its data bytes (controller/protocol details)
+    std::int64_t last_realtime_ns = 0;
+};
+// "bus-off", "controller problem", ... for each bit set in an error class.
+std::string describe_can_error_class(std::uint32_t error_class);
+
+class CanTransport final : public Transport {
+public:
+    // Throws TransportError: no SocketCAN in the kernel, no such interface, not a CAN interface,
+    // not FD-capable (mtu 16), not permitted.
+    explicit CanTransport(const CanConfig& cfg);
+    ~CanTransport() override;
+
+    Status send(const Address& destination, std::span<const std::uint8_t> payload) noexcept override;
+    Status receive(std::span<std::uint8_t> buffer, MonoNs deadline, Received& out) noexcept override;
+    std::size_t drain() noexcept override;
+    Counters counters() noexcept override { return c_; }
+    std::size_t max_payload() const noexcept override { return cfg_.fd ? 64 : 8; }
+    Address local_address() const noexcept override { return Address{}; }
+    int last_errno() const noexcept override { return last_errno_; }
+
+    const CanBusErrors& bus_errors() const noexcept { return errors_; }
+    int mtu() const noexcept { return mtu_; }
+    int fd() const noexcept { return fd_; }
+
+private:
+    enum class Rx : std::uint8_t { frame, not_ours, empty, error };
+    Rx recv_one(std::span<std::uint8_t> buffer, Received& out) noexcept;
+
+    CanConfig cfg_;
+    int fd_ = -1;
+    int ifindex_ = 0;
+    int mtu_ = 0;
+    int last_errno_ = 0;
+    std::uint32_t last_ovfl_ = 0;  // SO_RXQ_OVFL is cumulative per socket
+    Counters c_{};
+    CanBusErrors errors_{};
+};
+
+}  // namespace vdc::drv

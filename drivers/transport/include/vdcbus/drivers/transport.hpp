@@ -1,0 +1,130 @@
+// The one transport interface every bus driver implements (raw Ethernet, SocketCAN, loopback).
+// SOEM style: small and explicit. One owner thread per transport; per-frame calls never
+// allocate, never take a blocking lock in the kernel-backed transports, and report errors as
+// a Status code. Construction failures throw TransportError with a message saying what to do.
+#pragma once
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <system_error>
+
+namespace vdc::drv {
+
+// Absolute time on CLOCK_MONOTONIC in nanoseconds: deadlines are absolute so a loop that
+// retries after a filtered frame never stretches its cycle.
+using MonoNs = std::int64_t;
+
+// CLOCK_MONOTONIC now, in ns (vDSO, no syscall on x86-64).
+MonoNs monotonic_now() noexcept;
+
+using MacAddress = std::array<std::uint8_t, 6>;
+inline constexpr MacAddress kBroadcastMac{0xff, 0xff, 0xff, 0xff, 0xff, 0xff};
+// Group bit of the first octet (IEEE 802: multicast and broadcast).
+constexpr bool is_group(const MacAddress& m) noexcept { return (m[0] & 0x01) != 0; }
+std::string to_string(const MacAddress& m);
+
+// Where a frame goes to / came from. Ethernet-like transports use `mac`; SocketCAN uses
+// `can_id` in Linux's encoding (11-bit id, or 29-bit id | CAN_EFF_FLAG).
+struct Address {
+    MacAddress mac{};
+    std::uint32_t can_id = 0;
+    friend bool operator==(const Address&, const Address&) = default;
+};
+
+// Per-frame outcome.
+enum class Status : std::uint8_t {
+    ok = 0,
+    timed_out,      // receive: the deadline passed with no frame for us
+    truncated,      // receive: frame longer than the caller's buffer; the first bytes are kept
+    too_large,      // send: payload larger than max_payload()
+    tx_queue_full,  // send: kernel/device queue full (ENOBUFS/EAGAIN); retry next cycle
+    link_down,      // send/receive: interface down or gone (ENETDOWN/ENXIO/ENODEV)
+    io_error,       // any other errno; see last_errno()
+};
+const char* to_string(Status s) noexcept;
+
+// What receive() learned about the frame it returned.
+struct Received {
+    std::size_t length = 0;          // payload bytes written to the caller's buffer
+    std::size_t wire_length = 0;     // payload bytes the frame had (> length when truncated)
+    std::int64_t kernel_realtime_ns = 0;  // SO_TIMESTAMPNS (CLOCK_REALTIME) of arrival
+    MonoNs kernel_monotonic_ns = 0;  // the same instant mapped to CLOCK_MONOTONIC
+    Address source{};
+    Address destination{};
+};
+
+// Cumulative since construction. Counters are plain integers owned by the transport's thread.
+struct Counters {
+    std::uint64_t sent = 0;
+    std::uint64_t received = 0;            // frames returned to the caller
+    std::uint64_t filtered = 0;            // frames that reached us but were not ours (dropped)
+    std::uint64_t timed_out = 0;           // receive() calls that hit their deadline
+    std::uint64_t rx_queue_overflows = 0;  // frames the kernel dropped: our queue was full
+    std::uint64_t send_errors = 0;         // send() calls that did not return ok
+    std::uint64_t truncated = 0;           // frames longer than the caller's buffer
+    std::uint64_t drained = 0;             // frames discarded by drain()
+};
+
+class Transport {
+public:
+    virtual ~Transport() = default;
+    Transport() = default;
+    Transport(const Transport&) = delete;
+    Transport& operator=(const Transport&) = delete;
+
+    // Send one frame of `payload` to `destination` (the transport adds its own header).
+    virtual Status send(const Address& destination, std::span<const std::uint8_t> payload) noexcept = 0;
+    // Wait until `deadline` (absolute CLOCK_MONOTONIC ns) for one frame addressed to us and
+    // copy its payload into `buffer`. Frames not for us are counted as filtered and skipped.
+    virtual Status receive(std::span<std::uint8_t> buffer, MonoNs deadline, Received& out) noexcept = 0;
+    // Discard everything queued; returns how many frames were dropped.
+    virtual std::size_t drain() noexcept = 0;
+    // Snapshot of the counters (kernel-backed transports fold in the kernel drop count).
+    virtual Counters counters() noexcept = 0;
+    // Largest payload send() accepts.
+    virtual std::size_t max_payload() const noexcept = 0;
+    virtual Address local_address() const noexcept = 0;
+    // errno of the last call that returned io_error/link_down/tx_queue_full (0 if none).
+    virtual int last_errno() const noexcept = 0;
+};
+
+// Why a transport could not be opened. The message names the interface and what to do.
+class TransportError : public std::system_error {
+public:
+    enum class Kind : std::uint8_t {
+        no_such_interface,
+        not_permitted,
+        mtu_too_small,
+        not_fd_capable,
+        no_socketcan,
+        not_a_can_interface,
+        invalid_config,
+        system,
+    };
+    TransportError(Kind kind, int err, const std::string& what)
+        : std::system_error(err, std::generic_category(), what), kind_(kind) {}
+    Kind kind() const noexcept { return kind_; }
+
+private:
+    Kind kind_;
+};
+
+// Helpers used by the kernel-backed transports to build the messages above (one wording).
+[[noreturn]] void throw_no_such_interface(const std::string& ifname);
+[[noreturn]] void throw_not_permitted(const std::string& what, int err);
+[[noreturn]] void throw_system(const std::string& what, int err);
+
+// Map errno of a send/recv to a Status.
+Status status_from_errno(int err) noexcept;
+
+// Wait until `fd` is readable or the absolute deadline passes (ppoll, EINTR retried with the
+// remaining time). Returns 1 readable, 0 deadline passed, -errno on error.
+int wait_readable(int fd, MonoNs deadline) noexcept;
+
+// Map a SO_TIMESTAMPNS (CLOCK_REALTIME) stamp to CLOCK_MONOTONIC using the current offset
+// between the two clocks (two vDSO reads; a clock step between arrival and now shows up here).
+MonoNs realtime_to_monotonic(std::int64_t realtime_ns) noexcept;
+
+}  // namespace vdc::drv
