@@ -1,0 +1,63 @@
+// The joint hardware interface: what a module daemon needs from its amplifier and encoder.
+// One small abstract class so a user can write a driver for their own drive in one file
+// (see docs/sim-arm.md, "Writing a driver for your amplifier").
+//
+// Contract for every implementation:
+//  - Non-blocking: every call returns at once (no waiting on the bus, no locks a slower
+//    thread can hold). A call that needs a bus transaction queues it and reports the result
+//    through the next read()/faults().
+//  - No allocation after construction: the daemon calls these from its real-time cycle.
+//  - Units: rad, rad/s, N·m, at the joint (after the gear).
+#pragma once
+#include <cstdint>
+
+namespace vdc::drv {
+
+// Fault bits of a joint, OR-ed together. 0 = healthy.
+using FaultBits = std::uint32_t;
+namespace fault {
+inline constexpr FaultBits none = 0;
+inline constexpr FaultBits encoder = 1u << 0;          // position reading invalid or lost
+inline constexpr FaultBits over_current = 1u << 1;     // amplifier current/torque limit tripped
+inline constexpr FaultBits over_temperature = 1u << 2;
+inline constexpr FaultBits position_limit = 1u << 3;   // end switch / hardware travel limit
+inline constexpr FaultBits communication = 1u << 4;    // link to the amplifier (or simulator) lost
+inline constexpr FaultBits missed_command = 1u << 5;   // the drive applied zero: a command came too late
+inline constexpr FaultBits drive_internal = 1u << 6;   // anything else the amplifier reports
+}  // namespace fault
+
+// One sample of the joint's sensors.
+struct JointReading {
+    double position = 0.0;      // rad
+    double velocity = 0.0;      // rad/s; meaningful only when has_velocity
+    bool has_velocity = false;  // false: the caller differentiates the position itself
+    std::uint64_t sample = 0;   // increases with every new sample the hardware produced
+};
+
+class JointHardware {
+public:
+    virtual ~JointHardware() = default;
+
+    // Latest sensor sample. false: no valid sample (see faults()); `out` is left unchanged.
+    virtual bool read(JointReading& out) noexcept = 0;
+
+    // Torque to apply until the next command. The drive applies it only while enabled and
+    // the brake is released; otherwise it applies zero. false: refused (not enabled, faulted
+    // or not reachable).
+    virtual bool command_torque(double torque) noexcept = 0;
+
+    // Power the amplifier. false: refused (a fault is set or the hardware is not reachable).
+    virtual bool enable() noexcept = 0;
+    // Torque off at once. Always succeeds locally; never refused.
+    virtual void disable() noexcept = 0;
+
+    // Holding brake: engaged = the joint is held mechanically (a fault engages it too).
+    virtual void set_brake(bool engaged) noexcept = 0;
+
+    // Current fault bits (fault:: constants); 0 when healthy.
+    virtual FaultBits faults() const noexcept = 0;
+    // Acknowledge latched faults; those whose cause persists stay set.
+    virtual void clear_faults() noexcept = 0;
+};
+
+}  // namespace vdc::drv

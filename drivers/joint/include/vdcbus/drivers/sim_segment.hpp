@@ -1,0 +1,120 @@
+// Layout of the shared-memory segment between vdc-sim-arm and the module daemons'
+// SimulatedJoint clients (POSIX shm in /dev/shm: it works across network namespaces because
+// the mount namespace is shared). Every shared field is a lock-free std::atomic, so a reader
+// never blocks and a killed process can never leave a lock held.
+//
+// Who writes what:
+//   header: the simulator only (after `magic` is published, the constant fields never change).
+//   slot.state (position, velocity, state_cycle, applied_torque): the simulator, under the
+//     per-slot seqlock `state_seq` (odd while writing), so a reader gets a consistent sample.
+//   slot.command (torque, command_cycle, enabled, brake, ...): the one client of that slot.
+//   slot.faults: the simulator sets bits (fetch_or), the client clears them (fetch_and).
+#pragma once
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <type_traits>
+
+namespace vdc::drv::sim {
+
+inline constexpr std::uint64_t segment_magic = 0x5644434253494D31ull;  // "VDCBSIM1"
+inline constexpr std::uint32_t segment_version = 1;
+inline constexpr std::uint32_t max_modules = 64;
+
+enum class ClockMode : std::uint32_t {
+    lockstep = 0,  // advance one period when every enabled module's torque for the cycle arrived
+    realtime = 1,  // advance on an absolute CLOCK_MONOTONIC schedule with the latest torques
+};
+
+static_assert(std::atomic<double>::is_always_lock_free);
+static_assert(std::atomic<std::uint64_t>::is_always_lock_free);
+static_assert(std::atomic<std::uint32_t>::is_always_lock_free);
+
+struct alignas(64) ModuleSlot {
+    // --- state, written by the simulator under state_seq ---
+    std::atomic<std::uint32_t> state_seq{0};
+    std::atomic<std::uint64_t> state_cycle{0};  // the cycle whose start this sample describes
+    std::atomic<double> position{0.0};          // rad
+    std::atomic<double> velocity{0.0};          // rad/s
+    std::atomic<double> applied_torque{0.0};    // what the drive applied during the last cycle, N·m
+
+    // --- command, written by the client ---
+    std::atomic<double> torque{0.0};                     // commanded, N·m
+    std::atomic<std::uint64_t> command_cycle{~0ull};     // state_cycle the torque answers
+    std::atomic<std::uint64_t> command_count{0};
+    std::atomic<std::int64_t> last_command_ns{0};        // CLOCK_MONOTONIC of the last command
+    std::atomic<std::uint32_t> enabled{0};
+    std::atomic<std::uint32_t> brake{1};                 // 1 = engaged (the power-on state)
+    std::atomic<std::int64_t> disabled_ns{0};            // CLOCK_MONOTONIC of the last disable
+    std::atomic<std::uint32_t> client_pid{0};            // 0 = no client attached
+
+    // --- set by the simulator, cleared by the client ---
+    std::atomic<std::uint32_t> faults{0};
+
+    // --- counters, written by the simulator ---
+    std::atomic<std::uint64_t> missed_commands{0};  // cycles stepped without this slot's torque
+    std::atomic<std::uint64_t> saturated{0};        // cycles the torque limit clipped the command
+};
+
+struct alignas(64) SegmentHeader {
+    std::atomic<std::uint64_t> magic{0};  // published last by the simulator (release)
+    std::uint32_t version = 0;
+    std::uint32_t n_modules = 0;
+    double period_s = 0.0;
+    ClockMode clock = ClockMode::lockstep;
+    std::uint32_t sim_pid = 0;
+    std::atomic<std::uint64_t> cycle{0};     // the cycle the simulator now waits on / runs
+    std::atomic<double> sim_time{0.0};       // s, = cycle * period_s
+    std::atomic<std::uint32_t> running{0};   // 1 while the simulator steps; 0 after it stops
+};
+
+struct Segment {
+    SegmentHeader header;
+    ModuleSlot slots[max_modules];
+};
+
+// The segment is mapped in several processes; these make that safe.
+static_assert(std::is_standard_layout_v<Segment>);
+inline constexpr std::size_t segment_bytes = sizeof(Segment);
+
+// Consistent read of a slot's state (seqlock reader: retries while the simulator writes).
+struct StateSample {
+    std::uint64_t cycle = 0;
+    double position = 0.0;
+    double velocity = 0.0;
+    double applied_torque = 0.0;
+};
+
+// Bounded: a simulator killed in the middle of a write leaves the sequence odd forever, so
+// after `max_tries` the reader gives up (false) instead of spinning.
+inline bool read_state(const ModuleSlot& s, StateSample& out, int max_tries = 10000) noexcept {
+    for (int i = 0; i < max_tries; ++i) {
+        const std::uint32_t before = s.state_seq.load(std::memory_order_acquire);
+        if (before & 1u) continue;  // writer in progress: a few ns
+        StateSample v;
+        v.cycle = s.state_cycle.load(std::memory_order_relaxed);
+        v.position = s.position.load(std::memory_order_relaxed);
+        v.velocity = s.velocity.load(std::memory_order_relaxed);
+        v.applied_torque = s.applied_torque.load(std::memory_order_relaxed);
+        std::atomic_thread_fence(std::memory_order_acquire);
+        if (s.state_seq.load(std::memory_order_relaxed) == before) {
+            out = v;
+            return true;
+        }
+    }
+    return false;
+}
+
+// Seqlock writer (the simulator only).
+inline void write_state(ModuleSlot& s, const StateSample& v) noexcept {
+    const std::uint32_t seq = s.state_seq.load(std::memory_order_relaxed);
+    s.state_seq.store(seq + 1, std::memory_order_relaxed);
+    std::atomic_thread_fence(std::memory_order_release);
+    s.state_cycle.store(v.cycle, std::memory_order_relaxed);
+    s.position.store(v.position, std::memory_order_relaxed);
+    s.velocity.store(v.velocity, std::memory_order_relaxed);
+    s.applied_torque.store(v.applied_torque, std::memory_order_relaxed);
+    s.state_seq.store(seq + 2, std::memory_order_release);
+}
+
+}  // namespace vdc::drv::sim

@@ -1,0 +1,47 @@
+// JointHardware over vdc-sim-arm's shared-memory segment: what a module daemon uses in place
+// of an amplifier when the arm is simulated. One instance per module (slot index k, 0-based).
+//
+// Lock-step clock: read() returns the state at the start of the simulator's current cycle;
+// command_torque() tags the torque with the cycle of the last read() (or the current cycle if
+// nothing was read yet), and the simulator steps once every enabled module's tag matches. A
+// torque answering an old cycle is ignored by the simulator, never applied to a later one.
+#pragma once
+#include <string>
+
+#include "vdcbus/drivers/joint_hardware.hpp"
+#include "vdcbus/drivers/shared_segment.hpp"
+
+namespace vdc::drv {
+
+class SimulatedJoint final : public JointHardware {
+public:
+    // Opens /dev/shm/<shm_name>; std::runtime_error if it is missing, of another version, or
+    // `module_index` is not below the simulator's module count.
+    SimulatedJoint(const std::string& shm_name, unsigned module_index);
+    ~SimulatedJoint() override;  // detaches: torque off, brake engaged
+    SimulatedJoint(const SimulatedJoint&) = delete;
+    SimulatedJoint& operator=(const SimulatedJoint&) = delete;
+
+    bool read(JointReading& out) noexcept override;
+    bool command_torque(double torque) noexcept override;
+    bool enable() noexcept override;
+    void disable() noexcept override;
+    void set_brake(bool engaged) noexcept override;
+    FaultBits faults() const noexcept override;
+    void clear_faults() noexcept override;
+
+    unsigned index() const noexcept { return index_; }
+    // Simulator cycle now running or awaited (lock-step: the one whose torques it waits for).
+    std::uint64_t simulator_cycle() const noexcept;
+    double period_s() const noexcept { return seg_.segment().header.period_s; }
+
+private:
+    bool simulator_running() const noexcept;
+
+    sim::SharedSegment seg_;
+    sim::ModuleSlot* slot_;
+    unsigned index_;
+    std::uint64_t last_read_cycle_ = ~0ull;
+};
+
+}  // namespace vdc::drv

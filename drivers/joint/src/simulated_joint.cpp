@@ -1,0 +1,90 @@
+#include "vdcbus/drivers/simulated_joint.hpp"
+
+#include <time.h>
+#include <unistd.h>
+
+#include <stdexcept>
+
+namespace vdc::drv {
+namespace {
+
+std::int64_t monotonic_ns() noexcept {
+    timespec ts{};
+    ::clock_gettime(CLOCK_MONOTONIC, &ts);  // vDSO: no system call, never blocks
+    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+}  // namespace
+
+SimulatedJoint::SimulatedJoint(const std::string& shm_name, unsigned module_index)
+    : seg_(sim::SharedSegment::open(shm_name)), slot_(nullptr), index_(module_index) {
+    const auto n = seg_.segment().header.n_modules;
+    if (module_index >= n)
+        throw std::runtime_error("module index " + std::to_string(module_index) + " is outside 0.." +
+                                 std::to_string(n - 1) + " of simulator segment " + seg_.name());
+    slot_ = &seg_.segment().slots[module_index];
+    slot_->client_pid.store(static_cast<std::uint32_t>(::getpid()), std::memory_order_release);
+}
+
+SimulatedJoint::~SimulatedJoint() {
+    disable();
+    set_brake(true);
+    slot_->client_pid.store(0, std::memory_order_release);
+}
+
+bool SimulatedJoint::simulator_running() const noexcept {
+    return seg_.segment().header.running.load(std::memory_order_acquire) != 0;
+}
+
+std::uint64_t SimulatedJoint::simulator_cycle() const noexcept {
+    return seg_.segment().header.cycle.load(std::memory_order_acquire);
+}
+
+bool SimulatedJoint::read(JointReading& out) noexcept {
+    if (!simulator_running()) return false;
+    sim::StateSample s;
+    if (!sim::read_state(*slot_, s)) return false;
+    out.position = s.position;
+    out.velocity = s.velocity;
+    out.has_velocity = true;
+    out.sample = s.cycle + 1;  // cycle 0 is a valid sample; 0 stays "none yet"
+    last_read_cycle_ = s.cycle;
+    return true;
+}
+
+bool SimulatedJoint::command_torque(double torque) noexcept {
+    if (!simulator_running() || slot_->enabled.load(std::memory_order_relaxed) == 0) return false;
+    const std::uint64_t tag =
+        last_read_cycle_ != ~0ull ? last_read_cycle_ : slot_->state_cycle.load(std::memory_order_acquire);
+    slot_->torque.store(torque, std::memory_order_relaxed);
+    slot_->last_command_ns.store(monotonic_ns(), std::memory_order_relaxed);
+    slot_->command_count.fetch_add(1, std::memory_order_relaxed);
+    slot_->command_cycle.store(tag, std::memory_order_release);  // publishes the torque
+    return true;
+}
+
+bool SimulatedJoint::enable() noexcept {
+    if (!simulator_running()) return false;
+    slot_->torque.store(0.0, std::memory_order_relaxed);  // no torque left over from before
+    slot_->enabled.store(1, std::memory_order_release);
+    return true;
+}
+
+void SimulatedJoint::disable() noexcept {
+    slot_->disabled_ns.store(monotonic_ns(), std::memory_order_relaxed);
+    slot_->enabled.store(0, std::memory_order_release);
+}
+
+void SimulatedJoint::set_brake(bool engaged) noexcept {
+    slot_->brake.store(engaged ? 1u : 0u, std::memory_order_release);
+}
+
+FaultBits SimulatedJoint::faults() const noexcept {
+    FaultBits f = slot_->faults.load(std::memory_order_acquire);
+    if (!simulator_running()) f |= fault::communication;
+    return f;
+}
+
+void SimulatedJoint::clear_faults() noexcept { slot_->faults.store(0, std::memory_order_release); }
+
+}  // namespace vdc::drv
