@@ -1,0 +1,6 @@
+# vdc_robot: robot files (YAML) → vdc::RobotDescription, and back. I/O edge of the project.
+file(GLOB _robot_src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(vdc_robot STATIC ${_robot_src})
+target_include_directories(vdc_robot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(vdc_robot PUBLIC vdc_core vdc_protocol yaml-cpp)
+set_target_properties(vdc_robot PROPERTIES POSITION_INDEPENDENT_CODE ON)
