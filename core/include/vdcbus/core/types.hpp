@@ -1,6 +1,7 @@
 // Fixed-size Eigen types used everywhere in vdcbus. Fixed size = no heap on the per-cycle path.
 #pragma once
 #include <Eigen/Core>
+#include <Eigen/Geometry>  // cross products
 
 namespace vdc {
 
