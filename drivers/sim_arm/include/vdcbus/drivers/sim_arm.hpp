@@ -1,0 +1,83 @@
+// The virtual arm's physics: a MuJoCo model of a RobotDescription (mjcf_model.hpp) that takes
+// joint torques and advances one control period at a time.
+//
+// The plant consumes the commanded joint torque τ as
+//     M(q) q̈ + C(q, q̇) q̇ + G(q) + I_m q̈ + k_c sign(q̇) + k_v q̇ + c = τ
+// (seed eq. 21's θ_k = [I_m, k_c, k_v, c]): I_m is MuJoCo's armature, k_v its damping, k_c its
+// frictionloss (a dry-friction constraint: it sticks at q̇ = 0 instead of chattering like
+// sign()), and c enters as qfrc_applied = τ - c.
+#pragma once
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "vdcbus/drivers/mjcf_model.hpp"
+#include "vdcbus/robot/robot_description.hpp"
+
+struct mjModel_;
+struct mjData_;
+
+namespace vdc::drv {
+
+struct SimArmOptions {
+    double control_period_s = 1e-3;
+    int substeps = 2;  // MuJoCo steps per control period (timestep = period / substeps)
+    Integrator integrator = Integrator::rk4;
+    // A engaged brake adds this armature (kg·m²) and zeroes the joint velocity every substep:
+    // the joint then moves by at most |τ| / brake_armature · dt² / 2 per substep.
+    double brake_armature = 1e4;
+};
+
+class SimArm {
+public:
+    // `truth` = the parameters the physics uses (perturbed or not). std::runtime_error with
+    // MuJoCo's message if the model does not compile (e.g. an inertia that violates I1 ≤ I2+I3).
+    SimArm(const RobotDescription& truth, const SimArmOptions& options);
+    ~SimArm();
+    SimArm(const SimArm&) = delete;
+    SimArm& operator=(const SimArm&) = delete;
+
+    int joints() const noexcept { return n_; }
+    double time() const noexcept;
+    double timestep() const noexcept;
+    const std::string& mjcf() const noexcept { return mjcf_; }
+    const mjModel_* model() const noexcept { return m_; }
+
+    void set_state(const Eigen::VectorXd& q, const Eigen::VectorXd& qd);
+    double position(int k) const noexcept;
+    double velocity(int k) const noexcept;
+    Eigen::VectorXd positions() const;
+    Eigen::VectorXd velocities() const;
+
+    void set_brake(int k, bool engaged) noexcept;
+    bool brake(int k) const noexcept { return braked_[static_cast<std::size_t>(k)] != 0; }
+
+    // One control period with the joint torques tau[0..n-1] held constant. No allocation.
+    void step_period(const double* tau) noexcept;
+
+    // The torque the plant needs for q̈ at (q, q̇): the left-hand side above, with k_c sign(q̇)
+    // added analytically (MuJoCo's inverse dynamics treats frictionloss as a constraint).
+    Eigen::VectorXd inverse_dynamics(const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                                     const Eigen::VectorXd& qdd);
+    // q̈ under torques tau at (q, q̇) (MuJoCo forward dynamics, brakes as they are now).
+    Eigen::VectorXd forward_acceleration(const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                                         const Eigen::VectorXd& tau);
+    // Kinetic (rotors included) + potential energy of the current state, J.
+    double energy();
+
+private:
+    void check_size(const Eigen::VectorXd& v, const char* what) const;
+
+    std::string mjcf_;
+    mjModel_* m_ = nullptr;
+    mjData_* d_ = nullptr;
+    int n_ = 0;
+    int substeps_ = 1;
+    double brake_armature_ = 0.0;
+    std::vector<double> offset_;         // c_k
+    std::vector<double> coulomb_;        // k_c
+    std::vector<double> armature_;       // I_m as in the file (without a brake)
+    std::vector<unsigned char> braked_;
+};
+
+}  // namespace vdc::drv

@@ -1,0 +1,85 @@
+// vdc-sim-arm's loop: serves a SimArm to the module daemons through the shared segment.
+//
+// Lock-step clock: publish the state of cycle c, wait until every *enabled* module's command
+// answers cycle c, step one period, c + 1. While no module is enabled the arm does not advance
+// (nobody drives it, so time stands still: runs stay deterministic however slowly daemons
+// boot). An enabled module that does not answer within command_timeout (wall clock) gets zero
+// torque for that cycle; the cycle is counted in its missed_commands and its
+// fault::missed_command bit is set.
+// Real-time clock: ticks on an absolute CLOCK_MONOTONIC schedule. At tick c the state of time
+// c·T is published and the latest torques are applied over [c·T, (c+1)·T) (a sampled drive:
+// a torque computed from the state of tick c acts from tick c+1 at the latest). A command older
+// than command_timeout is treated as missing (zero, counted), like an amplifier's own watchdog.
+// Both: a disabled module gets zero torque; an engaged brake holds its joint (SimArm).
+#pragma once
+#include <atomic>
+#include <cstdint>
+#include <vector>
+
+#include "vdcbus/drivers/shared_segment.hpp"
+#include "vdcbus/drivers/sim_arm.hpp"
+#include "vdcbus/robot/robot_description.hpp"
+
+namespace vdc::drv {
+
+struct SimServerOptions {
+    sim::ClockMode clock = sim::ClockMode::lockstep;
+    double period_s = 1e-3;
+    double command_timeout_s = 0.1;
+    double duration_s = 0.0;  // sim time to run; 0 = until stop
+    bool record = false;      // keep per-cycle truth rows for the CSV log
+};
+
+// How fast a disabled module's torque reached zero at the arm (seed of the watchdog tests).
+struct TorqueOffStats {
+    std::uint64_t events = 0;                 // enabled → disabled transitions seen
+    double max_disable_to_zero_s = 0.0;       // client's disable() → the arm applies zero
+    double max_last_command_to_zero_s = 0.0;  // last torque command → the arm applies zero
+};
+
+struct SimRunSummary {
+    std::uint64_t cycles = 0;
+    double sim_time_s = 0.0;
+    double wall_time_s = 0.0;
+    std::uint64_t overruns = 0;  // real time: ticks whose step finished after the next tick
+    std::vector<std::uint64_t> missed_commands, saturated, commands;
+    std::vector<TorqueOffStats> torque_off;
+    std::vector<double> final_q;
+};
+
+class SimServer {
+public:
+    // `truth` gives the torque limits (limits.torque > 0 clips |τ|); arm and segment must
+    // outlive the server and have the same module count.
+    SimServer(SimArm& arm, sim::SharedSegment& segment, const RobotDescription& truth, const SimServerOptions& options);
+
+    // Runs until `stop` is true or duration_s of sim time has passed. Sets header.running
+    // while it runs and clears it at the end.
+    SimRunSummary run(const std::atomic<bool>& stop);
+
+    // Per-cycle truth, one row per cycle: t, q[n], q̇[n], τ_applied[n] (when options.record).
+    const std::vector<double>& rows() const noexcept { return rows_; }
+    int joints() const noexcept { return n_; }
+
+private:
+    void publish(std::uint64_t cycle, const double* applied) noexcept;
+    void observe_enable(int k, std::int64_t now_ns) noexcept;
+    double decide_torque(int k, bool command_present) noexcept;
+    void record_row(double t, const double* tau);
+    bool duration_reached(std::uint64_t cycle) const noexcept;
+    void run_lockstep(const std::atomic<bool>& stop);
+    void run_realtime(const std::atomic<bool>& stop);
+
+    SimArm& arm_;
+    sim::Segment& seg_;
+    SimServerOptions opt_;
+    int n_;
+    std::vector<double> torque_limit_;
+    std::vector<double> tau_;
+    std::vector<std::uint32_t> was_enabled_;
+    std::vector<double> rows_;
+    SimRunSummary sum_;
+    std::uint64_t cycle_ = 0;
+};
+
+}  // namespace vdc::drv

@@ -1,0 +1,148 @@
+#include "vdcbus/drivers/sim_arm.hpp"
+
+#include <mujoco/mujoco.h>
+
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <stdexcept>
+
+namespace vdc::drv {
+
+SimArm::SimArm(const RobotDescription& truth, const SimArmOptions& options)
+    : n_(static_cast<int>(truth.modules.size())), substeps_(options.substeps),
+      brake_armature_(options.brake_armature) {
+    if (options.substeps < 1 || options.substeps > 100)
+        throw std::invalid_argument("substeps " + std::to_string(options.substeps) + " is outside 1..100");
+    if (!(options.control_period_s > 0.0)) throw std::invalid_argument("control period must be > 0 s");
+    mjcf_ = robot_to_mjcf(truth, {options.control_period_s / options.substeps, options.integrator});
+
+    // Load from memory through MuJoCo's virtual file system: no temporary files.
+    auto vfs = std::make_unique<mjVFS>();
+    mj_defaultVFS(vfs.get());
+    const char* fname = "vdcbus_arm.xml";
+    if (mj_makeEmptyFileVFS(vfs.get(), fname, static_cast<int>(mjcf_.size())) != 0)
+        throw std::runtime_error("MuJoCo: cannot create the in-memory model file");
+    const int idx = mj_findFileVFS(vfs.get(), fname);
+    std::memcpy(vfs->filedata[idx], mjcf_.data(), mjcf_.size());
+    char err[1000] = "";
+    m_ = mj_loadXML(fname, vfs.get(), err, sizeof err);
+    mj_deleteVFS(vfs.get());
+    if (!m_)
+        throw std::runtime_error(std::string("MuJoCo rejected the model generated from robot '") + truth.name +
+                                 "' (" + truth.source_file + "): " + err);
+    if (m_->nv != n_) {
+        const int nv = m_->nv;
+        mj_deleteModel(m_);
+        throw std::logic_error("generated model has " + std::to_string(nv) + " dofs, expected " + std::to_string(n_));
+    }
+    d_ = mj_makeData(m_);
+    for (const auto& mod : truth.modules) {
+        offset_.push_back(mod.drive.offset);
+        coulomb_.push_back(mod.drive.coulomb);
+        armature_.push_back(mod.drive.rotor_inertia);
+    }
+    braked_.assign(static_cast<std::size_t>(n_), 0);
+    mj_forward(m_, d_);
+}
+
+SimArm::~SimArm() {
+    if (d_) mj_deleteData(d_);
+    if (m_) mj_deleteModel(m_);
+}
+
+double SimArm::time() const noexcept { return d_->time; }
+double SimArm::timestep() const noexcept { return m_->opt.timestep; }
+double SimArm::position(int k) const noexcept { return d_->qpos[k]; }
+double SimArm::velocity(int k) const noexcept { return d_->qvel[k]; }
+
+Eigen::VectorXd SimArm::positions() const { return Eigen::Map<const Eigen::VectorXd>(d_->qpos, n_); }
+Eigen::VectorXd SimArm::velocities() const { return Eigen::Map<const Eigen::VectorXd>(d_->qvel, n_); }
+
+void SimArm::check_size(const Eigen::VectorXd& v, const char* what) const {
+    if (v.size() != n_)
+        throw std::invalid_argument(std::string(what) + " has " + std::to_string(v.size()) + " values, the arm has " +
+                                    std::to_string(n_) + " joints");
+}
+
+void SimArm::set_state(const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
+    check_size(q, "q");
+    check_size(qd, "q̇");
+    for (int k = 0; k < n_; ++k) {
+        d_->qpos[k] = q[k];
+        d_->qvel[k] = braked_[static_cast<std::size_t>(k)] ? 0.0 : qd[k];
+    }
+    mj_forward(m_, d_);
+}
+
+void SimArm::set_brake(int k, bool engaged) noexcept {
+    auto& b = braked_[static_cast<std::size_t>(k)];
+    if ((b != 0) == engaged) return;
+    b = engaged ? 1 : 0;
+    m_->dof_armature[k] = armature_[static_cast<std::size_t>(k)] + (engaged ? brake_armature_ : 0.0);
+    if (engaged) d_->qvel[k] = 0.0;
+}
+
+void SimArm::step_period(const double* tau) noexcept {
+    for (int k = 0; k < n_; ++k) d_->qfrc_applied[k] = tau[k] - offset_[static_cast<std::size_t>(k)];
+    for (int s = 0; s < substeps_; ++s) {
+        for (int k = 0; k < n_; ++k)
+            if (braked_[static_cast<std::size_t>(k)]) d_->qvel[k] = 0.0;
+        mj_step(m_, d_);
+    }
+    for (int k = 0; k < n_; ++k)
+        if (braked_[static_cast<std::size_t>(k)]) d_->qvel[k] = 0.0;
+}
+
+Eigen::VectorXd SimArm::inverse_dynamics(const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                                         const Eigen::VectorXd& qdd) {
+    check_size(q, "q");
+    check_size(qd, "q̇");
+    check_size(qdd, "q̈");
+    mjData* d = mj_makeData(m_);
+    // Coulomb friction as a constraint would make the result depend on the solver; zero it
+    // for the call and add k_c sign(q̇) analytically (the controller's model of it).
+    std::vector<double> saved(m_->dof_frictionloss, m_->dof_frictionloss + n_);
+    for (int k = 0; k < n_; ++k) {
+        d->qpos[k] = q[k];
+        d->qvel[k] = qd[k];
+        d->qacc[k] = qdd[k];
+        m_->dof_frictionloss[k] = 0.0;
+    }
+    mj_inverse(m_, d);
+    Eigen::VectorXd tau(n_);
+    for (int k = 0; k < n_; ++k) {
+        const auto ku = static_cast<std::size_t>(k);
+        const double sign = qd[k] > 0.0 ? 1.0 : (qd[k] < 0.0 ? -1.0 : 0.0);
+        tau[k] = d->qfrc_inverse[k] + coulomb_[ku] * sign + offset_[ku];
+        m_->dof_frictionloss[k] = saved[ku];
+    }
+    mj_deleteData(d);
+    return tau;
+}
+
+Eigen::VectorXd SimArm::forward_acceleration(const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                                             const Eigen::VectorXd& tau) {
+    check_size(q, "q");
+    check_size(qd, "q̇");
+    check_size(tau, "τ");
+    mjData* d = mj_makeData(m_);
+    for (int k = 0; k < n_; ++k) {
+        d->qpos[k] = q[k];
+        d->qvel[k] = qd[k];
+        d->qfrc_applied[k] = tau[k] - offset_[static_cast<std::size_t>(k)];
+    }
+    mj_forward(m_, d);
+    Eigen::VectorXd qdd = Eigen::Map<const Eigen::VectorXd>(d->qacc, n_);
+    mj_deleteData(d);
+    return qdd;
+}
+
+double SimArm::energy() {
+    mj_forward(m_, d_);  // positions and mass matrix of the current state (mj_step leaves them one step old)
+    mj_energyPos(m_, d_);
+    mj_energyVel(m_, d_);
+    return d_->energy[0] + d_->energy[1];
+}
+
+}  // namespace vdc::drv

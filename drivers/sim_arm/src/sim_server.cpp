@@ -1,0 +1,205 @@
+#include "vdcbus/drivers/sim_server.hpp"
+
+#include <time.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "vdcbus/drivers/joint_hardware.hpp"
+
+namespace vdc::drv {
+namespace {
+
+std::int64_t now_ns() noexcept {
+    timespec ts{};
+    ::clock_gettime(CLOCK_MONOTONIC, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+void sleep_ns(std::int64_t ns) noexcept {
+    timespec ts{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
+    ::clock_nanosleep(CLOCK_MONOTONIC, 0, &ts, nullptr);
+}
+
+void sleep_until_ns(std::int64_t t) noexcept {
+    timespec ts{static_cast<time_t>(t / 1'000'000'000), static_cast<long>(t % 1'000'000'000)};
+    while (::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) != 0) {
+    }
+}
+
+}  // namespace
+
+SimServer::SimServer(SimArm& arm, sim::SharedSegment& segment, const RobotDescription& truth,
+                     const SimServerOptions& options)
+    : arm_(arm), seg_(segment.segment()), opt_(options), n_(arm.joints()) {
+    if (static_cast<int>(seg_.header.n_modules) != n_ || static_cast<int>(truth.modules.size()) != n_)
+        throw std::invalid_argument("simulator: arm, robot and shared segment disagree on the module count");
+    if (!(options.command_timeout_s > 0.0)) throw std::invalid_argument("--command-timeout must be > 0");
+    for (const auto& m : truth.modules) torque_limit_.push_back(m.limits.torque);
+    tau_.assign(static_cast<std::size_t>(n_), 0.0);
+    was_enabled_.assign(static_cast<std::size_t>(n_), 0);
+    sum_.missed_commands.assign(static_cast<std::size_t>(n_), 0);
+    sum_.saturated.assign(static_cast<std::size_t>(n_), 0);
+    sum_.commands.assign(static_cast<std::size_t>(n_), 0);
+    sum_.torque_off.assign(static_cast<std::size_t>(n_), {});
+    if (options.record) {
+        const double expect = options.duration_s > 0.0 ? options.duration_s : 60.0;
+        rows_.reserve(static_cast<std::size_t>(expect / options.period_s + 2) * static_cast<std::size_t>(1 + 3 * n_));
+    }
+}
+
+void SimServer::publish(std::uint64_t cycle, const double* applied) noexcept {
+    for (int k = 0; k < n_; ++k)
+        sim::write_state(seg_.slots[k], {cycle, arm_.position(k), arm_.velocity(k), applied[k]});
+    seg_.header.sim_time.store(static_cast<double>(cycle) * opt_.period_s, std::memory_order_relaxed);
+    seg_.header.cycle.store(cycle, std::memory_order_release);
+}
+
+// An enabled → disabled transition: from now on the arm applies zero for module k.
+void SimServer::observe_enable(int k, std::int64_t t) noexcept {
+    auto& slot = seg_.slots[k];
+    const std::uint32_t en = slot.enabled.load(std::memory_order_acquire);
+    auto& was = was_enabled_[static_cast<std::size_t>(k)];
+    if (was && !en) {
+        auto& st = sum_.torque_off[static_cast<std::size_t>(k)];
+        ++st.events;
+        const std::int64_t off = slot.disabled_ns.load(std::memory_order_relaxed);
+        const std::int64_t last = slot.last_command_ns.load(std::memory_order_relaxed);
+        if (off > 0) st.max_disable_to_zero_s = std::max(st.max_disable_to_zero_s, 1e-9 * static_cast<double>(t - off));
+        if (last > 0)
+            st.max_last_command_to_zero_s = std::max(st.max_last_command_to_zero_s, 1e-9 * static_cast<double>(t - last));
+        // Show the zero at once (the query reads applied_torque), not only after the next step.
+        sim::write_state(slot, {cycle_, arm_.position(k), arm_.velocity(k), 0.0});
+    }
+    was = en;
+}
+
+double SimServer::decide_torque(int k, bool command_present) noexcept {
+    auto& slot = seg_.slots[k];
+    const auto ku = static_cast<std::size_t>(k);
+    const bool enabled = slot.enabled.load(std::memory_order_acquire) != 0;
+    const bool braked = slot.brake.load(std::memory_order_acquire) != 0;
+    arm_.set_brake(k, braked);
+    sum_.commands[ku] = slot.command_count.load(std::memory_order_relaxed);
+    if (!enabled) return 0.0;
+    if (!command_present) {
+        ++sum_.missed_commands[ku];
+        slot.missed_commands.fetch_add(1, std::memory_order_relaxed);
+        slot.faults.fetch_or(fault::missed_command, std::memory_order_acq_rel);
+        return 0.0;
+    }
+    if (braked) return 0.0;
+    double tau = slot.torque.load(std::memory_order_relaxed);
+    if (!std::isfinite(tau)) tau = 0.0;
+    const double lim = torque_limit_[ku];
+    if (lim > 0.0 && std::abs(tau) > lim) {
+        tau = std::copysign(lim, tau);
+        ++sum_.saturated[ku];
+        slot.saturated.fetch_add(1, std::memory_order_relaxed);
+    }
+    return tau;
+}
+
+void SimServer::record_row(double t, const double* tau) {
+    if (!opt_.record) return;
+    rows_.push_back(t);
+    for (int k = 0; k < n_; ++k) rows_.push_back(arm_.position(k));
+    for (int k = 0; k < n_; ++k) rows_.push_back(arm_.velocity(k));
+    for (int k = 0; k < n_; ++k) rows_.push_back(tau[k]);
+}
+
+bool SimServer::duration_reached(std::uint64_t cycle) const noexcept {
+    // Half a period of slack: cycle·T is a product of doubles.
+    return opt_.duration_s > 0.0 && static_cast<double>(cycle) * opt_.period_s >= opt_.duration_s - 0.5 * opt_.period_s;
+}
+
+void SimServer::run_lockstep(const std::atomic<bool>& stop) {
+    const auto timeout_ns = static_cast<std::int64_t>(opt_.command_timeout_s * 1e9);
+    while (!stop.load(std::memory_order_relaxed) && !duration_reached(cycle_)) {
+        // Wait for every enabled module's torque for cycle_; bounded by the timeout.
+        std::int64_t deadline = now_ns() + timeout_ns;
+        bool stopped = false;
+        int spins = 0;
+        for (;;) {
+            const std::int64_t t = now_ns();
+            bool any = false, ready = true;
+            for (int k = 0; k < n_; ++k) {
+                observe_enable(k, t);
+                if (!was_enabled_[static_cast<std::size_t>(k)]) continue;
+                any = true;
+                if (seg_.slots[k].command_cycle.load(std::memory_order_acquire) != cycle_) ready = false;
+            }
+            if (any && ready) break;
+            if (stop.load(std::memory_order_relaxed)) {
+                stopped = true;
+                break;
+            }
+            if (!any) {
+                deadline = t + timeout_ns;  // nobody drives the arm: it waits, time stands still
+                sleep_ns(200'000);
+                continue;
+            }
+            if (t >= deadline) break;
+            // Spin briefly (a daemon answers within microseconds in a tight loop), then sleep
+            // so two cores shared with the daemons are not burnt.
+            if (++spins > 200) sleep_ns(20'000);
+        }
+        if (stopped) break;
+        for (int k = 0; k < n_; ++k) {
+            const bool present = seg_.slots[k].command_cycle.load(std::memory_order_acquire) == cycle_;
+            tau_[static_cast<std::size_t>(k)] = decide_torque(k, present);
+        }
+        record_row(arm_.time(), tau_.data());
+        arm_.step_period(tau_.data());
+        ++cycle_;
+        publish(cycle_, tau_.data());
+    }
+}
+
+void SimServer::run_realtime(const std::atomic<bool>& stop) {
+    const auto period_ns = static_cast<std::int64_t>(std::llround(opt_.period_s * 1e9));
+    const auto timeout_ns = static_cast<std::int64_t>(opt_.command_timeout_s * 1e9);
+    std::int64_t tick = now_ns();
+    while (!stop.load(std::memory_order_relaxed) && !duration_reached(cycle_)) {
+        const std::int64_t t = now_ns();
+        for (int k = 0; k < n_; ++k) {
+            observe_enable(k, t);
+            const std::int64_t last = seg_.slots[k].last_command_ns.load(std::memory_order_acquire);
+            const bool fresh = last > 0 && t - last <= timeout_ns;
+            tau_[static_cast<std::size_t>(k)] = decide_torque(k, fresh);
+        }
+        record_row(arm_.time(), tau_.data());
+        arm_.step_period(tau_.data());
+        tick += period_ns;
+        if (now_ns() > tick) {
+            ++sum_.overruns;
+            if (now_ns() > tick + 10 * period_ns) tick = now_ns();  // far behind: resynchronise
+        }
+        sleep_until_ns(tick);
+        ++cycle_;
+        publish(cycle_, tau_.data());
+    }
+}
+
+SimRunSummary SimServer::run(const std::atomic<bool>& stop) {
+    const std::int64_t start = now_ns();
+    cycle_ = seg_.header.cycle.load(std::memory_order_acquire);
+    std::fill(tau_.begin(), tau_.end(), 0.0);
+    publish(cycle_, tau_.data());
+    seg_.header.running.store(1, std::memory_order_release);
+    if (opt_.clock == sim::ClockMode::lockstep)
+        run_lockstep(stop);
+    else
+        run_realtime(stop);
+    seg_.header.running.store(0, std::memory_order_release);
+    sum_.cycles = cycle_;
+    sum_.sim_time_s = static_cast<double>(cycle_) * opt_.period_s;
+    sum_.wall_time_s = 1e-9 * static_cast<double>(now_ns() - start);
+    sum_.final_q.clear();
+    for (int k = 0; k < n_; ++k) sum_.final_q.push_back(arm_.position(k));
+    return sum_;
+}
+
+}  // namespace vdc::drv
