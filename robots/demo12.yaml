@@ -10,7 +10,7 @@
 # centres of mass. Worst static case (KDL RNE, tests/robot):
 #   q = 0: max |τ| = 0.97 N·m (m2, 9% of 11 N·m). Sampled |q_i| ≤ 0.05 rad: ≤ 88%;
 #   |q_i| ≤ 0.1 rad: up to 162% of the limit. So move demo12 by a few hundredths of a
-#   radian per joint, or only its vertical joints, when gravity is on.
+#   radian per joint when gravity is on.
 name: demo12
 gravity: [0.0, 0.0, -9.81]
 base_mount: {xyz: [0.0, 0.0, 0.5], rpy: [0.0, 0.0, 0.0]}
