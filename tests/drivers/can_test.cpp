@@ -1,2 +1,240 @@
+// CanTransport on vcan (label can). Run by tools/uml/run-can-tests.sh: natively where the host
+// kernel has vcan, else inside User-Mode Linux. Interfaces come from the environment:
+// VDC_CAN_FD_IF (mtu 72) and VDC_CAN_CLASSIC_IF (mtu 16).
 #include <gtest/gtest.h>
-TEST(X,Y){}
+#include <linux/can.h>
+#include <linux/can/error.h>
+#include <linux/can/raw.h>
+#include <net/if.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+#include "vdcbus/drivers/can_transport.hpp"
+
+using namespace vdc::drv;
+
+namespace {
+constexpr MonoNs kMs = 1'000'000;
+// vcan delivers within the sending syscall (a softirq on the same CPU): 50 ms of silence is
+// orders of magnitude beyond any delivery delay, even inside UML.
+constexpr MonoNs kSilence = 50 * kMs;
+
+std::string env_or(const char* name, const char* dflt) {
+    const char* v = std::getenv(name);
+    return v && *v ? v : dflt;
+}
+const std::string kFdIf = env_or("VDC_CAN_FD_IF", "vcan0");
+const std::string kClassicIf = env_or("VDC_CAN_CLASSIC_IF", "vcan1");
+
+CanConfig fd_cfg(std::vector<CanFilter> filters = {}) {
+    CanConfig c;
+    c.interface = kFdIf;
+    c.fd = true;
+    c.filters = std::move(filters);
+    return c;
+}
+CanConfig classic_cfg(std::vector<CanFilter> filters = {}) {
+    CanConfig c;
+    c.interface = kClassicIf;
+    c.fd = false;
+    c.filters = std::move(filters);
+    return c;
+}
+}  // namespace
+
+TEST(CanTransport, FdFramesRoundTripWithPaddingToValidLengths) {
+    CanTransport tx(fd_cfg()), rx(fd_cfg());
+    EXPECT_EQ(tx.mtu(), 72);
+    EXPECT_EQ(tx.max_payload(), 64u);
+    std::array<std::uint8_t, 64> buf{};
+    Received r;
+    // (sent length, length on the wire: padded to 12/16/20/24/32/48/64 above 8)
+    const std::pair<std::size_t, std::size_t> cases[] = {{0, 0}, {1, 1}, {8, 8}, {9, 12}, {13, 16},
+                                                         {20, 20}, {33, 48}, {57, 64}, {64, 64}};
+    for (auto [n, wire] : cases) {
+        std::array<std::uint8_t, 64> p{};
+        for (std::size_t i = 0; i < n; ++i) p[i] = static_cast<std::uint8_t>(0xA0 + i);
+        ASSERT_EQ(tx.send(Address{{}, 0x123}, std::span(p.data(), n)), Status::ok);
+        buf.fill(0xEE);
+        ASSERT_EQ(rx.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok) << "length " << n;
+        EXPECT_EQ(r.length, wire);
+        EXPECT_EQ(r.source.can_id, 0x123u);
+        EXPECT_EQ(std::memcmp(buf.data(), p.data(), n), 0);
+        for (std::size_t i = n; i < wire; ++i) EXPECT_EQ(buf[i], 0) << "padding byte " << i;
+        EXPECT_GT(r.kernel_realtime_ns, 0);
+    }
+    // 29-bit identifier.
+    const std::uint8_t d[3] = {1, 2, 3};
+    ASSERT_EQ(tx.send(Address{{}, 0x1234567 | CAN_EFF_FLAG}, d), Status::ok);
+    ASSERT_EQ(rx.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok);
+    EXPECT_EQ(r.source.can_id, 0x1234567u | CAN_EFF_FLAG);
+    std::array<std::uint8_t, 65> too_big{};
+    EXPECT_EQ(tx.send(Address{{}, 0x123}, too_big), Status::too_large);
+    const std::size_t n_cases = std::size(cases) + 1;
+    EXPECT_EQ(tx.counters().sent, n_cases);
+    EXPECT_EQ(tx.counters().send_errors, 1u);
+    EXPECT_EQ(rx.counters().received, n_cases);
+    // The sender does not hear itself (CAN_RAW_RECV_OWN_MSGS stays off).
+    EXPECT_EQ(tx.receive(buf, monotonic_now() + kSilence, r), Status::timed_out);
+}
+
+TEST(CanTransport, ClassicFramesRoundTrip) {
+    CanTransport tx(classic_cfg()), rx(classic_cfg());
+    EXPECT_EQ(tx.mtu(), 16);
+    EXPECT_EQ(tx.max_payload(), 8u);
+    std::array<std::uint8_t, 8> buf{};
+    Received r;
+    for (std::size_t n = 0; n <= 8; ++n) {
+        std::array<std::uint8_t, 8> p{};
+        for (std::size_t i = 0; i < n; ++i) p[i] = static_cast<std::uint8_t>(n * 16 + i);
+        ASSERT_EQ(tx.send(Address{{}, 0x700 + n}, std::span(p.data(), n)), Status::ok);
+        ASSERT_EQ(rx.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok);
+        EXPECT_EQ(r.length, n);
+        EXPECT_EQ(r.source.can_id, 0x700 + n);
+        EXPECT_EQ(std::memcmp(buf.data(), p.data(), n), 0);
+    }
+    std::array<std::uint8_t, 9> nine{};
+    EXPECT_EQ(tx.send(Address{{}, 0x100}, nine), Status::too_large);
+}
+
+TEST(CanTransport, ClassicSocketOnFdBusDoesNotSeeFdFrames) {
+    CanTransport fd_tx(fd_cfg());
+    CanConfig c = classic_cfg();
+    c.interface = kFdIf;  // a classic socket may sit on an FD interface
+    CanTransport classic_rx(c);
+    std::array<std::uint8_t, 8> buf{};
+    Received r;
+    std::array<std::uint8_t, 20> big{};
+    ASSERT_EQ(fd_tx.send(Address{{}, 0x10}, big), Status::ok);
+    EXPECT_EQ(classic_rx.receive(buf, monotonic_now() + kSilence, r), Status::timed_out);
+}
+
+TEST(CanTransport, FiltersPassOnlyTheRequestedIdentifiers) {
+    // Two ranges: 0x100..0x10F and exactly 0x321.
+    CanTransport rx(fd_cfg({{0x100, 0x7F0}, {0x321, 0x7FF}}));
+    CanTransport tx(fd_cfg());
+    const std::uint8_t d[2] = {0, 0};
+    const std::uint32_t ids[] = {0x105, 0x205, 0x10F, 0x320, 0x321, 0x105 | CAN_EFF_FLAG, 0x110};
+    for (std::uint32_t id : ids) ASSERT_EQ(tx.send(Address{{}, id}, d), Status::ok);
+    std::array<std::uint8_t, 64> buf{};
+    Received r;
+    for (std::uint32_t want : {0x105u, 0x10Fu, 0x321u}) {
+        ASSERT_EQ(rx.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok);
+        EXPECT_EQ(r.source.can_id, want);
+    }
+    EXPECT_EQ(rx.receive(buf, monotonic_now() + kSilence, r), Status::timed_out);
+    EXPECT_EQ(rx.counters().received, 3u);
+}
+
+TEST(CanTransport, DeadlineNeverEarly) {
+    CanTransport rx(classic_cfg());
+    std::array<std::uint8_t, 8> buf{};
+    Received r;
+    for (MonoNs wait : {1 * kMs, 5 * kMs, 10 * kMs}) {
+        const MonoNs deadline = monotonic_now() + wait;
+        ASSERT_EQ(rx.receive(buf, deadline, r), Status::timed_out);
+        EXPECT_GE(monotonic_now(), deadline);
+    }
+    EXPECT_EQ(rx.counters().timed_out, 3u);
+}
+
+TEST(CanTransport, ErrorFramesAreCountedAndClassified) {
+    CanTransport rx(classic_cfg());
+    // Inject an error frame as a controller driver would report bus-off (vcan forwards frames
+    // with CAN_ERR_FLAG to sockets whose CAN_RAW_ERR_FILTER matches the class).
+    const int s = ::socket(AF_CAN, SOCK_RAW, CAN_RAW);
+    ASSERT_GE(s, 0);
+    sockaddr_can a{};
+    a.can_family = AF_CAN;
+    a.can_ifindex = static_cast<int>(if_nametoindex(kClassicIf.c_str()));
+    ASSERT_EQ(::bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    can_frame ef{};
+    ef.can_id = CAN_ERR_FLAG | CAN_ERR_BUSOFF | CAN_ERR_CRTL;
+    ef.len = CAN_ERR_DLC;
+    ef.data[1] = CAN_ERR_CRTL_TX_PASSIVE;
+    ASSERT_EQ(::write(s, &ef, sizeof ef), static_cast<ssize_t>(sizeof ef));
+    can_frame ok{};
+    ok.can_id = 0x42;
+    ok.len = 1;
+    ASSERT_EQ(::write(s, &ok, sizeof ok), static_cast<ssize_t>(sizeof ok));
+    ::close(s);
+    std::array<std::uint8_t, 8> buf{};
+    Received r;
+    // The error frame is not returned as data; the data frame after it is.
+    ASSERT_EQ(rx.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok);
+    EXPECT_EQ(r.source.can_id, 0x42u);
+    const CanBusErrors& e = rx.bus_errors();
+    EXPECT_EQ(e.error_frames, 1u);
+    EXPECT_EQ(e.last_class, static_cast<std::uint32_t>(CAN_ERR_BUSOFF | CAN_ERR_CRTL));
+    EXPECT_EQ(e.last_data[1], CAN_ERR_CRTL_TX_PASSIVE);
+    EXPECT_EQ(describe_can_error_class(e.last_class), "controller problem, bus-off");
+    EXPECT_EQ(rx.counters().received, 1u);
+}
+
+TEST(CanTransport, KernelQueueDropsAreCountedFromSoRxqOvfl) {
+    CanTransport tx(classic_cfg()), rx(classic_cfg());
+    const int small = 1;  // clamped by the kernel to its minimum: a few dozen frames
+    ASSERT_EQ(setsockopt(rx.fd(), SOL_SOCKET, SO_RCVBUF, &small, sizeof small), 0);
+    const std::uint8_t d[8] = {};
+    constexpr int n = 500;
+    for (int i = 0; i < n; ++i) ASSERT_EQ(tx.send(Address{{}, 0x200}, d), Status::ok);
+    std::array<std::uint8_t, 8> buf{};
+    Received r;
+    while (rx.receive(buf, monotonic_now() + kSilence, r) == Status::ok) {
+    }
+    // SO_RXQ_OVFL reports the socket's drop count with each queued frame, so drops after the
+    // last queued frame show up with the next one: send one more.
+    ASSERT_EQ(tx.send(Address{{}, 0x200}, d), Status::ok);
+    ASSERT_EQ(rx.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok);
+    const Counters c = rx.counters();
+    EXPECT_GT(c.rx_queue_overflows, 0u);
+    EXPECT_EQ(c.received + c.rx_queue_overflows, static_cast<std::uint64_t>(n + 1));
+}
+
+TEST(CanTransport, DrainDiscardsQueuedFrames) {
+    CanTransport tx(classic_cfg()), rx(classic_cfg());
+    const std::uint8_t d[1] = {7};
+    for (int i = 0; i < 5; ++i) ASSERT_EQ(tx.send(Address{{}, 0x300}, d), Status::ok);
+    EXPECT_EQ(rx.drain(), 5u);
+    std::array<std::uint8_t, 8> buf{};
+    Received r;
+    EXPECT_EQ(rx.receive(buf, monotonic_now() + kSilence, r), Status::timed_out);
+}
+
+TEST(CanTransportErrors, FdOnClassicInterfaceSaysSetMtu72) {
+    CanConfig c = fd_cfg();
+    c.interface = kClassicIf;
+    try {
+        CanTransport t(c);
+        FAIL() << "FD socket opened on an mtu-16 interface";
+    } catch (const TransportError& e) {
+        EXPECT_EQ(e.kind(), TransportError::Kind::not_fd_capable);
+        const std::string w = e.what();
+        EXPECT_NE(w.find("mtu 16"), std::string::npos) << w;
+        EXPECT_NE(w.find("ip link set " + kClassicIf + " mtu 72"), std::string::npos) << w;
+    }
+}
+
+TEST(CanTransportErrors, MissingOrNonCanInterface) {
+    CanConfig c = fd_cfg();
+    c.interface = "vcan-nosuch";
+    try {
+        CanTransport t(c);
+        FAIL();
+    } catch (const TransportError& e) {
+        EXPECT_EQ(e.kind(), TransportError::Kind::no_such_interface);
+        EXPECT_NE(std::string(e.what()).find("'vcan-nosuch'"), std::string::npos) << e.what();
+    }
+    c.interface = "lo";
+    try {
+        CanTransport t(c);
+        FAIL();
+    } catch (const TransportError& e) {
+        EXPECT_EQ(e.kind(), TransportError::Kind::not_a_can_interface) << e.what();
+    }
+}

@@ -86,9 +86,15 @@ CanTransport::CanTransport(const CanConfig& cfg) : cfg_(cfg) {
     if (cfg.fd && setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &one, sizeof one) < 0)
         fail(fd_, "CAN_RAW_FD_FRAMES", errno, cfg.interface);
     if (!cfg.filters.empty()) {
-        static_assert(sizeof(can_filter) == sizeof(CanFilter));
-        if (setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, cfg.filters.data(),
-                       static_cast<socklen_t>(cfg.filters.size() * sizeof(can_filter))) < 0)
+        // The frame-format bits always take part in the match: a standard-id filter never
+        // passes an extended or remote frame with the same low bits, and vice versa.
+        std::vector<can_filter> kf(cfg.filters.size());
+        for (std::size_t i = 0; i < kf.size(); ++i) {
+            kf[i].can_id = cfg.filters[i].id & ~CAN_RTR_FLAG;
+            kf[i].can_mask = cfg.filters[i].mask | CAN_EFF_FLAG | CAN_RTR_FLAG;
+        }
+        if (setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, kf.data(),
+                       static_cast<socklen_t>(kf.size() * sizeof(can_filter))) < 0)
             fail(fd_, "CAN_RAW_FILTER (" + std::to_string(cfg.filters.size()) + " filters)", errno, cfg.interface);
     }
     const can_err_mask_t emask = cfg.error_mask & CAN_ERR_MASK;

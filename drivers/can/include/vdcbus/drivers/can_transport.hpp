@@ -4,6 +4,7 @@
 // with zeros to the next valid FD length, 12/16/20/24/32/48/64, as a controller would).
 // Longer messages are segmented by the protocol (protocol/include/vdcbus/protocol/can*.hpp).
 #pragma once
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -21,7 +22,9 @@ struct CanConfig {
     std::string interface;            // e.g. "can0", "vcan0"
     bool fd = true;                   // CAN FD (needs interface mtu 72); false = classic CAN
     bool bitrate_switch = false;      // set CANFD_BRS on sent FD frames (data phase bitrate)
-    std::vector<CanFilter> filters;   // CAN_RAW_FILTER; empty = receive every identifier
+    // CAN_RAW_FILTER; empty = receive every identifier. CAN_EFF_FLAG | CAN_RTR_FLAG are ORed
+    // into every mask, so (0x105, 0x7FF) passes standard data frame 0x105 only.
+    std::vector<CanFilter> filters;
     // CAN_RAW_ERR_FILTER classes (linux/can/error.h); default: all of them.
     std::uint32_t error_mask = 0x1FFFFFFFU;
 };
