@@ -33,7 +33,7 @@ find_package(spdlog REQUIRED)
 find_package(GTest REQUIRED)
 
 # Pure libraries first, then the I/O edges, then programs.
-foreach(dir core protocol robot drivers module_daemon master tools bench tests)
+foreach(dir core protocol robot rt drivers module_daemon master tools bench tests)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
