@@ -10,10 +10,8 @@ target_link_libraries(test_drivers_veth PRIVATE vdc_eth GTest::gtest_main)
 gtest_discover_tests(test_drivers_veth TEST_PREFIX "drivers." PROPERTIES LABELS veth RUN_SERIAL TRUE)
 
 add_executable(test_drivers_can can_test.cpp)
-target_link_libraries(test_drivers_can PRIVATE vdc_can GTest::gtest_main)
-if(TARGET vdc_protocol)
-  target_link_libraries(test_drivers_can PRIVATE vdc_protocol)
-endif()
+# vdc_protocol: the identifier scheme, filters and segmentation/reassembly (protocol/can.hpp).
+target_link_libraries(test_drivers_can PRIVATE vdc_can vdc_protocol GTest::gtest_main)
 # One CTest test runs the whole gtest binary on vcan: natively when the host kernel has vcan,
 # else inside UML; 77 (skipped) only when neither exists.
 add_test(NAME drivers.can

@@ -12,9 +12,12 @@
 #include <array>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 #include <string>
+#include <vector>
 
 #include "vdcbus/drivers/can_transport.hpp"
+#include "vdcbus/protocol/can.hpp"
 
 using namespace vdc::drv;
 
@@ -237,4 +240,122 @@ TEST(CanTransportErrors, MissingOrNonCanInterface) {
     } catch (const TransportError& e) {
         EXPECT_EQ(e.kind(), TransportError::Kind::not_a_can_interface) << e.what();
     }
+}
+
+// ---- With the protocol's identifier scheme and segmentation (protocol/.../can.hpp) --------
+namespace {
+namespace proto = vdc::proto;
+
+std::vector<CanFilter> to_driver(std::span<const proto::CanFilter> fs) {
+    std::vector<CanFilter> out;
+    for (const auto& f : fs) out.push_back(CanFilter{f.id, f.mask});
+    return out;
+}
+
+std::vector<std::uint8_t> message_of(std::uint8_t node, std::size_t n) {
+    std::vector<std::uint8_t> m(n);
+    for (std::size_t i = 0; i < n; ++i) m[i] = static_cast<std::uint8_t>(node * 31 + i * 7);
+    return m;
+}
+
+// Three modules each send one long message (several segments) to the master; their frames
+// interleave on the bus segment by segment. The master reassembles all three intact.
+void interleaved_reassembly(bool fd) {
+    const proto::CanMode mode = fd ? proto::CanMode::fd : proto::CanMode::classic;
+    CanConfig mc = fd ? fd_cfg() : classic_cfg();
+    const auto master_filters = proto::can_filters_for_master();
+    mc.filters = to_driver(master_filters);
+    CanTransport master(mc);
+
+    constexpr std::uint8_t nodes[] = {1, 2, 3};
+    const std::size_t lengths[] = {200, 131, 260};  // several segments each, different counts
+    std::vector<std::unique_ptr<CanTransport>> modules;
+    std::vector<std::vector<std::uint8_t>> msgs;
+    std::vector<std::vector<proto::CanFrame>> frames;
+    for (std::size_t k = 0; k < std::size(nodes); ++k) {
+        modules.push_back(std::make_unique<CanTransport>(fd ? fd_cfg() : classic_cfg()));
+        msgs.push_back(message_of(nodes[k], lengths[k]));
+        frames.emplace_back(proto::kMaxSegments);
+        const auto enc = proto::can_segment(msgs[k], proto::can_id(proto::CanFunction::c_reply, nodes[k]), mode,
+                                            frames.back());
+        ASSERT_EQ(enc.error, proto::Error::ok);
+        frames.back().resize(enc.length);
+        ASSERT_GT(enc.length, 2u);
+    }
+    // Round-robin: segment 0 of every module, then segment 1, ...
+    std::size_t sent = 0;
+    for (std::size_t seg = 0;; ++seg) {
+        bool any = false;
+        for (std::size_t k = 0; k < modules.size(); ++k) {
+            if (seg >= frames[k].size()) continue;
+            const proto::CanFrame& f = frames[k][seg];
+            ASSERT_EQ(modules[k]->send(Address{{}, f.id}, std::span(f.data.data(), f.len)), Status::ok);
+            ++sent;
+            any = true;
+        }
+        if (!any) break;
+    }
+    proto::CanReassembler reasm;
+    std::array<std::uint8_t, 64> buf{};
+    Received r;
+    bool done[std::size(nodes)] = {};
+    for (std::size_t i = 0; i < sent; ++i) {
+        ASSERT_EQ(master.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok) << "frame " << i;
+        proto::CanFrame f;
+        f.id = r.source.can_id;
+        f.flags = fd ? proto::kCanFlagFd : 0;
+        f.len = static_cast<std::uint8_t>(r.length);
+        std::memcpy(f.data.data(), buf.data(), r.length);
+        const auto res = reasm.push(f);
+        ASSERT_NE(res.status, proto::CanReassembler::Status::error) << "frame " << i;
+        if (res.status != proto::CanReassembler::Status::complete) continue;
+        const std::uint8_t node = proto::can_id_node(res.id);
+        const std::size_t k = node - 1;
+        ASSERT_LT(k, std::size(nodes));
+        EXPECT_FALSE(done[k]);
+        done[k] = true;
+        // FD pads a frame up to a valid CAN FD length; the padding trails the message (the vdc
+        // decoder ignores it like Ethernet padding). Expected size: each frame's length on the
+        // wire minus its 1-byte segment header.
+        std::size_t expected = 0;
+        for (const auto& fr : frames[k]) expected += (fd ? proto::canfd_round_length(fr.len) : fr.len) - 1u;
+        EXPECT_EQ(res.message.size(), expected) << "node " << int(node);
+        ASSERT_GE(res.message.size(), msgs[k].size());
+        EXPECT_EQ(std::memcmp(res.message.data(), msgs[k].data(), msgs[k].size()), 0) << "node " << int(node);
+    }
+    for (bool d : done) EXPECT_TRUE(d);
+    EXPECT_EQ(reasm.messages_completed(), std::size(nodes));
+    EXPECT_EQ(reasm.messages_lost(), 0u);
+    EXPECT_EQ(master.receive(buf, monotonic_now() + kSilence, r), Status::timed_out);
+}
+}  // namespace
+
+TEST(CanWithProtocol, InterleavedReassemblyFd) { interleaved_reassembly(true); }
+TEST(CanWithProtocol, InterleavedReassemblyClassic) { interleaved_reassembly(false); }
+
+TEST(CanWithProtocol, ModuleFiltersPassOnlyItsOwnAndBroadcastIdentifiers) {
+    const auto f1 = proto::can_filters_for_module(1);
+    CanConfig c = fd_cfg(to_driver(f1));
+    CanTransport module1(c);
+    CanTransport master(fd_cfg());
+    const std::uint8_t d[4] = {1, 2, 3, 4};
+    using F = proto::CanFunction;
+    // For node 1 (or all nodes): must arrive. For node 2, or master-bound functions: must not.
+    const std::uint32_t want[] = {proto::can_id(F::d, 1), proto::can_id(F::b, 1),
+                                  proto::can_id(F::state_command, proto::kCanNodeAll)};
+    const std::uint32_t not_want[] = {proto::can_id(F::d, 2), proto::can_id(F::b, 3),
+                                      proto::can_id(F::c_reply, 1), proto::can_id(F::status_report, 1)};
+    for (auto id : not_want) ASSERT_EQ(master.send(Address{{}, id}, d), Status::ok);
+    for (auto id : want) ASSERT_EQ(master.send(Address{{}, id}, d), Status::ok);
+    std::array<std::uint8_t, 64> buf{};
+    Received r;
+    for (auto id : want) {
+        ASSERT_EQ(module1.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok);
+        EXPECT_EQ(r.source.can_id, id);
+        // Every filter of node 1 accepts it, per the codec's own predicate too.
+        bool match = false;
+        for (const auto& f : f1) match = match || proto::can_filter_match(f, id);
+        EXPECT_TRUE(match);
+    }
+    EXPECT_EQ(module1.receive(buf, monotonic_now() + kSilence, r), Status::timed_out);
 }

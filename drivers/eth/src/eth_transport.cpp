@@ -135,6 +135,7 @@ Status EthTransport::send(const Address& destination, std::span<const std::uint8
         return status_from_errno(last_errno_);
     }
     ++c_.sent;
+    just_sent_ = true;
     return Status::ok;
 }
 
@@ -185,15 +186,25 @@ EthTransport::Rx EthTransport::recv_one(std::span<std::uint8_t> buffer, Received
 }
 
 Status EthTransport::receive(std::span<std::uint8_t> buffer, MonoNs deadline, Received& out) noexcept {
+    // Right after a send the reply cannot be queued yet: wait first and save the recvmsg that
+    // would fail with EAGAIN. Otherwise (burst of replies) read first: frames are likely queued.
+    if (just_sent_) {
+        just_sent_ = false;
+        const int w = wait_readable(fd_, deadline);
+        if (w == 0) {
+            // The deadline may have passed with the frame already queued; one look costs little.
+            if (recv_one(buffer, out) == Rx::frame) return finish(out);
+            ++c_.timed_out;
+            return Status::timed_out;
+        }
+        if (w < 0) {
+            last_errno_ = -w;
+            return status_from_errno(last_errno_);
+        }
+    }
     for (;;) {
         switch (recv_one(buffer, out)) {
-            case Rx::frame:
-                if (out.length < out.wire_length) {
-                    ++c_.truncated;
-                    return Status::truncated;
-                }
-                ++c_.received;
-                return Status::ok;
+            case Rx::frame: return finish(out);
             case Rx::not_ours: continue;
             case Rx::error: return status_from_errno(last_errno_);
             case Rx::empty: break;
@@ -208,6 +219,15 @@ Status EthTransport::receive(std::span<std::uint8_t> buffer, MonoNs deadline, Re
             return status_from_errno(last_errno_);
         }
     }
+}
+
+Status EthTransport::finish(const Received& out) noexcept {
+    if (out.length < out.wire_length) {
+        ++c_.truncated;
+        return Status::truncated;
+    }
+    ++c_.received;
+    return Status::ok;
 }
 
 std::size_t EthTransport::drain() noexcept {

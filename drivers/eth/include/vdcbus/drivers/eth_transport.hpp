@@ -45,6 +45,7 @@ private:
     enum class Rx : std::uint8_t { frame, not_ours, empty, error };
     Rx recv_one(std::span<std::uint8_t> buffer, Received& out) noexcept;
     bool is_ours(const std::uint8_t* dst) const noexcept;
+    Status finish(const Received& out) noexcept;
 
     EthConfig cfg_;
     int fd_ = -1;
@@ -53,6 +54,7 @@ private:
     MacAddress mac_{};
     std::uint16_t ethertype_be_ = 0;
     int last_errno_ = 0;
+    bool just_sent_ = false;  // receive() waits before reading (see receive())
     Counters c_{};
 };
 
