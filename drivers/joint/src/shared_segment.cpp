@@ -55,7 +55,7 @@ SharedSegment SharedSegment::create(const std::string& name_in, std::uint32_t n_
             }
         }
         ::close(fd);
-        if (process_alive(pid) && pid != static_cast<std::uint32_t>(::getpid()))
+        if (process_alive(pid))
             throw std::runtime_error("/dev/shm" + name + " belongs to a running vdc-sim-arm (pid " +
                                      std::to_string(pid) + "): stop it or choose another --shm name");
         ::shm_unlink(name.c_str());

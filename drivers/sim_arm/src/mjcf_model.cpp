@@ -1,5 +1,6 @@
 #include "vdcbus/drivers/mjcf_model.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <cstdio>
 #include <stdexcept>
@@ -23,11 +24,16 @@ std::string quat(const Mat3& R) {
 
 std::string placement(const Pose& p) { return "pos=\"" + vec(p.p) + "\" quat=\"" + quat(p.R) + "\""; }
 
+// The principal axes are computed here (Eigen, ~1e-16 relative) and written as quat +
+// diaginertia: MuJoCo 2.2's own diagonalisation of `fullinertia` (mju_eig3) is only good to
+// ~1e-7 relative, which would show up as a 1e-7 torque error against KDL.
 std::string inertial(const RigidBody& b) {
-    const Mat3& I = b.inertia;
-    return "<inertial pos=\"" + vec(b.com) + "\" mass=\"" + num(b.mass) + "\" fullinertia=\"" + num(I(0, 0)) + " " +
-           num(I(1, 1)) + " " + num(I(2, 2)) + " " + num(I(0, 1)) + " " + num(I(0, 2)) + " " + num(I(1, 2)) +
-           "\"/>";
+    Eigen::SelfAdjointEigenSolver<Mat3> eig(0.5 * (b.inertia + b.inertia.transpose()));
+    Mat3 axes = eig.eigenvectors();
+    if (axes.determinant() < 0.0) axes.col(2) = -axes.col(2);  // a rotation, not a reflection
+    const Vec3 d = eig.eigenvalues();
+    return "<inertial pos=\"" + vec(b.com) + "\" quat=\"" + quat(axes) + "\" mass=\"" + num(b.mass) +
+           "\" diaginertia=\"" + vec(d) + "\"/>";
 }
 
 }  // namespace

@@ -42,13 +42,15 @@ RigidBody perturb_body(const RigidBody& b, double f, Uniform& u) {
     int largest = 0;
     moments.maxCoeff(&largest);
     const double others = moments.sum() - moments[largest];
-    moments[largest] = std::min(moments[largest], others);  // keeps I1 ≤ I2 + I3
+    // Keeps I1 ≤ I2 + I3 with a margin of 1e-9: MuJoCo re-diagonalises the tensor and
+    // rejects it if round-off puts it on the wrong side of the equality.
+    moments[largest] = std::min(moments[largest], others * (1.0 - 1e-9));
     Vec3 axis(u.symmetric(), u.symmetric(), u.symmetric());
     const double angle = f * principal_axis_turn_per_fraction * u.symmetric();
     const Mat3 turn = axis.norm() > 1e-12 ? Mat3(Eigen::AngleAxisd(angle, axis.normalized())) : Mat3::Identity();
     axes = turn * axes;
-    out.inertia = axes * moments.asDiagonal() * axes.transpose();
-    out.inertia = 0.5 * (out.inertia + out.inertia.transpose());
+    const Mat3 I = axes * moments.asDiagonal() * axes.transpose();
+    out.inertia = 0.5 * (I + I.transpose());  // exactly symmetric
     return out;
 }
 

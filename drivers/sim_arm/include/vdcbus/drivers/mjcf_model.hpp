@@ -6,8 +6,8 @@
 //   m<k>_distal    frame T_k, child of m<k>_proximal at joint_frame · tip_frame, with hinge
 //                  j<k> through A_k's origin about A_k's z (both written in T_k coordinates),
 //                  so qpos = 0 is the robot file's zero and the joint turns as joint_frame·Rz(q).
-// Each body's <inertial> is the link's mass, com and fullinertia (about the com, body axes:
-// exactly the robot file's numbers, no transformation). Joint armature = rotor_inertia,
+// Each body's <inertial> is the link's mass, com, and its inertia about the com as principal
+// axes (quat) and moments (diaginertia), computed here from the robot file's tensor. Joint armature = rotor_inertia,
 // damping = viscous, frictionloss = coulomb. The offset c is not in the model: it is applied
 // as qfrc_applied = τ - c each step (SimArm).
 #pragma once

@@ -1,0 +1,13 @@
+# vdc_sim_arm: the virtual arm (MuJoCo model from a RobotDescription, perturbation, the
+# lock-step / real-time server over vdc_joint's shared segment); vdc-sim-arm: its program.
+# MuJoCo's CMake config pulls in OpenGL for its renderer; the physics needs only the library.
+find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h REQUIRED)
+find_library(MUJOCO_LIBRARY mujoco REQUIRED)
+
+add_library(vdc_sim_arm STATIC
+  src/perturbation.cpp src/mjcf_model.cpp src/sim_arm.cpp src/sim_server.cpp src/sim_report.cpp)
+target_include_directories(vdc_sim_arm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${MUJOCO_INCLUDE_DIR})
+target_link_libraries(vdc_sim_arm PUBLIC vdc_joint vdc_robot vdc_core ${MUJOCO_LIBRARY})
+
+add_executable(vdc-sim-arm src/main.cpp)
+target_link_libraries(vdc-sim-arm PRIVATE vdc_sim_arm CLI11::CLI11)

@@ -1,0 +1,171 @@
+// vdc-sim-arm: the virtual arm. A MuJoCo model generated from a robot file, served to the
+// module daemons' SimulatedJoint clients through POSIX shared memory (docs/sim-arm.md).
+#include <signal.h>
+
+#include <CLI/CLI.hpp>
+#include <Eigen/Core>
+#include <atomic>
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "vdcbus/drivers/perturbation.hpp"
+#include "vdcbus/drivers/shared_segment.hpp"
+#include "vdcbus/drivers/sim_arm.hpp"
+#include "vdcbus/drivers/sim_report.hpp"
+#include "vdcbus/drivers/sim_server.hpp"
+#include "vdcbus/robot/robot_file.hpp"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop.store(true); }
+
+std::string query_json(const vdc::drv::sim::Segment& s) {
+    const auto& h = s.header;
+    std::string j = "{\"cycle\": " + std::to_string(h.cycle.load()) + ", \"sim_time_s\": " +
+                    std::to_string(h.sim_time.load()) + ", \"running\": " + (h.running.load() ? "true" : "false") +
+                    ", \"sim_pid\": " + std::to_string(h.sim_pid) + ", \"period_s\": " + std::to_string(h.period_s) +
+                    ", \"clock\": \"" + (h.clock == vdc::drv::sim::ClockMode::lockstep ? "lockstep" : "realtime") +
+                    "\", \"modules\": [";
+    for (std::uint32_t k = 0; k < h.n_modules; ++k) {
+        const auto& sl = s.slots[k];
+        vdc::drv::sim::StateSample st;
+        vdc::drv::sim::read_state(sl, st);
+        char buf[512];
+        std::snprintf(buf, sizeof buf,
+                      "%s{\"index\": %u, \"position\": %.17g, \"velocity\": %.17g, \"applied_torque\": %.17g, "
+                      "\"commanded_torque\": %.17g, \"enabled\": %s, \"brake\": %s, \"faults\": %u, "
+                      "\"client_pid\": %u, \"commands\": %llu, \"missed_commands\": %llu}",
+                      k ? ", " : "", k, st.position, st.velocity, st.applied_torque, sl.torque.load(),
+                      sl.enabled.load() ? "true" : "false", sl.brake.load() ? "true" : "false", sl.faults.load(),
+                      sl.client_pid.load(), static_cast<unsigned long long>(sl.command_count.load()),
+                      static_cast<unsigned long long>(sl.missed_commands.load()));
+        j += buf;
+    }
+    return j + "]}";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{
+        "vdc-sim-arm: the virtual arm. Builds a MuJoCo model from a robot file and serves it to the\n"
+        "module daemons (SimulatedJoint) through POSIX shared memory /dev/shm/<--shm>, which works\n"
+        "across network namespaces. See docs/sim-arm.md."};
+    std::string robot_file, shm = "vdc-sim-arm", clock = "lockstep", integrator = "rk4", log_file, json_file,
+                            mjcf_file;
+    std::size_t modules = 0;
+    double rate = 1000.0, perturb = 0.0, duration = 0.0, timeout_ms = 100.0;
+    int substeps = 2;
+    std::uint64_t seed = 1;
+    std::vector<double> initial_q;
+    bool query = false;
+    app.add_option("--robot", robot_file, "Robot file (YAML, docs/robot-file.md); required unless --query")
+        ->check(CLI::ExistingFile);
+    app.add_option("--modules", modules, "Use N copies of the robot file's first module (0 = the file's modules)")
+        ->check(CLI::Range(0, 64));
+    app.add_option("--shm", shm, "Shared-memory name: the segment is /dev/shm/<NAME>")->capture_default_str();
+    app.add_option("--rate", rate, "Control rate in Hz: one simulator cycle = 1/rate s")
+        ->check(CLI::Range(1.0, 100000.0))
+        ->capture_default_str();
+    app.add_option("--substeps", substeps, "MuJoCo steps per control period (timestep = 1/(rate*substeps))")
+        ->check(CLI::Range(1, 100))
+        ->capture_default_str();
+    app.add_option("--integrator", integrator, "MuJoCo integrator: rk4 (default: no contacts, smooth, 4th order), "
+                                               "euler (semi-implicit), implicit")
+        ->check(CLI::IsMember({"rk4", "euler", "implicit"}))
+        ->capture_default_str();
+    app.add_option("--clock", clock, "lockstep: advance one period when every enabled module's torque for the "
+                                     "cycle has arrived (deterministic); realtime: CLOCK_MONOTONIC schedule")
+        ->check(CLI::IsMember({"lockstep", "realtime"}))
+        ->capture_default_str();
+    app.add_option("--perturb", perturb, "True masses, centres of mass, inertias and drive parameters differ from "
+                                         "the file by up to this fraction (uniform), in [0, 1)")
+        ->check(CLI::Range(0.0, 0.999999))
+        ->capture_default_str();
+    app.add_option("--seed", seed, "Seed of the perturbation (same seed, same truth)")->capture_default_str();
+    app.add_option("--duration", duration, "Simulated seconds to run; 0 = until SIGINT/SIGTERM")
+        ->check(CLI::NonNegativeNumber)
+        ->capture_default_str();
+    app.add_option("--initial-q", initial_q, "Initial joint positions, rad, one per joint (default all 0)")
+        ->delimiter(',');
+    app.add_option("--command-timeout", timeout_ms,
+                   "ms: lockstep waits at most this long for an enabled module's torque; realtime treats older "
+                   "commands as missing. Either way that module gets zero torque, counted")
+        ->check(CLI::PositiveNumber)
+        ->capture_default_str();
+    app.add_option("--log", log_file, "Write per-cycle truth at exit: CSV t,q1..,qd1..,tau1.. (applied)");
+    app.add_option("--json", json_file, "Write a JSON summary at exit, with the true (perturbed) parameters");
+    app.add_option("--mjcf", mjcf_file, "Also write the generated MuJoCo model (MJCF XML) to this file");
+    app.add_flag("--query", query, "Print the running simulator's state (per joint: position, applied torque, "
+                                   "enabled, brake, faults, counters) as JSON and exit");
+    CLI11_PARSE(app, argc, argv);
+
+    try {
+        if (query) {
+            auto seg = vdc::drv::sim::SharedSegment::open(shm);
+            std::cout << query_json(seg.segment()) << "\n";
+            return 0;
+        }
+        if (robot_file.empty()) {
+            std::cerr << "vdc-sim-arm: --robot FILE is required (or --query)\n";
+            return 2;
+        }
+        vdc::RobotDescription nominal = vdc::load_robot_file(robot_file);
+        if (modules > 0) nominal = vdc::replicate_module(nominal, modules);
+        const vdc::RobotDescription truth = vdc::drv::perturb_robot(nominal, perturb, seed);
+        const int n = static_cast<int>(truth.modules.size());
+        if (!initial_q.empty() && static_cast<int>(initial_q.size()) != n) {
+            std::cerr << "vdc-sim-arm: --initial-q has " << initial_q.size() << " values, the arm has " << n
+                      << " joints\n";
+            return 2;
+        }
+
+        vdc::drv::SimArmOptions ao;
+        ao.control_period_s = 1.0 / rate;
+        ao.substeps = substeps;
+        ao.integrator = integrator == "euler"      ? vdc::drv::Integrator::euler
+                        : integrator == "implicit" ? vdc::drv::Integrator::implicit
+                                                   : vdc::drv::Integrator::rk4;
+        vdc::drv::SimArm arm(truth, ao);
+        if (!mjcf_file.empty()) vdc::drv::write_text_file(mjcf_file, arm.mjcf());
+        Eigen::VectorXd q0 = Eigen::VectorXd::Zero(n);
+        for (int k = 0; k < static_cast<int>(initial_q.size()); ++k) q0[k] = initial_q[static_cast<std::size_t>(k)];
+        arm.set_state(q0, Eigen::VectorXd::Zero(n));
+
+        const auto mode = clock == "realtime" ? vdc::drv::sim::ClockMode::realtime : vdc::drv::sim::ClockMode::lockstep;
+        auto seg = vdc::drv::sim::SharedSegment::create(shm, static_cast<std::uint32_t>(n), ao.control_period_s, mode);
+
+        struct sigaction sa {};
+        sa.sa_handler = on_signal;
+        sigemptyset(&sa.sa_mask);
+        sigaction(SIGINT, &sa, nullptr);
+        sigaction(SIGTERM, &sa, nullptr);
+
+        vdc::drv::SimServerOptions so;
+        so.clock = mode;
+        so.period_s = ao.control_period_s;
+        so.command_timeout_s = timeout_ms * 1e-3;
+        so.duration_s = duration;
+        so.record = !log_file.empty();
+        vdc::drv::SimServer server(arm, seg, truth, so);
+        std::fprintf(stderr, "vdc-sim-arm: %d joints, %s clock at %g Hz (%d substeps, %s), shm /dev/shm/%s\n", n,
+                     clock.c_str(), rate, substeps, vdc::drv::integrator_name(ao.integrator),
+                     vdc::drv::sim::SharedSegment::normalized(shm).c_str() + 1);
+        const vdc::drv::SimRunSummary sum = server.run(g_stop);
+        std::fprintf(stderr, "vdc-sim-arm: stopped after %llu cycles (%.3f s simulated, %.3f s wall)\n",
+                     static_cast<unsigned long long>(sum.cycles), sum.sim_time_s, sum.wall_time_s);
+        if (!log_file.empty()) vdc::drv::write_truth_csv(log_file, n, server.rows());
+        if (!json_file.empty()) {
+            vdc::drv::SimRunInfo info{robot_file, clock, vdc::drv::integrator_name(ao.integrator), rate, substeps,
+                                      arm.timestep(), perturb, seed, shm};
+            vdc::drv::write_text_file(json_file, vdc::drv::summary_json(info, truth, sum));
+        }
+        return 0;  // seg's destructor unlinks /dev/shm/<shm>
+    } catch (const std::exception& e) {
+        std::cerr << "vdc-sim-arm: " << e.what() << "\n";
+        return 1;
+    }
+}

@@ -1,0 +1,5 @@
+find_package(orocos_kdl REQUIRED)
+add_executable(test_sim_arm sim_arm_dynamics_test.cpp perturbation_test.cpp sim_server_test.cpp)
+target_link_libraries(test_sim_arm PRIVATE vdc_sim_arm ${orocos_kdl_LIBRARIES} GTest::gtest_main)
+target_include_directories(test_sim_arm PRIVATE ${orocos_kdl_INCLUDE_DIRS})
+gtest_discover_tests(test_sim_arm TEST_PREFIX "sim_arm." PROPERTIES LABELS unit)

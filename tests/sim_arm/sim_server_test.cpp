@@ -1,0 +1,268 @@
+// The simulator loop and its clients over real POSIX shared memory, in one process: the
+// server runs in a thread, the "module daemons" are SimulatedJoint objects in the test thread.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <thread>
+
+#include "sim_test_robots.hpp"
+#include "vdcbus/drivers/simulated_joint.hpp"
+#include "vdcbus/drivers/sim_server.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+using vdc::drv::SimArm;
+using vdc::drv::SimArmOptions;
+using vdc::drv::SimServer;
+using vdc::drv::SimServerOptions;
+using vdc::drv::SimulatedJoint;
+namespace sim = vdc::drv::sim;
+
+std::string unique_name() {
+    static int counter = 0;
+    return "vdc-test-sim-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
+}
+
+// Server + thread, stopped and joined on destruction (also when an assertion fails).
+struct Rig {
+    vdc::RobotDescription robot;
+    SimArm arm;
+    sim::SharedSegment seg;
+    SimServer server;
+    std::atomic<bool> stop{false};
+    vdc::drv::SimRunSummary summary;
+    std::thread thread;
+
+    Rig(const vdc::RobotDescription& r, SimServerOptions so, Eigen::VectorXd q0)
+        : robot(r), arm(r, SimArmOptions{so.period_s, 2}),
+          seg(sim::SharedSegment::create(unique_name(), static_cast<std::uint32_t>(r.modules.size()), so.period_s,
+                                         so.clock)),
+          server((arm.set_state(q0, Eigen::VectorXd::Zero(q0.size())), arm), seg, r, so) {
+        thread = std::thread([this] { summary = server.run(stop); });
+        // Wait until the loop runs so clients see running = 1.
+        for (int i = 0; i < 2000 && !seg.segment().header.running.load(); ++i) std::this_thread::sleep_for(1ms);
+    }
+    ~Rig() { finish(); }
+    void finish() {
+        stop = true;
+        if (thread.joinable()) thread.join();
+    }
+    std::uint64_t cycle() const { return seg.segment().header.cycle.load(); }
+    bool wait_cycle(std::uint64_t c, std::chrono::milliseconds limit = 3000ms) const {
+        const auto end = std::chrono::steady_clock::now() + limit;
+        while (cycle() < c)
+            if (std::chrono::steady_clock::now() > end) return false;
+        return true;
+    }
+};
+
+SimServerOptions lockstep(double timeout_s = 5.0) {
+    SimServerOptions so;
+    so.clock = sim::ClockMode::lockstep;
+    so.period_s = 1e-3;
+    so.command_timeout_s = timeout_s;
+    so.record = true;
+    return so;
+}
+
+TEST(SimServer, ClientRejectsMissingSegmentAndBadIndex) {
+    try {
+        SimulatedJoint j("vdc-test-no-such-" + std::to_string(::getpid()), 0);
+        FAIL();
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find("start vdc-sim-arm"), std::string::npos) << e.what();
+    }
+    Rig rig(simtest::random_robot(2, 1), lockstep(), Eigen::VectorXd::Zero(2));
+    EXPECT_THROW(SimulatedJoint(rig.seg.name(), 2), std::runtime_error);
+    // A second simulator on the same name while the first runs is refused.
+    EXPECT_THROW(sim::SharedSegment::create(rig.seg.name(), 2, 1e-3, sim::ClockMode::lockstep), std::runtime_error);
+}
+
+// Lock-step: exactly one period per complete set of torques, never without it, and the same
+// trajectory as an offline SimArm fed the same torques (bit for bit: same operations).
+TEST(SimServer, LockstepAdvancesOnePeriodPerCompleteTorqueSet) {
+    const auto robot = simtest::random_robot(2, 21);
+    Eigen::VectorXd q0(2);
+    q0 << 0.3, -0.2;
+    Rig rig(robot, lockstep(), q0);
+    SimulatedJoint j0(rig.seg.name(), 0), j1(rig.seg.name(), 1);
+
+    std::this_thread::sleep_for(30ms);
+    EXPECT_EQ(rig.cycle(), 0u) << "no module enabled: the arm must not advance";
+    ASSERT_TRUE(j0.enable());
+    ASSERT_TRUE(j1.enable());
+    j0.set_brake(false);
+    j1.set_brake(false);
+
+    SimArm offline(robot, SimArmOptions{1e-3, 2});
+    offline.set_state(q0, Eigen::VectorXd::Zero(2));
+    for (std::uint64_t c = 0; c < 20; ++c) {
+        vdc::drv::JointReading r0, r1;
+        ASSERT_TRUE(j0.read(r0));
+        ASSERT_TRUE(j1.read(r1));
+        EXPECT_EQ(r0.sample, c + 1);
+        EXPECT_EQ(r0.position, offline.position(0));
+        EXPECT_EQ(r1.velocity, offline.velocity(1));
+        const double tau[2] = {0.5 * std::sin(0.1 * static_cast<double>(c)), -0.3};
+        ASSERT_TRUE(j0.command_torque(tau[0]));
+        if (c % 5 == 0) {
+            std::this_thread::sleep_for(10ms);
+            EXPECT_EQ(rig.cycle(), c) << "advanced with one torque missing";
+        }
+        ASSERT_TRUE(j1.command_torque(tau[1]));
+        ASSERT_TRUE(rig.wait_cycle(c + 1));
+        EXPECT_EQ(rig.cycle(), c + 1) << "more than one period for one torque set";
+        EXPECT_NEAR(rig.seg.segment().header.sim_time.load(), 1e-3 * static_cast<double>(c + 1), 1e-15);
+        offline.step_period(tau);
+    }
+    std::this_thread::sleep_for(10ms);
+    EXPECT_EQ(rig.cycle(), 20u);
+    sim::StateSample s;
+    ASSERT_TRUE(sim::read_state(rig.seg.segment().slots[1], s));
+    EXPECT_EQ(s.applied_torque, -0.3);
+    rig.finish();
+    EXPECT_EQ(rig.summary.cycles, 20u);
+    EXPECT_EQ(rig.summary.missed_commands[0] + rig.summary.missed_commands[1], 0u);
+    EXPECT_EQ(rig.server.rows().size(), 20u * 7u);  // t, q×2, q̇×2, τ×2 per cycle
+}
+
+// A client thread drives the arm with a PD law over shared memory while the test thread
+// watches: the round trip works with two threads and the torques land in the truth log.
+TEST(SimServer, RoundTripTwoThreads) {
+    const auto robot = simtest::random_robot(3, 5);
+    Rig rig(robot, lockstep(), Eigen::VectorXd::Constant(3, 0.2));
+    std::atomic<int> done{0};
+    std::thread client([&] {
+        SimulatedJoint j[3] = {{rig.seg.name(), 0}, {rig.seg.name(), 1}, {rig.seg.name(), 2}};
+        for (auto& x : j) {
+            x.enable();
+            x.set_brake(false);
+        }
+        for (std::uint64_t c = 0; c < 200; ++c) {
+            while (j[0].simulator_cycle() < c) {
+            }
+            for (auto& x : j) {
+                vdc::drv::JointReading r;
+                x.read(r);
+                x.command_torque(-20.0 * r.position - 2.0 * r.velocity);
+            }
+        }
+        done = 1;
+    });
+    client.join();
+    ASSERT_TRUE(rig.wait_cycle(200));
+    rig.finish();
+    EXPECT_EQ(rig.summary.cycles, 200u);
+    const auto& rows = rig.server.rows();
+    ASSERT_EQ(rows.size(), 200u * 10u);
+    // Every logged torque is the PD law of the logged state of the same cycle.
+    for (std::size_t c = 0; c < 200; ++c)
+        for (int k = 0; k < 3; ++k) {
+            const double q = rows[c * 10 + 1 + k], qd = rows[c * 10 + 4 + k], tau = rows[c * 10 + 7 + k];
+            EXPECT_DOUBLE_EQ(tau, -20.0 * q - 2.0 * qd) << "cycle " << c << " joint " << k;
+        }
+}
+
+// A module that stops answering: after the timeout the arm steps with zero torque for it,
+// counted and flagged; a disabled module's torque is zero at once.
+TEST(SimServer, MissingModuleTimesOutAndDisabledModuleGetsZero) {
+    const auto robot = simtest::random_robot(2, 3);
+    Rig rig(robot, lockstep(0.03), Eigen::VectorXd::Zero(2));
+    SimulatedJoint j0(rig.seg.name(), 0), j1(rig.seg.name(), 1);
+    j0.enable();
+    j1.enable();
+    j0.set_brake(false);
+    j1.set_brake(false);
+    vdc::drv::JointReading r;
+    j0.read(r);
+    j1.read(r);
+    j0.command_torque(1.0);
+    j1.command_torque(2.0);
+    ASSERT_TRUE(rig.wait_cycle(1));
+    // Cycle 1: only j0 answers. The server waits 30 ms, then steps with τ1 = 0.
+    j0.read(r);
+    j0.command_torque(1.0);
+    ASSERT_TRUE(rig.wait_cycle(2, 2000ms));
+    sim::StateSample s;
+    ASSERT_TRUE(sim::read_state(rig.seg.segment().slots[1], s));
+    EXPECT_EQ(s.applied_torque, 0.0);
+    EXPECT_EQ(rig.seg.segment().slots[1].missed_commands.load(), 1u);
+    EXPECT_TRUE(j1.faults() & vdc::drv::fault::missed_command);
+    j1.clear_faults();
+    EXPECT_EQ(j1.faults(), 0u);
+
+    // j1 disabled: the arm no longer waits for it and applies zero; j0 alone drives it.
+    j1.disable();
+    EXPECT_FALSE(j1.command_torque(3.0)) << "a disabled drive refuses torque";
+    for (std::uint64_t c = 2; c < 6; ++c) {
+        j0.read(r);
+        j0.command_torque(1.5);
+        ASSERT_TRUE(rig.wait_cycle(c + 1, 1000ms));
+    }
+    ASSERT_TRUE(sim::read_state(rig.seg.segment().slots[0], s));
+    EXPECT_EQ(s.applied_torque, 1.5);
+    ASSERT_TRUE(sim::read_state(rig.seg.segment().slots[1], s));
+    EXPECT_EQ(s.applied_torque, 0.0);
+    rig.finish();
+    EXPECT_EQ(rig.summary.missed_commands[1], 1u) << "disabled cycles are not missed cycles";
+    EXPECT_EQ(rig.summary.torque_off[1].events, 1u);
+    EXPECT_GE(rig.summary.torque_off[1].max_disable_to_zero_s, 0.0);
+    EXPECT_LT(rig.summary.torque_off[1].max_disable_to_zero_s, 1.0);
+}
+
+// Torque limits from the descriptor clip what the drive applies; an engaged brake applies
+// zero and holds the joint.
+TEST(SimServer, TorqueLimitAndBrake) {
+    auto robot = simtest::random_robot(2, 4);
+    robot.modules[0].limits.torque = 2.0;
+    Rig rig(robot, lockstep(), Eigen::VectorXd::Constant(2, 0.4));
+    SimulatedJoint j0(rig.seg.name(), 0), j1(rig.seg.name(), 1);
+    j0.enable();
+    j1.enable();
+    j0.set_brake(false);  // j1 stays braked (the power-on state)
+    vdc::drv::JointReading r;
+    for (std::uint64_t c = 0; c < 50; ++c) {
+        j0.read(r);
+        j1.read(r);
+        j0.command_torque(-7.0);
+        j1.command_torque(5.0);
+        ASSERT_TRUE(rig.wait_cycle(c + 1));
+    }
+    sim::StateSample s0, s1;
+    ASSERT_TRUE(sim::read_state(rig.seg.segment().slots[0], s0));
+    ASSERT_TRUE(sim::read_state(rig.seg.segment().slots[1], s1));
+    EXPECT_EQ(s0.applied_torque, -2.0);
+    EXPECT_EQ(s1.applied_torque, 0.0);
+    EXPECT_NEAR(s1.position, 0.4, 1e-6);  // see SimArmDynamics.BrakeHoldsTheJoint for the bound
+    EXPECT_EQ(rig.seg.segment().slots[0].saturated.load(), 50u);
+}
+
+// Real time: ticks on the wall clock, with or without torques; a stale command is zeroed.
+TEST(SimServer, RealtimeRunsOnTheClockAndZeroesStaleCommands) {
+    const auto robot = simtest::random_robot(1, 6);
+    SimServerOptions so;
+    so.clock = sim::ClockMode::realtime;
+    so.period_s = 1e-3;
+    so.command_timeout_s = 0.01;
+    so.duration_s = 0.1;
+    Rig rig(robot, so, Eigen::VectorXd::Zero(1));
+    SimulatedJoint j(rig.seg.name(), 0);
+    j.enable();
+    j.set_brake(false);
+    j.command_torque(0.7);  // then silence: after 10 ms the arm treats it as missing
+    rig.thread.join();
+    EXPECT_EQ(rig.summary.cycles, 100u);
+    // Cannot finish before its schedule: 100 ticks of 1 ms.
+    EXPECT_GE(rig.summary.wall_time_s, 0.099);
+    const auto missed = rig.summary.missed_commands[0];
+    // Enabled after ≤ a few ticks, fresh for 10 ticks, then missing: ~85-90 missed of 100.
+    EXPECT_GT(missed, 70u);
+    EXPECT_LT(missed, 100u);
+    EXPECT_FALSE(rig.seg.segment().header.running.load());
+    EXPECT_TRUE(j.faults() & vdc::drv::fault::communication) << "simulator stopped";
+    EXPECT_FALSE(j.enable());
+}
+
+}  // namespace
