@@ -1,4 +1,11 @@
-# vdc_protocol: wire format of the four exchanges (pure codecs). Owned by the protocol work.
-add_library(vdc_protocol INTERFACE)
-target_include_directories(vdc_protocol INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(vdc_protocol INTERFACE vdc_core)
+# vdc_protocol: wire format of the four exchanges and management (pure codecs, no I/O).
+# Spec: docs/protocol.md.
+file(GLOB _proto_src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(vdc_protocol STATIC ${_proto_src})
+target_include_directories(vdc_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(vdc_protocol PUBLIC vdc_core)
+set_target_properties(vdc_protocol PROPERTIES POSITION_INDEPENDENT_CODE ON)
+if(VDCBUS_FUZZ)
+  # Coverage and sanitizers for the code under fuzz (tests/fuzz links the fuzzer runtime).
+  target_compile_options(vdc_protocol PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+endif()

@@ -1,5 +1,6 @@
 // Wire profile and fixed-point ranges: the robot file's optional `protocol:` section.
 #pragma once
+#include <array>
 #include <cstdint>
 
 namespace vdc::proto {
@@ -24,6 +25,8 @@ struct ProtocolConfig {
     Profile profile = Profile::compact16;
     WireScales scales;
     std::uint16_t ethertype = 0x88B5;  // IEEE local experimental
+    // Master → all destination: multicast (I/G) + locally administered (U/L), "VDC" (docs/protocol.md §2).
+    std::array<std::uint8_t, 6> group_mac{0x03, 0x56, 0x44, 0x43, 0x00, 0x01};
 };
 
 }  // namespace vdc::proto

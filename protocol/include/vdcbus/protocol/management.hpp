@@ -1,0 +1,115 @@
+// Management messages: discovery, descriptor read, configure, state commands, status/fault
+// reports (docs/protocol.md §5). Pure; text fields are fixed-size byte arrays.
+#pragma once
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "vdcbus/protocol/config.hpp"
+#include "vdcbus/protocol/error.hpp"
+#include "vdcbus/protocol/message.hpp"
+
+namespace vdc::proto {
+
+enum class ModuleState : std::uint8_t { unconfigured = 0, configured = 1, enabled = 2, stopped = 3, fault = 4 };
+enum class StateCommandCode : std::uint8_t { enable = 1, disable = 2, stop = 3, reset = 4 };
+enum class ReportReason : std::uint8_t { configure_reply = 0, state_command_reply = 1, fault_raised = 2, fault_cleared = 3 };
+enum class ReportResult : std::uint8_t { accepted = 0, rejected_invalid = 1, rejected_state = 2 };
+
+// STATUS_REPORT fault bits.
+namespace fault {
+constexpr std::uint32_t over_temperature = 1u << 0;
+constexpr std::uint32_t over_current = 1u << 1;
+constexpr std::uint32_t encoder = 1u << 2;
+constexpr std::uint32_t supply = 1u << 3;
+constexpr std::uint32_t cycle_watchdog = 1u << 4;
+constexpr std::uint32_t integrity = 1u << 5;
+constexpr std::uint32_t saturation = 1u << 6;
+constexpr std::uint32_t configuration = 1u << 7;
+}  // namespace fault
+
+constexpr std::uint8_t kProfileCompact16Bit = 0x01;
+constexpr std::uint8_t kProfileFull32Bit = 0x02;
+constexpr std::size_t kMaxDescriptorChunk = 1024;
+constexpr std::uint32_t kMaxCycleRateHz = 100000;
+
+struct DiscoveryReply {
+    std::array<char, 32> name{};    // UTF-8, NUL-padded
+    std::array<char, 16> serial{};  // ASCII, NUL-padded
+    std::uint16_t firmware_major = 0, firmware_minor = 0, firmware_patch = 0;
+    std::uint32_t descriptor_length = 0;
+    std::array<std::uint8_t, 32> descriptor_hash{};  // BLAKE2b-256 of the descriptor text (input)
+    std::uint8_t profiles = kProfileCompact16Bit;
+    ModuleState state = ModuleState::unconfigured;
+};
+struct DescriptorReadRequest {
+    std::uint32_t offset = 0;
+    std::uint16_t length = 0;  // 1 … kMaxDescriptorChunk
+};
+struct DescriptorReadReply {
+    std::uint32_t offset = 0;
+    std::uint32_t total_length = 0;
+    std::span<const std::uint8_t> chunk{};  // views the input (decode) / the caller's text (encode)
+};
+struct Configure {
+    std::uint8_t address = 1;  // 1 … 254
+    Profile profile = Profile::compact16;
+    std::uint16_t session = 1;  // ≠ 0
+    std::uint32_t cycle_rate_hz = 1000;
+    WireScales scales;
+};
+struct StatusReport {
+    ModuleState state = ModuleState::unconfigured;
+    ReportReason reason = ReportReason::fault_raised;
+    ReportResult result = ReportResult::accepted;
+    std::uint32_t fault_bits = 0;
+    std::uint32_t saturation_count = 0;
+};
+
+// A management message decoded with its header (address, cycle, session, status).
+template <class T>
+struct Management {
+    Header header;
+    T body;
+};
+struct Empty {};
+
+// Header `address`: destination for master → module, the sender's for module → master.
+// `profile` is the sender's current profile (carried, not used by the payload).
+Encoded encode_discovery_request(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile);
+Decoded<Management<Empty>> decode_discovery_request(std::span<const std::uint8_t> msg);
+Encoded encode_discovery_reply(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
+                               std::uint8_t address, const DiscoveryReply& v);
+Decoded<Management<DiscoveryReply>> decode_discovery_reply(std::span<const std::uint8_t> msg);
+Encoded encode_descriptor_read_request(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
+                                       std::uint8_t address, const DescriptorReadRequest& v);
+Decoded<Management<DescriptorReadRequest>> decode_descriptor_read_request(std::span<const std::uint8_t> msg);
+Encoded encode_descriptor_read_reply(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
+                                     std::uint8_t address, const DescriptorReadReply& v);
+Decoded<Management<DescriptorReadReply>> decode_descriptor_read_reply(std::span<const std::uint8_t> msg);
+Encoded encode_configure(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
+                         std::uint8_t address, const Configure& v);
+Decoded<Management<Configure>> decode_configure(std::span<const std::uint8_t> msg);
+Encoded encode_state_command(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
+                             std::uint8_t address, StateCommandCode v);
+Decoded<Management<StateCommandCode>> decode_state_command(std::span<const std::uint8_t> msg);
+Encoded encode_status_report(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
+                             std::uint8_t address, const StatusReport& v);
+Decoded<Management<StatusReport>> decode_status_report(std::span<const std::uint8_t> msg);
+
+// Copy a C string into a fixed NUL-padded field (truncating) and read one back as a view.
+template <std::size_t N>
+constexpr std::array<char, N> fixed_text(const char* s) {
+    std::array<char, N> a{};
+    for (std::size_t i = 0; i < N && s[i] != '\0'; ++i) a[i] = s[i];
+    return a;
+}
+template <std::size_t N>
+constexpr std::size_t fixed_text_length(const std::array<char, N>& a) {
+    std::size_t n = 0;
+    while (n < N && a[n] != '\0') ++n;
+    return n;
+}
+
+}  // namespace vdc::proto

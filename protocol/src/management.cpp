@@ -1,0 +1,213 @@
+#include "vdcbus/protocol/management.hpp"
+
+#include <cmath>
+#include <cstring>
+
+#include "vdcbus/protocol/byte_io.hpp"
+#include "vdcbus/protocol/quantize.hpp"
+
+namespace vdc::proto {
+namespace {
+
+using detail::Reader;
+using detail::Writer;
+
+constexpr std::size_t kDiscoveryReplyBytes = 92;
+constexpr std::size_t kDescriptorRequestBytes = 6;
+constexpr std::size_t kDescriptorReplyFixed = 10;
+constexpr std::size_t kConfigureBytes = 72;
+constexpr std::size_t kStateCommandBytes = 1;
+constexpr std::size_t kStatusReportBytes = 12;
+
+template <class Body>
+Encoded encode_mgmt(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile, MsgType type,
+                    std::uint8_t address, std::size_t payload, Body&& body) {
+    if (profile != Profile::compact16 && profile != Profile::full32) return {0, 0, Error::bad_profile};
+    if (const Error e = detail::begin_message(out, type, address, profile, ctx, payload); e != Error::ok) return {0, 0, e};
+    Writer w{out.first(kHeaderBytes + payload), kHeaderBytes};
+    body(w);
+    if (w.overflow || w.pos != kHeaderBytes + payload) return {0, 0, Error::buffer_too_small};
+    return {detail::seal_message(out, payload, ctx), 0, Error::ok};
+}
+
+// Open a management message of `type` with an exact payload length (or ≥ `payload` when
+// `at_least`), then parse(reader, body) → Error.
+template <class T, class Parse>
+Decoded<Management<T>> decode_mgmt(std::span<const std::uint8_t> msg, MsgType type, std::size_t payload, bool at_least,
+                                   Parse&& parse) {
+    Decoded<Management<T>> r;
+    const Decoded<MessageView> m = decode_message(msg);
+    if (!m.ok()) { r.error = m.error; return r; }
+    r.value.header = m.value.header;
+    if (m.value.header.type != type) { r.error = Error::wrong_type; return r; }
+    const std::size_t n = m.value.payload.size();
+    if (at_least ? n < payload : n != payload) { r.error = Error::bad_length; return r; }
+    Reader rd{m.value.payload};
+    r.error = parse(rd, r.value.body);
+    return r;
+}
+
+bool state_valid(std::uint8_t s) { return s <= static_cast<std::uint8_t>(ModuleState::fault); }
+
+}  // namespace
+
+Encoded encode_discovery_request(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile) {
+    return encode_mgmt(out, ctx, profile, MsgType::discovery_request, kBroadcast, 0, [](Writer&) {});
+}
+Decoded<Management<Empty>> decode_discovery_request(std::span<const std::uint8_t> msg) {
+    return decode_mgmt<Empty>(msg, MsgType::discovery_request, 0, false, [](Reader&, Empty&) { return Error::ok; });
+}
+
+Encoded encode_discovery_reply(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
+                               std::uint8_t address, const DiscoveryReply& v) {
+    if (!state_valid(static_cast<std::uint8_t>(v.state))) return {0, 0, Error::bad_field};
+    return encode_mgmt(out, ctx, profile, MsgType::discovery_reply, address, kDiscoveryReplyBytes, [&](Writer& w) {
+        w.bytes({reinterpret_cast<const std::uint8_t*>(v.name.data()), v.name.size()});
+        w.bytes({reinterpret_cast<const std::uint8_t*>(v.serial.data()), v.serial.size()});
+        w.u16(v.firmware_major);
+        w.u16(v.firmware_minor);
+        w.u16(v.firmware_patch);
+        w.u32(v.descriptor_length);
+        w.bytes(v.descriptor_hash);
+        w.u8(v.profiles);
+        w.u8(static_cast<std::uint8_t>(v.state));
+    });
+}
+Decoded<Management<DiscoveryReply>> decode_discovery_reply(std::span<const std::uint8_t> msg) {
+    return decode_mgmt<DiscoveryReply>(msg, MsgType::discovery_reply, kDiscoveryReplyBytes, false,
+                                       [](Reader& r, DiscoveryReply& v) {
+        std::memcpy(v.name.data(), r.bytes(32).data(), 32);
+        std::memcpy(v.serial.data(), r.bytes(16).data(), 16);
+        v.firmware_major = r.u16();
+        v.firmware_minor = r.u16();
+        v.firmware_patch = r.u16();
+        v.descriptor_length = r.u32();
+        std::memcpy(v.descriptor_hash.data(), r.bytes(32).data(), 32);
+        v.profiles = r.u8();
+        const std::uint8_t s = r.u8();
+        if (!state_valid(s)) return Error::bad_field;
+        v.state = static_cast<ModuleState>(s);
+        return Error::ok;
+    });
+}
+
+Encoded encode_descriptor_read_request(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
+                                       std::uint8_t address, const DescriptorReadRequest& v) {
+    if (v.length == 0 || v.length > kMaxDescriptorChunk) return {0, 0, Error::bad_field};
+    return encode_mgmt(out, ctx, profile, MsgType::descriptor_read_request, address, kDescriptorRequestBytes,
+                       [&](Writer& w) { w.u32(v.offset); w.u16(v.length); });
+}
+Decoded<Management<DescriptorReadRequest>> decode_descriptor_read_request(std::span<const std::uint8_t> msg) {
+    return decode_mgmt<DescriptorReadRequest>(msg, MsgType::descriptor_read_request, kDescriptorRequestBytes, false,
+                                              [](Reader& r, DescriptorReadRequest& v) {
+        v.offset = r.u32();
+        v.length = r.u16();
+        return (v.length == 0 || v.length > kMaxDescriptorChunk) ? Error::bad_field : Error::ok;
+    });
+}
+
+Encoded encode_descriptor_read_reply(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
+                                     std::uint8_t address, const DescriptorReadReply& v) {
+    if (v.chunk.size() > kMaxDescriptorChunk || std::uint64_t(v.offset) + v.chunk.size() > v.total_length)
+        return {0, 0, Error::bad_field};
+    return encode_mgmt(out, ctx, profile, MsgType::descriptor_read_reply, address,
+                       kDescriptorReplyFixed + v.chunk.size(), [&](Writer& w) {
+        w.u32(v.offset);
+        w.u32(v.total_length);
+        w.u16(static_cast<std::uint16_t>(v.chunk.size()));
+        w.bytes(v.chunk);
+    });
+}
+Decoded<Management<DescriptorReadReply>> decode_descriptor_read_reply(std::span<const std::uint8_t> msg) {
+    return decode_mgmt<DescriptorReadReply>(msg, MsgType::descriptor_read_reply, kDescriptorReplyFixed, true,
+                                            [](Reader& r, DescriptorReadReply& v) {
+        v.offset = r.u32();
+        v.total_length = r.u32();
+        const std::uint16_t n = r.u16();
+        if (r.buf.size() != kDescriptorReplyFixed + n) return Error::bad_length;
+        if (n > kMaxDescriptorChunk || std::uint64_t(v.offset) + n > v.total_length) return Error::bad_field;
+        v.chunk = r.bytes(n);
+        return Error::ok;
+    });
+}
+
+Encoded encode_configure(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
+                         std::uint8_t address, const Configure& v) {
+    if (v.address == kUnconfigured || v.address == kBroadcast || v.session == 0 || v.cycle_rate_hz == 0 ||
+        v.cycle_rate_hz > kMaxCycleRateHz || static_cast<std::uint8_t>(v.profile) > 1 || !scales_valid(v.scales))
+        return {0, 0, Error::bad_field};
+    return encode_mgmt(out, ctx, profile, MsgType::configure, address, kConfigureBytes, [&](Writer& w) {
+        w.u8(v.address);
+        w.u8(static_cast<std::uint8_t>(v.profile));
+        w.u16(v.session);
+        w.u32(v.cycle_rate_hz);
+        const WireScales& s = v.scales;
+        for (const double x : {s.position, s.joint_velocity, s.linear_velocity, s.angular_velocity, s.gravity, s.force,
+                               s.moment, s.torque})
+            w.f64(x);
+    });
+}
+Decoded<Management<Configure>> decode_configure(std::span<const std::uint8_t> msg) {
+    return decode_mgmt<Configure>(msg, MsgType::configure, kConfigureBytes, false, [](Reader& r, Configure& v) {
+        v.address = r.u8();
+        const std::uint8_t p = r.u8();
+        v.session = r.u16();
+        v.cycle_rate_hz = r.u32();
+        WireScales& s = v.scales;
+        for (double* x : {&s.position, &s.joint_velocity, &s.linear_velocity, &s.angular_velocity, &s.gravity, &s.force,
+                          &s.moment, &s.torque})
+            *x = r.f64();
+        if (v.address == kUnconfigured || v.address == kBroadcast || p > 1 || v.session == 0 || v.cycle_rate_hz == 0 ||
+            v.cycle_rate_hz > kMaxCycleRateHz || !scales_valid(s))
+            return Error::bad_field;
+        v.profile = static_cast<Profile>(p);
+        return Error::ok;
+    });
+}
+
+Encoded encode_state_command(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
+                             std::uint8_t address, StateCommandCode v) {
+    const auto c = static_cast<std::uint8_t>(v);
+    if (c < 1 || c > 4) return {0, 0, Error::bad_field};
+    return encode_mgmt(out, ctx, profile, MsgType::state_command, address, kStateCommandBytes, [&](Writer& w) { w.u8(c); });
+}
+Decoded<Management<StateCommandCode>> decode_state_command(std::span<const std::uint8_t> msg) {
+    return decode_mgmt<StateCommandCode>(msg, MsgType::state_command, kStateCommandBytes, false,
+                                         [](Reader& r, StateCommandCode& v) {
+        const std::uint8_t c = r.u8();
+        if (c < 1 || c > 4) return Error::bad_field;
+        v = static_cast<StateCommandCode>(c);
+        return Error::ok;
+    });
+}
+
+Encoded encode_status_report(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
+                             std::uint8_t address, const StatusReport& v) {
+    if (!state_valid(static_cast<std::uint8_t>(v.state)) || static_cast<std::uint8_t>(v.reason) > 3 ||
+        static_cast<std::uint8_t>(v.result) > 2)
+        return {0, 0, Error::bad_field};
+    return encode_mgmt(out, ctx, profile, MsgType::status_report, address, kStatusReportBytes, [&](Writer& w) {
+        w.u8(static_cast<std::uint8_t>(v.state));
+        w.u8(static_cast<std::uint8_t>(v.reason));
+        w.u8(static_cast<std::uint8_t>(v.result));
+        w.u8(0);
+        w.u32(v.fault_bits);
+        w.u32(v.saturation_count);
+    });
+}
+Decoded<Management<StatusReport>> decode_status_report(std::span<const std::uint8_t> msg) {
+    return decode_mgmt<StatusReport>(msg, MsgType::status_report, kStatusReportBytes, false,
+                                     [](Reader& r, StatusReport& v) {
+        const std::uint8_t s = r.u8(), reason = r.u8(), result = r.u8();
+        r.u8();
+        v.fault_bits = r.u32();
+        v.saturation_count = r.u32();
+        if (!state_valid(s) || reason > 3 || result > 2) return Error::bad_field;
+        v.state = static_cast<ModuleState>(s);
+        v.reason = static_cast<ReportReason>(reason);
+        v.result = static_cast<ReportResult>(result);
+        return Error::ok;
+    });
+}
+
+}  // namespace vdc::proto
