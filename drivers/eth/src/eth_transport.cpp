@@ -143,10 +143,7 @@ EthTransport::Rx EthTransport::recv_one(std::span<std::uint8_t> buffer, Received
     std::uint8_t hdr[kHeader];
     iovec iov[2] = {{hdr, kHeader}, {buffer.data(), buffer.size()}};
     alignas(cmsghdr) char ctrl[CMSG_SPACE(sizeof(timespec))];
-    sockaddr_ll from{};
     msghdr msg{};
-    msg.msg_name = &from;
-    msg.msg_namelen = sizeof from;
     msg.msg_iov = iov;
     msg.msg_iovlen = 2;
     msg.msg_control = ctrl;
@@ -159,11 +156,10 @@ EthTransport::Rx EthTransport::recv_one(std::span<std::uint8_t> buffer, Received
         last_errno_ = errno;
         return Rx::error;
     }
-    // The socket is bound to our EtherType, so the kernel hands us only those; frames to other
-    // hosts (bridge floods, promiscuous NIC), other groups, or our own looped-back transmits
-    // still arrive and are dropped here.
-    if (static_cast<std::size_t>(n) < kHeader || from.sll_pkttype == PACKET_OUTGOING ||
-        from.sll_pkttype == PACKET_OTHERHOST || std::memcmp(hdr + 12, &ethertype_be_, 2) != 0 || !is_ours(hdr)) {
+    // The socket is bound to our EtherType, so the kernel hands us only those (a protocol-bound
+    // packet socket never sees our own transmits); frames to other hosts (bridge floods,
+    // promiscuous NIC) and to other groups still arrive and are dropped here by destination.
+    if (static_cast<std::size_t>(n) < kHeader || std::memcmp(hdr + 12, &ethertype_be_, 2) != 0 || !is_ours(hdr)) {
         ++c_.filtered;
         return Rx::not_ours;
     }
