@@ -120,30 +120,30 @@ TEST(SimArmDynamics, ForwardAccelerationEqualsKdlDynParam) {
 }
 
 // Free fall with zero torque from a pose where gravity loads the joints: no friction, no
-// damping, so (M q̇ᵀ q̇)/2 + potential is conserved. RK4 at 0.5 ms has a local error of
-// O(dt⁵ · |q⁽⁵⁾|); over 1 s of a swinging arm the measured drift is ~1e-10 of the energy
-// swing. 1e-6 of the swing catches a wrong integrator setting (Euler drifts ~1e-3 here) or an
-// energy leak in the model (armature counted on one side only).
+// damping, so kinetic (rotors included) + potential energy is conserved. RK4 at 0.5 ms has a
+// local error of O(dt⁵); over 1 s of this swinging arm the drift measures ~1e-10 of the
+// kinetic energy reached. 1e-7 of it leaves three orders of margin and still catches a wrong
+// integrator (semi-implicit Euler drifts ~1e-2 here) or energy that the model loses or gains
+// (armature on one side only, a missing rotor term).
 TEST(SimArmDynamics, FreeFallConservesEnergy) {
     auto r = simtest::random_robot(3, 77, /*with_friction=*/false);
     SimArm arm(r, SimArmOptions{1e-3, 2, vdc::drv::Integrator::rk4, 1e4});
     Eigen::VectorXd q(3);
     q << 0.7, -1.1, 0.4;
     arm.set_state(q, Eigen::VectorXd::Zero(3));
-    const double e0 = arm.energy();
-    double e_min = e0, e_max = e0, swing = 0.0;
+    const double e0 = arm.energy().total();
+    ASSERT_EQ(arm.energy().kinetic, 0.0);
+    double e_min = e0, e_max = e0, kinetic_max = 0.0;
     const double zero[3] = {0.0, 0.0, 0.0};
-    // The potential energy that turns into motion: how far the state travels.
     for (int i = 0; i < 1000; ++i) {
         arm.step_period(zero);
-        const double e = arm.energy();
-        e_min = std::min(e_min, e);
-        e_max = std::max(e_max, e);
-        swing = std::max(swing, arm.velocities().norm());
+        const auto e = arm.energy();
+        e_min = std::min(e_min, e.total());
+        e_max = std::max(e_max, e.total());
+        kinetic_max = std::max(kinetic_max, e.kinetic);
     }
-    ASSERT_GT(swing, 0.5) << "the arm should have fallen";
-    // Compare the drift against the kinetic energy reached (≥ ½·λmin·|q̇|²).
-    EXPECT_LT(e_max - e_min, 1e-6 * std::max(1.0, std::abs(e0)));
+    ASSERT_GT(kinetic_max, 1.0) << "the arm should have fallen (J)";
+    EXPECT_LT(e_max - e_min, 1e-7 * kinetic_max);
 }
 
 // One joint horizontal, zero torque: the initial acceleration is gravity's, as KDL says.

@@ -138,11 +138,16 @@ Eigen::VectorXd SimArm::forward_acceleration(const Eigen::VectorXd& q, const Eig
     return qdd;
 }
 
-double SimArm::energy() {
+SimArm::Energy SimArm::energy() {
     mj_forward(m_, d_);  // positions and mass matrix of the current state (mj_step leaves them one step old)
+    // mj_energyPos/Vel compute nothing unless the energy flag is on; on only for this call so
+    // the stepping path does not pay for it.
+    const int flags = m_->opt.enableflags;
+    m_->opt.enableflags |= mjENBL_ENERGY;
     mj_energyPos(m_, d_);
     mj_energyVel(m_, d_);
-    return d_->energy[0] + d_->energy[1];
+    m_->opt.enableflags = flags;
+    return {d_->energy[0], d_->energy[1]};
 }
 
 }  // namespace vdc::drv

@@ -62,8 +62,14 @@ public:
     // q̈ under torques tau at (q, q̇) (MuJoCo forward dynamics, brakes as they are now).
     Eigen::VectorXd forward_acceleration(const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
                                          const Eigen::VectorXd& tau);
-    // Kinetic (rotors included) + potential energy of the current state, J.
-    double energy();
+    // Energy of the current state, J: gravity's potential (zero at the base origin) and the
+    // kinetic energy including the rotors (½ q̇ᵀ (M + diag I_m) q̇).
+    struct Energy {
+        double potential = 0.0;
+        double kinetic = 0.0;
+        double total() const { return potential + kinetic; }
+    };
+    Energy energy();
 
 private:
     void check_size(const Eigen::VectorXd& v, const char* what) const;
