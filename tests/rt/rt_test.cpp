@@ -61,9 +61,9 @@ TEST(SpscRing, PushAndPopDoNotAllocate) {
 
 TEST(AllocationGuard, SeesAnAllocation) {
     AllocationGuard guard;
-    auto* v = new std::vector<int>(100);
-    delete v;
-    EXPECT_GE(guard.allocations(), 2u);  // the vector object and its storage
+    std::vector<int> v(100);
+    asm volatile("" : : "g"(v.data()) : "memory");  // the storage escapes: not elided
+    EXPECT_GE(guard.allocations(), 1u);
 }
 
 TEST(Realtime, SleepUntilNeverWakesEarly) {
