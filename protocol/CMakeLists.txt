@@ -7,5 +7,5 @@ target_link_libraries(vdc_protocol PUBLIC vdc_core)
 set_target_properties(vdc_protocol PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(VDCBUS_FUZZ)
   # Coverage and sanitizers for the code under fuzz (tests/fuzz links the fuzzer runtime).
-  target_compile_options(vdc_protocol PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+  target_compile_options(vdc_protocol PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all)
 endif()

@@ -1,0 +1,155 @@
+// vdc-budget: what a bus can carry. Frame sizes come from the protocol's encoders; the
+// arithmetic is vdc::proto::compute_budget (protocol/include/vdcbus/protocol/budget.hpp).
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <iostream>
+#include <string>
+
+#include "vdcbus/protocol/budget.hpp"
+
+using namespace vdc::proto;
+
+namespace {
+
+const char* profile_name(Profile p) { return p == Profile::compact16 ? "compact16" : "full32"; }
+
+std::string bus_name(const Bus& b) {
+    char s[64];
+    switch (b.kind) {
+        case BusKind::eth: std::snprintf(s, sizeof s, "eth%.0f", b.bitrate / 1e6); break;
+        case BusKind::canfd: std::snprintf(s, sizeof s, "canfd:%.0f/%.0f", b.bitrate, b.data_bitrate); break;
+        case BusKind::can: std::snprintf(s, sizeof s, "can:%.0f", b.bitrate); break;
+    }
+    return s;
+}
+
+void print_json(const Budget& b) {
+    auto ex = [](const char* name, const ExchangeLoad& x, bool last) {
+        std::printf("    \"%s\": {\"frames\": %zu, \"frame_bytes\": %zu, \"wire_us\": %.6f}%s\n", name, x.frames,
+                    x.frame_bytes, x.wire_us, last ? "" : ",");
+    };
+    std::printf("{\n");
+    std::printf("  \"bus\": \"%s\",\n", bus_name(b.bus).c_str());
+    std::printf("  \"bitrate_bps\": %.0f,\n  \"data_bitrate_bps\": %.0f,\n", b.bus.bitrate, b.bus.data_bitrate);
+    std::printf("  \"profile\": \"%s\",\n  \"modules\": %zu,\n  \"rate_hz\": %.6f,\n  \"share_limit\": %.6f,\n",
+                profile_name(b.profile), b.modules, b.rate_hz, b.share_limit);
+    std::printf("  \"package_bytes\": {\"A\": %zu, \"B\": %zu, \"C\": %zu, \"D\": %zu},\n", b.package_bytes[0],
+                b.package_bytes[1], b.package_bytes[2], b.package_bytes[3]);
+    std::printf("  \"exchanges\": {\n");
+    ex("a_request", b.a_request, false);
+    ex("a_reply", b.a_reply, false);
+    ex("b", b.b, false);
+    ex("c_reply", b.c_reply, false);
+    ex("d", b.d, true);
+    std::printf("  },\n");
+    std::printf("  \"frames_per_cycle\": %zu,\n  \"frame_bytes_per_cycle\": %zu,\n", b.frames_per_cycle, b.frame_bytes_per_cycle);
+    if (b.bus.kind == BusKind::eth) std::printf("  \"wire_bytes_per_cycle\": %zu,\n", b.wire_bytes_per_cycle);
+    std::printf("  \"wire_us_per_cycle\": %.6f,\n  \"period_us\": %.6f,\n  \"period_share\": %.6f,\n", b.wire_us_per_cycle,
+                b.period_us, b.period_share);
+    std::printf("  \"max_modules_at_rate\": %zu,\n  \"max_rate_hz\": %.6f\n}\n", b.max_modules_at_rate, b.max_rate_hz);
+}
+
+void print_text(const Budget& b) {
+    std::printf("bus %s, profile %s, %zu modules at %.1f Hz (period %.1f us, bus share limit %.2f)\n",
+                bus_name(b.bus).c_str(), profile_name(b.profile), b.modules, b.rate_hz, b.period_us, b.share_limit);
+    std::printf("package bytes per module: A %zu, B %zu, C %zu, D %zu (B triggers C: no C request)\n",
+                b.package_bytes[0], b.package_bytes[1], b.package_bytes[2], b.package_bytes[3]);
+    std::printf("%-10s %7s %12s %12s\n", "exchange", "frames", "frame bytes", "wire us");
+    auto row = [](const char* n, const ExchangeLoad& x) {
+        std::printf("%-10s %7zu %12zu %12.3f\n", n, x.frames, x.frame_bytes, x.wire_us);
+    };
+    row("A request", b.a_request);
+    row("A reply", b.a_reply);
+    row("B", b.b);
+    row("C reply", b.c_reply);
+    row("D", b.d);
+    std::printf("cycle: %zu frames, %zu frame bytes", b.frames_per_cycle, b.frame_bytes_per_cycle);
+    if (b.bus.kind == BusKind::eth) std::printf(" (%zu byte times with preamble, FCS, gap)", b.wire_bytes_per_cycle);
+    std::printf(", %.3f us on the wire = %.2f %% of the period\n", b.wire_us_per_cycle, 100.0 * b.period_share);
+    std::printf("largest module count at %.1f Hz: %zu; highest rate for %zu modules: %.1f Hz\n", b.rate_hz,
+                b.max_modules_at_rate, b.modules, b.max_rate_hz);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{
+        "vdc-budget: bytes per exchange and cycle and wire time of one VDC cycle (A request, A replies, B, "
+        "C replies, D) on a bus, with real framing overhead (Ethernet preamble, header, minimum payload, FCS, "
+        "inter-frame gap; CAN worst-case bit stuffing). Frame sizes come from the protocol encoders "
+        "(docs/protocol.md)."};
+    std::string bus_text = "eth100";
+    std::size_t modules = 12;
+    double rate = 1000.0;
+    double share = 1.0;
+    std::string profile_text = "compact16";
+    bool json = false;
+    bool paper = false;
+    app.add_option("--bus", bus_text,
+                   "eth100 | eth1000 | canfd:ARB/DATA | can:BITRATE; rates in bit/s with optional k/M suffix, "
+                   "e.g. canfd:1M/5M (ARB <= 1M, ARB <= DATA <= 12M), can:500k (<= 1M)")
+        ->capture_default_str();
+    app.add_option("--modules", modules, "number of modules n (1-254 on Ethernet, 1-126 on CAN)")
+        ->check(CLI::Range(1, 254))
+        ->capture_default_str();
+    app.add_option("--rate", rate, "control rate in Hz (> 0)")->check(CLI::PositiveNumber)->capture_default_str();
+    app.add_option("--profile", profile_text, "wire profile: compact16 (the seed's fixed point) or full32 (float32)")
+        ->check(CLI::IsMember({"compact16", "full32"}))
+        ->capture_default_str();
+    app.add_option("--share", share, "fraction of the period the bus may use for the four exchanges (0 < share <= 1)")
+        ->check(CLI::Range(0.0, 1.0))
+        ->capture_default_str();
+    app.add_flag("--json", json, "print one JSON object instead of text");
+    app.add_flag("--paper", paper,
+                 "print the seed's bit-rate arithmetic (8 bits x 40 bytes x 4 packages x n / 200 us) next to the "
+                 "same cycle computed with full framing on --bus");
+    CLI11_PARSE(app, argc, argv);
+
+    const Decoded<Bus> bus = parse_bus(bus_text);
+    if (!bus.ok()) {
+        std::cerr << "vdc-budget: --bus '" << bus_text
+                  << "' is not a bus: use eth100, eth1000, canfd:ARB/DATA (ARB <= 1M, ARB <= DATA <= 12M) or "
+                     "can:BITRATE (<= 1M)\n";
+        return 2;
+    }
+    if (bus.value.kind != BusKind::eth && modules > 126) {
+        std::cerr << "vdc-budget: --modules " << modules << " is out of range for CAN: 1-126 (7-bit node ids)\n";
+        return 2;
+    }
+    if (!(share > 0.0)) {
+        std::cerr << "vdc-budget: --share must be in (0, 1]\n";
+        return 2;
+    }
+    const Profile profile = profile_text == "full32" ? Profile::full32 : Profile::compact16;
+    const Decoded<Budget> b = compute_budget(bus.value, profile, modules, rate, share);
+    if (!b.ok()) {
+        std::cerr << "vdc-budget: cannot compute the budget: " << to_string(b.error) << "\n";
+        return 1;
+    }
+
+    if (paper) {
+        const double window = 200e-6;  // seed IV-B: communication limited to 200 us
+        const double seed_bps = paper_bitrate(modules, window);
+        const double framed_bits = b.value.wire_us_per_cycle * 1e-6 * b.value.bus.bitrate;
+        if (json) {
+            std::printf("{\"modules\": %zu, \"window_us\": 200, \"paper_bitrate_bps\": %.1f, \"bus\": \"%s\", "
+                        "\"framed_bits_per_cycle\": %.1f, \"framed_bitrate_bps\": %.1f, \"framed_wire_us\": %.6f}\n",
+                        modules, seed_bps, bus_name(b.value.bus).c_str(), framed_bits, framed_bits / window,
+                        b.value.wire_us_per_cycle);
+            return 0;
+        }
+        std::printf("seed (Section IV-B): 8 bits x 40 bytes x 4 packages x %zu nodes / 200 us = %.1f Mbit/s\n", modules,
+                    seed_bps / 1e6);
+        std::printf("with framing, %s, %s: %zu frames, %.0f bits per cycle -> %.1f Mbit/s to fit 200 us; "
+                    "at %.0f Mbit/s the cycle takes %.2f us\n",
+                    bus_name(b.value.bus).c_str(), profile_name(profile), b.value.frames_per_cycle, framed_bits,
+                    framed_bits / window / 1e6, b.value.bus.bitrate / 1e6, b.value.wire_us_per_cycle);
+        if (b.value.bus.kind == BusKind::canfd)
+            std::printf("(CAN FD: bits counted at the arbitration rate; the wire time mixes both rates)\n");
+        return 0;
+    }
+    if (json) print_json(b.value);
+    else print_text(b.value);
+    return 0;
+}
