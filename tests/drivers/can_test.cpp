@@ -95,7 +95,7 @@ TEST(CanTransport, ClassicFramesRoundTrip) {
     for (std::size_t n = 0; n <= 8; ++n) {
         std::array<std::uint8_t, 8> p{};
         for (std::size_t i = 0; i < n; ++i) p[i] = static_cast<std::uint8_t>(n * 16 + i);
-        ASSERT_EQ(tx.send(Address{{}, 0x700 + n}, std::span(p.data(), n)), Status::ok);
+        ASSERT_EQ(tx.send(Address{{}, static_cast<std::uint32_t>(0x700 + n)}, std::span(p.data(), n)), Status::ok);
         ASSERT_EQ(rx.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok);
         EXPECT_EQ(r.length, n);
         EXPECT_EQ(r.source.can_id, 0x700 + n);

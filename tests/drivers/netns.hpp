@@ -43,8 +43,11 @@ inline void remove_stale_namespaces() {
         std::string name(line);
         name = name.substr(0, name.find_first_of(" \n"));
         if (name.rfind(kNsPrefix, 0) != 0) continue;
-        const long pid = std::strtol(name.c_str() + kNsPrefix.size(), nullptr, 10);
-        if (pid <= 0 || (kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH)) stale.push_back(name);
+        // Only names of our own form, vdc-test-<pid>-<tag>: others using the prefix are not ours.
+        char* end = nullptr;
+        const long pid = std::strtol(name.c_str() + kNsPrefix.size(), &end, 10);
+        if (pid <= 0 || !end || *end != '-') continue;
+        if (kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) stale.push_back(name);
     }
     pclose(p);
     for (auto& n : stale) sh("ip netns del " + n);

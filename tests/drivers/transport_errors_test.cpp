@@ -103,3 +103,14 @@ TEST(TransportErrors, CanMissingKernelSupportOrInterfaceIsExplained) {
         }
     }
 }
+
+TEST(TransportErrors, SendErrnoMapsToDistinctStatuses) {
+    // ENOBUFS (a full CAN/NIC TX queue) is distinct from a link that is gone.
+    EXPECT_EQ(status_from_errno(ENOBUFS), Status::tx_queue_full);
+    EXPECT_EQ(status_from_errno(EAGAIN), Status::tx_queue_full);
+    EXPECT_EQ(status_from_errno(ENETDOWN), Status::link_down);
+    EXPECT_EQ(status_from_errno(ENXIO), Status::link_down);
+    EXPECT_EQ(status_from_errno(EMSGSIZE), Status::too_large);
+    EXPECT_EQ(status_from_errno(EIO), Status::io_error);
+    EXPECT_STREQ(to_string(Status::tx_queue_full), "transmit queue full (ENOBUFS)");
+}
