@@ -21,12 +21,17 @@ float to_wire_f32(double v, std::uint32_t& saturated) {
     return static_cast<float>(v);
 }
 
-bool scales_valid(const WireScales& s) {
-    for (const double x : {s.position, s.joint_velocity, s.linear_velocity, s.angular_velocity, s.gravity,
-                           s.force, s.moment, s.torque})
-        if (!std::isfinite(x) || !(x > 0.0)) return false;
-    return true;
+const char* invalid_scale(const WireScales& s) {
+    const struct { const char* name; double v; } fields[] = {
+        {"position", s.position}, {"joint_velocity", s.joint_velocity}, {"linear_velocity", s.linear_velocity},
+        {"angular_velocity", s.angular_velocity}, {"gravity", s.gravity}, {"force", s.force},
+        {"moment", s.moment}, {"torque", s.torque}};
+    for (const auto& f : fields)
+        if (!std::isfinite(f.v) || !(f.v > 0.0)) return f.name;
+    return nullptr;
 }
+
+bool scales_valid(const WireScales& s) { return invalid_scale(s) == nullptr; }
 
 Error validate(const ProtocolConfig& cfg) {
     if (cfg.profile != Profile::compact16 && cfg.profile != Profile::full32) return Error::bad_profile;

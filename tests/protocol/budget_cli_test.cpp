@@ -23,6 +23,7 @@ std::string run(const std::string& args, int& status) {
 
 // Strict enough JSON: objects, strings without escapes, numbers; flattens to "a.b" → text.
 struct Json {
+    explicit Json(const std::string& text) : s(text) {}
     const std::string& s;
     std::size_t i = 0;
     std::map<std::string, std::string> flat;

@@ -2,12 +2,14 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <limits>
 #include <vector>
 
 #include "vdcbus/protocol/crc32c.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/protocol/ethernet.hpp"
 #include "vdcbus/protocol/management.hpp"
+#include "vdcbus/protocol/quantize.hpp"
 
 using namespace vdc;
 using namespace vdc::proto;
@@ -198,4 +200,15 @@ TEST(Ethernet, HeaderAndPadding) {
     EXPECT_EQ(p.value.src, h.src);
     EXPECT_TRUE(is_multicast(ProtocolConfig{}.group_mac));
     EXPECT_TRUE(is_locally_administered(ProtocolConfig{}.group_mac));
+}
+
+TEST(Config, InvalidScaleIsNamed) {
+    WireScales s;
+    EXPECT_EQ(invalid_scale(s), nullptr);
+    s.moment = -2.0;
+    ASSERT_NE(invalid_scale(s), nullptr);
+    EXPECT_STREQ(invalid_scale(s), "moment");
+    s.moment = 1.0;
+    s.gravity = std::numeric_limits<double>::infinity();
+    EXPECT_STREQ(invalid_scale(s), "gravity");
 }

@@ -24,6 +24,9 @@ float to_wire_f32(double v, std::uint32_t& saturated);
 
 // Every scale finite and > 0.
 bool scales_valid(const WireScales& s);
+// The name of the first invalid scale (as in the robot file's `protocol: scales:` keys), or
+// nullptr when all are valid: lets a loader say which key is out of range.
+const char* invalid_scale(const WireScales& s);
 Error validate(const ProtocolConfig& cfg);
 
 }  // namespace vdc::proto
