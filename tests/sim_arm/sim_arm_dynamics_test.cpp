@@ -198,9 +198,7 @@ TEST(SimArmDynamics, BrakeHoldsTheJoint) {
     arm.set_brake(1, true);
     const double tau[3] = {0.0, 5.0, 0.0};
     for (int i = 0; i < 1000; ++i) arm.step_period(tau);
-    // Per substep the braked joint moves ≤ |τ_total| / brake_armature · dt² / 2 with its
-    // velocity zeroed: ~ 10 / 1e4 · (5e-4)² / 2 ≈ 1.3e-10 rad, 2000 substeps → < 1e-6 rad.
-    EXPECT_NEAR(arm.position(1), 1.0, 1e-6);
+    EXPECT_EQ(arm.position(1), 1.0);  // reset to the caught position after every substep
     EXPECT_EQ(arm.velocity(1), 0.0);
     EXPECT_GT(std::abs(arm.position(0) - 0.5) + std::abs(arm.position(2) + 0.5), 1e-3) << "others move";
     arm.set_brake(1, false);

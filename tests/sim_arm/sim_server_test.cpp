@@ -52,8 +52,10 @@ struct Rig {
     std::uint64_t cycle() const { return seg.segment().header.cycle.load(); }
     bool wait_cycle(std::uint64_t c, std::chrono::milliseconds limit = 3000ms) const {
         const auto end = std::chrono::steady_clock::now() + limit;
-        while (cycle() < c)
+        while (cycle() < c) {
             if (std::chrono::steady_clock::now() > end) return false;
+            std::this_thread::yield();  // two cores, shared: leave the server its share
+        }
         return true;
     }
 };
@@ -133,7 +135,7 @@ TEST(SimServer, LockstepAdvancesOnePeriodPerCompleteTorqueSet) {
 TEST(SimServer, RoundTripTwoThreads) {
     const auto robot = simtest::random_robot(3, 5);
     Rig rig(robot, lockstep(), Eigen::VectorXd::Constant(3, 0.2));
-    std::atomic<int> done{0};
+    std::atomic<int> failed_reads{0}, wrong_samples{0};
     std::thread client([&] {
         SimulatedJoint j[3] = {{rig.seg.name(), 0}, {rig.seg.name(), 1}, {rig.seg.name(), 2}};
         for (auto& x : j) {
@@ -141,18 +143,28 @@ TEST(SimServer, RoundTripTwoThreads) {
             x.set_brake(false);
         }
         for (std::uint64_t c = 0; c < 200; ++c) {
-            while (j[0].simulator_cycle() < c) {
-            }
+            const auto give_up = std::chrono::steady_clock::now() + 3s;  // never hang the test
+            while (j[0].simulator_cycle() < c && std::chrono::steady_clock::now() < give_up)
+                std::this_thread::yield();
             for (auto& x : j) {
                 vdc::drv::JointReading r;
-                x.read(r);
+                if (!x.read(r)) {
+                    ++failed_reads;
+                    continue;
+                }
+                if (r.sample != c + 1) ++wrong_samples;
                 x.command_torque(-20.0 * r.position - 2.0 * r.velocity);
             }
         }
-        done = 1;
+        // Stay enabled until the last set is applied: the joints' destructors disable the
+        // drives, and a disabled module's torque is never applied.
+        const auto end = std::chrono::steady_clock::now() + 3s;
+        while (j[0].simulator_cycle() < 200 && std::chrono::steady_clock::now() < end) std::this_thread::yield();
     });
     client.join();
     ASSERT_TRUE(rig.wait_cycle(200));
+    EXPECT_EQ(failed_reads.load(), 0);
+    EXPECT_EQ(wrong_samples.load(), 0) << "a read returned another cycle than the one awaited";
     rig.finish();
     EXPECT_EQ(rig.summary.cycles, 200u);
     const auto& rows = rig.server.rows();
@@ -235,7 +247,7 @@ TEST(SimServer, TorqueLimitAndBrake) {
     ASSERT_TRUE(sim::read_state(rig.seg.segment().slots[1], s1));
     EXPECT_EQ(s0.applied_torque, -2.0);
     EXPECT_EQ(s1.applied_torque, 0.0);
-    EXPECT_NEAR(s1.position, 0.4, 1e-6);  // see SimArmDynamics.BrakeHoldsTheJoint for the bound
+    EXPECT_EQ(s1.position, 0.4);  // held exactly (SimArmDynamics.BrakeHoldsTheJoint)
     EXPECT_EQ(rig.seg.segment().slots[0].saturated.load(), 50u);
 }
 

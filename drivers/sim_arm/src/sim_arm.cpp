@@ -43,6 +43,7 @@ SimArm::SimArm(const RobotDescription& truth, const SimArmOptions& options)
         armature_.push_back(mod.drive.rotor_inertia);
     }
     braked_.assign(static_cast<std::size_t>(n_), 0);
+    held_.assign(static_cast<std::size_t>(n_), 0.0);
     mj_forward(m_, d_);
 }
 
@@ -71,6 +72,7 @@ void SimArm::set_state(const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
     for (int k = 0; k < n_; ++k) {
         d_->qpos[k] = q[k];
         d_->qvel[k] = braked_[static_cast<std::size_t>(k)] ? 0.0 : qd[k];
+        held_[static_cast<std::size_t>(k)] = q[k];
     }
     mj_forward(m_, d_);
 }
@@ -80,18 +82,24 @@ void SimArm::set_brake(int k, bool engaged) noexcept {
     if ((b != 0) == engaged) return;
     b = engaged ? 1 : 0;
     m_->dof_armature[k] = armature_[static_cast<std::size_t>(k)] + (engaged ? brake_armature_ : 0.0);
-    if (engaged) d_->qvel[k] = 0.0;
+    if (engaged) {
+        d_->qvel[k] = 0.0;
+        held_[static_cast<std::size_t>(k)] = d_->qpos[k];
+    }
 }
 
 void SimArm::step_period(const double* tau) noexcept {
     for (int k = 0; k < n_; ++k) d_->qfrc_applied[k] = tau[k] - offset_[static_cast<std::size_t>(k)];
     for (int s = 0; s < substeps_; ++s) {
-        for (int k = 0; k < n_; ++k)
-            if (braked_[static_cast<std::size_t>(k)]) d_->qvel[k] = 0.0;
         mj_step(m_, d_);
+        // The huge armature kept the braked joint nearly still during the step (so the others
+        // felt a locked joint); put it back exactly where the brake caught it.
+        for (int k = 0; k < n_; ++k)
+            if (braked_[static_cast<std::size_t>(k)]) {
+                d_->qpos[k] = held_[static_cast<std::size_t>(k)];
+                d_->qvel[k] = 0.0;
+            }
     }
-    for (int k = 0; k < n_; ++k)
-        if (braked_[static_cast<std::size_t>(k)]) d_->qvel[k] = 0.0;
 }
 
 Eigen::VectorXd SimArm::inverse_dynamics(const Eigen::VectorXd& q, const Eigen::VectorXd& qd,

@@ -10,6 +10,8 @@
 //   slot.command (torque, command_cycle, enabled, brake, ...): the one client of that slot.
 //   slot.faults: the simulator sets bits (fetch_or), the client clears them (fetch_and).
 #pragma once
+#include <sched.h>
+
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
@@ -86,11 +88,14 @@ struct StateSample {
 };
 
 // Bounded: a simulator killed in the middle of a write leaves the sequence odd forever, so
-// after `max_tries` the reader gives up (false) instead of spinning.
-inline bool read_state(const ModuleSlot& s, StateSample& out, int max_tries = 10000) noexcept {
-    for (int i = 0; i < max_tries; ++i) {
+// the reader gives up (false) instead of spinning. A simulator merely preempted inside its
+// ~20 ns write is waited out: 1000 spins, then up to 2000 sched_yield()s (about a scheduler
+// slice on a loaded machine) before giving up.
+inline bool read_state(const ModuleSlot& s, StateSample& out) noexcept {
+    for (int i = 0; i < 3000; ++i) {
+        if (i >= 1000) sched_yield();
         const std::uint32_t before = s.state_seq.load(std::memory_order_acquire);
-        if (before & 1u) continue;  // writer in progress: a few ns
+        if (before & 1u) continue;  // writer in progress
         StateSample v;
         v.cycle = s.state_cycle.load(std::memory_order_relaxed);
         v.position = s.position.load(std::memory_order_relaxed);

@@ -23,8 +23,9 @@ struct SimArmOptions {
     double control_period_s = 1e-3;
     int substeps = 2;  // MuJoCo steps per control period (timestep = period / substeps)
     Integrator integrator = Integrator::rk4;
-    // A engaged brake adds this armature (kg·m²) and zeroes the joint velocity every substep:
-    // the joint then moves by at most |τ| / brake_armature · dt² / 2 per substep.
+    // An engaged brake holds its joint exactly where it caught it: during each substep the
+    // joint carries this much extra armature (kg·m², so the other joints feel a locked joint:
+    // it accelerates by |τ| / brake_armature), and after it position and velocity are reset.
     double brake_armature = 1e4;
 };
 
@@ -84,6 +85,7 @@ private:
     std::vector<double> coulomb_;        // k_c
     std::vector<double> armature_;       // I_m as in the file (without a brake)
     std::vector<unsigned char> braked_;
+    std::vector<double> held_;           // where each brake caught its joint
 };
 
 }  // namespace vdc::drv
