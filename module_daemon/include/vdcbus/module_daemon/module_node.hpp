@@ -1,0 +1,208 @@
+// ModuleNode: the I/O-free core of vdc-moduled (SOEM/Lely/IgH style). It takes one received
+// vdc message (the bytes after the Ethernet header), the time in ns (passed in, never read
+// from a clock) and the module's JointHardware, and writes zero or more reply messages into
+// caller-provided buffers. The I/O edge (main.cpp) owns the socket, the clock and the threads.
+//
+// Per cycle (seed Section IV-A): A_REQUEST → read the joint, answer A_REPLY; B → Step 4
+// (vdc::required_net_force), answer C_REPLY; D → Step 8 (vdc::joint_control_torque), clamp
+// to the descriptor's torque limit, JointHardware::command_torque. Safety: watchdog (no
+// valid D within N periods → torque off, brake, fault, STATUS_REPORT), position/velocity
+// limits, no torque before enabled, black-channel checks (session, cycle, CRC).
+// After construction no member function allocates (tests/module_daemon proves the cycle).
+#pragma once
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <span>
+
+#include "vdcbus/core/control_gains.hpp"
+#include "vdcbus/core/module_descriptor.hpp"
+#include "vdcbus/core/module_law.hpp"
+#include "vdcbus/core/signal_recreation.hpp"
+#include "vdcbus/drivers/joint_hardware.hpp"
+#include "vdcbus/module_daemon/state_machine.hpp"
+#include "vdcbus/module_daemon/transition_log.hpp"
+#include "vdcbus/protocol/config.hpp"
+#include "vdcbus/protocol/management.hpp"
+#include "vdcbus/rt/spsc_ring.hpp"
+
+namespace vdc::moduled {
+
+// STATUS_REPORT fault bits this daemon adds in the reserved range 8-31 of docs/protocol.md
+// §5.5 (a receiver that does not know them still sees a non-zero fault word).
+namespace fault {
+constexpr std::uint32_t position_limit = 1u << 8;  // q_k outside limits.position
+constexpr std::uint32_t velocity_limit = 1u << 9;  // |q̇_k| > limits.velocity
+constexpr std::uint32_t joint_link = 1u << 10;     // joint hardware unreachable / refused / internal
+constexpr std::uint32_t non_finite = 1u << 11;     // Step 4/8 produced NaN or ∞ (no torque applied)
+}  // namespace fault
+
+enum class ControllerMode : std::uint8_t {
+    vdc,     // Steps 4 and 8 (the seed's law)
+    torque,  // baselines ctc/pid: D's value is the joint torque; B is ignored, no C reply
+};
+
+// Who the module is (DISCOVERY_REPLY) and what it sends in a descriptor read.
+struct NodeIdentity {
+    std::array<char, 32> name{};
+    std::array<char, 16> serial{};
+    std::uint16_t firmware_major = 0, firmware_minor = 1, firmware_patch = 0;
+    std::span<const std::uint8_t> descriptor_text{};  // module_to_yaml(descriptor); must outlive the node
+    std::array<std::uint8_t, 32> descriptor_hash{};    // BLAKE2b-256 of descriptor_text
+};
+
+struct NodeOptions {
+    ControllerMode controller = ControllerMode::vdc;
+    unsigned watchdog_periods = 3;  // no valid D for this many periods → fault
+    std::uint8_t profiles = proto::kProfileCompact16Bit | proto::kProfileFull32Bit;
+    double recreation_cutoff_hz = 100.0;  // low-pass of q̇ and d/dt V_r re-creation (lowered to rate/4)
+};
+
+// Every reason a frame was used or dropped, since start-up.
+struct NodeCounters {
+    std::uint64_t frames = 0;             // messages handed to handle()
+    std::uint64_t decode_errors = 0;      // any decode failure except CRC and not_addressed
+    std::uint64_t crc_errors = 0;
+    std::uint64_t wrong_session = 0;      // session id not the configured one (ignored)
+    std::uint64_t stale_cycle = 0;        // B/D whose cycle is not the current A cycle, or a repeat
+    std::uint64_t not_addressed = 0;      // frames for other modules (normal on a shared bus)
+    std::uint64_t ignored_in_state = 0;   // cyclic frames while not configured/enabled
+    std::uint64_t a_requests = 0, a_replies = 0;
+    std::uint64_t b_received = 0, c_replies = 0, b_ignored_torque_mode = 0;
+    std::uint64_t d_received = 0, d_without_b = 0, torque_commands = 0;
+    std::uint64_t torque_clamped = 0;     // D result beyond ±limits.torque
+    std::uint64_t encoder_saturated = 0;  // values the protocol encoder clamped in our replies
+    std::uint64_t watchdog_trips = 0, limit_trips = 0, hardware_faults = 0;
+    std::uint64_t hardware_refusals = 0;  // command_torque/enable returned false
+    std::uint64_t joint_read_failures = 0;
+    std::uint64_t missed_command_reports = 0;  // the drive applied zero once (late command)
+    std::uint64_t management_rejected = 0;
+    std::uint64_t replies_dropped = 0;    // more replies than the caller gave buffers for
+};
+
+// A snapshot of everything diagnostics report (trivially copyable: it crosses an SpscRing).
+struct NodeDiagnostics {
+    State state = State::boot;
+    std::uint32_t fault_bits = 0;
+    std::uint8_t address = 0;
+    std::uint16_t session = 0;
+    std::uint32_t cycle = 0;
+    proto::Profile profile = proto::Profile::compact16;
+    std::uint32_t rate_hz = 0;
+    double joint_position = 0.0, joint_velocity = 0.0, last_torque = 0.0;
+    std::array<double, 13> proximal_estimate{}, distal_estimate{};
+    std::array<double, 4> joint_estimate{};
+    NodeCounters counters;
+};
+
+// Largest message the node sends: DESCRIPTOR_READ_REPLY with a full chunk.
+constexpr std::size_t kMaxReplyBytes = proto::message_length(10 + proto::kMaxDescriptorChunk);
+// Most replies one call can produce (e.g. watchdog report + A_REPLY + limit fault report).
+constexpr std::size_t kMaxRepliesPerCall = 3;
+
+struct ReplyFrame {
+    std::array<std::uint8_t, kMaxReplyBytes> bytes{};
+    std::size_t length = 0;
+    // true: answers the frame just handled (send to its source); false: spontaneous (a
+    // fault report): send to the master, i.e. the source of the accepted CONFIGURE.
+    bool to_sender = true;
+};
+
+struct HandleResult {
+    std::size_t replies = 0;            // buffers filled, in order
+    bool accepted_configure = false;    // remember the frame's source as the master
+};
+
+class ModuleNode {
+public:
+    // `transitions` (optional) receives one record per state change or refused command.
+    ModuleNode(const ModuleDescriptor& descriptor, const ControlGains& gains, const NodeIdentity& identity,
+               const NodeOptions& options, drv::JointHardware& joint,
+               rt::SpscRing<TransitionRecord>* transitions = nullptr);
+
+    // One received message. `unicast`: it was sent to this module's own MAC (CONFIGURE and
+    // DESCRIPTOR_READ are only accepted that way, so a group frame cannot reconfigure every
+    // module at once).
+    HandleResult handle(std::span<const std::uint8_t> message, std::int64_t now_ns, bool unicast,
+                        std::span<ReplyFrame> out) noexcept;
+
+    // Time-driven checks (watchdog, joint faults). Call whenever a receive deadline passes
+    // and after each handled frame. Replies are spontaneous (to_sender = false).
+    std::size_t tick(std::int64_t now_ns, std::span<ReplyFrame> out) noexcept;
+
+    // When tick() must run next at the latest: the watchdog expiry, or INT64_MAX if unarmed.
+    std::int64_t next_deadline_ns() const noexcept { return watchdog_deadline_ns_; }
+
+    // Torque off, brake on (shutdown of the daemon). The state is left as it is.
+    void safe_stop() noexcept;
+
+    State state() const noexcept { return sm_.state(); }
+    std::uint32_t fault_bits() const noexcept { return fault_bits_; }
+    std::uint8_t address() const noexcept { return address_; }
+    std::uint16_t session() const noexcept { return session_; }
+    std::int64_t period_ns() const noexcept { return period_ns_; }
+    const NodeCounters& counters() const noexcept { return c_; }
+    const ModuleData& data() const noexcept { return data_; }
+    const proto::ProtocolConfig& protocol() const noexcept { return cfg_; }
+    NodeDiagnostics diagnostics() const noexcept;
+
+private:
+    struct Out {
+        std::span<ReplyFrame> frames;
+        std::size_t n = 0;
+        ReplyFrame* next(bool to_sender);
+    };
+
+    void on_discovery(std::span<const std::uint8_t> msg, Out& out);
+    void on_descriptor_read(std::span<const std::uint8_t> msg, bool unicast, Out& out);
+    void on_configure(std::span<const std::uint8_t> msg, bool unicast, std::int64_t now, HandleResult& r, Out& out);
+    void on_state_command(std::span<const std::uint8_t> msg, std::int64_t now, Out& out);
+    void on_a_request(std::span<const std::uint8_t> msg, std::int64_t now, Out& out);
+    void on_b(std::span<const std::uint8_t> msg, Out& out);
+    void on_d(std::span<const std::uint8_t> msg, std::int64_t now, Out& out);
+
+    void check_watchdog(std::int64_t now, Out& out);
+    void check_joint_faults(std::int64_t now, Out& out);
+    void raise_fault(std::uint32_t bits, std::int64_t now, Out& out);
+    void torque_off() noexcept;
+    Transition apply(Event e, std::int64_t now, proto::ReportResult result);
+    void log(const Transition& t, Event e, std::int64_t now, proto::ReportResult result);
+    void status_report(proto::ReportReason reason, proto::ReportResult result, bool to_sender, Out& out);
+    void count_decode_error(proto::Error e);
+    bool cyclic_allowed();
+    std::uint16_t header_status() const;
+    std::uint8_t package_status() const;
+    std::uint32_t saturation_count() const;
+
+    ModuleDescriptor descriptor_;
+    NodeIdentity identity_;
+    NodeOptions options_;
+    drv::JointHardware& joint_;
+    rt::SpscRing<TransitionRecord>* transitions_;
+
+    ModuleModel model_;
+    ModuleData data_;
+    FilteredDerivative velocity_filter_;  // q̇_k when the hardware gives only q_k
+
+    StateMachine sm_;
+    proto::ProtocolConfig cfg_;
+    std::uint8_t address_ = proto::kUnconfigured;
+    std::uint16_t session_ = 0;
+    std::uint32_t rate_hz_ = 0;
+    std::int64_t period_ns_ = 0;
+    double dt_ = 0.0;
+    std::uint32_t fault_bits_ = 0;
+    std::int64_t watchdog_deadline_ns_ = std::numeric_limits<std::int64_t>::max();
+
+    // Cycle tracking: the A cycle opens a period; B and D must carry it (once each).
+    bool have_cycle_ = false;
+    std::uint32_t cycle_ = 0;
+    bool b_done_ = false, d_done_ = false;
+    std::uint32_t last_sent_cycle_ = 0;  // header cycle of spontaneous reports
+    double q_ = 0.0, qd_ = 0.0, last_torque_ = 0.0;
+
+    NodeCounters c_{};
+};
+
+}  // namespace vdc::moduled

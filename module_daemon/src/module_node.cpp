@@ -1,0 +1,548 @@
+#include "vdcbus/module_daemon/module_node.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "vdcbus/protocol/cyclic.hpp"
+#include "vdcbus/protocol/message.hpp"
+
+namespace vdc::moduled {
+namespace {
+
+// Joint faults that stop the module. missed_command is not one: the drive applied zero
+// for one period because a command was late, which the watchdog already bounds.
+constexpr drv::FaultBits kFatalJointFaults = drv::fault::encoder | drv::fault::over_current |
+                                            drv::fault::over_temperature | drv::fault::position_limit |
+                                            drv::fault::communication | drv::fault::drive_internal;
+
+std::uint32_t wire_fault_bits(drv::FaultBits f) {
+    std::uint32_t w = 0;
+    if (f & drv::fault::encoder) w |= proto::fault::encoder;
+    if (f & drv::fault::over_current) w |= proto::fault::over_current;
+    if (f & drv::fault::over_temperature) w |= proto::fault::over_temperature;
+    if (f & drv::fault::position_limit) w |= fault::position_limit;
+    if (f & (drv::fault::communication | drv::fault::drive_internal)) w |= fault::joint_link;
+    return w;
+}
+
+}  // namespace
+
+ReplyFrame* ModuleNode::Out::next(bool to_sender) {
+    if (n >= frames.size()) return nullptr;
+    ReplyFrame* f = &frames[n];
+    f->to_sender = to_sender;
+    f->length = 0;
+    return f;
+}
+
+ModuleNode::ModuleNode(const ModuleDescriptor& descriptor, const ControlGains& gains, const NodeIdentity& identity,
+                       const NodeOptions& options, drv::JointHardware& joint,
+                       rt::SpscRing<TransitionRecord>* transitions)
+    : descriptor_(descriptor),
+      identity_(identity),
+      options_(options),
+      joint_(joint),
+      transitions_(transitions),
+      model_(make_module_model(descriptor, gains)),
+      data_(make_module_data(model_, 1e-3, 100.0)) {
+    if (options_.watchdog_periods == 0) options_.watchdog_periods = 1;
+    // Safe power-on state whatever the hardware was left in.
+    torque_off();
+}
+
+// ---------------------------------------------------------------- dispatch
+
+HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int64_t now_ns, bool unicast,
+                                std::span<ReplyFrame> frames) noexcept {
+    HandleResult r;
+    Out out{frames, 0};
+    ++c_.frames;
+    check_watchdog(now_ns, out);  // a D arriving after the expiry does not rescue the module
+
+    const auto m = proto::decode_message(message);
+    if (!m.ok()) {
+        count_decode_error(m.error);
+    } else {
+        switch (m.value.header.type) {
+            case proto::MsgType::discovery_request: on_discovery(message, out); break;
+            case proto::MsgType::descriptor_read_request: on_descriptor_read(message, unicast, out); break;
+            case proto::MsgType::configure: on_configure(message, unicast, now_ns, r, out); break;
+            case proto::MsgType::state_command: on_state_command(message, now_ns, out); break;
+            case proto::MsgType::a_request: on_a_request(message, now_ns, out); break;
+            case proto::MsgType::b: on_b(message, out); break;
+            case proto::MsgType::d: on_d(message, now_ns, out); break;
+            default: ++c_.not_addressed; break;  // module → master traffic of other modules
+        }
+    }
+    check_joint_faults(now_ns, out);
+    r.replies = out.n;
+    return r;
+}
+
+std::size_t ModuleNode::tick(std::int64_t now_ns, std::span<ReplyFrame> frames) noexcept {
+    Out out{frames, 0};
+    check_watchdog(now_ns, out);
+    check_joint_faults(now_ns, out);
+    return out.n;
+}
+
+void ModuleNode::count_decode_error(proto::Error e) {
+    if (e == proto::Error::bad_crc)
+        ++c_.crc_errors;
+    else if (e == proto::Error::not_addressed)
+        ++c_.not_addressed;
+    else
+        ++c_.decode_errors;
+}
+
+// ---------------------------------------------------------------- management
+
+void ModuleNode::on_discovery(std::span<const std::uint8_t> msg, Out& out) {
+    const auto d = proto::decode_discovery_request(msg);
+    if (!d.ok()) return count_decode_error(d.error);
+    apply(Event::discovery, 0, proto::ReportResult::accepted);
+    proto::DiscoveryReply v;
+    v.name = identity_.name;
+    v.serial = identity_.serial;
+    v.firmware_major = identity_.firmware_major;
+    v.firmware_minor = identity_.firmware_minor;
+    v.firmware_patch = identity_.firmware_patch;
+    v.descriptor_length = static_cast<std::uint32_t>(identity_.descriptor_text.size());
+    v.descriptor_hash = identity_.descriptor_hash;
+    v.profiles = options_.profiles;
+    v.state = wire_state(sm_.state());
+    ReplyFrame* f = out.next(true);
+    if (f == nullptr) {
+        ++c_.replies_dropped;
+        return;
+    }
+    const auto e = proto::encode_discovery_reply(f->bytes, {cycle_, session_, header_status(), {}}, cfg_.profile,
+                                                 address_, v);
+    if (e.ok()) {
+        f->length = e.length;
+        ++out.n;
+    }
+}
+
+void ModuleNode::on_descriptor_read(std::span<const std::uint8_t> msg, bool unicast, Out& out) {
+    const auto d = proto::decode_descriptor_read_request(msg);
+    if (!d.ok()) return count_decode_error(d.error);
+    const bool for_me = unicast || (address_ != proto::kUnconfigured && d.value.header.address == address_);
+    if (!for_me) {
+        ++c_.not_addressed;
+        return;
+    }
+    const auto total = identity_.descriptor_text.size();
+    const std::size_t offset = d.value.body.offset;
+    if (offset > total) {
+        ++c_.management_rejected;
+        return;
+    }
+    const std::size_t len = std::min<std::size_t>(d.value.body.length, total - offset);
+    ReplyFrame* f = out.next(true);
+    if (f == nullptr) {
+        ++c_.replies_dropped;
+        return;
+    }
+    proto::DescriptorReadReply v;
+    v.offset = static_cast<std::uint32_t>(offset);
+    v.total_length = static_cast<std::uint32_t>(total);
+    v.chunk = identity_.descriptor_text.subspan(offset, len);
+    const auto e = proto::encode_descriptor_read_reply(f->bytes, {cycle_, session_, header_status(), {}},
+                                                       cfg_.profile, address_, v);
+    if (e.ok()) {
+        f->length = e.length;
+        ++out.n;
+    }
+}
+
+void ModuleNode::on_configure(std::span<const std::uint8_t> msg, bool unicast, std::int64_t now, HandleResult& r,
+                              Out& out) {
+    if (!unicast) {  // docs/protocol.md §5.3: CONFIGURE goes to the module's own MAC
+        ++c_.not_addressed;
+        return;
+    }
+    const auto d = proto::decode_configure(msg);
+    if (!d.ok()) {
+        count_decode_error(d.error);
+        if (d.error == proto::Error::bad_field) {  // a well-formed frame with a value out of range
+            ++c_.management_rejected;
+            log({false, sm_.state(), sm_.state()}, Event::configure, now, proto::ReportResult::rejected_invalid);
+            status_report(proto::ReportReason::configure_reply, proto::ReportResult::rejected_invalid, true, out);
+        }
+        return;
+    }
+    const proto::Configure& v = d.value.body;
+    const std::uint8_t need =
+        v.profile == proto::Profile::compact16 ? proto::kProfileCompact16Bit : proto::kProfileFull32Bit;
+    if ((options_.profiles & need) == 0) {
+        ++c_.management_rejected;
+        log({false, sm_.state(), sm_.state()}, Event::configure, now, proto::ReportResult::rejected_invalid);
+        status_report(proto::ReportReason::configure_reply, proto::ReportResult::rejected_invalid, true, out);
+        return;
+    }
+    if (sm_.state() == State::enabled || sm_.state() == State::fault) {
+        ++c_.management_rejected;
+        log({false, sm_.state(), sm_.state()}, Event::configure, now, proto::ReportResult::rejected_state);
+        status_report(proto::ReportReason::configure_reply, proto::ReportResult::rejected_state, true, out);
+        return;
+    }
+    address_ = v.address;
+    session_ = v.session;
+    cfg_.profile = v.profile;
+    cfg_.scales = v.scales;
+    rate_hz_ = v.cycle_rate_hz;
+    period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / static_cast<double>(rate_hz_)));
+    dt_ = 1.0 / static_cast<double>(rate_hz_);
+    // Re-creation corner below Nyquist: rate/4 keeps the bilinear pre-warp well conditioned.
+    const double cutoff = std::min(options_.recreation_cutoff_hz, 0.25 * static_cast<double>(rate_hz_));
+    data_ = make_module_data(model_, dt_, cutoff);
+    velocity_filter_.configure(cutoff, dt_);
+    have_cycle_ = false;
+    b_done_ = d_done_ = false;
+    apply(Event::configure, now, proto::ReportResult::accepted);
+    r.accepted_configure = true;
+    status_report(proto::ReportReason::configure_reply, proto::ReportResult::accepted, true, out);
+}
+
+void ModuleNode::on_state_command(std::span<const std::uint8_t> msg, std::int64_t now, Out& out) {
+    const auto d = proto::decode_state_command(msg);
+    if (!d.ok()) {
+        count_decode_error(d.error);
+        return;
+    }
+    const auto& h = d.value.header;
+    const auto cmd = d.value.body;
+    if (h.address != proto::kBroadcast && h.address != address_) {
+        ++c_.not_addressed;
+        return;
+    }
+    // Stop is obeyed whatever its session (the safe direction); everything else must come
+    // from the master that configured us.
+    if (cmd != proto::StateCommandCode::stop && h.session != session_) {
+        ++c_.wrong_session;
+        return;
+    }
+    Event e = Event::stop;
+    switch (cmd) {
+        case proto::StateCommandCode::enable: e = Event::enable; break;
+        case proto::StateCommandCode::disable: e = Event::disable; break;
+        case proto::StateCommandCode::stop: e = Event::stop; break;
+        case proto::StateCommandCode::reset: e = Event::reset; break;
+    }
+    proto::ReportResult result = proto::ReportResult::accepted;
+    if (e == Event::enable && sm_.state() == State::configured) {
+        if ((joint_.faults() & kFatalJointFaults) != 0 || !joint_.enable()) {
+            ++c_.hardware_refusals;
+            result = proto::ReportResult::rejected_state;
+        } else {
+            joint_.set_brake(false);
+            // Fresh re-creation history: the last samples are from before the pause.
+            for (auto& f : data_.required_acceleration_filter) f.reset();
+            velocity_filter_.reset();
+            have_cycle_ = false;
+            watchdog_deadline_ns_ = now + static_cast<std::int64_t>(options_.watchdog_periods) * period_ns_;
+        }
+    } else if (e == Event::reset && sm_.state() == State::fault) {
+        joint_.clear_faults();
+        if ((joint_.faults() & kFatalJointFaults) != 0) result = proto::ReportResult::rejected_state;
+    }
+    if (result == proto::ReportResult::accepted) {
+        const State before = sm_.state();
+        const Transition t = apply(e, now, proto::ReportResult::accepted);
+        if (!t.accepted) {
+            result = proto::ReportResult::rejected_state;
+        } else {
+            if (before == State::enabled && t.to == State::configured) torque_off();
+            if (before == State::fault && t.to == State::configured) fault_bits_ = 0;
+        }
+    } else {
+        log({false, sm_.state(), sm_.state()}, e, now, result);
+    }
+    if (result != proto::ReportResult::accepted) ++c_.management_rejected;
+    status_report(proto::ReportReason::state_command_reply, result, true, out);
+}
+
+// ---------------------------------------------------------------- cyclic
+
+bool ModuleNode::cyclic_allowed() {
+    const State s = sm_.state();
+    if (s == State::configured || s == State::enabled || s == State::fault) return true;
+    ++c_.ignored_in_state;
+    return false;
+}
+
+void ModuleNode::on_a_request(std::span<const std::uint8_t> msg, std::int64_t now, Out& out) {
+    if (!cyclic_allowed()) return;
+    const auto d = proto::decode_a_request(msg, cfg_);
+    if (!d.ok()) return count_decode_error(d.error);
+    const auto& a = d.value;
+    if (a.header.session != session_) {
+        ++c_.wrong_session;
+        return;
+    }
+    if (address_ < a.first || address_ - a.first >= a.count) {
+        ++c_.not_addressed;
+        return;
+    }
+    ++c_.a_requests;
+    // A new period: B and D must now carry this cycle (FSoE black channel: repetition,
+    // reordering and delay are found by the counter).
+    have_cycle_ = true;
+    cycle_ = a.header.cycle;
+    last_sent_cycle_ = cycle_;
+    b_done_ = d_done_ = false;
+
+    drv::JointReading jr;
+    if (!joint_.read(jr)) {
+        ++c_.joint_read_failures;
+        if (sm_.state() == State::enabled) raise_fault(proto::fault::encoder, now, out);
+        return;
+    }
+    q_ = jr.position;
+    // One A per period, so one derivative sample per period (VDC-MATH correction 3).
+    const double filtered = velocity_filter_.update(q_);
+    qd_ = jr.has_velocity ? jr.velocity : filtered;
+
+    CommA value{q_, cfg_.profile == proto::Profile::full32, qd_};
+    ReplyFrame* f = out.next(true);
+    if (f == nullptr) {
+        ++c_.replies_dropped;
+    } else {
+        const auto e = proto::encode_a_reply(f->bytes, cfg_, {cycle_, session_, header_status(), {}}, address_,
+                                             package_status(), value);
+        if (e.ok()) {
+            f->length = e.length;
+            c_.encoder_saturated += e.saturated;
+            ++c_.a_replies;
+            ++out.n;
+        }
+    }
+    if (sm_.state() == State::enabled) {
+        const auto& lim = descriptor_.limits;
+        std::uint32_t bits = 0;
+        if (!(q_ >= lim.position_min && q_ <= lim.position_max)) bits |= fault::position_limit;
+        if (!(std::abs(qd_) <= lim.velocity)) bits |= fault::velocity_limit;
+        if (bits != 0) {
+            ++c_.limit_trips;
+            raise_fault(bits, now, out);
+        }
+    }
+}
+
+void ModuleNode::on_b(std::span<const std::uint8_t> msg, Out& out) {
+    if (!cyclic_allowed()) return;
+    const auto d = proto::decode_b_for(msg, cfg_, address_);
+    if (!d.ok()) return count_decode_error(d.error);
+    const auto& b = d.value;
+    if (b.header.session != session_) {
+        ++c_.wrong_session;
+        return;
+    }
+    if (!have_cycle_ || b.header.cycle != cycle_ || b_done_) {
+        ++c_.stale_cycle;
+        return;
+    }
+    ++c_.b_received;
+    if (options_.controller == ControllerMode::torque) {
+        ++c_.b_ignored_torque_mode;
+        return;
+    }
+    if (sm_.state() != State::enabled) {  // Step 4 adapts: only while the joint is driven
+        ++c_.ignored_in_state;
+        return;
+    }
+    b_done_ = true;
+    // Step 4 (seed eqs. 9-17) with this cycle's q_k, q̇_k.
+    const CommC c = required_net_force(model_, data_, q_, qd_, b.value, dt_);
+    ReplyFrame* f = out.next(true);
+    if (f == nullptr) {
+        ++c_.replies_dropped;
+        return;
+    }
+    const auto e =
+        proto::encode_c_reply(f->bytes, cfg_, {cycle_, session_, header_status(), {}}, address_, package_status(), c);
+    if (e.ok()) {
+        f->length = e.length;
+        c_.encoder_saturated += e.saturated;
+        ++c_.c_replies;
+        ++out.n;
+    }
+}
+
+void ModuleNode::on_d(std::span<const std::uint8_t> msg, std::int64_t now, Out& out) {
+    if (!cyclic_allowed()) return;
+    const auto d = proto::decode_d_for(msg, cfg_, address_);
+    if (!d.ok()) return count_decode_error(d.error);
+    const auto& p = d.value;
+    if (p.header.session != session_) {
+        ++c_.wrong_session;
+        return;
+    }
+    if (!have_cycle_ || p.header.cycle != cycle_ || d_done_) {
+        ++c_.stale_cycle;
+        return;
+    }
+    ++c_.d_received;
+    if (sm_.state() != State::enabled) {  // no torque before enabled (nor in fault)
+        ++c_.ignored_in_state;
+        return;
+    }
+    double tau = 0.0;
+    if (options_.controller == ControllerMode::torque) {
+        tau = p.value.projection_torque;  // ctc/pid baselines: D is the joint torque
+    } else {
+        if (!b_done_) {  // Step 8 needs this cycle's Step 4; the watchdog bounds a run of these
+            ++c_.d_without_b;
+            return;
+        }
+        tau = joint_control_torque(model_, data_, p.value, dt_);  // Step 8 (seed eqs. 19-23)
+    }
+    d_done_ = true;
+    if (!std::isfinite(tau)) {
+        raise_fault(fault::non_finite, now, out);
+        return;
+    }
+    const double lim = descriptor_.limits.torque;
+    if (std::abs(tau) > lim) {
+        tau = std::copysign(lim, tau);
+        ++c_.torque_clamped;
+    }
+    // A valid D: the watchdog restarts from now.
+    watchdog_deadline_ns_ = now + static_cast<std::int64_t>(options_.watchdog_periods) * period_ns_;
+    last_torque_ = tau;
+    if (joint_.command_torque(tau)) {
+        ++c_.torque_commands;
+    } else {
+        ++c_.hardware_refusals;
+        raise_fault(fault::joint_link, now, out);
+    }
+}
+
+// ---------------------------------------------------------------- safety
+
+void ModuleNode::check_watchdog(std::int64_t now, Out& out) {
+    if (sm_.state() != State::enabled || now < watchdog_deadline_ns_) return;
+    ++c_.watchdog_trips;
+    raise_fault(proto::fault::cycle_watchdog, now, out);
+}
+
+void ModuleNode::check_joint_faults(std::int64_t now, Out& out) {
+    const State s = sm_.state();
+    if (s != State::configured && s != State::enabled) return;
+    const drv::FaultBits f = joint_.faults();
+    if (f == 0) return;
+    if ((f & drv::fault::missed_command) != 0 && (f & kFatalJointFaults) == 0) {
+        ++c_.missed_command_reports;
+        joint_.clear_faults();
+        return;
+    }
+    if ((f & kFatalJointFaults) == 0) return;
+    ++c_.hardware_faults;
+    raise_fault(wire_fault_bits(f), now, out);
+}
+
+void ModuleNode::torque_off() noexcept {
+    joint_.command_torque(0.0);  // refused when not enabled: nothing is applied then anyway
+    joint_.disable();
+    joint_.set_brake(true);
+    last_torque_ = 0.0;
+}
+
+void ModuleNode::raise_fault(std::uint32_t bits, std::int64_t now, Out& out) {
+    torque_off();
+    fault_bits_ |= bits;
+    watchdog_deadline_ns_ = std::numeric_limits<std::int64_t>::max();
+    apply(Event::fault_raised, now, proto::ReportResult::accepted);
+    status_report(proto::ReportReason::fault_raised, proto::ReportResult::accepted, false, out);
+}
+
+void ModuleNode::safe_stop() noexcept {
+    torque_off();
+    watchdog_deadline_ns_ = std::numeric_limits<std::int64_t>::max();
+}
+
+// ---------------------------------------------------------------- helpers
+
+Transition ModuleNode::apply(Event e, std::int64_t now, proto::ReportResult result) {
+    const Transition t = sm_.apply(e);
+    if (t.changed() || !t.accepted) log(t, e, now, t.accepted ? result : proto::ReportResult::rejected_state);
+    if (sm_.state() != State::enabled) watchdog_deadline_ns_ = std::numeric_limits<std::int64_t>::max();
+    return t;
+}
+
+void ModuleNode::log(const Transition& t, Event e, std::int64_t now, proto::ReportResult result) {
+    if (transitions_ == nullptr) return;
+    TransitionRecord r;
+    r.t_ns = now;
+    r.cycle = cycle_;
+    r.fault_bits = fault_bits_;
+    r.from = t.from;
+    r.to = t.to;
+    r.event = e;
+    r.result = result;
+    transitions_->push(r);
+}
+
+void ModuleNode::status_report(proto::ReportReason reason, proto::ReportResult result, bool to_sender, Out& out) {
+    ReplyFrame* f = out.next(to_sender);
+    if (f == nullptr) {
+        ++c_.replies_dropped;
+        return;
+    }
+    proto::StatusReport v;
+    v.state = wire_state(sm_.state());
+    v.reason = reason;
+    v.result = result;
+    v.fault_bits = fault_bits_;
+    if (reason == proto::ReportReason::configure_reply && result != proto::ReportResult::accepted)
+        v.fault_bits |= proto::fault::configuration;
+    v.saturation_count = saturation_count();
+    const auto e = proto::encode_status_report(f->bytes, {last_sent_cycle_, session_, header_status(), {}},
+                                               cfg_.profile, address_, v);
+    if (e.ok()) {
+        f->length = e.length;
+        ++out.n;
+    }
+}
+
+std::uint16_t ModuleNode::header_status() const {
+    auto s = static_cast<std::uint16_t>(wire_state(sm_.state()));
+    if (fault_bits_ != 0 || sm_.state() == State::fault) s |= proto::kStatusFault;
+    return s;
+}
+
+std::uint8_t ModuleNode::package_status() const {
+    std::uint8_t s = 0;
+    if (sm_.state() == State::enabled) s |= proto::kPkgEnabled;
+    if (sm_.state() == State::fault) s |= proto::kPkgFault;
+    return s;
+}
+
+std::uint32_t ModuleNode::saturation_count() const {
+    const std::uint64_t n = c_.encoder_saturated + c_.torque_clamped;
+    return n > 0xFFFFFFFFull ? 0xFFFFFFFFu : static_cast<std::uint32_t>(n);
+}
+
+NodeDiagnostics ModuleNode::diagnostics() const noexcept {
+    NodeDiagnostics d;
+    d.state = sm_.state();
+    d.fault_bits = fault_bits_;
+    d.address = address_;
+    d.session = session_;
+    d.cycle = cycle_;
+    d.profile = cfg_.profile;
+    d.rate_hz = rate_hz_;
+    d.joint_position = q_;
+    d.joint_velocity = qd_;
+    d.last_torque = last_torque_;
+    for (int i = 0; i < 13; ++i) {
+        d.proximal_estimate[static_cast<std::size_t>(i)] = data_.proximal_estimate[i];
+        d.distal_estimate[static_cast<std::size_t>(i)] = data_.distal_estimate[i];
+    }
+    for (int i = 0; i < 4; ++i) d.joint_estimate[static_cast<std::size_t>(i)] = data_.joint_estimate[i];
+    d.counters = c_;
+    return d;
+}
+
+}  // namespace vdc::moduled

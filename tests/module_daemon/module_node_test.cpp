@@ -1,0 +1,525 @@
+// ModuleNode driven in-process with frames from the protocol library's MASTER-side encoders
+// and a fake JointHardware: no sockets, no clock (time is passed in).
+#include <gtest/gtest.h>
+#include <sodium.h>
+
+#include <array>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "vdcbus/core/in_process_arm.hpp"
+#include "vdcbus/module_daemon/descriptor_identity.hpp"
+#include "vdcbus/module_daemon/module_node.hpp"
+#include "vdcbus/protocol/cyclic.hpp"
+#include "vdcbus/protocol/management.hpp"
+#include "vdcbus/robot/robot_file.hpp"
+#include "vdcbus/rt/allocation_guard.hpp"
+
+using namespace vdc;
+using namespace vdc::moduled;
+namespace p = vdc::proto;
+
+namespace {
+
+class FakeJoint final : public drv::JointHardware {
+public:
+    drv::JointReading reading{0.3, 0.5, true, 1};
+    bool read_ok = true, enabled = false, brake = true;
+    double torque = 0.0;
+    int commands = 0;  // accepted torque commands
+    drv::FaultBits fault_bits = 0;   // latched: clear_faults() acknowledges them
+    drv::FaultBits persistent = 0;   // the cause is still there: clear_faults() cannot clear
+
+    bool read(drv::JointReading& out) noexcept override {
+        if (!read_ok) return false;
+        out = reading;
+        return true;
+    }
+    bool command_torque(double t) noexcept override {
+        if (!enabled) return false;
+        torque = t;
+        ++commands;
+        return true;
+    }
+    bool enable() noexcept override {
+        if (faults() != 0) return false;
+        enabled = true;
+        return true;
+    }
+    void disable() noexcept override {
+        enabled = false;
+        torque = 0.0;
+    }
+    void set_brake(bool engaged) noexcept override { brake = engaged; }
+    drv::FaultBits faults() const noexcept override { return fault_bits | persistent; }
+    void clear_faults() noexcept override { fault_bits = 0; }
+};
+
+using Frame = std::vector<std::uint8_t>;
+Frame take(const std::array<std::uint8_t, 1600>& buf, const p::Encoded& e) {
+    EXPECT_TRUE(e.ok()) << p::to_string(e.error);
+    return Frame(buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(e.length));
+}
+
+// The master's side of the wire, built only from the protocol library's master encoders.
+struct Master {
+    p::ProtocolConfig cfg;
+    std::uint16_t session = 0x5A5A;
+    std::uint32_t cycle = 100;
+    std::uint32_t rate_hz = 1000;
+    std::array<std::uint8_t, 1600> buf{};
+
+    p::MessageContext ctx() const { return {cycle, session, 2, {}}; }
+    Frame discovery() { return take(buf, p::encode_discovery_request(buf, {cycle, 0, 1, {}}, cfg.profile)); }
+    Frame descriptor_read(std::uint32_t offset, std::uint16_t len) {
+        return take(buf, p::encode_descriptor_read_request(buf, {cycle, 0, 1, {}}, cfg.profile, 0, {offset, len}));
+    }
+    Frame configure(std::uint8_t address) {
+        p::Configure c;
+        c.address = address;
+        c.profile = cfg.profile;
+        c.session = session;
+        c.cycle_rate_hz = rate_hz;
+        c.scales = cfg.scales;
+        return take(buf, p::encode_configure(buf, {cycle, 0, 1, {}}, cfg.profile, 0, c));
+    }
+    Frame command(p::StateCommandCode code, std::uint8_t address = 1) {
+        return take(buf, p::encode_state_command(buf, ctx(), cfg.profile, address, code));
+    }
+    Frame a_request() { return take(buf, p::encode_a_request(buf, cfg, ctx(), 1, 1)); }
+    Frame b(const CommB& v) { return take(buf, p::encode_b(buf, cfg, ctx(), 1, std::span<const CommB>(&v, 1))); }
+    Frame d(double projection_torque) {
+        CommD v{projection_torque};
+        return take(buf, p::encode_d(buf, cfg, ctx(), 1, std::span<const CommD>(&v, 1)));
+    }
+};
+
+RobotDescription demo6() { return load_robot_file(std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml"); }
+
+struct Rig {
+    RobotDescription robot = demo6();
+    ModuleDescriptor desc = robot.modules[0];
+    std::string text = descriptor_text(desc);
+    FakeJoint joint;
+    Master master;
+    rt::SpscRing<TransitionRecord> log{64};
+    std::array<ReplyFrame, kMaxRepliesPerCall> out{};
+    std::unique_ptr<ModuleNode> node;
+    std::int64_t now = 1'000'000'000;
+
+    explicit Rig(ControllerMode mode = ControllerMode::vdc, p::Profile profile = p::Profile::full32,
+                 unsigned watchdog = 3, ControlGains gains = ControlGains{}) {
+        master.cfg.profile = profile;
+        NodeIdentity id;
+        id.name = p::fixed_text<32>(desc.name.c_str());
+        id.serial = p::fixed_text<16>("SN-0001");
+        id.descriptor_text = {reinterpret_cast<const std::uint8_t*>(text.data()), text.size()};
+        id.descriptor_hash = descriptor_hash(text);
+        NodeOptions o;
+        o.controller = mode;
+        o.watchdog_periods = watchdog;
+        node = std::make_unique<ModuleNode>(desc, gains, id, o, joint, &log);
+    }
+    std::size_t send(const Frame& f, bool unicast = false) {
+        return node->handle(f, now, unicast, out).replies;
+    }
+    std::span<const std::uint8_t> reply(std::size_t i) const { return {out[i].bytes.data(), out[i].length}; }
+
+    void bring_up() {
+        ASSERT_EQ(send(master.discovery()), 1u);
+        ASSERT_EQ(send(master.configure(1), true), 1u);
+        ASSERT_EQ(node->state(), State::configured);
+        ASSERT_EQ(send(master.command(p::StateCommandCode::enable)), 1u);
+        ASSERT_EQ(node->state(), State::enabled);
+    }
+    // One period: A (reply), B (C reply in vdc mode), D. Returns the replies to B.
+    std::size_t cycle(const CommB& b, double d) {
+        ++master.cycle;
+        now += 1'000'000;
+        EXPECT_EQ(send(master.a_request()), 1u);
+        const std::size_t c = send(master.b(b));
+        EXPECT_EQ(send(master.d(d)), 0u);
+        return c;
+    }
+};
+
+p::StatusReport status_of(std::span<const std::uint8_t> m) {
+    const auto s = p::decode_status_report(m);
+    EXPECT_TRUE(s.ok()) << p::to_string(s.error);
+    return s.value.body;
+}
+
+CommB some_b() {
+    CommB b;
+    b.velocity << 0.01, -0.02, 0.03, 0.1, -0.2, 0.3;
+    b.required_velocity << 0.012, -0.018, 0.031, 0.12, -0.19, 0.33;
+    b.required_joint_velocity = 0.45;
+    b.gravity_up << 0.0, 0.0, 9.81;
+    b.has_required_acceleration = true;
+    b.required_acceleration << 0.1, 0.2, -0.1, 0.5, -0.4, 0.2;
+    b.required_joint_acceleration = 0.3;
+    return b;
+}
+
+}  // namespace
+
+TEST(ModuleNode, DiscoveryReplyCarriesNameAndHash) {
+    Rig r;
+    ASSERT_EQ(r.send(r.master.discovery()), 1u);
+    EXPECT_EQ(r.node->state(), State::discovered);
+    const auto d = p::decode_discovery_reply(r.reply(0));
+    ASSERT_TRUE(d.ok()) << p::to_string(d.error);
+    EXPECT_EQ(std::string(d.value.body.name.data(), p::fixed_text_length(d.value.body.name)), "m1");
+    EXPECT_EQ(std::string(d.value.body.serial.data(), p::fixed_text_length(d.value.body.serial)), "SN-0001");
+    EXPECT_EQ(d.value.body.descriptor_length, r.text.size());
+    EXPECT_EQ(d.value.body.state, p::ModuleState::unconfigured);
+    EXPECT_EQ(d.value.header.address, p::kUnconfigured);
+    // Independent hash of module_to_yaml(descriptor) with libsodium directly.
+    ASSERT_GE(sodium_init(), 0);
+    std::array<std::uint8_t, 32> expect{};
+    const std::string yaml = module_to_yaml(r.desc);
+    crypto_generichash(expect.data(), 32, reinterpret_cast<const unsigned char*>(yaml.data()), yaml.size(), nullptr, 0);
+    EXPECT_EQ(d.value.body.descriptor_hash, expect);
+}
+
+TEST(ModuleNode, DescriptorReadReassemblesTheDescriptor) {
+    Rig r;
+    std::string got;
+    std::uint32_t total = 0;
+    do {
+        ASSERT_EQ(r.send(r.master.descriptor_read(static_cast<std::uint32_t>(got.size()), 100), true), 1u);
+        const auto d = p::decode_descriptor_read_reply(r.reply(0));
+        ASSERT_TRUE(d.ok()) << p::to_string(d.error);
+        ASSERT_EQ(d.value.body.offset, got.size());
+        total = d.value.body.total_length;
+        got.append(reinterpret_cast<const char*>(d.value.body.chunk.data()), d.value.body.chunk.size());
+    } while (got.size() < total);
+    EXPECT_EQ(got, module_to_yaml(r.desc));
+    const ModuleDescriptor back = parse_module_yaml(got, "descriptor read");
+    EXPECT_EQ(back.name, r.desc.name);
+    EXPECT_EQ(back.limits.torque, r.desc.limits.torque);
+    // A descriptor read to the group is not for one module: ignored.
+    EXPECT_EQ(r.send(r.master.descriptor_read(0, 100), false), 0u);
+}
+
+TEST(ModuleNode, ConfigureEnableAndNoTorqueBeforeEnabled) {
+    Rig r(ControllerMode::torque);
+    // Unconfigured: cyclic traffic is ignored.
+    EXPECT_EQ(r.send(r.master.a_request()), 0u);
+    // CONFIGURE to the group is refused silently; unicast is accepted with a STATUS_REPORT.
+    EXPECT_EQ(r.send(r.master.configure(1), false), 0u);
+    EXPECT_EQ(r.node->state(), State::boot);
+    ASSERT_EQ(r.send(r.master.configure(1), true), 1u);
+    auto s = status_of(r.reply(0));
+    EXPECT_EQ(s.reason, p::ReportReason::configure_reply);
+    EXPECT_EQ(s.result, p::ReportResult::accepted);
+    EXPECT_EQ(s.state, p::ModuleState::configured);
+    EXPECT_EQ(r.node->address(), 1);
+    EXPECT_EQ(r.node->session(), r.master.session);
+    EXPECT_EQ(r.node->period_ns(), 1'000'000);
+
+    // Configured, not enabled: A is answered, D gives no torque.
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    EXPECT_EQ(r.send(r.master.d(2.0)), 0u);
+    EXPECT_EQ(r.joint.commands, 0);
+    EXPECT_FALSE(r.joint.enabled);
+    EXPECT_TRUE(r.joint.brake);
+
+    ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::enable)), 1u);
+    s = status_of(r.reply(0));
+    EXPECT_EQ(s.reason, p::ReportReason::state_command_reply);
+    EXPECT_EQ(s.result, p::ReportResult::accepted);
+    EXPECT_EQ(s.state, p::ModuleState::enabled);
+    EXPECT_TRUE(r.joint.enabled);
+    EXPECT_FALSE(r.joint.brake);
+    // CONFIGURE while enabled: refused, state kept.
+    ASSERT_EQ(r.send(r.master.configure(2), true), 1u);
+    EXPECT_EQ(status_of(r.reply(0)).result, p::ReportResult::rejected_state);
+    EXPECT_EQ(r.node->address(), 1);
+
+    // Now a cycle commands D's value (torque mode).
+    ++r.master.cycle;
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    EXPECT_EQ(r.send(r.master.d(2.5)), 0u);
+    EXPECT_EQ(r.joint.commands, 1);
+    EXPECT_FLOAT_EQ(r.joint.torque, 2.5f);  // full32 carries D as float32
+
+    // Stop: back to configured, torque off, brake on.
+    ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::stop, p::kBroadcast)), 1u);
+    EXPECT_EQ(r.node->state(), State::configured);
+    EXPECT_FALSE(r.joint.enabled);
+    EXPECT_TRUE(r.joint.brake);
+
+    // Every transition went through the ring.
+    std::vector<TransitionRecord> recs;
+    TransitionRecord t;
+    while (r.log.pop(t)) recs.push_back(t);
+    ASSERT_GE(recs.size(), 4u);
+    EXPECT_EQ(recs[0].to, State::configured);  // boot → configured
+    EXPECT_EQ(recs[1].to, State::enabled);
+    EXPECT_EQ(recs[2].result, p::ReportResult::rejected_state);  // the refused CONFIGURE
+    EXPECT_EQ(recs.back().to, State::configured);
+}
+
+// One A/B/D cycle of a single-module arm gives what vdc::run_cycle gives.
+TEST(ModuleNode, FullCycleMatchesInProcessArmFull32) {
+    Rig r;
+    r.bring_up();
+    const double q = 0.3, qd = 0.4;
+    r.joint.reading = {q, qd, true, 7};
+    // Small tracking error: τ stays inside ±limits.torque, so no clamp hides a difference.
+    const std::array<JointSetpoint, 1> desired{JointSetpoint{0.31, 0.4, 0.1}};
+    const double dt = 1e-3;
+    InProcessArm arm = make_in_process_arm(std::span<const ModuleDescriptor>(&r.desc, 1), r.robot.gravity,
+                                           r.robot.base_mount, ControlGains{}, dt);
+    std::array<double, 1> tau_ref{};
+    const std::array<double, 1> qs{q}, qds{qd};
+    run_cycle(arm, qs, qds, desired, true, dt, tau_ref);
+
+    ++r.master.cycle;
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    const auto a = p::decode_a_reply(r.reply(0), r.master.cfg);
+    ASSERT_TRUE(a.ok());
+    EXPECT_FLOAT_EQ(static_cast<float>(a.value.value.joint_position), static_cast<float>(q));
+    EXPECT_FLOAT_EQ(static_cast<float>(a.value.value.joint_velocity), static_cast<float>(qd));
+    EXPECT_EQ(a.value.status & p::kPkgEnabled, p::kPkgEnabled);
+
+    const Frame bframe = r.master.b(arm.b[0]);
+    ASSERT_EQ(r.send(bframe), 1u);
+    const auto c = p::decode_c_reply(r.reply(0), r.master.cfg);
+    ASSERT_TRUE(c.ok());
+    const Frame dframe = r.master.d(arm.d[0].projection_torque);
+    EXPECT_EQ(r.send(dframe), 0u);
+    ASSERT_EQ(r.joint.commands, 1);
+
+    // Exact: the core functions on the values the wire delivered (float32-rounded B, D).
+    ModuleModel model = make_module_model(r.desc, ControlGains{});
+    ModuleData data = make_module_data(model, dt);
+    const CommB b_wire = p::decode_b_for(bframe, r.master.cfg, 1).value.value;
+    const CommD d_wire = p::decode_d_for(dframe, r.master.cfg, 1).value.value;
+    const CommC c_exact = required_net_force(model, data, q, qd, b_wire, dt);
+    const double tau_exact = joint_control_torque(model, data, d_wire, dt);
+    EXPECT_DOUBLE_EQ(r.joint.torque, tau_exact);
+    for (int i = 0; i < 6; ++i)
+        EXPECT_FLOAT_EQ(static_cast<float>(c.value.value.required_net_force[i]),
+                        static_cast<float>(c_exact.required_net_force[i]));
+
+    // Against run_cycle: full32 rounds each of the 23 B values and D to float32 (relative
+    // 2^-24 ≈ 6e-8). τ is a sum of terms no larger than ~100 N·m (gains × velocities,
+    // Y·θ), so the difference is bounded by ~100 · 23 · 6e-8 ≈ 1.4e-4 N·m; 2e-4 allows that.
+    EXPECT_NEAR(r.joint.torque, tau_ref[0], 2e-4);
+    EXPECT_GT(std::abs(tau_ref[0]), 0.1);  // a non-trivial torque, so the comparison means something
+    EXPECT_LT(std::abs(tau_ref[0]), r.desc.limits.torque);
+    EXPECT_EQ(r.node->counters().torque_clamped, 0u);
+}
+
+TEST(ModuleNode, FullCycleCompact16MatchesCoreOnWireValues) {
+    Rig r(ControllerMode::vdc, p::Profile::compact16);
+    r.bring_up();
+    const double q = -0.2, qd = 0.25;
+    r.joint.reading = {q, qd, true, 3};
+    const double dt = 1e-3;
+    const std::array<JointSetpoint, 1> desired{JointSetpoint{-0.18, 0.3, 0.0}};
+    InProcessArm arm = make_in_process_arm(std::span<const ModuleDescriptor>(&r.desc, 1), r.robot.gravity,
+                                           r.robot.base_mount, ControlGains{}, dt);
+    std::array<double, 1> tau_ref{};
+    const std::array<double, 1> qs{q}, qds{qd};
+    run_cycle(arm, qs, qds, desired, false, dt, tau_ref);  // compact16: accelerations re-created
+
+    ++r.master.cycle;
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    const Frame bframe = r.master.b(arm.b[0]);
+    ASSERT_EQ(r.send(bframe), 1u);
+    const Frame dframe = r.master.d(arm.d[0].projection_torque);
+    EXPECT_EQ(r.send(dframe), 0u);
+    ASSERT_EQ(r.joint.commands, 1);
+
+    ModuleModel model = make_module_model(r.desc, ControlGains{});
+    ModuleData data = make_module_data(model, dt);
+    const CommB b_wire = p::decode_b_for(bframe, r.master.cfg, 1).value.value;
+    EXPECT_FALSE(b_wire.has_required_acceleration);
+    required_net_force(model, data, q, qd, b_wire, dt);
+    const double tau_exact = joint_control_torque(model, data, p::decode_d_for(dframe, r.master.cfg, 1).value.value, dt);
+    EXPECT_DOUBLE_EQ(r.joint.torque, tau_exact);
+    // Against run_cycle: D is within step/2 = 1.5e-3 N·m; q̇_kr within 1.2e-4 rad/s enters
+    // through k_k = 10 (1.2e-3 N·m); V, V_r (≤ 1.2e-4 per component) through K_B,K_T ≤ 50
+    // and lever arms ≤ 0.2 m (≤ 1.2e-3 N·m each, a few components). 1e-2 N·m bounds the sum.
+    EXPECT_NEAR(r.joint.torque, tau_ref[0], 1e-2);
+    EXPECT_GT(std::abs(tau_ref[0]), 0.1);
+    EXPECT_EQ(r.node->counters().torque_clamped, 0u);
+}
+
+TEST(ModuleNode, WatchdogFiresAfterExactlyNPeriodsWithoutD) {
+    const unsigned n = 3;
+    Rig r(ControllerMode::vdc, p::Profile::full32, n);
+    r.bring_up();
+    r.cycle(some_b(), 0.1);
+    ASSERT_EQ(r.joint.commands, 1);
+    const std::int64_t last_d = r.now;
+    EXPECT_EQ(r.node->next_deadline_ns(), last_d + n * 1'000'000);
+    // One ns before N periods: nothing.
+    EXPECT_EQ(r.node->tick(last_d + n * 1'000'000 - 1, r.out), 0u);
+    EXPECT_EQ(r.node->state(), State::enabled);
+    // At N periods: fault, torque off, brake on, one STATUS_REPORT to the master.
+    ASSERT_EQ(r.node->tick(last_d + n * 1'000'000, r.out), 1u);
+    EXPECT_FALSE(r.out[0].to_sender);
+    const auto s = status_of(r.reply(0));
+    EXPECT_EQ(s.reason, p::ReportReason::fault_raised);
+    EXPECT_EQ(s.state, p::ModuleState::fault);
+    EXPECT_NE(s.fault_bits & p::fault::cycle_watchdog, 0u);
+    EXPECT_EQ(r.node->state(), State::fault);
+    EXPECT_FALSE(r.joint.enabled);
+    EXPECT_TRUE(r.joint.brake);
+    EXPECT_EQ(r.joint.torque, 0.0);
+    EXPECT_EQ(r.node->counters().watchdog_trips, 1u);
+    // A late D does not bring torque back.
+    const int before = r.joint.commands;
+    EXPECT_EQ(r.send(r.master.d(0.1)), 0u);
+    EXPECT_EQ(r.joint.commands, before);
+}
+
+TEST(ModuleNode, WatchdogArmedAtEnable) {
+    Rig r(ControllerMode::torque, p::Profile::full32, 5);
+    r.bring_up();
+    EXPECT_EQ(r.node->tick(r.now + 5 * 1'000'000 - 1, r.out), 0u);
+    EXPECT_EQ(r.node->tick(r.now + 5 * 1'000'000, r.out), 1u);
+    EXPECT_EQ(r.node->state(), State::fault);
+}
+
+TEST(ModuleNode, TorqueClampedToDescriptorLimit) {
+    Rig r(ControllerMode::torque);
+    r.bring_up();
+    const double lim = r.desc.limits.torque;
+    r.cycle(some_b(), 50.0);
+    EXPECT_DOUBLE_EQ(r.joint.torque, lim);
+    r.cycle(some_b(), -50.0);
+    EXPECT_DOUBLE_EQ(r.joint.torque, -lim);
+    r.cycle(some_b(), 0.5 * lim);
+    EXPECT_DOUBLE_EQ(r.joint.torque, static_cast<double>(static_cast<float>(0.5 * lim)));
+    EXPECT_EQ(r.node->counters().torque_clamped, 2u);
+    EXPECT_EQ(r.node->counters().b_ignored_torque_mode, 3u);  // torque mode: no C reply
+}
+
+TEST(ModuleNode, WrongSessionAndStaleCycleIgnored) {
+    Rig r;
+    r.bring_up();
+    ++r.master.cycle;
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    const std::uint16_t good = r.master.session;
+    r.master.session = good + 1;
+    EXPECT_EQ(r.send(r.master.b(some_b())), 0u);
+    EXPECT_EQ(r.send(r.master.d(1.0)), 0u);
+    EXPECT_EQ(r.node->counters().wrong_session, 2u);
+    r.master.session = good;
+    // Stale: B and D of the previous cycle.
+    --r.master.cycle;
+    EXPECT_EQ(r.send(r.master.b(some_b())), 0u);
+    EXPECT_EQ(r.send(r.master.d(1.0)), 0u);
+    EXPECT_EQ(r.node->counters().stale_cycle, 2u);
+    EXPECT_EQ(r.joint.commands, 0);
+    // The right cycle works, once: a repeated B/D is stale too.
+    ++r.master.cycle;
+    EXPECT_EQ(r.send(r.master.b(some_b())), 1u);
+    EXPECT_EQ(r.send(r.master.b(some_b())), 0u);
+    EXPECT_EQ(r.send(r.master.d(1.0)), 0u);
+    EXPECT_EQ(r.send(r.master.d(1.0)), 0u);
+    EXPECT_EQ(r.joint.commands, 1);
+    EXPECT_EQ(r.node->counters().stale_cycle, 4u);
+    // A corrupted frame is counted as a CRC error.
+    Frame bad = r.master.a_request();
+    bad[5] ^= 0x40;
+    EXPECT_EQ(r.send(bad), 0u);
+    EXPECT_EQ(r.node->counters().crc_errors, 1u);
+}
+
+TEST(ModuleNode, FaultResetConfigured) {
+    Rig r(ControllerMode::torque);
+    r.bring_up();
+    ASSERT_EQ(r.node->tick(r.now + 10'000'000, r.out), 1u);
+    ASSERT_EQ(r.node->state(), State::fault);
+    // Enable is refused in fault.
+    ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::enable)), 1u);
+    EXPECT_EQ(status_of(r.reply(0)).result, p::ReportResult::rejected_state);
+    // A reset from another session is ignored.
+    r.master.session ^= 0x0F0F;
+    EXPECT_EQ(r.send(r.master.command(p::StateCommandCode::reset)), 0u);
+    r.master.session ^= 0x0F0F;
+    EXPECT_EQ(r.node->state(), State::fault);
+    ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::reset)), 1u);
+    const auto s = status_of(r.reply(0));
+    EXPECT_EQ(s.result, p::ReportResult::accepted);
+    EXPECT_EQ(s.state, p::ModuleState::configured);
+    EXPECT_EQ(s.fault_bits, 0u);
+    EXPECT_EQ(r.node->state(), State::configured);
+    ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::enable)), 1u);
+    EXPECT_EQ(r.node->state(), State::enabled);
+}
+
+TEST(ModuleNode, PositionLimitAndJointFaultRaiseFault) {
+    Rig r(ControllerMode::torque);
+    r.bring_up();
+    r.joint.reading.position = r.desc.limits.position_max + 0.01;
+    ++r.master.cycle;
+    ASSERT_EQ(r.send(r.master.a_request()), 2u);  // A_REPLY, then the fault report
+    EXPECT_NE(status_of(r.reply(1)).fault_bits & fault::position_limit, 0u);
+    EXPECT_EQ(r.node->state(), State::fault);
+    EXPECT_FALSE(r.joint.enabled);
+
+    Rig h(ControllerMode::torque);
+    h.bring_up();
+    h.joint.persistent = drv::fault::over_current;
+    ASSERT_EQ(h.node->tick(h.now, h.out), 1u);
+    EXPECT_NE(status_of(h.reply(0)).fault_bits & p::fault::over_current, 0u);
+    EXPECT_EQ(h.node->state(), State::fault);
+    // The cause persists: reset is refused.
+    ASSERT_EQ(h.send(h.master.command(p::StateCommandCode::reset)), 1u);
+    EXPECT_EQ(h.node->state(), State::fault);
+}
+
+TEST(ModuleNode, VelocityDifferentiatedWhenHardwareHasNone) {
+    Rig r;
+    r.bring_up();
+    r.joint.reading.has_velocity = false;
+    // A ramp q = 0.2 t: the filtered difference quotient converges to 0.2 rad/s.
+    for (int k = 0; k < 200; ++k) {
+        r.joint.reading.position = 0.2 * k * 1e-3;
+        r.cycle(some_b(), 0.0);
+    }
+    // Critically damped 100 Hz low-pass: after 200 ms the lag transient is e^{-2π·100·0.2}-small.
+    EXPECT_NEAR(r.node->diagnostics().joint_velocity, 0.2, 1e-9);
+}
+
+TEST(ModuleNode, CycleAllocatesNothingAfterStartUp) {
+    ControlGains g;
+    g.adaptation = true;
+    g.link_update_gain = 1e-3;
+    g.joint_update_gain = 1e-3;
+    Rig r(ControllerMode::vdc, p::Profile::compact16, 3, g);
+    r.bring_up();
+    const CommB b = [] {
+        CommB v = some_b();
+        v.has_required_acceleration = false;
+        return v;
+    }();
+    std::vector<Frame> frames;
+    frames.reserve(3000);
+    for (int k = 0; k < 1000; ++k) {
+        ++r.master.cycle;
+        frames.push_back(r.master.a_request());
+        frames.push_back(r.master.b(b));
+        frames.push_back(r.master.d(0.2));
+    }
+    std::size_t replies = 0;
+    rt::AllocationGuard guard;
+    for (int k = 0; k < 1000; ++k) {
+        r.now += 1'000'000;
+        for (int j = 0; j < 3; ++j)
+            replies += r.node->handle(frames[static_cast<std::size_t>(3 * k + j)], r.now, false, r.out).replies;
+        replies += r.node->tick(r.now, r.out);
+    }
+    EXPECT_EQ(guard.allocations(), 0u);
+    EXPECT_EQ(replies, 2000u);  // A and C replies, no faults
+    EXPECT_EQ(r.joint.commands, 1000);
+    EXPECT_EQ(r.node->state(), State::enabled);
+}
