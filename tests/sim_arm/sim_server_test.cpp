@@ -130,6 +130,32 @@ TEST(SimServer, LockstepAdvancesOnePeriodPerCompleteTorqueSet) {
     EXPECT_EQ(rig.server.rows().size(), 20u * 7u);  // t, q×2, q̇×2, τ×2 per cycle
 }
 
+// A daemon answers the next request right after its torque: in lock-step read() waits for the
+// step that torque completes instead of returning the same cycle again.
+TEST(SimServer, LockstepReadAfterCommandSeesTheNextCycle) {
+    const auto robot = simtest::random_robot(2, 22);
+    Rig rig(robot, lockstep(), Eigen::VectorXd::Zero(2));
+    SimulatedJoint j0(rig.seg.name(), 0), j1(rig.seg.name(), 1);
+    // Semantics, not timing: a generous wait so a preempted simulator thread (2 shared
+    // cores) cannot make the read give up.
+    j0.set_lockstep_read_wait(2'000'000'000);
+    j1.set_lockstep_read_wait(2'000'000'000);
+    j0.enable();
+    j1.enable();
+    vdc::drv::JointReading r;
+    for (std::uint64_t c = 0; c < 50; ++c) {
+        ASSERT_TRUE(j0.read(r));
+        ASSERT_EQ(r.sample, c + 1);
+        ASSERT_TRUE(j1.read(r));
+        ASSERT_EQ(r.sample, c + 1);
+        j0.command_torque(0.1);
+        j1.command_torque(0.2);
+    }
+    rig.finish();
+    EXPECT_EQ(rig.summary.cycles, 50u);
+    EXPECT_EQ(rig.summary.missed_commands[0] + rig.summary.missed_commands[1], 0u);
+}
+
 // A client thread drives the arm with a PD law over shared memory while the test thread
 // watches: the round trip works with two threads and the torques land in the truth log.
 TEST(SimServer, RoundTripTwoThreads) {
@@ -181,7 +207,7 @@ TEST(SimServer, RoundTripTwoThreads) {
 // counted and flagged; a disabled module's torque is zero at once.
 TEST(SimServer, MissingModuleTimesOutAndDisabledModuleGetsZero) {
     const auto robot = simtest::random_robot(2, 3);
-    Rig rig(robot, lockstep(0.03), Eigen::VectorXd::Zero(2));
+    Rig rig(robot, lockstep(0.1), Eigen::VectorXd::Zero(2));
     SimulatedJoint j0(rig.seg.name(), 0), j1(rig.seg.name(), 1);
     j0.enable();
     j1.enable();
@@ -193,7 +219,7 @@ TEST(SimServer, MissingModuleTimesOutAndDisabledModuleGetsZero) {
     j0.command_torque(1.0);
     j1.command_torque(2.0);
     ASSERT_TRUE(rig.wait_cycle(1));
-    // Cycle 1: only j0 answers. The server waits 30 ms, then steps with τ1 = 0.
+    // Cycle 1: only j0 answers. The server waits 100 ms, then steps with τ1 = 0.
     j0.read(r);
     j0.command_torque(1.0);
     ASSERT_TRUE(rig.wait_cycle(2, 2000ms));

@@ -1,5 +1,6 @@
 #include "vdcbus/drivers/simulated_joint.hpp"
 
+#include <sched.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -42,6 +43,16 @@ std::uint64_t SimulatedJoint::simulator_cycle() const noexcept {
 
 bool SimulatedJoint::read(JointReading& out) noexcept {
     if (!simulator_running()) return false;
+    const auto& h = seg_.segment().header;
+    if (h.clock == sim::ClockMode::lockstep && last_command_tag_ != ~0ull &&
+        slot_->enabled.load(std::memory_order_relaxed) != 0 &&
+        slot_->state_cycle.load(std::memory_order_acquire) <= last_command_tag_) {
+        const std::int64_t give_up = monotonic_ns() + lockstep_read_wait_ns_;
+        int spins = 0;
+        while (slot_->state_cycle.load(std::memory_order_acquire) <= last_command_tag_ && simulator_running() &&
+               monotonic_ns() < give_up)
+            if (++spins > 100) sched_yield();
+    }
     sim::StateSample s;
     if (!sim::read_state(*slot_, s)) return false;
     out.position = s.position;
@@ -60,6 +71,7 @@ bool SimulatedJoint::command_torque(double torque) noexcept {
     slot_->last_command_ns.store(monotonic_ns(), std::memory_order_relaxed);
     slot_->command_count.fetch_add(1, std::memory_order_relaxed);
     slot_->command_cycle.store(tag, std::memory_order_release);  // publishes the torque
+    last_command_tag_ = tag;
     return true;
 }
 

@@ -5,6 +5,12 @@
 // command_torque() tags the torque with the cycle of the last read() (or the current cycle if
 // nothing was read yet), and the simulator steps once every enabled module's tag matches. A
 // torque answering an old cycle is ignored by the simulator, never applied to a later one.
+// So that a daemon driven by a master's packets never reads the same cycle twice (its torque
+// would then answer a cycle already stepped, and the simulator would wait in vain), read()
+// in lock-step waits for the step its last command completes: at most lockstep_read_wait
+// (default 20 ms; the step follows the last module's torque within microseconds unless the
+// machine is overloaded), then it
+// returns the sample it has. This is the only wait in the class and only in lock-step.
 #pragma once
 #include <string>
 
@@ -34,6 +40,7 @@ public:
     // Simulator cycle now running or awaited (lock-step: the one whose torques it waits for).
     std::uint64_t simulator_cycle() const noexcept;
     double period_s() const noexcept { return seg_.segment().header.period_s; }
+    void set_lockstep_read_wait(std::int64_t ns) noexcept { lockstep_read_wait_ns_ = ns; }
 
 private:
     bool simulator_running() const noexcept;
@@ -42,6 +49,8 @@ private:
     sim::ModuleSlot* slot_;
     unsigned index_;
     std::uint64_t last_read_cycle_ = ~0ull;
+    std::uint64_t last_command_tag_ = ~0ull;
+    std::int64_t lockstep_read_wait_ns_ = 20'000'000;
 };
 
 }  // namespace vdc::drv
