@@ -1,0 +1,442 @@
+#include "output.hpp"
+
+#include <algorithm>
+#include <cinttypes>
+#include <cstdio>
+
+namespace vdc::dump {
+namespace {
+
+using nlohmann::ordered_json;
+using proto::MsgType;
+
+std::string mac(const proto::MacAddress& m) {
+    char s[18];
+    std::snprintf(s, sizeof s, "%02x:%02x:%02x:%02x:%02x:%02x", m[0], m[1], m[2], m[3], m[4], m[5]);
+    return s;
+}
+
+std::string timestamp(std::int64_t ns) {
+    char s[40];
+    const std::int64_t sec = ns / 1000000000, frac = ns % 1000000000;
+    std::snprintf(s, sizeof s, "%" PRId64 ".%09" PRId64, sec, frac < 0 ? -frac : frac);
+    return s;
+}
+
+template <class V>
+ordered_json vec(const V& v, int from, int n) {
+    ordered_json a = ordered_json::array();
+    for (int i = 0; i < n; ++i) a.push_back(v[from + i]);
+    return a;
+}
+
+std::string vtext(const double* v, int n) {
+    std::string s = "(";
+    char b[32];
+    for (int i = 0; i < n; ++i) {
+        std::snprintf(b, sizeof b, "%s%.6g", i ? ", " : "", v[i]);
+        s += b;
+    }
+    return s + ")";
+}
+
+ordered_json package_json(const DecodedFrame& f, const Package& p) {
+    ordered_json j;
+    j["address"] = p.address;
+    j["status"] = p.status;
+    j["saturated"] = (p.status & proto::kPkgSaturated) != 0;
+    j["fault"] = (p.status & proto::kPkgFault) != 0;
+    j["enabled"] = (p.status & proto::kPkgEnabled) != 0;
+    switch (f.exchange) {
+        case proto::Exchange::A:
+            j["joint_position_rad"] = p.a.joint_position;
+            if (p.a.has_joint_velocity) j["joint_velocity_rad_s"] = p.a.joint_velocity;
+            break;
+        case proto::Exchange::B:
+            j["velocity_linear_m_s"] = vec(p.b.velocity, 0, 3);
+            j["velocity_angular_rad_s"] = vec(p.b.velocity, 3, 3);
+            j["required_velocity_linear_m_s"] = vec(p.b.required_velocity, 0, 3);
+            j["required_velocity_angular_rad_s"] = vec(p.b.required_velocity, 3, 3);
+            j["required_joint_velocity_rad_s"] = p.b.required_joint_velocity;
+            j["gravity_up_m_s2"] = vec(p.b.gravity_up, 0, 3);
+            if (p.b.has_required_acceleration) {
+                j["required_acceleration_linear_m_s2"] = vec(p.b.required_acceleration, 0, 3);
+                j["required_acceleration_angular_rad_s2"] = vec(p.b.required_acceleration, 3, 3);
+                j["required_joint_acceleration_rad_s2"] = p.b.required_joint_acceleration;
+            }
+            break;
+        case proto::Exchange::C:
+            j["required_net_force_N"] = vec(p.c.required_net_force, 0, 3);
+            j["required_net_moment_Nm"] = vec(p.c.required_net_force, 3, 3);
+            break;
+        case proto::Exchange::D: j["projection_torque_Nm"] = p.d.projection_torque; break;
+    }
+    return j;
+}
+
+std::string package_text(const DecodedFrame& f, const Package& p) {
+    char b[512];
+    std::string flags;
+    if (p.status & proto::kPkgEnabled) flags += " enabled";
+    if (p.status & proto::kPkgFault) flags += " FAULT";
+    if (p.status & proto::kPkgSaturated) flags += " SATURATED";
+    std::string s;
+    std::snprintf(b, sizeof b, "  module %u [0x%02x%s]", p.address, p.status, flags.c_str());
+    s = b;
+    switch (f.exchange) {
+        case proto::Exchange::A:
+            std::snprintf(b, sizeof b, " q %.9g rad", p.a.joint_position);
+            s += b;
+            if (p.a.has_joint_velocity) {
+                std::snprintf(b, sizeof b, ", qdot %.9g rad/s", p.a.joint_velocity);
+                s += b;
+            }
+            break;
+        case proto::Exchange::B:
+            s += " V " + vtext(p.b.velocity.data(), 3) + " m/s " + vtext(p.b.velocity.data() + 3, 3) + " rad/s";
+            s += ", V_r " + vtext(p.b.required_velocity.data(), 3) + " m/s " +
+                 vtext(p.b.required_velocity.data() + 3, 3) + " rad/s";
+            std::snprintf(b, sizeof b, ", qdot_r %.6g rad/s", p.b.required_joint_velocity);
+            s += b;
+            s += ", g_up " + vtext(p.b.gravity_up.data(), 3) + " m/s^2";
+            if (p.b.has_required_acceleration) {
+                s += ", dV_r " + vtext(p.b.required_acceleration.data(), 3) + " m/s^2 " +
+                     vtext(p.b.required_acceleration.data() + 3, 3) + " rad/s^2";
+                std::snprintf(b, sizeof b, ", qddot_r %.6g rad/s^2", p.b.required_joint_acceleration);
+                s += b;
+            }
+            break;
+        case proto::Exchange::C:
+            s += " F_r " + vtext(p.c.required_net_force.data(), 3) + " N " + vtext(p.c.required_net_force.data() + 3, 3) +
+                 " N*m";
+            break;
+        case proto::Exchange::D:
+            std::snprintf(b, sizeof b, " D %.6g N*m", p.d.projection_torque);
+            s += b;
+            break;
+    }
+    return s;
+}
+
+const char* command_name(proto::StateCommandCode c) {
+    switch (c) {
+        case proto::StateCommandCode::enable: return "enable";
+        case proto::StateCommandCode::disable: return "disable";
+        case proto::StateCommandCode::stop: return "stop";
+        case proto::StateCommandCode::reset: return "reset";
+    }
+    return "unknown";
+}
+
+ordered_json scales_json(const proto::WireScales& w) {
+    return ordered_json{{"position_rad", w.position},           {"joint_velocity_rad_s", w.joint_velocity},
+                        {"linear_velocity_m_s", w.linear_velocity}, {"angular_velocity_rad_s", w.angular_velocity},
+                        {"gravity_m_s2", w.gravity},             {"force_N", w.force},
+                        {"moment_Nm", w.moment},                 {"torque_Nm", w.torque}};
+}
+
+ordered_json management_json(const DecodedFrame& f) {
+    ordered_json j = ordered_json::object();
+    if (f.discovery_reply) {
+        const auto& d = *f.discovery_reply;
+        j["name"] = std::string(d.name.data(), proto::fixed_text_length(d.name));
+        j["serial"] = std::string(d.serial.data(), proto::fixed_text_length(d.serial));
+        char v[48];
+        std::snprintf(v, sizeof v, "%u.%u.%u", d.firmware_major, d.firmware_minor, d.firmware_patch);
+        j["firmware"] = v;
+        j["descriptor_length"] = d.descriptor_length;
+        std::string h;
+        for (auto x : d.descriptor_hash) {
+            char c[3];
+            std::snprintf(c, sizeof c, "%02x", x);
+            h += c;
+        }
+        j["descriptor_hash"] = h;
+        j["profiles"] = d.profiles;
+        j["state"] = state_name(static_cast<unsigned>(d.state), false);
+    }
+    if (f.descriptor_read_request) {
+        j["offset"] = f.descriptor_read_request->offset;
+        j["length"] = f.descriptor_read_request->length;
+    }
+    if (f.descriptor_read_reply) {
+        j["offset"] = f.descriptor_read_reply->offset;
+        j["total_length"] = f.descriptor_read_reply->total_length;
+        j["chunk_length"] = f.chunk_text.size();
+    }
+    if (f.configure) {
+        j["address"] = f.configure->address;
+        j["profile"] = profile_name(f.configure->profile);
+        j["session"] = f.configure->session;
+        j["cycle_rate_hz"] = f.configure->cycle_rate_hz;
+        j["scales"] = scales_json(f.configure->scales);
+    }
+    if (f.state_command) j["command"] = command_name(*f.state_command);
+    if (f.status_report) {
+        j["state"] = state_name(static_cast<unsigned>(f.status_report->state), false);
+        j["reason"] = static_cast<int>(f.status_report->reason);
+        j["result"] = static_cast<int>(f.status_report->result);
+        j["fault_bits"] = f.status_report->fault_bits;
+        j["saturation_count"] = f.status_report->saturation_count;
+    }
+    return j;
+}
+
+}  // namespace
+
+ordered_json frame_json(const DecodedFrame& f) {
+    ordered_json j;
+    j["ts"] = timestamp(f.timestamp_ns);
+    j["captured"] = f.captured;
+    j["length"] = f.wire_length;
+    if (f.ethernet_ok) {
+        j["src"] = mac(f.eth.src);
+        j["dst"] = mac(f.eth.dst);
+        char e[8];
+        std::snprintf(e, sizeof e, "0x%04x", f.eth.ethertype);
+        j["ethertype"] = e;
+    }
+    if (f.header_read) {
+        const proto::Header& h = f.header;
+        j["type"] = f.type_known ? type_name(h.type) : nullptr;
+        if (f.type_known) j["type_code"] = static_cast<int>(h.type);
+        j["version"] = h.version;
+        j["flags"] = h.flags;
+        j["address"] = h.address;
+        j["cycle"] = h.cycle;
+        j["session"] = h.session;
+        j["status"] = h.status;
+        const bool m = f.type_known && from_master(h.type);
+        j["status_bits"] = ordered_json{{"state", h.status & proto::kStatusStateMask},
+                                        {"state_name", state_name(h.status & proto::kStatusStateMask, m)},
+                                        {"fault", (h.status & proto::kStatusFault) != 0},
+                                        {"saturated", (h.status & proto::kStatusSaturated) != 0}};
+        j["payload_length"] = h.payload_length;
+        if (f.type_known && f.error != proto::Error::bad_profile) j["profile"] = profile_name(h.profile);
+        j["tag_length"] = h.tag_length;
+    }
+    j["crc_ok"] = f.crc_checked ? ordered_json(f.crc_ok) : ordered_json(nullptr);
+    j["error"] = f.error == proto::Error::ok ? ordered_json(nullptr) : ordered_json(std::string(proto::to_string(f.error)));
+    if (f.cyclic && f.crc_ok) {
+        if (f.header.type == MsgType::a_request || f.header.type == MsgType::b || f.header.type == MsgType::d) {
+            j["first"] = f.first;
+            j["count"] = f.count;
+        }
+        ordered_json pk = ordered_json::array();
+        for (const Package& p : f.packages) pk.push_back(package_json(f, p));
+        j["packages"] = pk;
+    } else if (f.crc_ok) {
+        j["body"] = management_json(f);
+    }
+    return j;
+}
+
+std::string frame_text(const DecodedFrame& f) {
+    char b[512];
+    std::string s = timestamp(f.timestamp_ns);
+    if (!f.ethernet_ok) {
+        std::snprintf(b, sizeof b, " runt frame (%zu bytes): %s", f.captured, std::string(proto::to_string(f.error)).c_str());
+        return s + b;
+    }
+    s += " " + mac(f.eth.src) + " > " + mac(f.eth.dst);
+    if (!f.is_vdc) {
+        std::snprintf(b, sizeof b, " ethertype 0x%04x, not vdc (%zu bytes)", f.eth.ethertype, f.wire_length);
+        return s + b;
+    }
+    if (!f.header_read) {
+        std::snprintf(b, sizeof b, " vdc message too short (%zu bytes after the Ethernet header): %s",
+                      f.captured - proto::kEthHeaderBytes, std::string(proto::to_string(f.error)).c_str());
+        return s + b;
+    }
+    const proto::Header& h = f.header;
+    const bool m = f.type_known && from_master(h.type);
+    std::string status = state_name(h.status & proto::kStatusStateMask, m);
+    if (h.status & proto::kStatusFault) status += ",FAULT";
+    if (h.status & proto::kStatusSaturated) status += ",SATURATED";
+    std::snprintf(b, sizeof b, " %s cycle %u addr 0x%02x session 0x%04x status 0x%04x [%s] %s P=%u T=%u",
+                  f.type_known ? type_name(h.type) : "UNKNOWN_TYPE", h.cycle, h.address, h.session, h.status,
+                  status.c_str(), f.type_known && f.error != proto::Error::bad_profile ? profile_name(h.profile) : "?",
+                  h.payload_length, h.tag_length);
+    s += b;
+    s += f.crc_checked ? (f.crc_ok ? " crc ok" : " CRC ERROR") : "";
+    if (f.error != proto::Error::ok) s += " error " + std::string(proto::to_string(f.error));
+    if (f.captured < f.wire_length) {
+        std::snprintf(b, sizeof b, " (record cut: %zu of %zu bytes)", f.captured, f.wire_length);
+        s += b;
+    }
+    if (!f.crc_ok) return s;
+    if (f.cyclic) {
+        if (h.type == MsgType::a_request || h.type == MsgType::b || h.type == MsgType::d) {
+            std::snprintf(b, sizeof b, " modules %u..%u", f.first, unsigned(f.first) + f.count - (f.count ? 1 : 0));
+            s += b;
+        }
+        for (const Package& p : f.packages) s += "\n" + package_text(f, p);
+    } else if (f.error == proto::Error::ok) {
+        const auto body = management_json(f);
+        if (!body.empty()) s += " " + body.dump();
+    }
+    return s;
+}
+
+namespace {
+
+ordered_json pct_json(const std::vector<double>& v) {
+    const Percentiles p = percentiles(v);
+    return ordered_json{{"n", p.n}, {"p50", p.p50}, {"p99", p.p99}, {"max", p.max}, {"min", p.min}, {"mean", p.mean}};
+}
+
+// Ten equal bins from the smallest to the largest sample, bar lengths scaled to 40 chars.
+std::string histogram(const char* title, const std::vector<double>& v) {
+    std::string s = std::string(title) + "\n";
+    if (v.empty()) return s + "  (no samples)\n";
+    const auto [lo_it, hi_it] = std::minmax_element(v.begin(), v.end());
+    const double lo = *lo_it, hi = *hi_it;
+    constexpr int kBins = 10;
+    const double w = hi > lo ? (hi - lo) / kBins : 1.0;
+    std::size_t counts[kBins] = {};
+    for (double x : v) {
+        int i = static_cast<int>((x - lo) / w);
+        counts[std::clamp(i, 0, kBins - 1)]++;
+    }
+    const std::size_t peak = *std::max_element(counts, counts + kBins);
+    char b[160];
+    for (int i = 0; i < kBins; ++i) {
+        if (hi == lo && i > 0) break;
+        const int bar = peak ? static_cast<int>(40.0 * static_cast<double>(counts[i]) / static_cast<double>(peak) + 0.5) : 0;
+        std::snprintf(b, sizeof b, "  %10.1f - %10.1f us %8zu |%s\n", lo + i * w, hi == lo ? hi : lo + (i + 1) * w,
+                      counts[i], std::string(static_cast<std::size_t>(bar), '#').c_str());
+        s += b;
+    }
+    return s;
+}
+
+std::string pct_text(const std::vector<double>& v) {
+    const Percentiles p = percentiles(v);
+    char b[160];
+    if (p.n == 0) return "n 0";
+    std::snprintf(b, sizeof b, "n %zu, p50 %.1f us, p99 %.1f us, max %.1f us", p.n, p.p50, p.p99, p.max);
+    return b;
+}
+
+}  // namespace
+
+ordered_json summary_json(const Summary& s) {
+    ordered_json j;
+    j["frames"] = s.frames;
+    j["other_frames"] = s.other_frames;
+    j["vdc_messages"] = s.vdc_messages;
+    j["management_messages"] = s.management_messages;
+    j["undecodable"] = s.undecodable;
+    j["cycles"] = s.cycles;
+    j["complete_cycles"] = s.complete_cycles;
+    j["incomplete_cycles"] = s.incomplete_cycles;
+    j["comm_us"] = pct_json(s.comm_us);
+    std::uint64_t lost = 0, dup = 0, crc = 0;
+    ordered_json mods = ordered_json::object();
+    for (const auto& [a, m] : s.modules) {
+        ordered_json mj;
+        mj["a_replies"] = m.a_replies;
+        mj["c_replies"] = m.c_replies;
+        mj["lost"] = m.lost_a + m.lost_c;
+        mj["lost_a_reply"] = m.lost_a;
+        mj["lost_c_reply"] = m.lost_c;
+        mj["duplicate"] = m.duplicate;
+        mj["out_of_order"] = m.out_of_order;
+        mj["crc_errors"] = m.crc_errors;
+        mj["decode_errors"] = m.decode_errors;
+        mj["saturated_packages"] = m.saturated;
+        mj["reply_latency_us"] = pct_json(m.a_latency_us);
+        mj["c_reply_latency_us"] = pct_json(m.c_latency_us);
+        mods[std::to_string(a)] = mj;
+        lost += m.lost_a + m.lost_c;
+        dup += m.duplicate;
+        crc += m.crc_errors;
+    }
+    j["modules"] = mods;
+    j["master"] = ordered_json{{"a_requests", s.master.a_requests}, {"b_frames", s.master.b_frames},
+                               {"d_frames", s.master.d_frames},     {"duplicate", s.master.duplicate},
+                               {"out_of_order", s.master.out_of_order}, {"crc_errors", s.master.crc_errors},
+                               {"decode_errors", s.master.decode_errors}, {"missing_b", s.master.missing_b},
+                               {"missing_d", s.master.missing_d}};
+    j["lost_replies"] = lost;
+    j["duplicates"] = dup + s.master.duplicate;
+    j["crc_errors"] = crc + s.master.crc_errors;
+    ordered_json pc = ordered_json::array();
+    for (const CycleReport& r : s.per_cycle) {
+        ordered_json cj;
+        cj["cycle"] = r.cycle;
+        cj["complete"] = r.complete;
+        cj["comm_us"] = r.comm_us >= 0 ? ordered_json(r.comm_us) : ordered_json(nullptr);
+        ordered_json al = ordered_json::object(), cl = ordered_json::object();
+        for (const auto& [a, us] : r.a_latency_us) al[std::to_string(a)] = us;
+        for (const auto& [a, us] : r.c_latency_us) cl[std::to_string(a)] = us;
+        cj["reply_latency_us"] = al;
+        cj["c_reply_latency_us"] = cl;
+        if (!r.lost_a.empty()) cj["lost_a_reply"] = r.lost_a;
+        if (!r.lost_c.empty()) cj["lost_c_reply"] = r.lost_c;
+        if (r.cut_by_capture_end) cj["cut_by_capture_end"] = true;
+        pc.push_back(cj);
+    }
+    j["per_cycle"] = pc;
+    return j;
+}
+
+std::string summary_text(const Summary& s) {
+    std::string o;
+    char b[512];
+    o += "per cycle (comm = A request -> last D; A = A reply - A request; C = C reply - its B frame):\n";
+    for (const CycleReport& r : s.per_cycle) {
+        std::snprintf(b, sizeof b, "  cycle %10u %-10s", r.cycle, r.complete ? "complete" : "INCOMPLETE");
+        o += b;
+        if (r.comm_us >= 0) {
+            std::snprintf(b, sizeof b, " comm %9.1f us", r.comm_us);
+            o += b;
+        } else {
+            o += " comm         - us";
+        }
+        for (const auto& [a, us] : r.a_latency_us) {
+            std::snprintf(b, sizeof b, "  m%u A %.1f", a, us);
+            o += b;
+            if (auto it = r.c_latency_us.find(a); it != r.c_latency_us.end()) {
+                std::snprintf(b, sizeof b, " C %.1f", it->second);
+                o += b;
+            }
+        }
+        for (auto a : r.lost_a) o += "  m" + std::to_string(a) + " A LOST";
+        for (auto a : r.lost_c) o += "  m" + std::to_string(a) + " C LOST";
+        if (r.cut_by_capture_end) o += "  (capture ended in this cycle)";
+        o += "\n";
+    }
+    std::snprintf(b, sizeof b,
+                  "\n%" PRIu64 " frames (%" PRIu64 " vdc, %" PRIu64 " other, %" PRIu64 " management, %" PRIu64
+                  " undecodable)\n%" PRIu64 " cycles: %" PRIu64 " complete, %" PRIu64 " incomplete\n",
+                  s.frames, s.vdc_messages, s.other_frames, s.management_messages, s.undecodable, s.cycles,
+                  s.complete_cycles, s.incomplete_cycles);
+    o += b;
+    o += "communication time: " + pct_text(s.comm_us) + "\n";
+    std::snprintf(b, sizeof b,
+                  "master: %" PRIu64 " A requests, %" PRIu64 " B, %" PRIu64 " D frames; duplicate %" PRIu64
+                  ", out of order %" PRIu64 ", CRC errors %" PRIu64 ", decode errors %" PRIu64 ", missing B %" PRIu64
+                  ", missing D %" PRIu64 "\n",
+                  s.master.a_requests, s.master.b_frames, s.master.d_frames, s.master.duplicate, s.master.out_of_order,
+                  s.master.crc_errors, s.master.decode_errors, s.master.missing_b, s.master.missing_d);
+    o += b;
+    std::snprintf(b, sizeof b, "%-7s %9s %9s %6s %6s %6s %6s %6s %6s  %s\n", "module", "A replies", "C replies", "lostA",
+                  "lostC", "dup", "ooo", "crc", "decode", "A reply latency");
+    o += b;
+    for (const auto& [a, m] : s.modules) {
+        std::snprintf(b, sizeof b, "%-7u %9" PRIu64 " %9" PRIu64 " %6" PRIu64 " %6" PRIu64 " %6" PRIu64 " %6" PRIu64
+                      " %6" PRIu64 " %6" PRIu64 "  %s\n",
+                      a, m.a_replies, m.c_replies, m.lost_a, m.lost_c, m.duplicate, m.out_of_order, m.crc_errors,
+                      m.decode_errors, pct_text(m.a_latency_us).c_str());
+        o += b;
+        o += "        C reply latency: " + pct_text(m.c_latency_us) + "\n";
+    }
+    o += "\n" + histogram("communication time histogram:", s.comm_us);
+    for (const auto& [a, m] : s.modules) {
+        o += histogram(("module " + std::to_string(a) + " A reply latency histogram:").c_str(), m.a_latency_us);
+    }
+    return o;
+}
+
+}  // namespace vdc::dump

@@ -1,0 +1,19 @@
+// How vdc-dump prints a decoded frame and a capture summary: text for people, JSON (one
+// object per line) for scripts. Field keys carry their unit (joint_position_rad, ...).
+#pragma once
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "frame.hpp"
+#include "summary.hpp"
+
+namespace vdc::dump {
+
+nlohmann::ordered_json frame_json(const DecodedFrame& f);
+std::string frame_text(const DecodedFrame& f);
+
+nlohmann::ordered_json summary_json(const Summary& s);
+std::string summary_text(const Summary& s);
+
+}  // namespace vdc::dump

@@ -1,0 +1,191 @@
+#include "summary.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace vdc::dump {
+
+using proto::MsgType;
+
+Percentiles percentiles(std::vector<double> v) {
+    Percentiles p;
+    p.n = v.size();
+    if (v.empty()) return p;
+    std::sort(v.begin(), v.end());
+    // Nearest rank: the smallest value with at least p % of the samples at or below it.
+    auto rank = [&](double q) {
+        const auto k = static_cast<std::size_t>(std::ceil(q / 100.0 * static_cast<double>(v.size())));
+        return v[k == 0 ? 0 : k - 1];
+    };
+    p.p50 = rank(50);
+    p.p99 = rank(99);
+    p.max = v.back();
+    p.min = v.front();
+    p.mean = std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+    return p;
+}
+
+CycleTracker::Cycle& CycleTracker::cycle(std::uint32_t c) {
+    auto it = index_.find(c);
+    if (it != index_.end()) return cycles_[it->second];
+    index_.emplace(c, cycles_.size());
+    cycles_.push_back(Cycle{});
+    cycles_.back().cycle = c;
+    return cycles_.back();
+}
+
+void CycleTracker::note_newest(std::uint32_t c) {
+    if (!have_newest_ || proto::cycle_newer(c, newest_)) newest_ = c;
+    have_newest_ = true;
+}
+
+void CycleTracker::add(const DecodedFrame& f) {
+    ++s_.frames;
+    if (!f.is_vdc) {
+        ++s_.other_frames;
+        return;
+    }
+    ++s_.vdc_messages;
+    if (!f.type_known) {
+        ++s_.undecodable;
+        return;
+    }
+    const MsgType t = f.header.type;
+    const bool master = from_master(t);
+    const bool cyclic_type = t == MsgType::a_request || t == MsgType::a_reply || t == MsgType::b ||
+                             t == MsgType::c_reply || t == MsgType::d;
+    if (!cyclic_type) ++s_.management_messages;
+    if (!f.crc_ok) {
+        // The header is unverified here; the address is what the (corrupt) frame says.
+        std::uint64_t& slot = f.crc_checked ? (master ? s_.master.crc_errors : s_.modules[f.header.address].crc_errors)
+                                            : (master ? s_.master.decode_errors : s_.modules[f.header.address].decode_errors);
+        ++slot;
+        return;
+    }
+    if (!cyclic_type) return;
+    if (f.error != proto::Error::ok) {
+        ++(master ? s_.master.decode_errors : s_.modules[f.header.address].decode_errors);
+        return;
+    }
+    const std::uint32_t c = f.header.cycle;
+    const std::int64_t ts = f.timestamp_ns;
+    if (master) {
+        if (t == MsgType::a_request) ++s_.master.a_requests;
+        if (t == MsgType::b) ++s_.master.b_frames;
+        if (t == MsgType::d) ++s_.master.d_frames;
+        for (const Package& p : f.packages)
+            if (p.status & proto::kPkgSaturated) ++s_.modules[p.address].saturated;
+        if (stale(c)) {  // an older cycle's frame after a newer one: the modules discard it
+            ++s_.master.out_of_order;
+            return;
+        }
+        Cycle& cy = cycle(c);
+        const std::uint32_t key = static_cast<std::uint32_t>(t) << 8 | f.first;
+        if (cy.seen[key]++ > 0) {
+            ++s_.master.duplicate;
+            return;
+        }
+        if (t == MsgType::a_request) {
+            cy.a_request_ns = ts;
+            cy.first = f.first;
+            cy.count = f.count;
+            for (unsigned a = f.first; a < unsigned(f.first) + f.count; ++a) {
+                ModuleSlot& sl = cy.slots[static_cast<std::uint8_t>(a)];
+                sl.asked = true;
+                s_.modules[static_cast<std::uint8_t>(a)];  // asked modules appear in the report
+                if (sl.a_reply_ns >= 0) ++s_.modules[static_cast<std::uint8_t>(a)].out_of_order;  // reply before request
+            }
+        } else {
+            for (const Package& p : f.packages) {
+                ModuleSlot& sl = cy.slots[p.address];
+                if (t == MsgType::b) {
+                    if (sl.b_ns < 0) sl.b_ns = ts;
+                    if (sl.c_reply_ns >= 0) ++s_.modules[p.address].out_of_order;  // C before its B
+                } else if (sl.d_ns < 0) {
+                    sl.d_ns = ts;
+                }
+            }
+            (t == MsgType::b ? cy.last_b_ns : cy.last_d_ns) = ts;
+        }
+        note_newest(c);
+        return;
+    }
+    // Module replies: exactly one package, address checked by the decoder.
+    const std::uint8_t a = f.packages.front().address;
+    ModuleStats& m = s_.modules[a];
+    if (f.packages.front().status & proto::kPkgSaturated) ++m.saturated;
+    if (stale(c)) {  // arrived after the master had started a newer cycle: discarded as stale
+        ++m.out_of_order;
+        return;
+    }
+    Cycle& cy = cycle(c);
+    const std::uint32_t key = static_cast<std::uint32_t>(t) << 8 | a;
+    if (cy.seen[key]++ > 0) {
+        ++m.duplicate;
+        return;
+    }
+    ModuleSlot& sl = cy.slots[a];
+    if (t == MsgType::a_reply) {
+        sl.a_reply_ns = ts;
+        ++m.a_replies;
+    } else {
+        sl.c_reply_ns = ts;
+        ++m.c_replies;
+    }
+}
+
+Summary CycleTracker::finish() {
+    Summary s = s_;
+    s.cycles = cycles_.size();
+    for (const Cycle& cy : cycles_) {
+        CycleReport r;
+        r.cycle = cy.cycle;
+        r.has_a_request = cy.a_request_ns >= 0;
+        bool complete = r.has_a_request && cy.count > 0;
+        bool all_d = true;
+        for (const auto& [a, sl] : cy.slots) {
+            if (sl.asked) {
+                complete = complete && sl.a_reply_ns >= 0 && sl.b_ns >= 0 && sl.c_reply_ns >= 0 && sl.d_ns >= 0;
+                all_d = all_d && sl.d_ns >= 0;
+            }
+        }
+        r.complete = complete;
+        // The newest cycle without all its D packages may simply have been cut by the end of
+        // the capture: nothing in it is counted lost or missing.
+        r.cut_by_capture_end = have_newest_ && cy.cycle == newest_ && !(r.has_a_request && all_d);
+        for (const auto& [a, sl] : cy.slots) {
+            ModuleStats& m = s.modules[a];
+            if (sl.asked && r.has_a_request && sl.a_reply_ns >= 0 && sl.a_reply_ns >= cy.a_request_ns) {
+                const double us = static_cast<double>(sl.a_reply_ns - cy.a_request_ns) / 1e3;
+                r.a_latency_us[a] = us;
+                m.a_latency_us.push_back(us);
+            }
+            if (sl.b_ns >= 0 && sl.c_reply_ns >= sl.b_ns) {
+                const double us = static_cast<double>(sl.c_reply_ns - sl.b_ns) / 1e3;
+                r.c_latency_us[a] = us;
+                m.c_latency_us.push_back(us);
+            }
+            if (!sl.asked || r.cut_by_capture_end) continue;
+            if (sl.a_reply_ns < 0) {
+                ++m.lost_a;
+                r.lost_a.push_back(a);
+            }
+            if (sl.b_ns < 0) ++s.master.missing_b;
+            else if (sl.c_reply_ns < 0) {
+                ++m.lost_c;
+                r.lost_c.push_back(a);
+            }
+            if (sl.d_ns < 0) ++s.master.missing_d;
+        }
+        if (r.has_a_request && cy.last_d_ns >= cy.a_request_ns) {
+            r.comm_us = static_cast<double>(cy.last_d_ns - cy.a_request_ns) / 1e3;
+            s.comm_us.push_back(r.comm_us);
+        }
+        (complete ? s.complete_cycles : s.incomplete_cycles) += 1;
+        s.per_cycle.push_back(std::move(r));
+    }
+    return s;
+}
+
+}  // namespace vdc::dump

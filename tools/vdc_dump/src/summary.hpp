@@ -1,0 +1,96 @@
+// Cycle reconstruction over a capture (A request → A replies → B → C replies → D, keyed by
+// the cycle counter) and the statistics `vdc-dump --summary` reports. Pure: frames in,
+// numbers out (timestamps are the capture's).
+#pragma once
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <unordered_map>
+#include <vector>
+
+#include "frame.hpp"
+
+namespace vdc::dump {
+
+struct Percentiles {
+    std::size_t n = 0;
+    double p50 = 0, p99 = 0, max = 0, min = 0, mean = 0;
+};
+// Nearest-rank percentiles of `v` (microseconds).
+Percentiles percentiles(std::vector<double> v);
+
+struct ModuleStats {
+    std::uint64_t a_replies = 0;      // intact A replies in their cycle
+    std::uint64_t c_replies = 0;
+    std::uint64_t lost_a = 0;         // asked by an A request, no intact, in-time A reply
+    std::uint64_t lost_c = 0;         // sent a B package, no intact, in-time C reply
+    std::uint64_t duplicate = 0;      // a second intact copy of the same (cycle, type, address)
+    std::uint64_t out_of_order = 0;   // stale (its cycle is not the newest) or before its trigger
+    std::uint64_t crc_errors = 0;     // frames from this module that failed the CRC (address as read)
+    std::uint64_t decode_errors = 0;  // CRC fine, payload rejected (bad_length, bad_address, ...)
+    std::uint64_t saturated = 0;      // packages with the SATURATED bit (to or from the module)
+    std::vector<double> a_latency_us;  // A reply − A request
+    std::vector<double> c_latency_us;  // C reply − the B frame carrying its package
+};
+
+struct MasterStats {
+    std::uint64_t a_requests = 0, b_frames = 0, d_frames = 0;
+    std::uint64_t duplicate = 0, out_of_order = 0, crc_errors = 0, decode_errors = 0;
+    std::uint64_t missing_b = 0;  // asked module with no B package in its cycle
+    std::uint64_t missing_d = 0;  // asked module with no D package in its cycle
+};
+
+struct CycleReport {
+    std::uint32_t cycle = 0;
+    bool has_a_request = false;
+    bool complete = false;
+    bool cut_by_capture_end = false;  // the newest cycle, capture ended before its D
+    double comm_us = -1;              // A request → last D frame; -1 if either is missing
+    std::map<std::uint8_t, double> a_latency_us, c_latency_us;
+    std::vector<std::uint8_t> lost_a, lost_c;  // addresses
+};
+
+struct Summary {
+    std::uint64_t frames = 0;          // records in the capture
+    std::uint64_t other_frames = 0;    // not Ethernet or another EtherType
+    std::uint64_t vdc_messages = 0;
+    std::uint64_t management_messages = 0;
+    std::uint64_t undecodable = 0;     // header unreadable / unknown type (no attribution)
+    std::uint64_t cycles = 0;
+    std::uint64_t complete_cycles = 0;
+    std::uint64_t incomplete_cycles = 0;
+    std::vector<double> comm_us;
+    std::vector<CycleReport> per_cycle;  // in order of first appearance
+    std::map<std::uint8_t, ModuleStats> modules;
+    MasterStats master;
+};
+
+class CycleTracker {
+public:
+    void add(const DecodedFrame& f);
+    Summary finish();
+
+private:
+    struct ModuleSlot {
+        bool asked = false;
+        std::int64_t a_reply_ns = -1, b_ns = -1, c_reply_ns = -1, d_ns = -1;
+    };
+    struct Cycle {
+        std::uint32_t cycle = 0;
+        std::int64_t a_request_ns = -1, last_b_ns = -1, last_d_ns = -1;
+        std::uint8_t first = 0, count = 0;
+        std::map<std::uint8_t, ModuleSlot> slots;
+        std::map<std::uint32_t, int> seen;  // (type << 8 | address-or-first) → copies
+    };
+    Cycle& cycle(std::uint32_t c);
+    bool stale(std::uint32_t c) const { return have_newest_ && proto::cycle_newer(newest_, c); }
+    void note_newest(std::uint32_t c);
+
+    Summary s_;
+    std::unordered_map<std::uint32_t, std::size_t> index_;
+    std::vector<Cycle> cycles_;
+    std::uint32_t newest_ = 0;
+    bool have_newest_ = false;
+};
+
+}  // namespace vdc::dump
