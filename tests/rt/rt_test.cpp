@@ -17,9 +17,15 @@ struct Record {
 TEST(SpscRing, DeliversEverythingInOrderAcrossThreads) {
     SpscRing<Record> ring(1024);
     constexpr std::uint64_t kCount = 200000;
+    std::uint64_t refused = 0;  // the producer retries a refused push; each refusal is counted
     std::thread producer([&] {
         for (std::uint64_t i = 0; i < kCount;) {
-            if (ring.push({i, i * 0.5})) ++i;
+            if (ring.push({i, i * 0.5})) {
+                ++i;
+            } else {
+                ++refused;
+                std::this_thread::yield();
+            }
         }
     });
     std::uint64_t expected = 0;
@@ -29,10 +35,12 @@ TEST(SpscRing, DeliversEverythingInOrderAcrossThreads) {
             ASSERT_EQ(r.seq, expected);
             ASSERT_EQ(r.value, expected * 0.5);
             ++expected;
+        } else {
+            std::this_thread::yield();
         }
     }
     producer.join();
-    EXPECT_EQ(ring.dropped(), 0u);
+    EXPECT_EQ(ring.dropped(), refused);
 }
 
 TEST(SpscRing, FullRingDropsAndCountsWithoutBlocking) {
