@@ -1,0 +1,11 @@
+# hil: end-to-end runs of vdc-hil with the real binaries (vdc-sim-arm, vdc-moduled, vdc-master)
+# over network namespaces and a bridge. Need root; each test skips with a message otherwise.
+add_executable(test_hil hil_test.cpp)
+target_link_libraries(test_hil PRIVATE vdc_hil_lib GTest::gtest_main)
+target_compile_definitions(test_hil PRIVATE VDC_HIL_BIN="$<TARGET_FILE:vdc-hil>")
+foreach(t vdc-hil vdc-sim-arm vdc-moduled vdc-master)
+  if(TARGET ${t})
+    add_dependencies(test_hil ${t})
+  endif()
+endforeach()
+gtest_discover_tests(test_hil TEST_PREFIX "hil." PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 90)

@@ -1,0 +1,147 @@
+// End-to-end hardware-in-the-loop tests: vdc-hil with the real vdc-sim-arm, vdc-moduled and
+// vdc-master over network namespaces and a bridge (docs/hil.md). Root only.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "debris.hpp"
+#include "naming.hpp"
+#include "process.hpp"
+#include "summary.hpp"
+
+namespace {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+constexpr double rate_hz = 1000.0;
+constexpr double period_s = 1.0 / rate_hz;
+
+struct HilRun {
+    pid_t pid = -1;
+    vdc::hil::ExitStatus status;
+    json report;
+    std::string output;
+};
+
+// Runs vdc-hil with `args` (plus --json and a test-unique bridge) as a child whose pid we know,
+// so the teardown check can look for exactly that run's namespaces, links, shm and processes.
+HilRun run_hil(const std::string& tag, std::vector<std::string> args) {
+    const std::string dir = (fs::temp_directory_path() / ("vdc-hil-test-" + std::to_string(::getpid()) + "-" + tag)).string();
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    const std::string json_path = dir + "/report.json", out_path = dir + "/output.txt";
+    // A bridge of our own: the tests may run next to a user's `./vdcbus demo` on vdcbr0.
+    const std::string bridge = "vdct" + std::to_string(::getpid() % 1000000);
+    std::vector<std::string> argv{VDC_HIL_BIN, "--json", json_path, "--bridge", bridge, "--keep-logs", dir + "/logs"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    vdc::hil::Child child("vdc-hil", argv, out_path);
+    child.start();
+    HilRun r;
+    r.pid = child.pid();
+    r.status = child.stop(std::chrono::milliseconds(80'000));  // SIGTERM only if it hangs
+    r.report = vdc::hil::read_json_file(json_path);
+    r.output = child.log_tail(60);
+    // Clean teardown, checked independently of the report's own "teardown" field.
+    const vdc::hil::Leftovers left = vdc::hil::scan_leftovers(r.pid);
+    EXPECT_TRUE(left.empty()) << "run " << r.pid << " left: " << left.describe();
+    EXPECT_FALSE(fs::exists("/sys/class/net/" + bridge)) << "bridge " << bridge << " left behind";
+    EXPECT_FALSE(fs::exists("/dev/shm/" + vdc::hil::shm_name(r.pid)));
+    for (const auto& e : fs::directory_iterator("/run/netns", std::error_code{}))
+        EXPECT_NE(e.path().filename().string().rfind(vdc::hil::run_prefix(r.pid) + "-", 0), 0u) << e.path();
+    return r;
+}
+
+class Hil : public ::testing::Test {
+protected:
+    void SetUp() override {
+        if (::geteuid() != 0) GTEST_SKIP() << "hil tests need root (network namespaces, veth, bridge); run as root";
+    }
+};
+
+// 3 modules, lock-step arm, 2 s of the standard trajectory with the exact model.
+TEST_F(Hil, ShortLockstepRunTracksAndTearsDown) {
+    const double duration = 2.0;
+    HilRun r = run_hil("short", {"--modules", "3", "--clock", "lockstep", "--rate", "1000", "--duration", "2",
+                                 "--controller", "vdc", "--profile", "compact16", "--trajectory", "standard"});
+    ASSERT_TRUE(r.status.ok()) << r.status.text() << "\n" << r.output;
+    ASSERT_TRUE(r.report.is_object()) << r.output;
+    for (const char* const* k = vdc::hil::required_summary_keys(); *k; ++k)
+        EXPECT_TRUE(r.report.contains(*k) && !r.report[*k].is_null()) << "missing " << *k;
+    EXPECT_EQ(r.report["modules"], 3);
+    EXPECT_EQ(r.report["controller"], "vdc");
+    EXPECT_EQ(r.report["profile"], "compact16");
+    // The master runs rate·duration cycles; 1 % + 2 allows for how the last cycle is counted
+    // and for a start/stop cycle, not for lost time (the loop is on absolute deadlines).
+    const double cycles = r.report["cycles"].get<double>();
+    EXPECT_NEAR(cycles, rate_hz * duration, 0.01 * rate_hz * duration + 2.0);
+    // The standard trajectory: q = q0 + A(1 − cos ωt), A = 0.25 rad for n ≤ 6
+    // (docs/trajectories.md). With the exact model VDC's error is the quantisation of
+    // compact16 plus the filtered q̇ lag, orders of magnitude below A; 10 % of A is a bound
+    // that only a controller that does not track (e.g. one that holds q0, RMS ≈ 0.6 A) misses.
+    const double amplitude = 0.25;
+    EXPECT_LT(r.report["tracking_rms_rad"].get<double>(), 0.10 * amplitude);
+    EXPECT_LT(r.report["tracking_max_rad"].get<double>(), 0.25 * amplitude);
+    EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
+    EXPECT_TRUE(r.report["failure"].is_null()) << r.report["failure"];
+    // The arm really moved under the daemons' torques (it is not the master's own model).
+    ASSERT_TRUE(r.report["arm"].is_object());
+    EXPECT_GT(r.report["arm"]["cycles"].get<double>(), 0.9 * rate_hz * duration);
+}
+
+// Module 2's daemon is SIGKILLed 1 s into the run: the master must stop the arm, exit 1 and
+// name the module.
+TEST_F(Hil, KilledDaemonStopsTheArmAndIsNamed) {
+    HilRun r = run_hil("daemon", {"--modules", "3", "--clock", "lockstep", "--rate", "1000", "--duration", "3",
+                                  "--kill-daemon", "2@1.0"});
+    EXPECT_EQ(r.status.exited ? r.status.code : -1, 1) << r.status.text() << "\n" << r.output;
+    ASSERT_TRUE(r.report.is_object()) << r.output;
+    ASSERT_TRUE(r.report["master_exit"].is_object()) << r.report.dump(2);
+    EXPECT_EQ(r.report["master_exit"].value("exit_code", -1), 1) << r.report["master_output_tail"];
+    const std::string reason = r.report["stopped_reason"].is_string() ? r.report["stopped_reason"].get<std::string>() : "";
+    const std::string lost = r.report["lost_module"].is_string() ? r.report["lost_module"].get<std::string>() : "";
+    EXPECT_EQ(lost, "m2") << "stopped_reason: " << reason << "\nmaster output: " << r.report["master_output_tail"];
+    EXPECT_NE(reason.find("m2"), std::string::npos) << reason;
+    EXPECT_NE(r.report["master_output_tail"].get<std::string>().find("m2"), std::string::npos)
+        << r.report["master_output_tail"];
+    // The master stopped the arm: the surviving modules were switched off (each went from
+    // enabled to disabled at the arm) long before the planned 3 s were over.
+    ASSERT_TRUE(r.report["arm"].is_object());
+    for (int k : {0, 2}) EXPECT_GE(r.report["arm"]["torque_off"][k]["events"].get<int>(), 1) << "module " << k + 1;
+    EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
+}
+
+// The master is SIGKILLed 1 s into the run: every module's watchdog must switch its torque off
+// within its watchdog time, measured by the virtual arm (last torque command → zero applied).
+TEST_F(Hil, KilledMasterModulesDropTorqueWithinWatchdog) {
+    const int watchdog_periods = 3;
+    HilRun r = run_hil("master", {"--modules", "3", "--clock", "lockstep", "--rate", "1000", "--duration", "3",
+                                  "--watchdog-periods", std::to_string(watchdog_periods), "--kill-master-at", "1.0"});
+    ASSERT_TRUE(r.report.is_object()) << r.output;
+    ASSERT_TRUE(r.report["fault_injection"]["master_kill"].is_object()) << r.report.dump(2);
+    EXPECT_FALSE(r.report["fault_injection"]["master_kill"]["at_s"].is_null());
+    // Bound: the watchdog's 3 periods, + 1 period because a daemon notices the silence at its
+    // next wait deadline, + 10 ms of scheduling slack: this kernel is not PREEMPT_RT (HZ=250,
+    // cyclictest max of several ms on this machine kind, MACHINE.md) and 2 cores carry the
+    // arm, 3 daemons and the build.
+    const double bound_s = (watchdog_periods + 1) * period_s + 0.010;
+    ASSERT_TRUE(r.report["arm"].is_object()) << r.report.dump(2);
+    const json& off = r.report["arm"]["torque_off"];
+    ASSERT_EQ(off.size(), 3u);
+    for (int k = 0; k < 3; ++k) {
+        EXPECT_GE(off[k]["events"].get<int>(), 1) << "module " << k + 1 << " never switched its torque off";
+        EXPECT_LE(off[k]["max_last_command_to_zero_s"].get<double>(), bound_s) << "module " << k + 1;
+        const json& z = r.report["fault_injection"]["master_kill"]["torque_zero_after_last_command_s"][k];
+        ASSERT_TRUE(z.is_number()) << "module " << k + 1 << ": torque not zero at the arm after the master died";
+        EXPECT_LE(z.get<double>(), bound_s) << "module " << k + 1;
+    }
+    EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
+}
+
+}  // namespace

@@ -1,0 +1,13 @@
+# vdc-hil: hardware in the loop on one machine (docs/hil.md). Network namespaces + veth + a
+# Linux bridge via iproute2 (fork/exec of `ip`), the virtual arm, one vdc-moduled per module
+# and vdc-master; merges their JSON, plots the master's per-cycle log with gnuplot.
+find_package(nlohmann_json 3 REQUIRED)
+add_library(vdc_hil_lib STATIC
+  src/naming.cpp src/process.cpp src/topology.cpp src/debris.cpp src/fault_plan.cpp
+  src/summary.cpp src/plot.cpp src/harness.cpp)
+target_include_directories(vdc_hil_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(vdc_hil_lib PUBLIC vdc_robot vdc_joint nlohmann_json::nlohmann_json)
+target_compile_definitions(vdc_hil_lib PRIVATE VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(vdc-hil src/main.cpp)
+target_link_libraries(vdc-hil PRIVATE vdc_hil_lib CLI11::CLI11)

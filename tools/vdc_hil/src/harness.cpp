@@ -1,0 +1,498 @@
+#include "harness.hpp"
+
+#include <signal.h>
+#include <stdlib.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <stdexcept>
+#include <thread>
+
+#include "debris.hpp"
+#include "naming.hpp"
+#include "plot.hpp"
+#include "process.hpp"
+#include "summary.hpp"
+#include "topology.hpp"
+#include "vdcbus/drivers/shared_segment.hpp"
+#include "vdcbus/robot/robot_file.hpp"
+
+namespace vdc::hil {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string default_base_robot() { return std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml"; }
+
+namespace {
+
+// CLOCK_MONOTONIC, the clock of the simulator's last_command_ns / disabled_ns stamps.
+std::int64_t mono_ns() {
+    timespec ts{};
+    ::clock_gettime(CLOCK_MONOTONIC, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+std::string fmt(double v) {
+    std::ostringstream s;
+    s.precision(17);
+    s << v;
+    return s.str();
+}
+
+struct BadInput : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+json status_json(const std::optional<ExitStatus>& s) {
+    if (!s) return nullptr;
+    if (s->exited) return json{{"exit_code", s->code}};
+    return json{{"signal", s->signal}};
+}
+
+class Run {
+public:
+    Run(const HilOptions& o, const std::atomic<int>& stop) : o_(o), stop_(stop), self_(::getpid()) {}
+    ~Run() { cleanup_workdir(); }
+
+    int execute();
+
+private:
+    void prepare();
+    void start_processes();
+    void supervise();
+    void stop_processes();
+    json collect();
+    void teardown(json& report);
+    void log(const std::string& s) const {
+        if (!o_.quiet) std::cerr << "vdc-hil: " << s << "\n";
+    }
+    std::string bin(const std::string& name) const { return (fs::path(o_.bin_dir) / name).string(); }
+    std::string work(const std::string& name) const { return (fs::path(work_) / name).string(); }
+    void fail(const std::string& why) {
+        if (failure_.empty()) failure_ = why;
+        log("FAILURE: " + why);
+    }
+    void cleanup_workdir() {
+        if (!work_.empty() && temp_work_) {
+            std::error_code ec;
+            fs::remove_all(work_, ec);
+            work_.clear();
+        }
+    }
+    std::string module_name(int k) const { return names_[static_cast<std::size_t>(k - 1)]; }
+
+    const HilOptions& o_;
+    const std::atomic<int>& stop_;
+    pid_t self_;
+    std::string work_;
+    bool temp_work_ = false;
+    std::string robot_path_;
+    int n_ = 0;
+    std::vector<std::string> names_;
+    std::unique_ptr<Topology> topo_;
+    std::unique_ptr<Child> sim_, master_;
+    std::vector<std::unique_ptr<Child>> daemons_;
+    std::optional<drv::sim::SharedSegment> seg_;
+    std::string failure_;
+    int interrupted_ = 0;
+    // Fault injection bookkeeping (times in s after the arm was first enabled).
+    std::optional<std::int64_t> enabled_ns_;
+    std::vector<std::optional<double>> daemon_killed_at_;
+    std::optional<double> master_killed_at_;
+    std::int64_t master_kill_ns_ = 0;
+    std::vector<std::optional<double>> zero_after_kill_s_;
+    std::vector<std::optional<double>> zero_after_last_command_s_;
+    std::vector<std::string> removed_debris_;
+};
+
+void Run::prepare() {
+    if (o_.robot_file.empty() == (o_.modules == 0)) throw BadInput("give exactly one of --robot FILE and --modules N");
+    for (const char* b : {"vdc-sim-arm", "vdc-moduled", "vdc-master"})
+        if (::access(bin(b).c_str(), X_OK) != 0)
+            throw BadInput("--bin-dir " + o_.bin_dir + ": no executable " + b + " (build it first)");
+    if (::geteuid() != 0) throw BadInput("vdc-hil needs root (network namespaces, veth, bridge)");
+
+    RobotDescription robot;
+    try {
+        robot = load_robot_file(o_.robot_file.empty() ? o_.base_robot : o_.robot_file);
+        if (o_.modules > 0) robot = replicate_module(robot, o_.modules);
+    } catch (const std::exception& e) {
+        throw BadInput(e.what());
+    }
+    n_ = static_cast<int>(robot.modules.size());
+    if (n_ > 64) throw BadInput("the robot has " + std::to_string(n_) + " modules; vdc-hil supports 1..64");
+    for (const auto& m : robot.modules) names_.push_back(m.name);
+    for (const auto& k : o_.kill_daemons)
+        if (k.module < 1 || k.module > n_)
+            throw BadInput("--kill-daemon: module " + std::to_string(k.module) + " is not in 1.." + std::to_string(n_));
+
+    removed_debris_ = remove_stale_debris();
+    for (const auto& r : removed_debris_) log("removed stale debris of an earlier run: " + r);
+    try {
+        check_bridge_free(o_.bridge);
+    } catch (const std::exception& e) {
+        throw BadInput(e.what());
+    }
+
+    if (!o_.keep_logs.empty()) {
+        fs::create_directories(o_.keep_logs);
+        work_ = fs::absolute(o_.keep_logs).string();
+    } else {
+        std::string tmpl = (fs::temp_directory_path() / "vdc-hil.XXXXXX").string();
+        if (!::mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp " + tmpl + " failed");
+        work_ = tmpl;
+        temp_work_ = true;
+    }
+    if (o_.modules > 0) {
+        robot_path_ = work("robot.yaml");
+        std::ofstream f(robot_path_);
+        f << "# written by vdc-hil: " << o_.modules << " copies of the first module of " << o_.base_robot << "\n"
+          << robot_to_yaml(robot);
+        if (!f) throw std::runtime_error("cannot write " + robot_path_);
+    } else {
+        robot_path_ = fs::absolute(o_.robot_file).string();
+    }
+    daemon_killed_at_.assign(o_.kill_daemons.size(), std::nullopt);
+    zero_after_kill_s_.assign(static_cast<std::size_t>(n_), std::nullopt);
+    zero_after_last_command_s_.assign(static_cast<std::size_t>(n_), std::nullopt);
+}
+
+void Run::start_processes() {
+    topo_ = std::make_unique<Topology>(self_, o_.bridge, n_);
+    log("bus: bridge " + o_.bridge + ", namespaces " + topo_->master_ns() + " (master), " + topo_->module_ns(1) +
+        ".." + topo_->module_ns(n_) + " (modules); watch it with: tcpdump -i " + o_.bridge + " ether proto 0x88b5");
+
+    const std::string shm = shm_name(self_);
+    sim_ = std::make_unique<Child>(
+        "vdc-sim-arm",
+        std::vector<std::string>{bin("vdc-sim-arm"), "--robot", robot_path_, "--shm", shm, "--rate", fmt(o_.rate_hz),
+                                 "--clock", o_.clock, "--perturb", fmt(o_.perturb), "--seed",
+                                 std::to_string(o_.seed), "--log", work("arm.csv"), "--json", work("arm.json")},
+        work("arm.out"));
+    sim_->start();
+    // The segment appears once the model is built; the daemons' SimulatedJoint needs it.
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (!seg_) {
+        if (auto s = sim_->poll())
+            throw std::runtime_error("vdc-sim-arm (pid " + std::to_string(sim_->pid()) + ") exited during start-up (" +
+                                     s->text() + "): " + sim_->log_tail(5));
+        if (std::chrono::steady_clock::now() > until)
+            throw std::runtime_error("vdc-sim-arm did not create /dev/shm/" + shm + " within 20 s");
+        if (stop_.load()) return;
+        if (fs::exists("/dev/shm/" + shm)) {
+            try {
+                seg_.emplace(drv::sim::SharedSegment::open(shm));
+                break;
+            } catch (const std::exception&) {
+                // created but not yet published (magic written last): try again
+            }
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+
+    const std::string joint_controller = o_.controller == "vdc" ? "vdc" : "torque";
+    for (int k = 1; k <= n_; ++k) {
+        const std::string kk = std::to_string(k);
+        auto d = std::make_unique<Child>(
+            "vdc-moduled module " + kk + " (" + module_name(k) + ")",
+            in_namespace(topo_->module_ns(k),
+                         {bin("vdc-moduled"), "--interface", bus_interface, "--robot", robot_path_, "--module", kk,
+                          "--joint", "sim:" + shm, "--controller", joint_controller, "--watchdog-periods",
+                          std::to_string(o_.watchdog_periods), "--log", work("module-" + kk + ".log"), "--json",
+                          work("module-" + kk + ".json")}),
+            work("module-" + kk + ".out"));
+        d->start();
+        daemons_.push_back(std::move(d));
+    }
+    // The daemons open their sockets in a few ms; the master's discovery must find them all.
+    const auto settle = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
+    while (std::chrono::steady_clock::now() < settle) {
+        for (auto& d : daemons_)
+            if (auto s = d->poll())
+                throw std::runtime_error(d->name() + " (pid " + std::to_string(d->pid()) +
+                                         ") exited during start-up (" + s->text() + "): " + d->log_tail(5));
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+
+    master_ = std::make_unique<Child>(
+        "vdc-master",
+        in_namespace(topo_->master_ns(),
+                     {bin("vdc-master"), "--interface", bus_interface, "--robot", robot_path_, "--rate",
+                      fmt(o_.rate_hz), "--duration", fmt(o_.duration_s), "--profile", o_.profile, "--controller",
+                      o_.controller, "--trajectory", o_.trajectory, "--priority", std::to_string(o_.master_priority),
+                      "--cpu", std::to_string(o_.master_cpu), "--hold-cycles", std::to_string(o_.hold_cycles),
+                      "--json", work("master.json"), "--log", work("master.csv")}),
+        work("master.out"));
+    master_->start();
+    log("started vdc-sim-arm (pid " + std::to_string(sim_->pid()) + "), " + std::to_string(n_) +
+        " vdc-moduled, vdc-master (pid " + std::to_string(master_->pid()) + ")");
+}
+
+void Run::supervise() {
+    const auto started = std::chrono::steady_clock::now();
+    const auto budget = std::chrono::duration<double>(o_.duration_s + o_.startup_timeout_s);
+    const double period = 1.0 / o_.rate_hz;
+    // After the master is killed, watch the arm this long: the watchdog needs a few periods;
+    // the rest is margin for a loaded machine.
+    const double observe_s = std::max(1.0, 50.0 * period);
+    auto& seg = seg_->segment();
+    for (;;) {
+        if (const int sig = stop_.load()) {
+            interrupted_ = sig;
+            fail(std::string("interrupted by signal ") + std::to_string(sig) + " (" + ::strsignal(sig) + ")");
+            return;
+        }
+        const std::int64_t now = mono_ns();
+        if (master_killed_at_) {
+            bool all_zero = true;
+            for (int k = 0; k < n_; ++k) {
+                auto& z = zero_after_kill_s_[static_cast<std::size_t>(k)];
+                if (z) continue;
+                drv::sim::StateSample st;
+                const auto& slot = seg.slots[k];
+                if (drv::sim::read_state(slot, st) && st.applied_torque == 0.0 &&
+                    slot.enabled.load(std::memory_order_acquire) == 0) {
+                    z = 1e-9 * static_cast<double>(now - master_kill_ns_);
+                    const std::int64_t last = slot.last_command_ns.load(std::memory_order_acquire);
+                    if (last > 0)
+                        zero_after_last_command_s_[static_cast<std::size_t>(k)] =
+                            1e-9 * static_cast<double>(now - last);
+                } else {
+                    all_zero = false;
+                }
+            }
+            if (all_zero || 1e-9 * static_cast<double>(now - master_kill_ns_) > observe_s) return;
+        } else if (auto s = master_->poll()) {
+            log("vdc-master exited (" + s->text() + ")");
+            return;
+        }
+        for (std::size_t i = 0; i < daemons_.size(); ++i) {
+            auto s = daemons_[i]->poll();
+            if (!s) continue;
+            bool injected = false;
+            for (std::size_t j = 0; j < o_.kill_daemons.size(); ++j)
+                if (o_.kill_daemons[j].module == static_cast<int>(i + 1) && daemon_killed_at_[j]) injected = true;
+            if (injected) continue;
+            fail(daemons_[i]->name() + " (pid " + std::to_string(daemons_[i]->pid()) + ") exited early (" + s->text() +
+                 "); last output: " + daemons_[i]->log_tail(5));
+            return;
+        }
+        if (auto s = sim_->poll()) {
+            fail("vdc-sim-arm (pid " + std::to_string(sim_->pid()) + ") exited early (" + s->text() +
+                 "); last output: " + sim_->log_tail(5));
+            return;
+        }
+        if (!enabled_ns_) {
+            for (int k = 0; k < n_; ++k)
+                if (seg.slots[k].enabled.load(std::memory_order_acquire)) {
+                    enabled_ns_ = now;
+                    log("arm enabled; fault-injection times count from here");
+                    break;
+                }
+        } else {
+            const double t = 1e-9 * static_cast<double>(now - *enabled_ns_);
+            for (std::size_t j = 0; j < o_.kill_daemons.size(); ++j) {
+                if (daemon_killed_at_[j] || t < o_.kill_daemons[j].at_s) continue;
+                auto& d = daemons_[static_cast<std::size_t>(o_.kill_daemons[j].module - 1)];
+                d->signal(SIGKILL);
+                daemon_killed_at_[j] = t;
+                log("fault injection: SIGKILL " + d->name() + " (pid " + std::to_string(d->pid()) + ") at " +
+                    fmt(t) + " s");
+            }
+            if (o_.kill_master_at_s && t >= *o_.kill_master_at_s) {
+                master_->signal(SIGKILL);
+                master_kill_ns_ = mono_ns();
+                master_killed_at_ = t;
+                log("fault injection: SIGKILL vdc-master (pid " + std::to_string(master_->pid()) + ") at " + fmt(t) +
+                    " s");
+            }
+        }
+        if (std::chrono::steady_clock::now() - started > budget) {
+            fail("vdc-master did not finish within --duration + --startup-timeout (" +
+                 fmt(o_.duration_s + o_.startup_timeout_s) + " s); last output: " + master_->log_tail(5));
+            return;
+        }
+        std::this_thread::sleep_for(std::chrono::microseconds(500));
+    }
+}
+
+void Run::stop_processes() {
+    using std::chrono::milliseconds;
+    if (master_) master_->stop(milliseconds(3000));
+    for (auto& d : daemons_) d->signal(SIGTERM);
+    for (auto& d : daemons_) d->stop(milliseconds(3000));
+    seg_.reset();
+    // The arm writes its per-cycle truth log when it stops: give it time.
+    if (sim_) sim_->stop(milliseconds(20000));
+}
+
+json Run::collect() {
+    std::string err;
+    json master = read_json_file(work("master.json"), &err);
+    json report = json::object();
+    if (master.is_object()) {
+        report = master;
+    } else {
+        report["master_json_error"] = err;
+    }
+    for (const char* const* k = required_summary_keys(); *k; ++k)
+        if (!report.contains(*k)) report[*k] = nullptr;
+    // What vdc-hil knows itself, where the master could not say.
+    if (report["modules"].is_null()) report["modules"] = n_;
+    if (report["rate_hz"].is_null()) report["rate_hz"] = o_.rate_hz;
+    if (report["duration_s"].is_null()) report["duration_s"] = o_.duration_s;
+    if (report["controller"].is_null()) report["controller"] = o_.controller;
+    if (report["profile"].is_null()) report["profile"] = o_.profile;
+    for (const char* k : {"stopped_reason", "lost_module"})
+        if (!report.contains(k)) report[k] = nullptr;
+    report["clock"] = o_.clock;
+    report["perturb"] = o_.perturb;
+    report["seed"] = o_.seed;
+    report["trajectory"] = o_.trajectory;
+    report["robot_file"] = o_.robot_file.empty() ? json(nullptr) : json(o_.robot_file);
+    report["module_names"] = names_;
+    report["bridge"] = o_.bridge;
+
+    json procs = json::array();
+    auto proc = [&](const std::string& role, const std::unique_ptr<Child>& c, json extra) {
+        if (!c) return;
+        extra["role"] = role;
+        extra["name"] = c->name();
+        extra["pid"] = c->pid();
+        extra["status"] = status_json(c->poll());
+        extra["command"] = join_command(c->argv());
+        procs.push_back(extra);
+    };
+    proc("sim", sim_, json::object());
+    for (std::size_t i = 0; i < daemons_.size(); ++i)
+        proc("daemon", daemons_[i], json{{"module", i + 1}, {"module_name", names_[i]}});
+    proc("master", master_, json::object());
+    report["processes"] = procs;
+    if (master_) {
+        report["master_exit"] = status_json(master_->poll());
+        report["master_output_tail"] = master_->log_tail(8);
+    }
+
+    json fi = json::object();
+    json kills = json::array();
+    for (std::size_t j = 0; j < o_.kill_daemons.size(); ++j)
+        kills.push_back({{"module", o_.kill_daemons[j].module},
+                         {"module_name", module_name(o_.kill_daemons[j].module)},
+                         {"planned_s", o_.kill_daemons[j].at_s},
+                         {"killed_at_s", daemon_killed_at_[j] ? json(*daemon_killed_at_[j]) : json(nullptr)}});
+    if (!kills.empty()) fi["daemon_kills"] = kills;
+    if (o_.kill_master_at_s) {
+        json zk = json::array(), zl = json::array();
+        for (int k = 0; k < n_; ++k) {
+            const auto& a = zero_after_kill_s_[static_cast<std::size_t>(k)];
+            const auto& b = zero_after_last_command_s_[static_cast<std::size_t>(k)];
+            zk.push_back(a ? json(*a) : json(nullptr));
+            zl.push_back(b ? json(*b) : json(nullptr));
+        }
+        fi["master_kill"] = {{"planned_s", *o_.kill_master_at_s},
+                             {"at_s", master_killed_at_ ? json(*master_killed_at_) : json(nullptr)},
+                             {"torque_zero_after_kill_s", zk},
+                             {"torque_zero_after_last_command_s", zl}};
+    }
+    report["fault_injection"] = fi;
+
+    json arm = read_json_file(work("arm.json"), &err);
+    if (arm.is_object()) {
+        arm.erase("true_parameters");  // bulky; kept in the arm's own JSON with --keep-logs
+        report["arm"] = arm;
+    } else {
+        report["arm"] = nullptr;
+        report["arm_json_error"] = err;
+    }
+    json diag = json::array();
+    for (int k = 1; k <= n_; ++k) diag.push_back(read_json_file(work("module-" + std::to_string(k) + ".json")));
+    report["module_diagnostics"] = diag;
+    report["logs"] = temp_work_ ? json(nullptr) : json(work_);
+    return report;
+}
+
+void Run::teardown(json& report) {
+    std::vector<std::string> problems;
+    stop_processes();
+    if (topo_) problems = topo_->teardown();
+    topo_.reset();
+    std::error_code ec;
+    fs::remove("/dev/shm/" + shm_name(self_), ec);  // the arm unlinks it itself unless it was killed
+    const Leftovers left = scan_leftovers(self_);
+    report["teardown"] = {{"clean", left.empty() && problems.empty()}, {"left", left.describe()}, {"problems", problems}};
+    if (!left.empty()) fail("teardown left: " + left.describe());
+}
+
+int Run::execute() {
+    prepare();
+    json report;
+    try {
+        start_processes();
+        if (!stop_.load()) supervise();
+        else interrupted_ = stop_.load();
+    } catch (const std::exception& e) {
+        fail(e.what());
+    }
+    stop_processes();
+    report = collect();
+    teardown(report);
+
+    int code = 0;
+    const auto ms = master_ ? master_->poll() : std::nullopt;
+    if (interrupted_) {
+        code = 128 + interrupted_;
+        if (failure_.empty()) failure_ = "interrupted";
+    } else if (!failure_.empty()) {
+        code = 1;
+    } else if (!ms || !ms->ok()) {
+        code = 1;
+        failure_ = "vdc-master " + (ms ? ms->text() : std::string("did not run")) +
+                   (report["stopped_reason"].is_string() ? ": " + report["stopped_reason"].get<std::string>()
+                                                         : std::string());
+    }
+    report["failure"] = failure_.empty() ? json(nullptr) : json(failure_);
+    report["exit_code"] = code;
+
+    if (!o_.plot_file.empty()) {
+        try {
+            write_plot(work("master.csv"), fs::absolute(o_.plot_file).string(),
+                       "vdc-hil: " + std::to_string(n_) + " modules, " + fmt(o_.rate_hz) + " Hz, " + o_.controller +
+                           ", " + o_.profile + ", clock " + o_.clock + ", perturb " + fmt(o_.perturb),
+                       work("plot.gp"));
+            report["plot"] = o_.plot_file;
+        } catch (const std::exception& e) {
+            report["plot"] = nullptr;
+            report["plot_error"] = e.what();
+            log(e.what());
+            if (code == 0) code = 1;
+            report["exit_code"] = code;
+        }
+    }
+    if (!o_.json_file.empty()) write_json_file(o_.json_file, report);
+    if (!o_.quiet) std::cout << human_summary(report) << std::flush;
+    if (!temp_work_ && !o_.quiet) std::cout << "  logs in " << work_ << "\n";
+    return code;
+}
+
+}  // namespace
+
+int run_hil(const HilOptions& options, const std::atomic<int>& stop_signal) {
+    Run run(options, stop_signal);
+    try {
+        return run.execute();
+    } catch (const BadInput& e) {
+        std::cerr << "vdc-hil: " << e.what() << "\n";
+        return 2;
+    } catch (const std::exception& e) {
+        std::cerr << "vdc-hil: " << e.what() << "\n";
+        return 1;
+    }
+}
+
+}  // namespace vdc::hil

@@ -1,0 +1,46 @@
+// One hardware-in-the-loop run: bus, virtual arm, daemons, master, supervision, fault
+// injection, collection of the JSON reports and teardown (docs/hil.md).
+#pragma once
+#include <atomic>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "fault_plan.hpp"
+
+namespace vdc::hil {
+
+struct HilOptions {
+    std::string robot_file;   // --robot (exclusive with modules)
+    std::size_t modules = 0;  // --modules N: N copies of base_robot's first module
+    std::string base_robot;   // the file replicated by --modules (default robots/demo6.yaml)
+    double rate_hz = 1000.0;
+    double duration_s = 10.0;
+    std::string profile = "compact16";
+    std::string controller = "vdc";
+    std::string trajectory = "standard";
+    double perturb = 0.0;
+    std::uint64_t seed = 1;
+    std::string clock = "realtime";
+    std::string json_file, plot_file, keep_logs;
+    std::string bridge = "vdcbr0";
+    std::string bin_dir;  // where vdc-sim-arm, vdc-moduled, vdc-master are
+    double startup_timeout_s = 30.0;
+    int hold_cycles = 3;
+    int watchdog_periods = 3;
+    int master_priority = 80;
+    int master_cpu = 1;
+    std::vector<DaemonKill> kill_daemons;
+    std::optional<double> kill_master_at_s;
+    bool quiet = false;
+};
+
+// The source tree's robots/demo6.yaml.
+std::string default_base_robot();
+
+// Runs; returns the process exit code (0 ok, 1 runtime failure, 2 bad input, 128+sig when
+// interrupted). `stop_signal` is set (to the signal number) by vdc-hil's SIGINT/SIGTERM handler.
+int run_hil(const HilOptions& options, const std::atomic<int>& stop_signal);
+
+}  // namespace vdc::hil

@@ -1,0 +1,126 @@
+// vdc-hil: hardware in the loop on one machine. One network namespace per module and one for
+// the master, veth pairs to a Linux bridge, the virtual arm, the module daemons and the master;
+// runs, merges the reports, plots, and tears everything down (docs/hil.md).
+#include <signal.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <filesystem>
+#include <iostream>
+
+#include "harness.hpp"
+
+namespace {
+
+std::atomic<int> g_signal{0};
+void on_signal(int sig) { g_signal.store(sig); }
+
+std::string own_bin_dir() {
+    std::error_code ec;
+    auto p = std::filesystem::read_symlink("/proc/self/exe", ec);
+    return ec ? std::string(".") : p.parent_path().string();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    vdc::hil::HilOptions o;
+    o.base_robot = vdc::hil::default_base_robot();
+    o.bin_dir = own_bin_dir();
+    std::vector<std::string> kill_daemon;
+    double kill_master_at = -1.0;
+
+    CLI::App app{
+        "vdc-hil: hardware in the loop on one machine. Builds a bus of network namespaces (one per module, one\n"
+        "for the master) joined by veth pairs to a Linux bridge, starts the virtual arm (vdc-sim-arm), one\n"
+        "vdc-moduled per module and vdc-master, runs, writes the merged JSON summary and the plot, and tears\n"
+        "everything down (also on Ctrl-C, on a crash of any part, and debris of an earlier run). Needs root.\n"
+        "Watch the bus with: tcpdump -i vdcbr0 ether proto 0x88b5. See docs/hil.md."};
+    auto* robot = app.add_option("--robot", o.robot_file, "Robot file (YAML, docs/robot-file.md)")
+                      ->check(CLI::ExistingFile);
+    auto* modules = app.add_option("--modules", o.modules,
+                                   "N copies of the first module of --base-robot (named m1..mN), instead of --robot")
+                        ->check(CLI::Range(1, 64));
+    robot->excludes(modules);
+    modules->excludes(robot);
+    app.add_option("--base-robot", o.base_robot, "The robot file whose first module --modules replicates")
+        ->check(CLI::ExistingFile)
+        ->capture_default_str();
+    app.add_option("--rate", o.rate_hz, "Control rate in Hz")->check(CLI::Range(10.0, 10000.0))->capture_default_str();
+    app.add_option("--duration", o.duration_s, "Seconds of control (the master's --duration)")
+        ->check(CLI::Range(0.1, 3600.0))
+        ->capture_default_str();
+    app.add_option("--profile", o.profile, "Wire profile: compact16 (16-bit values, q-dot re-created) or full32")
+        ->check(CLI::IsMember({"compact16", "full32"}))
+        ->capture_default_str();
+    app.add_option("--controller", o.controller,
+                   "vdc (distributed VDC), ctc (centralised computed torque) or pid (independent joint PID); for ctc "
+                   "and pid the daemons run --controller torque")
+        ->check(CLI::IsMember({"vdc", "ctc", "pid"}))
+        ->capture_default_str();
+    app.add_option("--trajectory", o.trajectory, "The master's trajectory: standard|hold|sine|quintic|csv:FILE")
+        ->capture_default_str();
+    app.add_option("--perturb", o.perturb,
+                   "The virtual arm's true parameters differ from the robot file by up to this fraction, in [0, 1)")
+        ->check(CLI::Range(0.0, 0.999999))
+        ->capture_default_str();
+    app.add_option("--seed", o.seed, "Seed of the perturbation")->capture_default_str();
+    app.add_option("--clock", o.clock,
+                   "The virtual arm's clock: realtime (the arm moves on wall-clock time whether or not a torque "
+                   "arrived, like real hardware: the default) or lockstep (one period per cycle of torques: "
+                   "deterministic, used by the tests)")
+        ->check(CLI::IsMember({"lockstep", "realtime"}))
+        ->capture_default_str();
+    app.add_option("--json", o.json_file, "Write the merged JSON summary here (fields: docs/hil.md)");
+    app.add_option("--plot", o.plot_file, "Write a PNG (gnuplot): q and q_d per joint, tracking error, histogram of "
+                                          "the communication time");
+    app.add_option("--bridge", o.bridge, "Name of the Linux bridge in the root namespace (at most 15 characters)")
+        ->check([](const std::string& s) {
+            return s.empty() || s.size() > 15 || s.find_first_of("/ \t") != std::string::npos
+                       ? std::string("a link name of 1..15 characters without '/' or blanks")
+                       : std::string();
+        })
+        ->capture_default_str();
+    app.add_option("--keep-logs", o.keep_logs, "Keep every process's log, CSV and JSON in this directory "
+                                               "(default: a temporary directory, removed at exit)");
+    app.add_option("--bin-dir", o.bin_dir, "Where vdc-sim-arm, vdc-moduled and vdc-master are")->capture_default_str();
+    app.add_option("--startup-timeout", o.startup_timeout_s,
+                   "Seconds allowed beyond --duration for start-up (discovery, configuration, smooth start)")
+        ->check(CLI::Range(1.0, 600.0))
+        ->capture_default_str();
+    app.add_option("--hold-cycles", o.hold_cycles, "The master's --hold-cycles")->check(CLI::Range(0, 1000))
+        ->capture_default_str();
+    app.add_option("--watchdog-periods", o.watchdog_periods, "The daemons' --watchdog-periods")
+        ->check(CLI::Range(1, 1000))
+        ->capture_default_str();
+    app.add_option("--master-priority", o.master_priority, "The master's SCHED_FIFO priority (--priority)")
+        ->check(CLI::Range(1, 99))
+        ->capture_default_str();
+    app.add_option("--master-cpu", o.master_cpu, "The master's CPU (--cpu)")->check(CLI::Range(0, 1023))
+        ->capture_default_str();
+    app.add_option("--kill-daemon", kill_daemon,
+                   "Fault injection: K@T SIGKILLs module K's daemon T s after the arm is first enabled (repeatable)");
+    app.add_option("--kill-master-at", kill_master_at,
+                   "Fault injection: SIGKILL the master T s after the arm is first enabled; vdc-hil then watches the "
+                   "arm until every module's torque is zero")
+        ->check(CLI::NonNegativeNumber);
+    app.add_flag("--quiet", o.quiet, "No progress messages and no human summary");
+    CLI11_PARSE(app, argc, argv);
+
+    const int n = o.modules > 0 ? static_cast<int>(o.modules) : 64;
+    try {
+        for (const auto& k : kill_daemon) o.kill_daemons.push_back(vdc::hil::parse_daemon_kill(k, n));
+    } catch (const std::exception& e) {
+        std::cerr << "vdc-hil: " << e.what() << "\n";
+        return 2;
+    }
+    if (kill_master_at >= 0.0) o.kill_master_at_s = kill_master_at;
+
+    struct sigaction sa {};
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    for (int s : {SIGINT, SIGTERM, SIGHUP}) sigaction(s, &sa, nullptr);
+    ::signal(SIGPIPE, SIG_IGN);
+    return vdc::hil::run_hil(o, g_signal);
+}
