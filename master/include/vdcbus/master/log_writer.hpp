@@ -1,0 +1,66 @@
+// The non-real-time side of the log: a thread pops CycleRecords from the ring, writes the
+// per-cycle CSV, keeps the statistics, prints at most one console line a second, and at the
+// end produces the JSON summary (columns and fields: notes/arm-contract.md, docs/master.md).
+#pragma once
+#include <atomic>
+#include <cstdio>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "vdcbus/master/cycle_record.hpp"
+#include "vdcbus/master/statistics.hpp"
+#include "vdcbus/rt/spsc_ring.hpp"
+
+namespace vdc::master {
+
+struct RunSummary {
+    std::size_t modules = 0;
+    double rate_hz = 0.0;
+    double duration_s = 0.0;
+    std::uint64_t cycles = 0;
+    std::uint64_t missed_deadlines = 0;
+    double comm_p50 = 0, comm_p99 = 0, comm_p999 = 0, comm_max = 0;
+    double wake_p50 = 0, wake_p99 = 0, wake_max = 0;
+    std::uint64_t lost_replies = 0;
+    std::vector<std::uint64_t> lost_per_module;
+    std::vector<std::string> module_names;
+    double tracking_rms = 0, tracking_max = 0, tracking_rms_first = 0, tracking_rms_second = 0;
+    std::string controller, profile;
+    std::optional<std::string> stopped_reason;
+    std::optional<std::string> lost_module;
+    std::uint64_t late_replies = 0;
+    std::uint64_t rejected_frames = 0;
+    std::uint64_t records_dropped = 0;
+};
+std::string summary_json(const RunSummary& s);
+
+class LogWriter {
+public:
+    // csv_path empty: no CSV. Throws std::runtime_error if the CSV cannot be created.
+    LogWriter(rt::SpscRing<CycleRecord>& ring, std::size_t n, const std::string& csv_path, bool console);
+    ~LogWriter();
+    void start();
+    // Drain the ring, join the thread and fill the statistics part of `s`.
+    void finish(RunSummary& s);
+
+private:
+    void run();
+    void consume(const CycleRecord& r);
+
+    rt::SpscRing<CycleRecord>& ring_;
+    std::size_t n_;
+    std::FILE* csv_ = nullptr;
+    bool console_;
+    std::atomic<bool> stop_{false};
+    std::thread thread_;
+    std::vector<double> comm_us_, wake_us_;
+    TrackingStats tracking_;
+    std::uint64_t cycles_ = 0, missed_ = 0, late_ = 0, rejected_ = 0;
+    std::vector<std::uint64_t> lost_;
+    std::int64_t last_console_ns_ = 0;
+    std::uint64_t console_missed_ = 0;
+};
+
+}  // namespace vdc::master

@@ -1,0 +1,131 @@
+// vdc-master's state: options, the assembled chain, and the working memory of one control
+// cycle (docs/master.md). Everything the cycle touches is sized here, at start-up.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "vdcbus/core/master_law.hpp"
+#include "vdcbus/core/signal_recreation.hpp"
+#include "vdcbus/drivers/transport.hpp"
+#include "vdcbus/master/baseline_laws.hpp"
+#include "vdcbus/master/cycle_record.hpp"
+#include "vdcbus/master/limits.hpp"
+#include "vdcbus/master/reply_tracker.hpp"
+#include "vdcbus/master/trajectory.hpp"
+#include "vdcbus/protocol/config.hpp"
+#include "vdcbus/robot/robot_description.hpp"
+#include "vdcbus/rt/spsc_ring.hpp"
+
+namespace vdc::master {
+
+enum class Controller { vdc, ctc, pid };
+const char* to_string(Controller c);
+
+struct MasterOptions {
+    double rate_hz = 1000.0;
+    double duration_s = 10.0;
+    proto::Profile profile = proto::Profile::compact16;
+    Controller controller = Controller::vdc;
+    TrajectoryOptions trajectory;
+    std::uint32_t hold_cycles = 3;
+    // Reply deadlines as fractions of the period after the programmed wake-up.
+    double a_deadline_fraction = 0.35;
+    double c_deadline_fraction = 0.8;
+    // Real time (rt::apply_realtime); refusals are printed and the master runs on.
+    int priority = 80;
+    int cpu = 1;
+    bool lock_memory = true;
+    // Start-up.
+    std::optional<RobotDescription> robot;  // --robot: order and check the modules against it
+    std::size_t expected_modules = 0;       // --modules (0: the robot file's count, or whatever answers)
+    double discovery_window_s = 0.2;
+    int discovery_attempts = 5;
+    double management_timeout_s = 0.1;
+    int management_retries = 3;
+    std::uint16_t descriptor_chunk = 1024;
+    double velocity_cutoff_hz = 100.0;  // compact16: q̇ re-creation low-pass (VDC-MATH correction 3)
+    PidGains pid;
+    CtcGains ctc;
+    // Output.
+    std::string log_csv;
+    std::string json;
+    bool console_statistics = true;  // at most one line per second on stderr
+    bool verbose = true;             // start-up messages on stderr
+};
+
+// exit_code 1: runtime failure (arm stopped, module lost); 2: bad command line or config.
+class MasterError : public std::runtime_error {
+public:
+    MasterError(int exit_code, const std::string& what) : std::runtime_error(what), exit_code_(exit_code) {}
+    int exit_code() const noexcept { return exit_code_; }
+
+private:
+    int exit_code_;
+};
+
+struct ModuleInfo {
+    std::string name;
+    std::string serial;
+    drv::MacAddress mac{};
+    std::uint8_t address = 0;  // chain position 1..n once configured
+    std::string descriptor_text;
+    ModuleDescriptor descriptor;
+};
+
+enum class StopKind { none, lost_a, lost_c, fault };
+struct CycleOutcome {
+    StopKind stop = StopKind::none;
+    int module = -1;               // 0-based index of the module that caused the stop
+    std::uint32_t count = 0;       // consecutive missed replies (lost_*)
+    std::uint32_t fault_bits = 0;  // fault
+    bool missed = false;           // the cycle overran its period
+};
+
+// Working memory of the control cycle. Allocate it once (it is large and Eigen-aligned).
+struct MasterRuntime {
+    drv::Transport* transport = nullptr;
+    drv::Address group{};
+    proto::ProtocolConfig proto;
+    std::uint16_t session = 1;
+    Controller controller = Controller::vdc;
+    std::size_t n = 0;
+    std::uint32_t hold_cycles = 3;
+    std::int64_t period_ns = 1'000'000;
+    std::int64_t a_budget_ns = 350'000;
+    std::int64_t c_budget_ns = 800'000;
+    std::array<drv::MacAddress, kMaxModules> mac{};
+
+    ChainModel chain;
+    ChainData chain_data;
+    std::optional<Trajectory> trajectory;
+    std::optional<PidLaw> pid;
+    std::optional<CtcLaw> ctc;
+    rt::SpscRing<CycleRecord>* ring = nullptr;
+
+    // Cycle state.
+    std::uint32_t cycle = 0;  // wire counter of the current period
+    std::uint64_t cycles_run = 0;
+    bool started = false;
+    std::int64_t t_start_ns = 0;  // programmed wake-up of the first cycle (trajectory t = 0)
+    std::array<double, kMaxModules> q{};
+    std::array<double, kMaxModules> qd{};
+    std::array<JointSetpoint, kMaxModules> desired{};
+    std::array<CommB, kMaxModules> b{};
+    std::array<CommC, kMaxModules> c{};
+    std::array<CommD, kMaxModules> d{};
+    std::array<double, kMaxModules> tau{};
+    std::array<FilteredDerivative, kMaxModules> qd_filter{};
+    ReplyTracker a_replies;
+    ReplyTracker c_replies;
+    int fault_module = -1;
+    std::uint32_t fault_bits = 0;
+    std::array<std::uint8_t, kFrameBytes> tx{};
+    std::array<std::uint8_t, kFrameBytes> rx{};
+};
+
+}  // namespace vdc::master

@@ -1,0 +1,104 @@
+// vdc-master: the real-time master of a VDC-controlled modular arm (docs/master.md).
+#include <CLI/CLI.hpp>
+#include <cstdio>
+
+#include "vdcbus/drivers/eth_transport.hpp"
+#include "vdcbus/master/master_run.hpp"
+#include "vdcbus/robot/robot_file.hpp"
+
+using namespace vdc;
+using namespace vdc::master;
+
+int main(int argc, char** argv) {
+    CLI::App app{"vdc-master: discovers the modules on a raw-Ethernet bus, configures them and runs the VDC "
+                 "control loop (SCHED_FIFO, absolute deadlines). Exit codes: 0 ok, 1 runtime failure (arm "
+                 "stopped, module lost), 2 bad command line or config. See docs/master.md."};
+    MasterOptions o;
+    std::string interface, robot_file, profile = "compact16", controller = "vdc", trajectory = "standard",
+                interpolation = "cubic";
+    app.add_option("--interface", interface, "network interface of the bus (e.g. vdcbus0)")->required();
+    app.add_option("--robot", robot_file,
+                   "robot file: module order, exact descriptor check, gravity, base mount, protocol scales, lambda");
+    app.add_option("--modules", o.expected_modules, "number of modules to wait for in discovery (default: the robot file's)");
+    app.add_option("--rate", o.rate_hz, "control rate, Hz")->required()->check(CLI::Range(1.0, 100000.0));
+    app.add_option("--duration", o.duration_s, "run time, s")->required()->check(CLI::NonNegativeNumber);
+    app.add_option("--profile", profile, "wire profile")->check(CLI::IsMember({"compact16", "full32"}))->capture_default_str();
+    app.add_option("--controller", controller,
+                   "vdc: distributed law (modules run Steps 4, 8); ctc: centralised computed torque; pid: independent "
+                   "joint PID (ctc and pid need modules in --controller torque)")
+        ->check(CLI::IsMember({"vdc", "ctc", "pid"}))
+        ->capture_default_str();
+    app.add_option("--trajectory", trajectory, "standard | hold | sine | quintic | csv:FILE (docs/trajectories.md)")
+        ->capture_default_str();
+    app.add_option("--priority", o.priority, "SCHED_FIFO priority (0 = SCHED_OTHER)")->check(CLI::Range(0, 99))->capture_default_str();
+    app.add_option("--cpu", o.cpu, "pin the real-time thread to this CPU (-1 = no pinning)")->capture_default_str();
+    app.add_flag("!--no-mlock", o.lock_memory, "do not mlockall");
+    app.add_option("--hold-cycles", o.hold_cycles,
+                   "a missing reply's last value is held for at most this many consecutive cycles, then the arm is stopped")
+        ->capture_default_str();
+    app.add_option("--a-deadline", o.a_deadline_fraction, "A replies are due by wake-up + this fraction of the period")
+        ->capture_default_str();
+    app.add_option("--c-deadline", o.c_deadline_fraction, "C replies are due by wake-up + this fraction of the period")
+        ->capture_default_str();
+    app.add_option("--json", o.json, "write the run summary (JSON) here at exit");
+    app.add_option("--log", o.log_csv, "write the per-cycle log (CSV) here");
+    app.add_option("--discovery-window", o.discovery_window_s, "seconds to collect discovery replies per attempt")->capture_default_str();
+    app.add_option("--discovery-attempts", o.discovery_attempts, "discovery broadcasts until the expected count answered")->capture_default_str();
+    app.add_option("--management-timeout", o.management_timeout_s, "seconds to wait for each management reply")->capture_default_str();
+    app.add_option("--velocity-cutoff", o.velocity_cutoff_hz, "compact16: low-pass corner of the re-created q̇, Hz")->capture_default_str();
+    app.add_option("--standard-amplitude", o.trajectory.standard_amplitude, "standard: A before the 6/n scaling, rad")->capture_default_str();
+    app.add_option("--standard-frequency", o.trajectory.standard_frequency, "standard: f of joint 1, Hz")->capture_default_str();
+    app.add_option("--standard-frequency-step", o.trajectory.standard_frequency_step, "standard: f increase per joint, Hz")->capture_default_str();
+    app.add_option("--sine-amplitude", o.trajectory.sine_amplitude, "sine: amplitude, rad")->capture_default_str();
+    app.add_option("--sine-frequency", o.trajectory.sine_frequency, "sine: frequency, Hz")->capture_default_str();
+    app.add_option("--sine-ramp", o.trajectory.sine_ramp_s, "sine: quintic amplitude ramp, s")->capture_default_str();
+    app.add_option("--quintic-delta", o.trajectory.quintic_delta, "quintic: move every joint by this much, rad")->capture_default_str();
+    app.add_option("--quintic-duration", o.trajectory.quintic_duration_s, "quintic: move time, s")->capture_default_str();
+    app.add_option("--csv-interpolation", interpolation, "csv: linear | cubic (natural spline)")
+        ->check(CLI::IsMember({"linear", "cubic"}))->capture_default_str();
+    app.add_option("--csv-approach", o.trajectory.csv_approach_s, "csv: quintic move from the start position to the first row, s")->capture_default_str();
+    app.add_option("--pid-kp", o.pid.kp, "pid: Kp, N·m/rad")->capture_default_str();
+    app.add_option("--pid-ki", o.pid.ki, "pid: Ki, N·m/(rad·s)")->capture_default_str();
+    app.add_option("--pid-kd", o.pid.kd, "pid: Kd, N·m·s/rad")->capture_default_str();
+    app.add_option("--ctc-kp", o.ctc.kp, "ctc: Kp, 1/s²")->capture_default_str();
+    app.add_option("--ctc-kd", o.ctc.kd, "ctc: Kd, 1/s")->capture_default_str();
+    app.add_flag("!--no-console-statistics", o.console_statistics, "no once-a-second statistics line");
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return app.exit(e) == 0 ? 0 : 2;
+    }
+    try {
+        o.profile = profile == "full32" ? proto::Profile::full32 : proto::Profile::compact16;
+        o.controller = controller == "ctc" ? Controller::ctc : controller == "pid" ? Controller::pid : Controller::vdc;
+        o.trajectory.interpolation = interpolation == "linear" ? Interpolation::linear : Interpolation::cubic;
+        if (trajectory == "standard") o.trajectory.kind = TrajectoryKind::standard;
+        else if (trajectory == "hold") o.trajectory.kind = TrajectoryKind::hold;
+        else if (trajectory == "sine") o.trajectory.kind = TrajectoryKind::sine;
+        else if (trajectory == "quintic") o.trajectory.kind = TrajectoryKind::quintic;
+        else if (trajectory.rfind("csv:", 0) == 0) {
+            o.trajectory.kind = TrajectoryKind::csv;
+            o.trajectory.table = load_trajectory_csv(trajectory.substr(4));
+        } else {
+            std::fprintf(stderr, "vdc-master: --trajectory '%s': allowed standard, hold, sine, quintic, csv:FILE\n",
+                         trajectory.c_str());
+            return 2;
+        }
+        if (!robot_file.empty()) o.robot = load_robot_file(robot_file);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "vdc-master: %s\n", e.what());
+        return 2;
+    }
+    try {
+        const proto::ProtocolConfig pc = o.robot ? o.robot->protocol : proto::ProtocolConfig{};
+        drv::EthConfig ec;
+        ec.interface = interface;
+        ec.ethertype = pc.ethertype;
+        ec.group = pc.group_mac;
+        drv::EthTransport eth(ec);
+        return run_master(o, eth, drv::Address{pc.group_mac, 0});
+    } catch (const drv::TransportError& e) {
+        std::fprintf(stderr, "vdc-master: %s\n", e.what());
+        return 1;
+    }
+}
