@@ -162,7 +162,7 @@ int main(int argc, char** argv) {
         if (summary) {
             tracker.add(f);
         } else if (json) {
-            if (f.is_vdc || !f.ethernet_ok) std::cout << vdc::dump::frame_json(f).dump() << '\n';
+            if (f.is_vdc || !f.ethernet_ok) std::cout << vdc::dump::frame_json(f).dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace) << '\n';
         } else {
             std::cout << vdc::dump::frame_text(f) << '\n';
         }
@@ -173,7 +173,7 @@ int main(int argc, char** argv) {
     pcap_close(h);
     if (summary) {
         const auto s = tracker.finish();
-        if (json) std::cout << vdc::dump::summary_json(s).dump() << '\n';
+        if (json) std::cout << vdc::dump::summary_json(s).dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace) << '\n';
         else std::cout << vdc::dump::summary_text(s);
     }
     std::cout.flush();

@@ -198,7 +198,8 @@ ordered_json frame_json(const DecodedFrame& f) {
     }
     if (f.header_read) {
         const proto::Header& h = f.header;
-        j["type"] = f.type_known ? type_name(h.type) : nullptr;
+        if (f.type_known) j["type"] = type_name(h.type);
+        else j["type"] = nullptr;
         if (f.type_known) j["type_code"] = static_cast<int>(h.type);
         j["version"] = h.version;
         j["flags"] = h.flags;
@@ -273,7 +274,7 @@ std::string frame_text(const DecodedFrame& f) {
         for (const Package& p : f.packages) s += "\n" + package_text(f, p);
     } else if (f.error == proto::Error::ok) {
         const auto body = management_json(f);
-        if (!body.empty()) s += " " + body.dump();
+        if (!body.empty()) s += " " + body.dump(-1, ' ', false, ordered_json::error_handler_t::replace);
     }
     return s;
 }
