@@ -245,7 +245,10 @@ void ModuleNode::on_state_command(std::span<const std::uint8_t> msg, std::int64_
         }
     } else if (e == Event::reset && sm_.state() == State::fault) {
         joint_.clear_faults();
-        if ((joint_.faults() & kFatalJointFaults) != 0) result = proto::ReportResult::rejected_state;
+        if ((joint_.faults() & kFatalJointFaults) != 0)
+            result = proto::ReportResult::rejected_state;
+        else
+            fault_bits_ = 0;  // cleared before the transition is logged
     }
     if (result == proto::ReportResult::accepted) {
         const State before = sm_.state();
@@ -254,7 +257,6 @@ void ModuleNode::on_state_command(std::span<const std::uint8_t> msg, std::int64_
             result = proto::ReportResult::rejected_state;
         } else {
             if (before == State::enabled && t.to == State::configured) torque_off();
-            if (before == State::fault && t.to == State::configured) fault_bits_ = 0;
         }
     } else {
         log({false, sm_.state(), sm_.state()}, e, now, result);
