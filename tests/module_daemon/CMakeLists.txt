@@ -5,3 +5,11 @@ target_link_libraries(test_module_daemon PRIVATE vdc_module_node vdc_robot vdc_r
                       PkgConfig::SODIUM_T GTest::gtest_main)
 target_compile_definitions(test_module_daemon PRIVATE VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(test_module_daemon PROPERTIES LABELS unit)
+
+# The daemon as a process on a veth pair (root).
+add_executable(test_module_daemon_veth daemon_veth_test.cpp)
+target_link_libraries(test_module_daemon_veth PRIVATE vdc_eth vdc_joint vdc_protocol GTest::gtest_main)
+target_compile_definitions(test_module_daemon_veth PRIVATE VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           VDC_MODULED_BIN="$<TARGET_FILE:vdc-moduled>")
+add_dependencies(test_module_daemon_veth vdc-moduled)
+gtest_discover_tests(test_module_daemon_veth PROPERTIES LABELS veth)
