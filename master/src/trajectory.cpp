@@ -30,8 +30,10 @@ Trajectory::Trajectory(const TrajectoryOptions& options, std::size_t n) : o_(opt
             require(std::isfinite(o_.standard_amplitude) && o_.standard_amplitude >= 0.0 && o_.standard_amplitude <= 1.0,
                     "--standard-amplitude must be in [0, 1] rad");
             require(o_.standard_frequency > 0.0 && o_.standard_frequency <= 5.0, "--standard-frequency must be in (0, 5] Hz");
-            // Long chains carry much more gravity load per joint: shrink the motion with n.
-            const double a = o_.standard_amplitude * std::min(1.0, 6.0 / static_cast<double>(n));
+            // Long chains carry much more gravity load per joint (the lever arm and the mass
+            // beyond a joint both grow with n): shrink the motion with (6/n)² (docs/trajectories.md).
+            const double r = std::min(1.0, 6.0 / static_cast<double>(n));
+            const double a = o_.standard_amplitude * r * r;
             for (std::size_t k = 0; k < n; ++k) {
                 amplitude_[k] = a;
                 frequency_[k] = o_.standard_frequency + o_.standard_frequency_step * static_cast<double>(k);

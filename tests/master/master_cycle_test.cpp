@@ -66,9 +66,10 @@ TEST(MasterCycle, VdcTracksStandardAndSendsProjectionTorques) {
     EXPECT_EQ(m.finish(out), 0);
     const RunSummary& s = m.summary();
     EXPECT_EQ(s.cycles, static_cast<std::uint64_t>(3 * rate));
-    // Exact model, standard trajectory (±0.5 rad excursion): VDC tracks within a few percent
-    // of the motion; a broken Step 2/6 would leave errors of the order of the excursion.
-    EXPECT_LT(s.tracking_max, 0.05);
+    // Exact model, standard trajectory (0.2 rad excursion): VDC tracks within 10 % of the
+    // motion; a broken Step 2/6 would leave errors of the order of the excursion.
+    std::fprintf(stderr, "vdc: tracking rms %.4g max %.4g\n", s.tracking_rms, s.tracking_max);
+    EXPECT_LT(s.tracking_max, 0.02);
     EXPECT_FALSE(s.stopped_reason.has_value());
     for (auto& mod : arm.modules) EXPECT_EQ(mod->state.load(), static_cast<int>(proto::ModuleState::configured));
 }
@@ -126,8 +127,8 @@ TEST(MasterCycle, BaselinesTrackOnTheSameArm) {
         const CycleOutcome out = m.run(static_cast<std::uint64_t>(3 * rate), false);
         ASSERT_EQ(out.stop, StopKind::none);
         EXPECT_EQ(m.finish(out), 0);
-        // Stable and following: bounded well below the ±0.5 rad excursion.
-        EXPECT_LT(m.summary().tracking_max, c == Controller::ctc ? 0.05 : 0.15) << to_string(c);
+        // Stable and following: bounded well below the 0.2 rad excursion.
+        EXPECT_LT(m.summary().tracking_max, c == Controller::ctc ? 0.02 : 0.05) << to_string(c);
         std::fprintf(stderr, "%s: tracking rms %.4g max %.4g\n", to_string(c), m.summary().tracking_rms,
                      m.summary().tracking_max);
     }
@@ -144,6 +145,11 @@ TEST_P(AllocationFree, ThousandCyclesAfterStartUpAllocateNothing) {
     m.start_up();
     m.enable();
     m.run(5, false);  // first cycle sets the trajectory start
+    {  // the counter is live in this binary: the assertion below can fail
+        rt::AllocationGuard probe;
+        auto p = std::make_unique<int>(1);
+        ASSERT_EQ(probe.allocations(), 1u);
+    }
     rt::AllocationGuard guard;
     const CycleOutcome out = m.run(1000, false);
     const auto allocations = guard.allocations();

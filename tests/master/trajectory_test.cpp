@@ -36,20 +36,20 @@ TEST(Trajectory, StandardStartsAtQ0AtRestAndHasDocumentedParameters) {
     for (std::size_t k = 0; k < 6; ++k) {
         EXPECT_DOUBLE_EQ(s[k].position, q0[k]);
         EXPECT_DOUBLE_EQ(s[k].velocity, 0.0);
-        EXPECT_DOUBLE_EQ(tr.amplitude(k), 0.25);
+        EXPECT_DOUBLE_EQ(tr.amplitude(k), 0.1);
         EXPECT_DOUBLE_EQ(tr.frequency(k), 0.25 + 0.05 * static_cast<double>(k));
     }
     // Half a period of joint 1 (2 s): q = q0 + 2A.
     tr.evaluate(2.0, s);
-    EXPECT_NEAR(s[0].position, q0[0] + 0.5, 1e-12);
+    EXPECT_NEAR(s[0].position, q0[0] + 0.2, 1e-12);
     for (double t : {0.3, 1.1, 2.7, 7.9}) expect_consistent(tr, t);
     // Within demo6's 2 rad/s: peak q̇ = A·2πf_max.
-    EXPECT_LT(0.25 * 2 * M_PI * tr.frequency(5), 2.0);
+    EXPECT_LT(0.1 * 2 * M_PI * tr.frequency(5), 2.0);
 }
 
 TEST(Trajectory, StandardScalesAmplitudeForLongChains) {
     Trajectory tr(TrajectoryOptions{}, 12);
-    EXPECT_DOUBLE_EQ(tr.amplitude(0), 0.125);
+    EXPECT_DOUBLE_EQ(tr.amplitude(0), 0.025);  // 0.1 · (6/12)²
 }
 
 TEST(Trajectory, SineQuinticHoldDerivatives) {

@@ -25,8 +25,8 @@ struct TrajectoryTable {
 
 struct TrajectoryOptions {
     TrajectoryKind kind = TrajectoryKind::standard;
-    // standard: A_k = standard_amplitude · min(1, 6/n), f_k = base + step·(k−1).
-    double standard_amplitude = 0.25;       // rad
+    // standard: A_k = standard_amplitude · min(1, 6/n)², f_k = base + step·(k−1).
+    double standard_amplitude = 0.1;        // rad
     double standard_frequency = 0.25;       // Hz (joint 1)
     double standard_frequency_step = 0.05;  // Hz per joint
     // sine: q0 + h(t)·A·sin(2π f t), h a quintic ramp 0 → 1 over the first ramp_s seconds.
