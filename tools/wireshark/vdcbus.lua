@@ -1,0 +1,375 @@
+-- vdcbus wire protocol v1 dissector for Wireshark / tshark (Lua 5.2, Wireshark >= 3.6).
+-- Specification: docs/protocol.md. Registered on EtherType 0x88B5 (preference "ethertype").
+-- Every header and payload field is a ProtoField; compact16 fixed point is decoded to
+-- physical values with the full scales in the preferences (defaults: docs/protocol.md 4.2,
+-- vdc::proto::WireScales). The CRC-32C is recomputed here (table driven) and a mismatch is
+-- expert info "vdcbus.crc.bad"; SATURATED bits are expert info "vdcbus.saturated".
+--
+-- Load:  tshark -X lua_script:tools/wireshark/vdcbus.lua -r FILE
+--        or copy into ~/.local/lib/wireshark/plugins/ (see tools/wireshark/README.md).
+
+local vdc = Proto("vdcbus", "vdcbus VDC control bus")
+
+---------------------------------------------------------------------------------------------
+-- CRC-32C (Castagnoli): reflected polynomial 0x82F63B78, init and final XOR 0xFFFFFFFF.
+local crc_table = {}
+for i = 0, 255 do
+    local c = i
+    for _ = 1, 8 do
+        if bit32.band(c, 1) ~= 0 then
+            c = bit32.bxor(bit32.rshift(c, 1), 0x82F63B78)
+        else
+            c = bit32.rshift(c, 1)
+        end
+    end
+    crc_table[i] = c
+end
+
+local function crc32c(bytearray, len)
+    local crc = 0xFFFFFFFF
+    for i = 0, len - 1 do
+        local b = bytearray:get_index(i)
+        crc = bit32.bxor(crc_table[bit32.band(bit32.bxor(crc, b), 0xFF)], bit32.rshift(crc, 8))
+    end
+    return bit32.bxor(crc, 0xFFFFFFFF)
+end
+
+---------------------------------------------------------------------------------------------
+-- Names.
+local type_names = {
+    [0x01] = "A_REQUEST", [0x02] = "A_REPLY", [0x03] = "B", [0x04] = "C_REPLY", [0x05] = "D",
+    [0x10] = "DISCOVERY_REQUEST", [0x11] = "DISCOVERY_REPLY", [0x12] = "DESCRIPTOR_READ_REQUEST",
+    [0x13] = "DESCRIPTOR_READ_REPLY", [0x14] = "CONFIGURE", [0x15] = "STATE_COMMAND",
+    [0x16] = "STATUS_REPORT",
+}
+local profile_names = { [0] = "compact16", [1] = "full32" }
+local module_state_names = { [0] = "unconfigured", [1] = "configured", [2] = "enabled", [3] = "stopped", [4] = "fault" }
+local command_names = { [1] = "enable", [2] = "disable", [3] = "stop", [4] = "reset" }
+local reason_names = { [0] = "reply to CONFIGURE", [1] = "reply to STATE_COMMAND", [2] = "fault raised", [3] = "fault cleared" }
+local result_names = { [0] = "accepted", [1] = "rejected (invalid value)", [2] = "rejected (not allowed in this state)" }
+
+---------------------------------------------------------------------------------------------
+-- Fields. Physical values are doubles; the unit is in the field name and the label.
+local F = {}
+local function f(key, field) F[key] = field end
+
+f("version", ProtoField.uint8("vdcbus.version", "Version"))
+f("type", ProtoField.uint8("vdcbus.type", "Type", base.HEX, type_names))
+f("flags", ProtoField.uint8("vdcbus.flags", "Flags", base.HEX))
+f("flag_tag", ProtoField.bool("vdcbus.flags.auth_tag", "AUTH_TAG", 8, nil, 0x01))
+f("address", ProtoField.uint8("vdcbus.address", "Address", base.DEC))
+f("cycle", ProtoField.uint32("vdcbus.cycle", "Cycle", base.DEC))
+f("session", ProtoField.uint16("vdcbus.session", "Session", base.HEX))
+f("status", ProtoField.uint16("vdcbus.status", "Status", base.HEX))
+f("st_state", ProtoField.uint16("vdcbus.status.state", "State", base.DEC, nil, 0x0007))
+f("st_fault", ProtoField.bool("vdcbus.status.fault", "FAULT", 16, nil, 0x0008))
+f("st_sat", ProtoField.bool("vdcbus.status.saturated", "SATURATED", 16, nil, 0x0010))
+f("payload_length", ProtoField.uint16("vdcbus.payload_length", "Payload length", base.DEC))
+f("profile", ProtoField.uint8("vdcbus.profile", "Profile", base.DEC, profile_names))
+f("tag_length", ProtoField.uint8("vdcbus.tag_length", "Tag length", base.DEC))
+f("tag", ProtoField.bytes("vdcbus.tag", "Authentication tag"))
+f("crc", ProtoField.uint32("vdcbus.crc", "CRC-32C", base.HEX))
+f("crc_computed", ProtoField.uint32("vdcbus.crc.computed", "CRC-32C computed", base.HEX))
+f("crc_ok", ProtoField.bool("vdcbus.crc_ok", "CRC OK"))
+f("padding", ProtoField.bytes("vdcbus.padding", "Ethernet padding"))
+-- cyclic
+f("first", ProtoField.uint8("vdcbus.first", "First module"))
+f("count", ProtoField.uint8("vdcbus.count", "Module count"))
+f("pkg", ProtoField.none("vdcbus.pkg", "Package"))
+f("pkg_address", ProtoField.uint8("vdcbus.pkg.address", "Package address"))
+f("pkg_status", ProtoField.uint8("vdcbus.pkg.status", "Package status", base.HEX))
+f("pkg_sat", ProtoField.bool("vdcbus.pkg.saturated", "SATURATED", 8, nil, 0x01))
+f("pkg_fault", ProtoField.bool("vdcbus.pkg.fault", "FAULT", 8, nil, 0x02))
+f("pkg_enabled", ProtoField.bool("vdcbus.pkg.enabled", "ENABLED", 8, nil, 0x04))
+f("a_q", ProtoField.double("vdcbus.a.q", "q_k joint position (rad)"))
+f("a_qdot", ProtoField.double("vdcbus.a.qdot", "qdot_k joint velocity (rad/s)"))
+local axes = { "x", "y", "z" }
+for _, ax in ipairs(axes) do
+    f("b_v_" .. ax, ProtoField.double("vdcbus.b.v_" .. ax, "V linear " .. ax .. " (m/s)"))
+    f("b_w_" .. ax, ProtoField.double("vdcbus.b.w_" .. ax, "V angular " .. ax .. " (rad/s)"))
+    f("b_vr_" .. ax, ProtoField.double("vdcbus.b.vr_" .. ax, "V_r linear " .. ax .. " (m/s)"))
+    f("b_wr_" .. ax, ProtoField.double("vdcbus.b.wr_" .. ax, "V_r angular " .. ax .. " (rad/s)"))
+    f("b_g_" .. ax, ProtoField.double("vdcbus.b.g_" .. ax, "g_up " .. ax .. " (m/s^2)"))
+    f("b_dvr_" .. ax, ProtoField.double("vdcbus.b.dvr_" .. ax, "dV_r/dt linear " .. ax .. " (m/s^2)"))
+    f("b_dwr_" .. ax, ProtoField.double("vdcbus.b.dwr_" .. ax, "dV_r/dt angular " .. ax .. " (rad/s^2)"))
+    f("c_f_" .. ax, ProtoField.double("vdcbus.c.f_" .. ax, "F_r force " .. ax .. " (N)"))
+    f("c_m_" .. ax, ProtoField.double("vdcbus.c.m_" .. ax, "F_r moment " .. ax .. " (N*m)"))
+end
+f("b_qdot_r", ProtoField.double("vdcbus.b.qdot_r", "qdot_kr required joint velocity (rad/s)"))
+f("b_qddot_r", ProtoField.double("vdcbus.b.qddot_r", "qddot_kr required joint acceleration (rad/s^2)"))
+f("d_torque", ProtoField.double("vdcbus.d.torque", "D_k projection torque (N*m)"))
+-- management
+f("name", ProtoField.string("vdcbus.disc.name", "Name"))
+f("serial", ProtoField.string("vdcbus.disc.serial", "Serial"))
+f("fw_major", ProtoField.uint16("vdcbus.disc.fw_major", "Firmware major"))
+f("fw_minor", ProtoField.uint16("vdcbus.disc.fw_minor", "Firmware minor"))
+f("fw_patch", ProtoField.uint16("vdcbus.disc.fw_patch", "Firmware patch"))
+f("desc_length", ProtoField.uint32("vdcbus.disc.descriptor_length", "Descriptor length (bytes)"))
+f("desc_hash", ProtoField.bytes("vdcbus.disc.descriptor_hash", "Descriptor hash (BLAKE2b-256)"))
+f("profiles", ProtoField.uint8("vdcbus.disc.profiles", "Profiles supported", base.HEX))
+f("mstate", ProtoField.uint8("vdcbus.mgmt.state", "Module state", base.DEC, module_state_names))
+f("offset", ProtoField.uint32("vdcbus.desc.offset", "Descriptor offset"))
+f("length", ProtoField.uint16("vdcbus.desc.length", "Requested length"))
+f("total_length", ProtoField.uint32("vdcbus.desc.total_length", "Descriptor total length"))
+f("chunk_length", ProtoField.uint16("vdcbus.desc.chunk_length", "Chunk length"))
+f("chunk", ProtoField.string("vdcbus.desc.chunk", "Chunk"))
+f("cfg_address", ProtoField.uint8("vdcbus.cfg.address", "Address to take"))
+f("cfg_profile", ProtoField.uint8("vdcbus.cfg.profile", "Profile", base.DEC, profile_names))
+f("cfg_session", ProtoField.uint16("vdcbus.cfg.session", "Session", base.HEX))
+f("cfg_rate", ProtoField.uint32("vdcbus.cfg.cycle_rate_hz", "Cycle rate (Hz)"))
+local scale_names = { "position", "joint_velocity", "linear_velocity", "angular_velocity", "gravity", "force", "moment", "torque" }
+local scale_units = { "rad", "rad/s", "m/s", "rad/s", "m/s^2", "N", "N*m", "N*m" }
+for i, n in ipairs(scale_names) do
+    f("cfg_" .. n, ProtoField.double("vdcbus.cfg.scale." .. n, "Full scale " .. n .. " (" .. scale_units[i] .. ")"))
+end
+f("command", ProtoField.uint8("vdcbus.cmd", "Command", base.DEC, command_names))
+f("reason", ProtoField.uint8("vdcbus.report.reason", "Reason", base.DEC, reason_names))
+f("result", ProtoField.uint8("vdcbus.report.result", "Result", base.DEC, result_names))
+f("reserved", ProtoField.uint8("vdcbus.report.reserved", "Reserved"))
+f("fault_bits", ProtoField.uint32("vdcbus.report.fault_bits", "Fault bits", base.HEX))
+f("sat_count", ProtoField.uint32("vdcbus.report.saturation_count", "Saturation count"))
+
+local field_list = {}
+for _, v in pairs(F) do field_list[#field_list + 1] = v end
+vdc.fields = field_list
+
+local ex_crc = ProtoExpert.new("vdcbus.crc.bad", "CRC-32C mismatch", expert.group.CHECKSUM, expert.severity.ERROR)
+local ex_sat = ProtoExpert.new("vdcbus.saturated", "Value saturated at full scale", expert.group.PROTOCOL, expert.severity.WARN)
+local ex_fault = ProtoExpert.new("vdcbus.fault", "FAULT flag set", expert.group.RESPONSE_CODE, expert.severity.WARN)
+local ex_bad = ProtoExpert.new("vdcbus.malformed", "Malformed vdcbus message", expert.group.MALFORMED, expert.severity.ERROR)
+vdc.experts = { ex_crc, ex_sat, ex_fault, ex_bad }
+
+---------------------------------------------------------------------------------------------
+-- Preferences: the compact16 full scales (doubles, as text) and the EtherType.
+local default_scales = {
+    position = 4.0 * math.pi, joint_velocity = 8.0, linear_velocity = 4.0, angular_velocity = 8.0,
+    gravity = 16.0, force = 400.0, moment = 100.0, torque = 100.0,
+}
+for i, n in ipairs(scale_names) do
+    vdc.prefs["scale_" .. n] = Pref.string("Full scale " .. n .. " (" .. scale_units[i] .. ")",
+        string.format("%.17g", default_scales[n]),
+        "compact16 full scale S of " .. n .. " (robot file protocol: scales); code = round(v / S * max)")
+end
+vdc.prefs.ethertype = Pref.uint("EtherType", 0x88B5, "EtherType of the bus (ProtocolConfig::ethertype)")
+
+local function scale(n)
+    local v = tonumber(vdc.prefs["scale_" .. n])
+    if v == nil or v <= 0 then return default_scales[n] end
+    return v
+end
+
+---------------------------------------------------------------------------------------------
+-- Package layouts (docs/protocol.md 4.1): bytes including the 2-byte package header.
+local package_bytes = {
+    [0] = { A = 5, B = 34, C = 14, D = 4 },
+    [1] = { A = 10, B = 94, C = 26, D = 6 },
+}
+
+-- Add one value: i16/i24 fixed point (compact16) or f32 (full32). Returns the new offset.
+-- `unit` documents the call site; the field name carries it.
+local function add_value(tree, field, buf, off, profile, scale_name, unit, bits24)
+    local v, n
+    if profile == 0 and scale_name ~= nil then
+        n = bits24 and 3 or 2
+        local code = buf(off, n):int()
+        local maxc = bits24 and 8388607 or 32767
+        v = code * scale(scale_name) / maxc
+    else
+        n = 4
+        v = buf(off, 4):float()
+    end
+    tree:add(field, buf(off, n), v)  -- the unit is in the field name
+    return off + n
+end
+
+local function dissect_package(tree, buf, off, x, profile, pinfo)
+    local size = package_bytes[profile][x]
+    local sub = tree:add(F.pkg, buf(off, size))
+    local address = buf(off, 1):uint()
+    local status = buf(off + 1, 1):uint()
+    sub:add(F.pkg_address, buf(off, 1))
+    local st = sub:add(F.pkg_status, buf(off + 1, 1))
+    st:add(F.pkg_sat, buf(off + 1, 1))
+    st:add(F.pkg_fault, buf(off + 1, 1))
+    st:add(F.pkg_enabled, buf(off + 1, 1))
+    sub:set_text(string.format("Package %s, module %d", x, address))
+    if bit32.band(status, 0x01) ~= 0 then sub:add_proto_expert_info(ex_sat, "Module " .. address .. ": a value was clamped") end
+    if bit32.band(status, 0x02) ~= 0 then sub:add_proto_expert_info(ex_fault, "Module " .. address .. " reports FAULT") end
+    local o = off + 2
+    if x == "A" then
+        o = add_value(sub, F.a_q, buf, o, profile, "position", "rad", true)
+        if profile == 1 then o = add_value(sub, F.a_qdot, buf, o, profile, nil, "rad/s") end
+    elseif x == "B" then
+        for _, ax in ipairs(axes) do o = add_value(sub, F["b_v_" .. ax], buf, o, profile, "linear_velocity", "m/s") end
+        for _, ax in ipairs(axes) do o = add_value(sub, F["b_w_" .. ax], buf, o, profile, "angular_velocity", "rad/s") end
+        for _, ax in ipairs(axes) do o = add_value(sub, F["b_vr_" .. ax], buf, o, profile, "linear_velocity", "m/s") end
+        for _, ax in ipairs(axes) do o = add_value(sub, F["b_wr_" .. ax], buf, o, profile, "angular_velocity", "rad/s") end
+        o = add_value(sub, F.b_qdot_r, buf, o, profile, "joint_velocity", "rad/s")
+        for _, ax in ipairs(axes) do o = add_value(sub, F["b_g_" .. ax], buf, o, profile, "gravity", "m/s^2") end
+        if profile == 1 then
+            for _, ax in ipairs(axes) do o = add_value(sub, F["b_dvr_" .. ax], buf, o, profile, nil, "m/s^2") end
+            for _, ax in ipairs(axes) do o = add_value(sub, F["b_dwr_" .. ax], buf, o, profile, nil, "rad/s^2") end
+            o = add_value(sub, F.b_qddot_r, buf, o, profile, nil, "rad/s^2")
+        end
+    elseif x == "C" then
+        for _, ax in ipairs(axes) do o = add_value(sub, F["c_f_" .. ax], buf, o, profile, "force", "N") end
+        for _, ax in ipairs(axes) do o = add_value(sub, F["c_m_" .. ax], buf, o, profile, "moment", "N*m") end
+    elseif x == "D" then
+        o = add_value(sub, F.d_torque, buf, o, profile, "torque", "N*m")
+    end
+    return address
+end
+
+local exchange_of = { [0x01] = "A", [0x02] = "A", [0x03] = "B", [0x04] = "C", [0x05] = "D" }
+
+-- Returns an error text or nil.
+local function dissect_cyclic(tree, buf, p0, plen, mtype, profile, header_address, pinfo)
+    local x = exchange_of[mtype]
+    local pb = package_bytes[profile][x]
+    if mtype == 0x02 or mtype == 0x04 then  -- one package
+        if plen ~= pb then return string.format("payload length %d, %s package is %d bytes", plen, x, pb) end
+        local a = dissect_package(tree, buf, p0, x, profile, pinfo)
+        if a ~= header_address then return "package address differs from the header address" end
+        return nil
+    end
+    if plen < 2 then return "payload shorter than first/count" end
+    local first = buf(p0, 1):uint()
+    local count = buf(p0 + 1, 1):uint()
+    tree:add(F.first, buf(p0, 1))
+    tree:add(F.count, buf(p0 + 1, 1))
+    if first < 1 or count < 1 or first + count - 1 > 254 then return "first/count out of range" end
+    if mtype == 0x01 then
+        if plen ~= 2 then return "A_REQUEST payload must be 2 bytes" end
+        return nil
+    end
+    if plen ~= 2 + count * pb then return string.format("payload length %d, expected 2 + %d x %d", plen, count, pb) end
+    for j = 0, count - 1 do
+        local a = dissect_package(tree, buf, p0 + 2 + j * pb, x, profile, pinfo)
+        if a ~= first + j then return "package " .. j .. " has address " .. a .. ", expected " .. (first + j) end
+    end
+    return nil
+end
+
+local function dissect_management(tree, buf, p0, plen, mtype)
+    local function need(n) if plen ~= n then return string.format("payload length %d, expected %d", plen, n) end end
+    if mtype == 0x10 then return need(0) end
+    if mtype == 0x11 then
+        local e = need(92); if e then return e end
+        tree:add(F.name, buf(p0, 32), buf(p0, 32):stringz())
+        tree:add(F.serial, buf(p0 + 32, 16), buf(p0 + 32, 16):stringz())
+        tree:add(F.fw_major, buf(p0 + 48, 2)); tree:add(F.fw_minor, buf(p0 + 50, 2)); tree:add(F.fw_patch, buf(p0 + 52, 2))
+        tree:add(F.desc_length, buf(p0 + 54, 4))
+        tree:add(F.desc_hash, buf(p0 + 58, 32))
+        tree:add(F.profiles, buf(p0 + 90, 1))
+        tree:add(F.mstate, buf(p0 + 91, 1))
+    elseif mtype == 0x12 then
+        local e = need(6); if e then return e end
+        tree:add(F.offset, buf(p0, 4)); tree:add(F.length, buf(p0 + 4, 2))
+    elseif mtype == 0x13 then
+        if plen < 10 then return "DESCRIPTOR_READ_REPLY shorter than 10 bytes" end
+        tree:add(F.offset, buf(p0, 4)); tree:add(F.total_length, buf(p0 + 4, 4))
+        local l = buf(p0 + 8, 2):uint()
+        tree:add(F.chunk_length, buf(p0 + 8, 2))
+        if plen ~= 10 + l then return "chunk length disagrees with payload length" end
+        if l > 0 then tree:add(F.chunk, buf(p0 + 10, l)) end
+    elseif mtype == 0x14 then
+        local e = need(72); if e then return e end
+        tree:add(F.cfg_address, buf(p0, 1)); tree:add(F.cfg_profile, buf(p0 + 1, 1))
+        tree:add(F.cfg_session, buf(p0 + 2, 2)); tree:add(F.cfg_rate, buf(p0 + 4, 4))
+        for i, n in ipairs(scale_names) do
+            tree:add(F["cfg_" .. n], buf(p0 + 8 + (i - 1) * 8, 8), buf(p0 + 8 + (i - 1) * 8, 8):float())
+        end
+    elseif mtype == 0x15 then
+        local e = need(1); if e then return e end
+        tree:add(F.command, buf(p0, 1))
+    elseif mtype == 0x16 then
+        local e = need(12); if e then return e end
+        tree:add(F.mstate, buf(p0, 1)); tree:add(F.reason, buf(p0 + 1, 1)); tree:add(F.result, buf(p0 + 2, 1))
+        tree:add(F.reserved, buf(p0 + 3, 1)); tree:add(F.fault_bits, buf(p0 + 4, 4)); tree:add(F.sat_count, buf(p0 + 8, 4))
+    end
+    return nil
+end
+
+function vdc.dissector(buf, pinfo, root)
+    local n = buf:len()
+    pinfo.cols.protocol = "VDCBUS"
+    local tree = root:add(vdc, buf())
+    if n < 16 then
+        tree:add_proto_expert_info(ex_bad, "shorter than the 16-byte header (short_buffer)")
+        pinfo.cols.info = "vdcbus: short frame"
+        return n
+    end
+    local version = buf(0, 1):uint()
+    local mtype = buf(1, 1):uint()
+    local flags = buf(2, 1):uint()
+    local address = buf(3, 1):uint()
+    local cycle = buf(4, 4):uint()
+    local status = buf(10, 2):uint()
+    local plen = buf(12, 2):uint()
+    local profile = buf(14, 1):uint()
+    local tlen = buf(15, 1):uint()
+    tree:add(F.version, buf(0, 1))
+    tree:add(F.type, buf(1, 1))
+    local fl = tree:add(F.flags, buf(2, 1))
+    fl:add(F.flag_tag, buf(2, 1))
+    tree:add(F.address, buf(3, 1))
+    tree:add(F.cycle, buf(4, 4))
+    tree:add(F.session, buf(8, 2))
+    local st = tree:add(F.status, buf(10, 2))
+    st:add(F.st_state, buf(10, 2))
+    st:add(F.st_fault, buf(10, 2))
+    st:add(F.st_sat, buf(10, 2))
+    tree:add(F.payload_length, buf(12, 2))
+    tree:add(F.profile, buf(14, 1))
+    tree:add(F.tag_length, buf(15, 1))
+    local tname = type_names[mtype] or string.format("UNKNOWN(0x%02x)", mtype)
+    pinfo.cols.info = string.format("%s cycle %d addr %d", tname, cycle, address)
+    tree:append_text(string.format(", %s, cycle %d, address %d", tname, cycle, address))
+    if bit32.band(status, 0x0010) ~= 0 then st:add_proto_expert_info(ex_sat, "SATURATED: the sender clamped a value") end
+    if bit32.band(status, 0x0008) ~= 0 then st:add_proto_expert_info(ex_fault, "FAULT bit set in header status") end
+
+    local function malformed(why)
+        tree:add_proto_expert_info(ex_bad, why)
+        pinfo.cols.info:append(" [malformed: " .. why .. "]")
+        return n
+    end
+    -- The order of checks is the reference decoder's (docs/protocol.md 7).
+    if version ~= 1 then return malformed("bad_version") end
+    if type_names[mtype] == nil then return malformed("unknown_type") end
+    if profile > 1 then return malformed("bad_profile") end
+    if (bit32.band(flags, 0x01) ~= 0) ~= (tlen ~= 0) then return malformed("bad_tag") end
+    local total = 16 + plen + tlen + 4
+    if n < total then return malformed(string.format("short_buffer: message needs %d bytes, frame has %d", total, n)) end
+    if tlen > 0 then tree:add(F.tag, buf(16 + plen, tlen)) end
+    local crc_sent = buf(total - 4, 4):uint()
+    local crc_calc = crc32c(buf(0, total - 4):bytes(), total - 4)
+    local crc_item = tree:add(F.crc, buf(total - 4, 4))
+    tree:add(F.crc_computed, buf(total - 4, 4), crc_calc):set_generated()
+    local ok = crc_sent == crc_calc
+    tree:add(F.crc_ok, buf(total - 4, 4), ok):set_generated()
+    if total < n then tree:add(F.padding, buf(total, n - total)) end
+    if not ok then
+        crc_item:add_proto_expert_info(ex_crc, string.format("CRC-32C 0x%08x, computed 0x%08x (bad_crc)", crc_sent, crc_calc))
+        pinfo.cols.info:append(" [CRC ERROR]")
+        return n  -- the payload is not trustworthy: not decoded, as the reference decoder does
+    end
+    tree:append_text(", " .. profile_names[profile])
+    local err
+    if exchange_of[mtype] then
+        err = dissect_cyclic(tree, buf, 16, plen, mtype, profile, address, pinfo)
+    else
+        err = dissect_management(tree, buf, 16, plen, mtype)
+    end
+    if err then malformed(err) end
+    return n
+end
+
+local registered_ethertype = nil
+local function register()
+    local t = DissectorTable.get("ethertype")
+    if registered_ethertype ~= nil then t:remove(registered_ethertype, vdc) end
+    registered_ethertype = vdc.prefs.ethertype
+    t:add(registered_ethertype, vdc)
+end
+function vdc.prefs_changed() register() end
+register()
