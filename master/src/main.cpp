@@ -46,7 +46,7 @@ int main(int argc, char** argv) {
     app.add_option("--discovery-attempts", o.discovery_attempts, "discovery broadcasts until the expected count answered")->capture_default_str();
     app.add_option("--management-timeout", o.management_timeout_s, "seconds to wait for each management reply")->capture_default_str();
     app.add_option("--velocity-cutoff", o.velocity_cutoff_hz, "compact16: low-pass corner of the re-created q̇, Hz")->capture_default_str();
-    app.add_option("--standard-amplitude", o.trajectory.standard_amplitude, "standard: A before the 6/n scaling, rad")->capture_default_str();
+    app.add_option("--standard-amplitude", o.trajectory.standard_amplitude, "standard: A before the min(1, 6/n)² scaling, rad")->capture_default_str();
     app.add_option("--standard-frequency", o.trajectory.standard_frequency, "standard: f of joint 1, Hz")->capture_default_str();
     app.add_option("--standard-frequency-step", o.trajectory.standard_frequency_step, "standard: f increase per joint, Hz")->capture_default_str();
     app.add_option("--sine-amplitude", o.trajectory.sine_amplitude, "sine: amplitude, rad")->capture_default_str();
