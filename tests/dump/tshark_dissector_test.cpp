@@ -162,4 +162,19 @@ TEST_F(Tshark, ScalePreferenceChangesValues) {
     EXPECT_NEAR(v[0], 819.0 * 200.0 / 32767.0, 1e-12);
 }
 
+// pcapng (written by Wireshark's editcap from the same capture): vdc-dump reads it through
+// libpcap and reports exactly the same summary as for the pcap file.
+TEST_F(Tshark, PcapngGivesTheSameSummary) {
+    if (run_tool({"editcap", "-h"}).exit_code != 0) GTEST_SKIP() << "editcap (wireshark-common) missing";
+    const std::string ng = (dir_ / "s.pcapng").string();
+    const RunResult conv = run_tool({"editcap", "-F", "pcapng", cap_, ng});
+    ASSERT_EQ(conv.exit_code, 0) << conv.err;
+    ASSERT_NE(slurp(ng).substr(0, 4), slurp(cap_).substr(0, 4)) << "editcap did not write pcapng";
+    const RunResult a = run_tool({VDC_DUMP_BIN, "-r", cap_, "--summary", "--json"});
+    const RunResult b = run_tool({VDC_DUMP_BIN, "-r", ng, "--summary", "--json"});
+    ASSERT_EQ(a.exit_code, 0) << a.err;
+    ASSERT_EQ(b.exit_code, 0) << b.err;
+    EXPECT_EQ(json::parse(a.out), json::parse(b.out));
+}
+
 }  // namespace
