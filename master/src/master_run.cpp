@@ -54,15 +54,25 @@ void Master::enable() {
     }
 }
 
-CycleOutcome Master::run(std::uint64_t max_cycles, bool apply_rt) {
-    if (apply_rt) {
-        rt::RealtimeSettings s;
-        s.lock_memory = o_.lock_memory;
-        s.priority = o_.priority;
-        s.cpu = o_.cpu;
-        const rt::RealtimeReport r = rt::apply_realtime(s);
-        if (!r.warnings.empty()) std::fprintf(stderr, "vdc-master: warning: %s(running on without it)\n", r.warnings.c_str());
+void Master::apply_realtime() {
+    rt::RealtimeSettings s;
+    s.lock_memory = o_.lock_memory;
+    s.priority = o_.priority;
+    s.cpu = o_.cpu;
+    const rt::RealtimeReport r = rt::apply_realtime(s);
+    // One warning per refusal; the loop runs on with what it got.
+    std::size_t from = 0;
+    while (from < r.warnings.size()) {
+        std::size_t to = r.warnings.find('\n', from);
+        if (to == std::string::npos) to = r.warnings.size();
+        if (to > from)
+            std::fprintf(stderr, "vdc-master: warning: %.*s (running on without it)\n", static_cast<int>(to - from),
+                         r.warnings.c_str() + from);
+        from = to + 1;
     }
+}
+
+CycleOutcome Master::run(std::uint64_t max_cycles) {
     MasterRuntime& m = *rt_;
     std::int64_t wake = rt::now_ns() + m.period_ns;
     CycleOutcome out;
@@ -124,13 +134,14 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
     Master master(o, transport, group);
     try {
         master.start_up();
+        master.apply_realtime();  // before enable: mlockall can take a while, the modules' watchdogs cannot
         master.enable();
     } catch (const MasterError& e) {
         std::fprintf(stderr, "vdc-master: %s\n", e.what());
         return e.exit_code();
     }
     const auto cycles = static_cast<std::uint64_t>(std::llround(o.duration_s * o.rate_hz));
-    const CycleOutcome last = master.run(cycles, true);
+    const CycleOutcome last = master.run(cycles);
     const int code = master.finish(last);
     const RunSummary& s = master.summary();
     if (code != 0) std::fprintf(stderr, "vdc-master: arm stopped: %s\n", s.stopped_reason->c_str());

@@ -47,7 +47,7 @@ TEST(MasterCycle, VdcTracksStandardAndSendsProjectionTorques) {
     EXPECT_EQ(m.modules()[0].name, "m1");
     EXPECT_EQ(m.modules()[5].address, 6);
     m.enable();
-    const CycleOutcome out = m.run(static_cast<std::uint64_t>(3 * rate), false);
+    const CycleOutcome out = m.run(static_cast<std::uint64_t>(3 * rate));
     ASSERT_EQ(out.stop, StopKind::none);
     MasterRuntime& rt = m.runtime();
 
@@ -85,10 +85,10 @@ TEST(MasterCycle, HoldLogicStopsTheArmAndNamesTheModule) {
     Master m(o, arm.bus.master(), arm.group());
     m.start_up();
     m.enable();
-    CycleOutcome out = m.run(20, false);
+    CycleOutcome out = m.run(20);
     ASSERT_EQ(out.stop, StopKind::none) << m.describe(out);
     arm.modules[1]->silent = true;
-    out = m.run(100, false);
+    out = m.run(100);
     ASSERT_EQ(out.stop, StopKind::lost_a);
     EXPECT_EQ(out.module, 1);
     EXPECT_EQ(out.count, 4u);  // held for 3 cycles, lost on the 4th
@@ -124,7 +124,7 @@ TEST(MasterCycle, BaselinesTrackOnTheSameArm) {
         Master m(options(r, rate, c, proto::Profile::full32), arm.bus.master(), arm.group());
         m.start_up();
         m.enable();
-        const CycleOutcome out = m.run(static_cast<std::uint64_t>(3 * rate), false);
+        const CycleOutcome out = m.run(static_cast<std::uint64_t>(3 * rate));
         ASSERT_EQ(out.stop, StopKind::none);
         EXPECT_EQ(m.finish(out), 0);
         // Stable and following: bounded well below the 0.2 rad excursion.
@@ -144,14 +144,14 @@ TEST_P(AllocationFree, ThousandCyclesAfterStartUpAllocateNothing) {
     Master m(options(r, rate, controller, profile), arm.bus.master(), arm.group());
     m.start_up();
     m.enable();
-    m.run(5, false);  // first cycle sets the trajectory start
+    m.run(5);  // first cycle sets the trajectory start
     {  // the counter is live in this binary: the assertion below can fail
         rt::AllocationGuard probe;
         auto p = std::make_unique<int>(1);
         ASSERT_EQ(probe.allocations(), 1u);
     }
     rt::AllocationGuard guard;
-    const CycleOutcome out = m.run(1000, false);
+    const CycleOutcome out = m.run(1000);
     const auto allocations = guard.allocations();
     EXPECT_EQ(allocations, 0u);
     EXPECT_EQ(out.stop, StopKind::none);

@@ -17,11 +17,13 @@ public:
     // Discovery, descriptor read, assembly (+ check against --robot), CONFIGURE, log thread.
     // Throws MasterError.
     void start_up();
+    // mlockall, SCHED_FIFO, affinity for the calling (real-time) thread; refusals are
+    // printed and the master runs on.
+    void apply_realtime();
     // ENABLE every module (the last step before the first cycle). Throws MasterError(1).
     void enable();
-    // Real-time loop on the calling thread until max_cycles ran, the duration is over or a
-    // module is lost. Applies rt settings first (refusals printed, run on) when apply_rt.
-    CycleOutcome run(std::uint64_t max_cycles, bool apply_rt);
+    // Real-time loop on the calling thread until max_cycles ran or a module is lost.
+    CycleOutcome run(std::uint64_t max_cycles);
     // After run(): DISABLE (normal end) or STOP (failure) to every module, the summary, the
     // JSON file. Returns the exit code (0, or 1 with the reason in summary().stopped_reason).
     int finish(const CycleOutcome& last);
