@@ -169,12 +169,19 @@ void Run::start_processes() {
         ".." + topo_->module_ns(n_) + " (modules); watch it with: tcpdump -i " + o_.bridge + " ether proto 0x88b5");
 
     const std::string shm = shm_name(self_);
-    sim_ = std::make_unique<Child>(
-        "vdc-sim-arm",
-        std::vector<std::string>{bin("vdc-sim-arm"), "--robot", robot_path_, "--shm", shm, "--rate", fmt(o_.rate_hz),
-                                 "--clock", o_.clock, "--perturb", fmt(o_.perturb), "--seed",
-                                 std::to_string(o_.seed), "--log", work("arm.csv"), "--json", work("arm.json")},
-        work("arm.out"));
+    // The arm is in the loop of every cycle (in lock-step a daemon's read waits for its step),
+    // so it gets SCHED_FIFO too, below the master and the daemons (80): on a loaded machine a
+    // SCHED_OTHER arm is preempted for whole scheduler ticks and the daemons' replies miss
+    // the master's deadlines.
+    std::vector<std::string> sim_cmd;
+    if (o_.sim_priority > 0) sim_cmd = {"chrt", "-f", std::to_string(o_.sim_priority)};
+    for (const std::string& a :
+         {bin("vdc-sim-arm"), std::string("--robot"), robot_path_, std::string("--shm"), shm, std::string("--rate"),
+          fmt(o_.rate_hz), std::string("--clock"), o_.clock, std::string("--perturb"), fmt(o_.perturb),
+          std::string("--seed"), std::to_string(o_.seed), std::string("--log"), work("arm.csv"), std::string("--json"),
+          work("arm.json")})
+        sim_cmd.push_back(a);
+    sim_ = std::make_unique<Child>("vdc-sim-arm", sim_cmd, work("arm.out"));
     sim_->start();
     // The segment appears once the model is built; the daemons' SimulatedJoint needs it.
     const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);

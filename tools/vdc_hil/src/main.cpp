@@ -99,6 +99,10 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     app.add_option("--master-cpu", o.master_cpu, "The master's CPU (--cpu)")->check(CLI::Range(0, 1023))
         ->capture_default_str();
+    app.add_option("--sim-priority", o.sim_priority,
+                   "SCHED_FIFO priority of the virtual arm (run under chrt -f; 0 = SCHED_OTHER)")
+        ->check(CLI::Range(0, 99))
+        ->capture_default_str();
     app.add_option("--kill-daemon", kill_daemon,
                    "Fault injection: K@T SIGKILLs module K's daemon T s after the arm is first enabled (repeatable)");
     app.add_option("--kill-master-at", kill_master_at,
