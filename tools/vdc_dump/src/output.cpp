@@ -343,6 +343,7 @@ ordered_json summary_json(const Summary& s) {
         mj["lost_c_reply"] = m.lost_c;
         mj["duplicate"] = m.duplicate;
         mj["out_of_order"] = m.out_of_order;
+        mj["late"] = m.late;
         mj["crc_errors"] = m.crc_errors;
         mj["decode_errors"] = m.decode_errors;
         mj["saturated_packages"] = m.saturated;
@@ -376,6 +377,7 @@ ordered_json summary_json(const Summary& s) {
         if (!r.lost_a.empty()) cj["lost_a_reply"] = r.lost_a;
         if (!r.lost_c.empty()) cj["lost_c_reply"] = r.lost_c;
         if (r.cut_by_capture_end) cj["cut_by_capture_end"] = true;
+        if (r.stopped_by_master) cj["stopped_by_master"] = true;
         pc.push_back(cj);
     }
     j["per_cycle"] = pc;
@@ -406,6 +408,7 @@ std::string summary_text(const Summary& s) {
         for (auto a : r.lost_a) o += "  m" + std::to_string(a) + " A LOST";
         for (auto a : r.lost_c) o += "  m" + std::to_string(a) + " C LOST";
         if (r.cut_by_capture_end) o += "  (capture ended in this cycle)";
+        if (r.stopped_by_master) o += "  (master stopped the arm in this cycle)";
         o += "\n";
     }
     std::snprintf(b, sizeof b,
@@ -422,13 +425,13 @@ std::string summary_text(const Summary& s) {
                   s.master.a_requests, s.master.b_frames, s.master.d_frames, s.master.duplicate, s.master.out_of_order,
                   s.master.crc_errors, s.master.decode_errors, s.master.missing_b, s.master.missing_d);
     o += b;
-    std::snprintf(b, sizeof b, "%-7s %9s %9s %6s %6s %6s %6s %6s %6s  %s\n", "module", "A replies", "C replies", "lostA",
-                  "lostC", "dup", "ooo", "crc", "decode", "A reply latency");
+    std::snprintf(b, sizeof b, "%-7s %9s %9s %6s %6s %6s %6s %6s %6s %6s  %s\n", "module", "A replies", "C replies",
+                  "lostA", "lostC", "late", "dup", "ooo", "crc", "decode", "A reply latency");
     o += b;
     for (const auto& [a, m] : s.modules) {
         std::snprintf(b, sizeof b, "%-7u %9" PRIu64 " %9" PRIu64 " %6" PRIu64 " %6" PRIu64 " %6" PRIu64 " %6" PRIu64
-                      " %6" PRIu64 " %6" PRIu64 "  %s\n",
-                      a, m.a_replies, m.c_replies, m.lost_a, m.lost_c, m.duplicate, m.out_of_order, m.crc_errors,
+                      " %6" PRIu64 " %6" PRIu64 " %6" PRIu64 "  %s\n",
+                      a, m.a_replies, m.c_replies, m.lost_a, m.lost_c, m.late, m.duplicate, m.out_of_order, m.crc_errors,
                       m.decode_errors, pct_text(m.a_latency_us).c_str());
         o += b;
         o += "        C reply latency: " + pct_text(m.c_latency_us) + "\n";

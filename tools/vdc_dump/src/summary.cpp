@@ -36,7 +36,10 @@ CycleTracker::Cycle& CycleTracker::cycle(std::uint32_t c) {
 }
 
 void CycleTracker::note_newest(std::uint32_t c) {
-    if (!have_newest_ || proto::cycle_newer(c, newest_)) newest_ = c;
+    if (!have_newest_ || proto::cycle_newer(c, newest_)) {
+        newest_ = c;
+        stopped_in_newest_ = false;
+    }
     have_newest_ = true;
 }
 
@@ -63,7 +66,12 @@ void CycleTracker::add(const DecodedFrame& f) {
         ++slot;
         return;
     }
-    if (!cyclic_type) return;
+    if (!cyclic_type) {
+        // The master stopping the arm (stop/disable) ends the current cycle: what it still
+        // expected there is lost, not cut off by the end of the capture.
+        if (t == MsgType::state_command && f.error == proto::Error::ok && have_newest_) stopped_in_newest_ = true;
+        return;
+    }
     if (f.error != proto::Error::ok) {
         ++(master ? s_.master.decode_errors : s_.modules[f.header.address].decode_errors);
         return;
@@ -117,12 +125,21 @@ void CycleTracker::add(const DecodedFrame& f) {
     if (f.packages.front().status & proto::kPkgSaturated) ++m.saturated;
     if (stale(c)) {  // arrived after the master had started a newer cycle: discarded as stale
         ++m.out_of_order;
+        ++m.late;
         return;
     }
     Cycle& cy = cycle(c);
     const std::uint32_t key = static_cast<std::uint32_t>(t) << 8 | a;
     if (cy.seen[key]++ > 0) {
         ++m.duplicate;
+        return;
+    }
+    // The master sends B only after its A deadline and D only after its C deadline: a reply
+    // captured after that frame came too late to be used (the master counts it lost).
+    // Nor is a reply after the master stopped the arm in this cycle.
+    if ((t == MsgType::a_reply && (cy.last_b_ns >= 0 || cy.last_d_ns >= 0)) || (t == MsgType::c_reply && cy.last_d_ns >= 0) ||
+        (stopped_in_newest_ && c == newest_)) {
+        ++m.late;
         return;
     }
     ModuleSlot& sl = cy.slots[a];
@@ -153,7 +170,9 @@ Summary CycleTracker::finish() {
         r.complete = complete;
         // The newest cycle without all its D packages may simply have been cut by the end of
         // the capture: nothing in it is counted lost or missing.
-        r.cut_by_capture_end = have_newest_ && cy.cycle == newest_ && !(r.has_a_request && all_d);
+        const bool newest_open = have_newest_ && cy.cycle == newest_ && !(r.has_a_request && all_d);
+        r.stopped_by_master = newest_open && stopped_in_newest_;
+        r.cut_by_capture_end = newest_open && !stopped_in_newest_;
         for (const auto& [a, sl] : cy.slots) {
             ModuleStats& m = s.modules[a];
             if (sl.asked && r.has_a_request && sl.a_reply_ns >= 0 && sl.a_reply_ns >= cy.a_request_ns) {

@@ -26,6 +26,7 @@ struct ModuleStats {
     std::uint64_t lost_c = 0;         // sent a B package, no intact, in-time C reply
     std::uint64_t duplicate = 0;      // a second intact copy of the same (cycle, type, address)
     std::uint64_t out_of_order = 0;   // stale (its cycle is not the newest) or before its trigger
+    std::uint64_t late = 0;           // after the master closed the phase (next phase or cycle seen): unused, lost
     std::uint64_t crc_errors = 0;     // frames from this module that failed the CRC (address as read)
     std::uint64_t decode_errors = 0;  // CRC fine, payload rejected (bad_length, bad_address, ...)
     std::uint64_t saturated = 0;      // packages with the SATURATED bit (to or from the module)
@@ -45,6 +46,7 @@ struct CycleReport {
     bool has_a_request = false;
     bool complete = false;
     bool cut_by_capture_end = false;  // the newest cycle, capture ended before its D
+    bool stopped_by_master = false;   // the master sent STATE_COMMAND in this cycle before its D
     double comm_us = -1;              // A request → last D frame; -1 if either is missing
     std::map<std::uint8_t, double> a_latency_us, c_latency_us;
     std::vector<std::uint8_t> lost_a, lost_c;  // addresses
@@ -91,6 +93,7 @@ private:
     std::vector<Cycle> cycles_;
     std::uint32_t newest_ = 0;
     bool have_newest_ = false;
+    bool stopped_in_newest_ = false;  // a master STATE_COMMAND after the newest cycle's A request
 };
 
 }  // namespace vdc::dump
