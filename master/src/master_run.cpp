@@ -38,7 +38,7 @@ void Master::start_up() {
     const auto session = static_cast<std::uint16_t>((static_cast<std::uint64_t>(rt::now_ns()) >> 10) % 65535 + 1);
     rt_ = make_runtime(bus_, o_, modules_, session);
     configure_all(bus_, o_, *rt_, modules_);
-    ring_ = std::make_unique<rt::SpscRing<CycleRecord>>(1 << 14);
+    ring_ = std::make_unique<rt::SpscRing<CycleRecord>>(4096);  // 4 s at 1 kHz of slack for the logger
     rt_->ring = ring_.get();
     log_ = std::make_unique<LogWriter>(*ring_, modules_.size(), o_.log_csv, o_.console_statistics);
     log_->start();

@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <unistd.h>
 
 #include "vdcbus/master/trajectory.hpp"
 
@@ -115,4 +117,29 @@ TEST(Trajectory, CsvWrongJointCountIsRejected) {
     o.table.q = {{0.0, 1.0}};
     o.table.source = "x.csv";
     EXPECT_THROW(Trajectory(o, 2), std::invalid_argument);
+}
+
+TEST(Trajectory, CsvFileIsReadAndBadRowsNameTheLine) {
+    const std::string path = "/tmp/vdc_traj_" + std::to_string(::getpid()) + ".csv";
+    {
+        std::FILE* f = std::fopen(path.c_str(), "w");
+        std::fputs("t,q1,q2\n# comment\n0,0.1,0.2\n0.5,0.3,0.4\n1.0,0.5,0.6\n", f);
+        std::fclose(f);
+    }
+    const TrajectoryTable tb = load_trajectory_csv(path);
+    ASSERT_EQ(tb.t.size(), 3u);
+    ASSERT_EQ(tb.q.size(), 2u);
+    EXPECT_DOUBLE_EQ(tb.q[1][2], 0.6);
+    {
+        std::FILE* f = std::fopen(path.c_str(), "w");
+        std::fputs("0,0.1\n0.5,0.3\n0.4,0.5\n", f);
+        std::fclose(f);
+    }
+    try {
+        load_trajectory_csv(path);
+        FAIL() << "decreasing t accepted";
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find(path + ":3"), std::string::npos) << e.what();
+    }
+    std::remove(path.c_str());
 }
