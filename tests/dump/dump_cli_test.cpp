@@ -13,6 +13,7 @@
 #include "run_tool.hpp"
 #include "scenario.hpp"
 #include "vdcbus/protocol/crc32c.hpp"
+#include "vdcbus/protocol/management.hpp"
 #include "vdcbus/protocol/quantize.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 
@@ -330,6 +331,61 @@ TEST_F(DumpCli, GarbagePayloadsAreReportedWithAReason) {
     EXPECT_EQ(lines[32]["crc_ok"], true);
     expect_clean({"-r", p, "--summary", "--json"}, "garbage summary");
     expect_clean({"-r", p}, "garbage text");
+}
+
+// The master's view of loss: a reply captured after the master's next phase frame (A reply
+// after B, C reply after D) came too late to be used, and replies after a STATE_COMMAND that
+// stopped the arm in the newest cycle are lost, that cycle is not "cut by the capture end".
+TEST_F(DumpCli, LateRepliesAndAMasterStopCountAsLost) {
+    using namespace vdc::proto;
+    const ProtocolConfig cfg;
+    std::vector<Frame> fr;
+    std::vector<std::uint8_t> buf(kEthMaxPayload);
+    auto add = [&](std::int64_t ts, const Encoded& e) {
+        ASSERT_TRUE(e.ok());
+        Frame f;
+        f.ts_ns = ts;
+        f.bytes.assign(kEthMaxFrame, 0);
+        std::copy(buf.begin(), buf.begin() + static_cast<long>(e.length), f.bytes.begin() + kEthHeaderBytes);
+        const Encoded fin = finish_eth_frame(f.bytes, EthHeader{cfg.group_mac, MacAddress{2, 0, 0, 0, 0, 1}, cfg.ethertype}, e.length);
+        ASSERT_TRUE(fin.ok());
+        f.bytes.resize(fin.length);
+        fr.push_back(f);
+    };
+    const std::vector<vdc::CommB> b(2);
+    const std::vector<vdc::CommD> d(2);
+    // Cycle 7: module 1's A reply after B (late); module 2's C reply after D (late).
+    MessageContext ctx{7, 1, 2, {}};
+    add(1000, encode_a_request(buf, cfg, ctx, 1, 2));
+    add(2000, encode_a_reply(buf, cfg, ctx, 2, kPkgEnabled, {}));
+    add(3000, encode_b(buf, cfg, ctx, 1, b));
+    add(4000, encode_a_reply(buf, cfg, ctx, 1, kPkgEnabled, {}));
+    add(5000, encode_c_reply(buf, cfg, ctx, 1, kPkgEnabled, {}));
+    add(6000, encode_d(buf, cfg, ctx, 1, d));
+    add(7000, encode_c_reply(buf, cfg, ctx, 2, kPkgEnabled, {}));
+    // Cycle 8: module 2 answers, the master stops the arm, then module 1's A reply arrives.
+    ctx.cycle = 8;
+    add(10000, encode_a_request(buf, cfg, ctx, 1, 2));
+    add(11000, encode_a_reply(buf, cfg, ctx, 2, kPkgEnabled, {}));
+    add(12000, encode_state_command(buf, ctx, Profile::compact16, kBroadcast, StateCommandCode::stop));
+    add(13000, encode_a_reply(buf, cfg, ctx, 1, kPkgEnabled, {}));
+    const std::string p = (dir_ / "late.pcap").string();
+    write_pcap(p, fr);
+    const RunResult r = dump({"-r", p, "--summary", "--json"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json s = json::parse(r.out);
+    EXPECT_EQ(s["cycles"], 2);
+    EXPECT_EQ(s["complete_cycles"], 0);
+    EXPECT_EQ(s["modules"]["1"]["late"], 2);
+    EXPECT_EQ(s["modules"]["1"]["lost_a_reply"], 2);  // late in 7, after the stop in 8
+    EXPECT_EQ(s["modules"]["1"]["lost_c_reply"], 0);
+    EXPECT_EQ(s["modules"]["2"]["late"], 1);
+    EXPECT_EQ(s["modules"]["2"]["lost_c_reply"], 1);
+    EXPECT_EQ(s["modules"]["2"]["lost_a_reply"], 0);
+    EXPECT_EQ(s["lost_replies"], 3);
+    EXPECT_EQ(s["per_cycle"][1]["stopped_by_master"], true);
+    EXPECT_FALSE(s["per_cycle"][1].contains("cut_by_capture_end"));
+    EXPECT_EQ(s["management_messages"], 1);
 }
 
 }  // namespace
