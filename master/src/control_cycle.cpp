@@ -33,6 +33,11 @@ int sender_index(const MasterRuntime& m, std::uint8_t address, std::uint16_t ses
 
 // Sort one received frame into this cycle's replies. Stale (earlier cycle) or out-of-phase
 // replies are counted late and discarded; a module's fault report stops the arm.
+void count_late(CycleRecord& rec, int k) {
+    ++rec.late_replies;
+    if (rec.late[k] < 255) ++rec.late[k];
+}
+
 void handle_frame(MasterRuntime& m, Phase phase, std::span<const std::uint8_t> bytes, const drv::MacAddress& src,
                   CycleRecord& rec) {
     const auto view = proto::decode_message(bytes);
@@ -45,7 +50,7 @@ void handle_frame(MasterRuntime& m, Phase phase, std::span<const std::uint8_t> b
             const auto r = proto::decode_a_reply(bytes, m.proto);
             const int k = r.ok() ? sender_index(m, r.value.address, r.value.header.session, src) : -1;
             if (k < 0) { ++rec.rejected_frames; return; }
-            if (r.value.header.cycle != m.cycle || phase != Phase::a) { ++rec.late_replies; return; }
+            if (r.value.header.cycle != m.cycle || phase != Phase::a) { count_late(rec, k); return; }
             if (!m.a_replies.mark(static_cast<std::size_t>(k))) return;  // duplicate
             m.q[k] = r.value.value.joint_position;
             if (r.value.value.has_joint_velocity) m.qd[k] = r.value.value.joint_velocity;
@@ -55,7 +60,7 @@ void handle_frame(MasterRuntime& m, Phase phase, std::span<const std::uint8_t> b
             const auto r = proto::decode_c_reply(bytes, m.proto);
             const int k = r.ok() ? sender_index(m, r.value.address, r.value.header.session, src) : -1;
             if (k < 0) { ++rec.rejected_frames; return; }
-            if (r.value.header.cycle != m.cycle || phase != Phase::c) { ++rec.late_replies; return; }
+            if (r.value.header.cycle != m.cycle || phase != Phase::c) { count_late(rec, k); return; }
             if (!m.c_replies.mark(static_cast<std::size_t>(k))) return;
             m.c[k] = r.value.value;
             return;

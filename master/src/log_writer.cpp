@@ -11,7 +11,7 @@
 namespace vdc::master {
 
 LogWriter::LogWriter(rt::SpscRing<CycleRecord>& ring, std::size_t n, const std::string& csv_path, bool console)
-    : ring_(ring), n_(n), console_(console), lost_(n, 0) {
+    : ring_(ring), n_(n), console_(console), lost_(n, 0), late_per_(n, 0) {
     if (!csv_path.empty()) {
         csv_ = std::fopen(csv_path.c_str(), "w");
         if (!csv_) throw std::runtime_error(csv_path + ": cannot create the --log file");
@@ -52,10 +52,10 @@ void LogWriter::consume(const CycleRecord& r) {
     missed_ += r.missed;
     late_ += r.late_replies;
     rejected_ += r.rejected_frames;
-    const std::uint32_t lost_mask = r.lost_a_mask | r.lost_c_mask;
     for (std::size_t k = 0; k < n_; ++k) {
         lost_[k] += (r.lost_a_mask >> k) & 1u;
         lost_[k] += (r.lost_c_mask >> k) & 1u;
+        late_per_[k] += r.late[k];
     }
     tracking_.add(std::span<const double>(r.q.data(), n_), std::span<const double>(r.q_d.data(), n_));
     if (csv_) {
@@ -66,7 +66,6 @@ void LogWriter::consume(const CycleRecord& r) {
                      static_cast<unsigned>(r.missed),
                      std::popcount(r.lost_a_mask) + std::popcount(r.lost_c_mask));
     }
-    (void)lost_mask;
     // IgH style: at most one line a second.
     const std::int64_t now = rt::now_ns();
     if (console_ && now - last_console_ns_ >= 1'000'000'000) {
@@ -101,6 +100,7 @@ void LogWriter::finish(RunSummary& s) {
     s.tracking_rms_first = tracking_.rms_first_half();
     s.tracking_rms_second = tracking_.rms_second_half();
     s.late_replies = late_;
+    s.late_per_module = late_per_;
     s.rejected_frames = rejected_;
     s.records_dropped = ring_.dropped();
 }
@@ -144,6 +144,12 @@ std::string summary_json(const RunSummary& s) {
     }
     j += "}},\n";
     j += "  \"late_replies\": " + std::to_string(s.late_replies) + ",\n";
+    j += "  \"late_replies_per_module\": {";
+    for (std::size_t k = 0; k < s.late_per_module.size(); ++k) {
+        const std::string name = k < s.module_names.size() ? s.module_names[k] : "m" + std::to_string(k + 1);
+        j += (k ? ", " : "") + quoted(name) + ": " + std::to_string(s.late_per_module[k]);
+    }
+    j += "},\n";
     j += "  \"rejected_frames\": " + std::to_string(s.rejected_frames) + ",\n";
     j += "  \"log_records_dropped\": " + std::to_string(s.records_dropped) + ",\n";
     j += "  \"tracking_rms_rad\": " + num(s.tracking_rms) + ",\n";

@@ -2,7 +2,11 @@
 // logic, the D values, and the allocation-free real-time loop.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <fstream>
+#include <iterator>
 #include <thread>
+#include <unistd.h>
 
 #include "test_arm.hpp"
 #include "vdcbus/master/master_run.hpp"
@@ -82,6 +86,8 @@ TEST(MasterCycle, HoldLogicStopsTheArmAndNamesTheModule) {
     o.hold_cycles = 3;
     o.robot.reset();  // no robot file: natural-sort order, default gravity
     o.expected_modules = 3;
+    o.json = "/tmp/vdc_master_test_" + std::to_string(::getpid()) + ".json";
+    o.log_csv = "/tmp/vdc_master_test_" + std::to_string(::getpid()) + ".csv";
     Master m(o, arm.bus.master(), arm.group());
     m.start_up();
     m.enable();
@@ -98,6 +104,28 @@ TEST(MasterCycle, HoldLogicStopsTheArmAndNamesTheModule) {
     EXPECT_EQ(arm.modules[0]->state.load(), static_cast<int>(proto::ModuleState::stopped));
     EXPECT_EQ(arm.modules[2]->state.load(), static_cast<int>(proto::ModuleState::stopped));
     EXPECT_GE(m.summary().lost_per_module[1], 4u);
+
+    // The JSON summary has the contract's fields and the reason; the CSV one row per cycle.
+    std::ifstream jf(o.json);
+    const std::string json((std::istreambuf_iterator<char>(jf)), std::istreambuf_iterator<char>());
+    for (const char* key : {"\"modules\": 3", "\"rate_hz\"", "\"duration_s\"", "\"cycles\"", "\"missed_deadlines\"",
+                            "\"comm_us\": {\"p50\"", "\"p999\"", "\"wakeup_latency_us\"", "\"lost_replies\": {\"total\"",
+                            "\"per_module\": {\"m1\": 0, \"m2\": ", "\"tracking_rms_rad\"", "\"tracking_max_rad\"",
+                            "\"tracking_rms_first_half_rad\"", "\"tracking_rms_second_half_rad\"", "\"controller\": \"vdc\"",
+                            "\"profile\": \"compact16\"",
+                            "\"stopped_reason\": \"module m2 (address 2) lost: no A reply for 4 cycles\"",
+                            "\"lost_module\": \"m2\""})
+        EXPECT_NE(json.find(key), std::string::npos) << key << " not in\n" << json;
+    std::ifstream cf(o.log_csv);
+    std::string header, line;
+    std::getline(cf, header);
+    EXPECT_EQ(header, "cycle,t_s,q_1,q_2,q_3,qd_1,qd_2,qd_3,tau_1,tau_2,tau_3,comm_us,phase_a_us,phase_bc_us,"
+                      "wakeup_latency_us,missed,lost_replies");
+    std::size_t rows = 0;
+    while (std::getline(cf, line)) ++rows;
+    EXPECT_EQ(rows, m.summary().cycles);
+    std::remove(o.json.c_str());
+    std::remove(o.log_csv.c_str());
 }
 
 TEST(MasterCycle, DescriptorDifferingFromRobotFileIsRefused) {

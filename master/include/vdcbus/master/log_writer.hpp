@@ -31,6 +31,7 @@ struct RunSummary {
     std::optional<std::string> stopped_reason;
     std::optional<std::string> lost_module;
     std::uint64_t late_replies = 0;
+    std::vector<std::uint64_t> late_per_module;
     std::uint64_t rejected_frames = 0;
     std::uint64_t records_dropped = 0;
 };
@@ -58,7 +59,7 @@ private:
     std::vector<double> comm_us_, wake_us_;
     TrackingStats tracking_;
     std::uint64_t cycles_ = 0, missed_ = 0, late_ = 0, rejected_ = 0;
-    std::vector<std::uint64_t> lost_;
+    std::vector<std::uint64_t> lost_, late_per_;
     std::int64_t last_console_ns_ = 0;
     std::uint64_t console_missed_ = 0;
 };
