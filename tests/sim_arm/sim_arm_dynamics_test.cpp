@@ -46,7 +46,7 @@ Eigen::VectorXd kdl_plant_torque(const vdc::RobotDescription& r, const Eigen::Ve
 
 TEST(SimArmDynamics, ModelCarriesTheDriveParameters) {
     const auto r = simtest::random_robot(4, 7);
-    SimArm arm(r, SimArmOptions{});
+    SimArm arm(r, SimArmOptions{1e-3, 2});
     const mjModel* m = arm.model();
     ASSERT_EQ(m->nv, 4);
     for (int k = 0; k < 4; ++k) {
@@ -120,14 +120,14 @@ TEST(SimArmDynamics, ForwardAccelerationEqualsKdlDynParam) {
 }
 
 // Free fall with zero torque from a pose where gravity loads the joints: no friction, no
-// damping, so kinetic (rotors included) + potential energy is conserved. RK4 at 0.5 ms has a
-// local error of O(dt⁵); over 1 s of this swinging arm the drift measures ~1e-10 of the
-// kinetic energy reached. 1e-7 of it leaves three orders of margin and still catches a wrong
+// damping, so kinetic (rotors included) + potential energy is conserved. RK4 at 1 ms has a
+// local error of O(dt⁵); over 1 s of this swinging arm the drift measures ~1e-9 of the
+// kinetic energy reached. 1e-7 of it leaves two orders of margin and still catches a wrong
 // integrator (semi-implicit Euler drifts ~1e-2 here) or energy that the model loses or gains
 // (armature on one side only, a missing rotor term).
 TEST(SimArmDynamics, FreeFallConservesEnergy) {
     auto r = simtest::random_robot(3, 77, /*with_friction=*/false);
-    SimArm arm(r, SimArmOptions{1e-3, 2, vdc::drv::Integrator::rk4, 1e4});
+    SimArm arm(r, SimArmOptions{});  // the defaults: 1 kHz, RK4, one step per period
     Eigen::VectorXd q(3);
     q << 0.7, -1.1, 0.4;
     arm.set_state(q, Eigen::VectorXd::Zero(3));
@@ -144,6 +144,9 @@ TEST(SimArmDynamics, FreeFallConservesEnergy) {
     }
     ASSERT_GT(kinetic_max, 1.0) << "the arm should have fallen (J)";
     EXPECT_LT(e_max - e_min, 1e-7 * kinetic_max);
+    char ratio[32];
+    std::snprintf(ratio, sizeof ratio, "%.3e", (e_max - e_min) / kinetic_max);
+    RecordProperty("energy_drift_over_kinetic", ratio);
 }
 
 // One joint horizontal, zero torque: the initial acceleration is gravity's, as KDL says.

@@ -58,7 +58,7 @@ int main(int argc, char** argv) {
                             mjcf_file;
     std::size_t modules = 0;
     double rate = 1000.0, perturb = 0.0, duration = 0.0, timeout_ms = 100.0;
-    int substeps = 2;
+    int substeps = 1;
     std::uint64_t seed = 1;
     std::vector<double> initial_q;
     bool query = false;

@@ -21,7 +21,7 @@ namespace vdc::drv {
 
 struct SimArmOptions {
     double control_period_s = 1e-3;
-    int substeps = 2;  // MuJoCo steps per control period (timestep = period / substeps)
+    int substeps = 1;  // MuJoCo steps per control period (timestep = period / substeps)
     Integrator integrator = Integrator::rk4;
     // An engaged brake holds its joint exactly where it caught it: during each substep the
     // joint carries this much extra armature (kg·m², so the other joints feel a locked joint:
