@@ -1,5 +1,7 @@
 // vdc-master: the real-time master of a VDC-controlled modular arm (docs/master.md).
 #include <CLI/CLI.hpp>
+#include <atomic>
+#include <csignal>
 #include <cstdio>
 
 #include "vdcbus/drivers/eth_transport.hpp"
@@ -8,6 +10,11 @@
 
 using namespace vdc;
 using namespace vdc::master;
+
+namespace {
+std::atomic<int> g_interrupt{0};
+extern "C" void on_signal(int sig) { g_interrupt.store(sig); }
+}  // namespace
 
 int main(int argc, char** argv) {
     CLI::App app{"vdc-master: discovers the modules on a raw-Ethernet bus, configures them and runs the VDC "
@@ -89,6 +96,13 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "vdc-master: %s\n", e.what());
         return 2;
     }
+    // SIGINT/SIGTERM: finish the current cycle, STOP every module, write the summary, exit 1.
+    o.interrupt = &g_interrupt;
+    struct sigaction sa {};
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, nullptr);
+    sigaction(SIGTERM, &sa, nullptr);
     try {
         const proto::ProtocolConfig pc = o.robot ? o.robot->protocol : proto::ProtocolConfig{};
         drv::EthConfig ec;

@@ -77,6 +77,11 @@ CycleOutcome Master::run(std::uint64_t max_cycles) {
     std::int64_t wake = rt::now_ns() + m.period_ns;
     CycleOutcome out;
     for (std::uint64_t i = 0; i < max_cycles; ++i) {
+        if (o_.interrupt && o_.interrupt->load(std::memory_order_relaxed) != 0) {
+            out.stop = StopKind::interrupted;
+            out.signal = o_.interrupt->load(std::memory_order_relaxed);
+            return out;
+        }
         out = run_control_cycle(m, wake);
         if (out.stop != StopKind::none) return out;
         wake += m.period_ns;
@@ -88,6 +93,7 @@ CycleOutcome Master::run(std::uint64_t max_cycles) {
 }
 
 std::string Master::describe(const CycleOutcome& o) const {
+    if (o.stop == StopKind::interrupted) return "interrupted by signal " + std::to_string(o.signal);
     if (o.stop == StopKind::none || o.module < 0) return {};
     const auto& mod = modules_[static_cast<std::size_t>(o.module)];
     const std::string who = "module " + mod.name + " (address " + std::to_string(mod.address) + ")";
@@ -115,7 +121,7 @@ int Master::finish(const CycleOutcome& last) {
     summary_.duration_s = static_cast<double>(summary_.cycles) / o_.rate_hz;
     if (failed) {
         summary_.stopped_reason = describe(last);
-        summary_.lost_module = modules_[static_cast<std::size_t>(last.module)].name;
+        if (last.module >= 0) summary_.lost_module = modules_[static_cast<std::size_t>(last.module)].name;
     }
     if (!bad.empty() && o_.verbose) {
         std::string names;

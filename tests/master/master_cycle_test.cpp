@@ -192,3 +192,22 @@ INSTANTIATE_TEST_SUITE_P(Controllers, AllocationFree,
                                            std::make_tuple(Controller::vdc, proto::Profile::full32),
                                            std::make_tuple(Controller::ctc, proto::Profile::full32),
                                            std::make_tuple(Controller::pid, proto::Profile::compact16)));
+
+TEST(MasterCycle, InterruptStopsTheArm) {
+    const RobotDescription r = demo(2);
+    test::TestArm arm(r, 1.0 / 200.0, false);
+    std::atomic<int> interrupt{0};
+    MasterOptions o = options(r, 200.0, Controller::vdc, proto::Profile::compact16);
+    o.interrupt = &interrupt;
+    Master m(o, arm.bus.master(), arm.group());
+    m.start_up();
+    m.enable();
+    ASSERT_EQ(m.run(10).stop, StopKind::none);
+    interrupt = 15;  // what the SIGTERM handler of main() does
+    const CycleOutcome out = m.run(10);
+    ASSERT_EQ(out.stop, StopKind::interrupted);
+    EXPECT_EQ(m.finish(out), 1);
+    EXPECT_EQ(*m.summary().stopped_reason, "interrupted by signal 15");
+    EXPECT_FALSE(m.summary().lost_module.has_value());
+    for (auto& mod : arm.modules) EXPECT_EQ(mod->state.load(), static_cast<int>(proto::ModuleState::stopped));
+}

@@ -2,6 +2,7 @@
 // cycle (docs/master.md). Everything the cycle touches is sized here, at start-up.
 #pragma once
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -56,6 +57,9 @@ struct MasterOptions {
     std::string json;
     bool console_statistics = true;  // at most one line per second on stderr
     bool verbose = true;             // start-up messages on stderr
+    // Set (to the signal number) by a SIGINT/SIGTERM handler: the loop ends after the current
+    // cycle and the arm is stopped. Read once per cycle (lock-free atomic).
+    const std::atomic<int>* interrupt = nullptr;
 };
 
 // exit_code 1: runtime failure (arm stopped, module lost); 2: bad command line or config.
@@ -77,12 +81,13 @@ struct ModuleInfo {
     ModuleDescriptor descriptor;
 };
 
-enum class StopKind { none, lost_a, lost_c, fault };
+enum class StopKind { none, lost_a, lost_c, fault, interrupted };
 struct CycleOutcome {
     StopKind stop = StopKind::none;
     int module = -1;               // 0-based index of the module that caused the stop
     std::uint32_t count = 0;       // consecutive missed replies (lost_*)
     std::uint32_t fault_bits = 0;  // fault
+    int signal = 0;                // interrupted
     bool missed = false;           // the cycle overran its period
 };
 
