@@ -9,6 +9,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "debris.hpp"
@@ -45,7 +46,12 @@ HilRun run_hil(const std::string& tag, std::vector<std::string> args) {
     child.start();
     HilRun r;
     r.pid = child.pid();
-    r.status = child.stop(std::chrono::milliseconds(80'000));  // SIGTERM only if it hangs
+    // Wait for it; a run that hangs is stopped (SIGTERM: vdc-hil then tears down) and fails.
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(80);
+    while (!child.poll() && std::chrono::steady_clock::now() < until)
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    EXPECT_TRUE(child.poll().has_value()) << "vdc-hil did not finish within 80 s";
+    r.status = child.stop(std::chrono::milliseconds(30'000));
     r.report = vdc::hil::read_json_file(json_path);
     r.output = child.log_tail(60);
     // Clean teardown, checked independently of the report's own "teardown" field.
@@ -53,7 +59,8 @@ HilRun run_hil(const std::string& tag, std::vector<std::string> args) {
     EXPECT_TRUE(left.empty()) << "run " << r.pid << " left: " << left.describe();
     EXPECT_FALSE(fs::exists("/sys/class/net/" + bridge)) << "bridge " << bridge << " left behind";
     EXPECT_FALSE(fs::exists("/dev/shm/" + vdc::hil::shm_name(r.pid)));
-    for (const auto& e : fs::directory_iterator("/run/netns", std::error_code{}))
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator("/run/netns", ec))
         EXPECT_NE(e.path().filename().string().rfind(vdc::hil::run_prefix(r.pid) + "-", 0), 0u) << e.path();
     return r;
 }
@@ -81,11 +88,12 @@ TEST_F(Hil, ShortLockstepRunTracksAndTearsDown) {
     // and for a start/stop cycle, not for lost time (the loop is on absolute deadlines).
     const double cycles = r.report["cycles"].get<double>();
     EXPECT_NEAR(cycles, rate_hz * duration, 0.01 * rate_hz * duration + 2.0);
-    // The standard trajectory: q = q0 + A(1 − cos ωt), A = 0.25 rad for n ≤ 6
+    // The standard trajectory: q = q0 + A(1 − cos ωt), A = 0.1 rad·min(1, 6/n)² = 0.1 rad here
     // (docs/trajectories.md). With the exact model VDC's error is the quantisation of
-    // compact16 plus the filtered q̇ lag, orders of magnitude below A; 10 % of A is a bound
-    // that only a controller that does not track (e.g. one that holds q0, RMS ≈ 0.6 A) misses.
-    const double amplitude = 0.25;
+    // compact16 plus the filtered q̇ lag, orders of magnitude below A (seen: ~1e-5 rad); 10 %
+    // of A is a bound that a controller that does not track misses by far (one that holds q0
+    // has an RMS of 1.33 A over these 2 s: joint 1 swings from 0 to 2A).
+    const double amplitude = 0.1;
     EXPECT_LT(r.report["tracking_rms_rad"].get<double>(), 0.10 * amplitude);
     EXPECT_LT(r.report["tracking_max_rad"].get<double>(), 0.25 * amplitude);
     EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
@@ -102,12 +110,17 @@ TEST_F(Hil, KilledDaemonStopsTheArmAndIsNamed) {
                                   "--kill-daemon", "2@1.0"});
     EXPECT_EQ(r.status.exited ? r.status.code : -1, 1) << r.status.text() << "\n" << r.output;
     ASSERT_TRUE(r.report.is_object()) << r.output;
+    // The daemon was really killed (the arm was enabled for 1 s first), and the master's stop
+    // is the loss of its replies, not some earlier fault.
+    ASSERT_TRUE(r.report["fault_injection"]["daemon_kills"][0]["killed_at_s"].is_number())
+        << "the daemon was never killed: " << r.report["master_output_tail"];
     ASSERT_TRUE(r.report["master_exit"].is_object()) << r.report.dump(2);
     EXPECT_EQ(r.report["master_exit"].value("exit_code", -1), 1) << r.report["master_output_tail"];
     const std::string reason = r.report["stopped_reason"].is_string() ? r.report["stopped_reason"].get<std::string>() : "";
     const std::string lost = r.report["lost_module"].is_string() ? r.report["lost_module"].get<std::string>() : "";
     EXPECT_EQ(lost, "m2") << "stopped_reason: " << reason << "\nmaster output: " << r.report["master_output_tail"];
     EXPECT_NE(reason.find("m2"), std::string::npos) << reason;
+    EXPECT_NE(reason.find("lost"), std::string::npos) << reason;
     EXPECT_NE(r.report["master_output_tail"].get<std::string>().find("m2"), std::string::npos)
         << r.report["master_output_tail"];
     // The master stopped the arm: the surviving modules were switched off (each went from
@@ -125,7 +138,9 @@ TEST_F(Hil, KilledMasterModulesDropTorqueWithinWatchdog) {
                                   "--watchdog-periods", std::to_string(watchdog_periods), "--kill-master-at", "1.0"});
     ASSERT_TRUE(r.report.is_object()) << r.output;
     ASSERT_TRUE(r.report["fault_injection"]["master_kill"].is_object()) << r.report.dump(2);
-    EXPECT_FALSE(r.report["fault_injection"]["master_kill"]["at_s"].is_null());
+    ASSERT_TRUE(r.report["fault_injection"]["master_kill"]["at_s"].is_number()) << r.report["master_output_tail"];
+    EXPECT_TRUE(r.report["master_exit"].is_object() && r.report["master_exit"].value("signal", 0) == 9)
+        << "the master ended before it was killed: " << r.report["master_output_tail"];
     // Bound: the watchdog's 3 periods, + 1 period because a daemon notices the silence at its
     // next wait deadline, + 10 ms of scheduling slack: this kernel is not PREEMPT_RT (HZ=250,
     // cyclictest max of several ms on this machine kind, MACHINE.md) and 2 cores carry the

@@ -169,10 +169,11 @@ void Run::start_processes() {
         ".." + topo_->module_ns(n_) + " (modules); watch it with: tcpdump -i " + o_.bridge + " ether proto 0x88b5");
 
     const std::string shm = shm_name(self_);
-    // The arm is in the loop of every cycle (in lock-step a daemon's read waits for its step),
-    // so it gets SCHED_FIFO too, below the master and the daemons (80): on a loaded machine a
-    // SCHED_OTHER arm is preempted for whole scheduler ticks and the daemons' replies miss
-    // the master's deadlines.
+    // The arm is physics: it must never wait for the programs it serves. In lock-step a
+    // daemon's read spins (SCHED_FIFO 80, sched_yield) until the arm has stepped; an arm below
+    // that priority on the same core cannot step, and the daemons' replies miss the master's
+    // deadlines (seen: whole runs lost at load 9). So the arm runs SCHED_FIFO above the master
+    // and the daemons (80); it sleeps between steps, so it takes little CPU from them.
     std::vector<std::string> sim_cmd;
     if (o_.sim_priority > 0) sim_cmd = {"chrt", "-f", std::to_string(o_.sim_priority)};
     for (const std::string& a :

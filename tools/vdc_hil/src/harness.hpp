@@ -31,7 +31,7 @@ struct HilOptions {
     int watchdog_periods = 3;
     int master_priority = 80;
     int master_cpu = 1;
-    int sim_priority = 70;  // SCHED_FIFO of the virtual arm via chrt; 0 = SCHED_OTHER
+    int sim_priority = 90;  // SCHED_FIFO of the virtual arm via chrt; 0 = SCHED_OTHER
     std::vector<DaemonKill> kill_daemons;
     std::optional<double> kill_master_at_s;
     bool quiet = false;

@@ -72,7 +72,7 @@ std::string plot_script(const std::string& csv, const std::string& png, const st
     // Bins of 5 us; log scale so the rare scheduling tails stay visible next to the bulk.
     s << "\nset title 'communication time per cycle (A request sent -> D sent), 5 us bins'\n"
       << "set xlabel 'us'\nset ylabel 'cycles'\nset logscale y\nset style fill solid 0.6\n"
-      << "binw = 5.0\nbin(x) = binw*floor(x/binw) + binw/2\n"
+      << "binw = 5.0\nbin(x) = binw*floor(x/binw) + binw/2\nset boxwidth binw*0.9\n"
       << "plot " << quoted(csv) << " every ::1 using (bin($" << comm << ")):(1.0) smooth frequency with boxes lc 7"
       << " title 'comm_us'\n"
       << "unset multiplot\nunset output\n";
