@@ -228,7 +228,10 @@ TEST(SimServer, MissingModuleTimesOutAndDisabledModuleGetsZero) {
     EXPECT_EQ(s.applied_torque, 0.0);
     EXPECT_EQ(rig.seg.segment().slots[1].missed_commands.load(), 1u);
     EXPECT_TRUE(j1.faults() & vdc::drv::fault::missed_command);
+    j1.disable();
+    EXPECT_FALSE(j1.enable()) << "a latched fault must be cleared before enabling";
     j1.clear_faults();
+    EXPECT_TRUE(j1.enable());
     EXPECT_EQ(j1.faults(), 0u);
 
     // j1 disabled: the arm no longer waits for it and applies zero; j0 alone drives it.
@@ -245,7 +248,10 @@ TEST(SimServer, MissingModuleTimesOutAndDisabledModuleGetsZero) {
     EXPECT_EQ(s.applied_torque, 0.0);
     rig.finish();
     EXPECT_EQ(rig.summary.missed_commands[1], 1u) << "disabled cycles are not missed cycles";
-    EXPECT_EQ(rig.summary.torque_off[1].events, 1u);
+    // The final disable; the brief disable → enable around clear_faults() may or may not have
+    // been polled by the server.
+    EXPECT_GE(rig.summary.torque_off[1].events, 1u);
+    EXPECT_LE(rig.summary.torque_off[1].events, 2u);
     EXPECT_GE(rig.summary.torque_off[1].max_disable_to_zero_s, 0.0);
     EXPECT_LT(rig.summary.torque_off[1].max_disable_to_zero_s, 1.0);
 }
@@ -285,19 +291,32 @@ TEST(SimServer, RealtimeRunsOnTheClockAndZeroesStaleCommands) {
     so.period_s = 1e-3;
     so.command_timeout_s = 0.01;
     so.duration_s = 0.1;
+    so.record = true;
     Rig rig(robot, so, Eigen::VectorXd::Zero(1));
     SimulatedJoint j(rig.seg.name(), 0);
-    j.enable();
+    ASSERT_TRUE(j.enable());
     j.set_brake(false);
     j.command_torque(0.7);  // then silence: after 10 ms the arm treats it as missing
     rig.thread.join();
     EXPECT_EQ(rig.summary.cycles, 100u);
-    // Cannot finish before its schedule: 100 ticks of 1 ms.
-    EXPECT_GE(rig.summary.wall_time_s, 0.099);
-    const auto missed = rig.summary.missed_commands[0];
-    // Enabled after ≤ a few ticks, fresh for 10 ticks, then missing: ~85-90 missed of 100.
-    EXPECT_GT(missed, 70u);
-    EXPECT_LT(missed, 100u);
+    EXPECT_GE(rig.summary.wall_time_s, 0.099) << "cannot finish before its schedule: 100 ticks of 1 ms";
+    // The torque acts in one contiguous block of ticks that lie within 10 ms of the command:
+    // ~10 on time, up to 10 more if a preempted simulator catches up late ticks at once (it
+    // resynchronises beyond 10 periods). Then zero to the end, each of those ticks missed.
+    const auto& rows = rig.server.rows();
+    ASSERT_EQ(rows.size(), 100u * 4u);
+    int first = -1, last = -1, applied = 0;
+    for (int c = 0; c < 100; ++c)
+        if (rows[static_cast<std::size_t>(c) * 4 + 3] == 0.7) {
+            if (first < 0) first = c;
+            last = c;
+            ++applied;
+        }
+    ASSERT_GE(applied, 1);
+    EXPECT_EQ(last - first + 1, applied) << "one contiguous block";
+    EXPECT_LE(applied, 22);
+    EXPECT_LT(last, 99) << "the stale command must have been dropped before the end";
+    EXPECT_GE(rig.summary.missed_commands[0], static_cast<std::uint64_t>(99 - last));
     EXPECT_FALSE(rig.seg.segment().header.running.load());
     EXPECT_TRUE(j.faults() & vdc::drv::fault::communication) << "simulator stopped";
     EXPECT_FALSE(j.enable());

@@ -76,7 +76,7 @@ bool SimulatedJoint::command_torque(double torque) noexcept {
 }
 
 bool SimulatedJoint::enable() noexcept {
-    if (!simulator_running()) return false;
+    if (faults() != fault::none) return false;  // includes "simulator not running"
     slot_->torque.store(0.0, std::memory_order_relaxed);  // no torque left over from before
     slot_->enabled.store(1, std::memory_order_release);
     return true;

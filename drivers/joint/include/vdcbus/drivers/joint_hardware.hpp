@@ -46,12 +46,13 @@ public:
     // or not reachable).
     virtual bool command_torque(double torque) noexcept = 0;
 
-    // Power the amplifier. false: refused (a fault is set or the hardware is not reachable).
+    // Power the amplifier. false: refused (a fault is latched - clear_faults() first - or the
+    // hardware is not reachable).
     virtual bool enable() noexcept = 0;
     // Torque off at once. Always succeeds locally; never refused.
     virtual void disable() noexcept = 0;
 
-    // Holding brake: engaged = the joint is held mechanically (a fault engages it too).
+    // Holding brake: engaged = the joint is held mechanically; the drive applies no torque.
     virtual void set_brake(bool engaged) noexcept = 0;
 
     // Current fault bits (fault:: constants); 0 when healthy.

@@ -30,6 +30,7 @@ enum class ClockMode : std::uint32_t {
 
 static_assert(std::atomic<double>::is_always_lock_free);
 static_assert(std::atomic<std::uint64_t>::is_always_lock_free);
+static_assert(std::atomic<std::int64_t>::is_always_lock_free);
 static_assert(std::atomic<std::uint32_t>::is_always_lock_free);
 
 struct alignas(64) ModuleSlot {
