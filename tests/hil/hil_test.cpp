@@ -106,8 +106,11 @@ TEST_F(Hil, ShortLockstepRunTracksAndTearsDown) {
 // Module 2's daemon is SIGKILLed 1 s into the run: the master must stop the arm, exit 1 and
 // name the module.
 TEST_F(Hil, KilledDaemonStopsTheArmAndIsNamed) {
+    // This test is about the master's detection (hold 3 cycles, then stop), not the modules'
+    // watchdog: 50 periods keeps a survivor's watchdog from racing the master on a loaded
+    // machine (3 ms gaps happen on this non-PREEMPT_RT kernel); test 3 checks the watchdog.
     HilRun r = run_hil("daemon", {"--modules", "3", "--clock", "lockstep", "--rate", "1000", "--duration", "3",
-                                  "--kill-daemon", "2@1.0"});
+                                  "--watchdog-periods", "50", "--kill-daemon", "2@1.0"});
     EXPECT_EQ(r.status.exited ? r.status.code : -1, 1) << r.status.text() << "\n" << r.output;
     ASSERT_TRUE(r.report.is_object()) << r.output;
     // The daemon was really killed (the arm was enabled for 1 s first), and the master's stop

@@ -72,13 +72,14 @@ std::vector<std::string> Topology::teardown() {
         if (!r.status.ok()) problems.push_back("ip netns del " + *it + ": " + r.output);
     }
     namespaces_.clear();
-    // Deleting a namespace destroys its veth end and with it the peer; a link still here is
-    // one whose namespace was never made.
+    // Deleting a namespace destroys its veth end and with it the peer, asynchronously: a link
+    // still here is either on its way out or one whose namespace was never made. Gone is fine.
     for (const auto& l : host_links_) {
         std::ifstream probe("/sys/class/net/" + l + "/ifindex");
         if (!probe) continue;
         auto r = run_command({"ip", "link", "del", l});
-        if (!r.status.ok()) problems.push_back("ip link del " + l + ": " + r.output);
+        std::ifstream again("/sys/class/net/" + l + "/ifindex");
+        if (!r.status.ok() && again) problems.push_back("ip link del " + l + ": " + r.output);
     }
     host_links_.clear();
     if (bridge_created_) {
