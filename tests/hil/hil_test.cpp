@@ -158,6 +158,14 @@ TEST_F(Hil, KilledMasterModulesDropTorqueWithinWatchdog) {
         const json& z = r.report["fault_injection"]["master_kill"]["torque_zero_after_last_command_s"][k];
         ASSERT_TRUE(z.is_number()) << "module " << k + 1 << ": torque not zero at the arm after the master died";
         EXPECT_LE(z.get<double>(), bound_s) << "module " << k + 1;
+        // The daemon writes a zero command as it disables, so "last command" above is that
+        // one; the watchdog itself is timed from the kill: the last D left at most one period
+        // before it, so kill → zero + T bounds last D → zero.
+        const json& zk = r.report["fault_injection"]["master_kill"]["torque_zero_after_kill_s"][k];
+        ASSERT_TRUE(zk.is_number()) << "module " << k + 1;
+        EXPECT_GE(zk.get<double>() + period_s, (watchdog_periods - 1) * period_s)
+            << "module " << k + 1 << ": torque off too early for a watchdog of " << watchdog_periods << " periods";
+        EXPECT_LE(zk.get<double>() + period_s, bound_s) << "module " << k + 1;
     }
     EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
 }
