@@ -18,3 +18,19 @@ if(TARGET vdc-dump)
     endif()
   endforeach()
 endif()
+
+# HIL capture test: needs vdc-hil (tools/vdc_hil) and the programs it starts.
+if(TARGET vdc-dump AND TARGET vdc-hil)
+  add_executable(hil_capture_test hil_capture_test.cpp)
+  target_link_libraries(hil_capture_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_compile_definitions(hil_capture_test PRIVATE VDC_DUMP_BIN="$<TARGET_FILE:vdc-dump>"
+    VDC_HIL_BIN="$<TARGET_FILE:vdc-hil>")
+  add_dependencies(hil_capture_test vdc-dump vdc-hil)
+  foreach(dep vdc-master vdc-moduled vdc-sim-arm)
+    if(TARGET ${dep})
+      add_dependencies(hil_capture_test ${dep})
+    endif()
+  endforeach()
+  gtest_discover_tests(hil_capture_test PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 300 DISCOVERY_TIMEOUT 60)
+endif()
+
