@@ -109,7 +109,10 @@ TEST_F(Hil, KilledDaemonStopsTheArmAndIsNamed) {
     // This test is about the master's detection (hold 3 cycles, then stop), not the modules'
     // watchdog: 50 periods keeps a survivor's watchdog from racing the master on a loaded
     // machine (3 ms gaps happen on this non-PREEMPT_RT kernel); test 3 checks the watchdog.
-    HilRun r = run_hil("daemon", {"--modules", "3", "--clock", "lockstep", "--rate", "1000", "--duration", "3",
+    // Real-time arm: in lock-step the arm would wait (100 ms) for the dead module's torque, the
+    // survivors' lock-step reads would wait for the arm, and every module would go silent at
+    // once, so the master could rightly name any of them (seen: m1).
+    HilRun r = run_hil("daemon", {"--modules", "3", "--clock", "realtime", "--rate", "1000", "--duration", "3",
                                   "--watchdog-periods", "50", "--kill-daemon", "2@1.0"});
     EXPECT_EQ(r.status.exited ? r.status.code : -1, 1) << r.status.text() << "\n" << r.output;
     ASSERT_TRUE(r.report.is_object()) << r.output;
