@@ -1,6 +1,7 @@
 // The simulator loop and its clients over real POSIX shared memory, in one process: the
 // server runs in a thread, the "module daemons" are SimulatedJoint objects in the test thread.
 #include <gtest/gtest.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -320,6 +321,25 @@ TEST(SimServer, RealtimeRunsOnTheClockAndZeroesStaleCommands) {
     EXPECT_FALSE(rig.seg.segment().header.running.load());
     EXPECT_TRUE(j.faults() & vdc::drv::fault::communication) << "simulator stopped";
     EXPECT_FALSE(j.enable());
+}
+
+// A simulator that died without clearing `running` (SIGKILL) is recognised by its heartbeat.
+TEST(SimServer, CrashedSimulatorIsSeenThroughItsHeartbeat) {
+    auto seg = sim::SharedSegment::create(unique_name(), 1, 1e-3, sim::ClockMode::realtime);
+    auto& h = seg.segment().header;
+    SimulatedJoint j(seg.name(), 0);
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    const std::int64_t now = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+    h.running = 1;
+    h.heartbeat_ns = now;
+    EXPECT_EQ(j.faults(), 0u);
+    EXPECT_TRUE(j.enable());
+    h.heartbeat_ns = now - sim::heartbeat_stale_ns - 1;  // as if it stopped beating a second ago
+    EXPECT_TRUE(j.faults() & vdc::drv::fault::communication);
+    vdc::drv::JointReading r;
+    EXPECT_FALSE(j.read(r));
+    EXPECT_FALSE(j.command_torque(1.0));
 }
 
 }  // namespace

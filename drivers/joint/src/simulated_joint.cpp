@@ -4,6 +4,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <stdexcept>
 
 namespace vdc::drv {
@@ -34,7 +35,11 @@ SimulatedJoint::~SimulatedJoint() {
 }
 
 bool SimulatedJoint::simulator_running() const noexcept {
-    return seg_.segment().header.running.load(std::memory_order_acquire) != 0;
+    const auto& h = seg_.segment().header;
+    const auto three_periods = static_cast<std::int64_t>(3e9 * h.period_s);
+    return h.running.load(std::memory_order_acquire) != 0 &&
+           monotonic_ns() - h.heartbeat_ns.load(std::memory_order_relaxed) <
+               std::max(sim::heartbeat_stale_ns, three_periods);
 }
 
 std::uint64_t SimulatedJoint::simulator_cycle() const noexcept {

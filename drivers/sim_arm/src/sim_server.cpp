@@ -124,6 +124,7 @@ void SimServer::run_lockstep(const std::atomic<bool>& stop) {
         int spins = 0;
         for (;;) {
             const std::int64_t t = now_ns();
+            seg_.header.heartbeat_ns.store(t, std::memory_order_relaxed);
             bool any = false, ready = true;
             for (int k = 0; k < n_; ++k) {
                 observe_enable(k, t);
@@ -164,6 +165,7 @@ void SimServer::run_realtime(const std::atomic<bool>& stop) {
     std::int64_t tick = now_ns();
     while (!stop.load(std::memory_order_relaxed) && !duration_reached(cycle_)) {
         const std::int64_t t = now_ns();
+        seg_.header.heartbeat_ns.store(t, std::memory_order_relaxed);
         for (int k = 0; k < n_; ++k) {
             observe_enable(k, t);
             const std::int64_t last = seg_.slots[k].last_command_ns.load(std::memory_order_acquire);
@@ -188,6 +190,7 @@ SimRunSummary SimServer::run(const std::atomic<bool>& stop) {
     cycle_ = seg_.header.cycle.load(std::memory_order_acquire);
     std::fill(tau_.begin(), tau_.end(), 0.0);
     publish(cycle_, tau_.data());
+    seg_.header.heartbeat_ns.store(now_ns(), std::memory_order_relaxed);
     seg_.header.running.store(1, std::memory_order_release);
     if (opt_.clock == sim::ClockMode::lockstep)
         run_lockstep(stop);

@@ -69,7 +69,15 @@ struct alignas(64) SegmentHeader {
     std::atomic<std::uint64_t> cycle{0};     // the cycle the simulator now waits on / runs
     std::atomic<double> sim_time{0.0};       // s, = cycle * period_s
     std::atomic<std::uint32_t> running{0};   // 1 while the simulator steps; 0 after it stops
+    // CLOCK_MONOTONIC ns, refreshed by the simulator every tick (real time) or every poll of
+    // its wait (lock-step, ≤ 0.2 ms), so a client can tell a crashed simulator, which leaves
+    // running = 1 behind, from a slow one.
+    std::atomic<std::int64_t> heartbeat_ns{0};
 };
+
+// A heartbeat older than this (or than 3 periods, if longer) means the simulator is gone
+// (generous: a loaded 2-core machine can deschedule a process for tens of milliseconds).
+inline constexpr std::int64_t heartbeat_stale_ns = 1'000'000'000;
 
 struct Segment {
     SegmentHeader header;
