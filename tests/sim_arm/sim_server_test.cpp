@@ -230,9 +230,8 @@ TEST(SimServer, MissingModuleTimesOutAndDisabledModuleGetsZero) {
     EXPECT_EQ(rig.seg.segment().slots[1].missed_commands.load(), 1u);
     EXPECT_TRUE(j1.faults() & vdc::drv::fault::missed_command);
     j1.disable();
-    EXPECT_FALSE(j1.enable()) << "a latched fault must be cleared before enabling";
+    EXPECT_TRUE(j1.enable()) << "missed_command is a report: it does not block enabling";
     j1.clear_faults();
-    EXPECT_TRUE(j1.enable());
     EXPECT_EQ(j1.faults(), 0u);
 
     // j1 disabled: the arm no longer waits for it and applies zero; j0 alone drives it.

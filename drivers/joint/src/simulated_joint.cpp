@@ -81,7 +81,8 @@ bool SimulatedJoint::command_torque(double torque) noexcept {
 }
 
 bool SimulatedJoint::enable() noexcept {
-    if (faults() != fault::none) return false;  // includes "simulator not running"
+    // missed_command only reports that zero was applied for a cycle: no reason to refuse power.
+    if ((faults() & ~fault::missed_command) != fault::none) return false;  // incl. simulator gone
     slot_->torque.store(0.0, std::memory_order_relaxed);  // no torque left over from before
     slot_->enabled.store(1, std::memory_order_release);
     return true;

@@ -46,8 +46,8 @@ public:
     // or not reachable).
     virtual bool command_torque(double torque) noexcept = 0;
 
-    // Power the amplifier. false: refused (a fault is latched - clear_faults() first - or the
-    // hardware is not reachable).
+    // Power the amplifier. false: refused (a fault other than missed_command is latched -
+    // clear_faults() first - or the hardware is not reachable).
     virtual bool enable() noexcept = 0;
     // Torque off at once. Always succeeds locally; never refused.
     virtual void disable() noexcept = 0;
