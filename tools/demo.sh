@@ -9,9 +9,9 @@ build="$1"; shift || true
 [ "$(id -u)" = 0 ] || { echo "vdcbus demo: vdc-hil needs root (network namespaces, veth, bridge): run it with sudo" >&2; exit 1; }
 out="${VDCBUS_DEMO_OUT:-$build/demo}"
 mkdir -p "$out"
-echo "vdc-hil --modules 6 --rate 1000 --duration 10 (watch the bus: tcpdump -i vdcbr0 ether proto 0x88b5)"
+echo "vdc-hil --robot robots/demo6.yaml --rate 1000 --duration 10 (watch the bus: tcpdump -i vdcbr0 ether proto 0x88b5)"
 status=0
-"$build/bin/vdc-hil" --modules 6 --rate 1000 --duration 10 \
+"$build/bin/vdc-hil" --robot "$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)/robots/demo6.yaml" --rate 1000 --duration 10 \
   --json "$out/hil.json" --plot "$out/hil.png" "$@" || status=$?
 echo "summary: $out/hil.json   plot: $out/hil.png"
 exit "$status"
