@@ -207,7 +207,9 @@ std::unique_ptr<MasterRuntime> make_runtime(Bus& bus, const MasterOptions& o, co
         throw MasterError(2, e.what());
     }
     const double dt = 1.0 / o.rate_hz;
-    for (std::size_t k = 0; k < rt->n; ++k) rt->qd_filter[k].configure(o.velocity_cutoff_hz, dt);
+    // The corner must stay below Nyquist; 0.4·rate keeps the bilinear pre-warp finite.
+    const double qd_cutoff = std::min(o.velocity_cutoff_hz, 0.4 / dt);
+    for (std::size_t k = 0; k < rt->n; ++k) rt->qd_filter[k].configure(qd_cutoff, dt);
     if (o.controller == Controller::pid) rt->pid.emplace(o.pid, desc);
     if (o.controller == Controller::ctc) rt->ctc.emplace(o.ctc, desc, base, gravity);
     rt->a_replies.reset(rt->n);

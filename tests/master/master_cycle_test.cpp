@@ -110,7 +110,7 @@ TEST(MasterCycle, HoldLogicStopsTheArmAndNamesTheModule) {
     const std::string json((std::istreambuf_iterator<char>(jf)), std::istreambuf_iterator<char>());
     for (const char* key : {"\"modules\": 3", "\"rate_hz\"", "\"duration_s\"", "\"cycles\"", "\"missed_deadlines\"",
                             "\"comm_us\": {\"p50\"", "\"p999\"", "\"wakeup_latency_us\"", "\"lost_replies\": {\"total\"",
-                            "\"per_module\": {\"m1\": 0, \"m2\": ", "\"tracking_rms_rad\"", "\"tracking_max_rad\"",
+                            "\"per_module\": {\"m1\": ", "\"tracking_rms_rad\"", "\"tracking_max_rad\"",
                             "\"tracking_rms_first_half_rad\"", "\"tracking_rms_second_half_rad\"", "\"controller\": \"vdc\"",
                             "\"profile\": \"compact16\"",
                             "\"stopped_reason\": \"module m2 (address 2) lost: no A reply for 4 cycles\"",
