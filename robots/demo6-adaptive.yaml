@@ -1,5 +1,5 @@
 # demo6 with P-function adaptation on (seed eqs. 15, 16, 23): the same arm as demo6.yaml;
-# the update gains are the ones docs/results.md measured with vdc-hil --perturb 0.3.
+# update gains as measured in docs/results.md with vdc-hil --perturb 0.3.
 # demo6: a 6-module spatial arm built from identical modules like the seed paper's
 # (2.6 kg each: 1.1 kg proximal housing + 1.5 kg distal housing; brushless motor with a 1:100
 # harmonic drive, 11 N·m peak). Schema and units: docs/robot-file.md.
@@ -110,6 +110,6 @@ control:
   link_gain_angular: 2.0                # K_B, K_T angular part, N·m·s/rad
   joint_gain: 10.0                      # k of seed eq. 19, N·m·s/rad
   adaptation: true
-  link_update_gain: 2.0
-  joint_update_gain: 20.0
+  link_update_gain: 0.5
+  joint_update_gain: 5.0
   bound_fraction: 0.6
