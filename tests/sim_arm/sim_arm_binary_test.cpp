@@ -84,6 +84,10 @@ TEST(SimArmBinary, ServesStopsOnSigtermAndWritesTheTruth) {
         }
     }
     ASSERT_TRUE(j1) << "vdc-sim-arm did not create /dev/shm/" << shm;
+    // Semantics, not timing: the simulator process may be descheduled for a while on 2 shared
+    // cores; a read must not give up waiting for the step before it comes.
+    j0->set_lockstep_read_wait(2'000'000'000);
+    j1->set_lockstep_read_wait(2'000'000'000);
     for (int i = 0; i < 500 && !j0->enable(); ++i) std::this_thread::sleep_for(10ms);
     ASSERT_TRUE(j1->enable());
     j0->set_brake(false);

@@ -8,8 +8,8 @@
 // So that a daemon driven by a master's packets never reads the same cycle twice (its torque
 // would then answer a cycle already stepped, and the simulator would wait in vain), read()
 // in lock-step waits for the step its last command completes: at most lockstep_read_wait
-// (default 20 ms; the step follows the last module's torque within microseconds unless the
-// machine is overloaded), then it
+// (default 100 ms, the simulator's default command timeout; the step follows the last
+// module's torque within microseconds unless the machine is overloaded), then it
 // returns the sample it has. This is the only wait in the class and only in lock-step.
 #pragma once
 #include <string>
@@ -50,7 +50,7 @@ private:
     unsigned index_;
     std::uint64_t last_read_cycle_ = ~0ull;
     std::uint64_t last_command_tag_ = ~0ull;
-    std::int64_t lockstep_read_wait_ns_ = 20'000'000;
+    std::int64_t lockstep_read_wait_ns_ = 100'000'000;
 };
 
 }  // namespace vdc::drv
