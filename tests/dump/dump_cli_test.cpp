@@ -97,6 +97,24 @@ TEST_F(DumpCli, SummaryCountsMatchTheScenarioExactly) {
     // C reply − B frame: 30·a + k.
     EXPECT_DOUBLE_EQ(m["1"]["c_reply_latency_us"]["p50"].get<double>(), 32.0);
     EXPECT_DOUBLE_EQ(m["2"]["c_reply_latency_us"]["max"].get<double>(), 64.0);
+    // No deadlines given: nothing is judged by time.
+    EXPECT_EQ(s["near_deadline_replies"], 0);
+    // With deadlines, replies whose phase ended (B at 200 us, D at 400 + 10 k) later than
+    // A request + deadline − margin are near_deadline. A 120 / C 290, margin 40: every used
+    // reply (module 1: 4 A + 5 C, module 2: 4 + 5, module 3: 5 + 5); nothing becomes lost.
+    const RunResult rd = dump({"-r", good_, "--summary", "--json", "--a-deadline-us", "120", "--c-deadline-us", "290",
+                               "--margin-us", "40"});
+    ASSERT_EQ(rd.exit_code, 0) << rd.err;
+    const json sd = json::parse(rd.out);
+    EXPECT_EQ(sd["modules"]["1"]["near_deadline"], 9);
+    EXPECT_EQ(sd["modules"]["2"]["near_deadline"], 9);
+    EXPECT_EQ(sd["modules"]["3"]["near_deadline"], 10);
+    EXPECT_EQ(sd["lost_replies"], s["lost_replies"]);
+    // A 350 / C 800 (the master's defaults at 1 kHz), margin 50: B at 200 < 300 and D at
+    // ≤ 440 < 750, so no phase ended near a deadline.
+    const RunResult rn = dump({"-r", good_, "--summary", "--json", "--a-deadline-us", "350", "--c-deadline-us", "800"});
+    ASSERT_EQ(rn.exit_code, 0) << rn.err;
+    EXPECT_EQ(json::parse(rn.out)["near_deadline_replies"], 0);
     EXPECT_EQ(s["master"]["a_requests"], 5);
     EXPECT_EQ(s["master"]["missing_b"], 0);
     EXPECT_EQ(s["master"]["missing_d"], 0);

@@ -125,7 +125,10 @@ TEST(DumpHil, TcpdumpCaptureOfAHilRunAgreesWithTheMaster) {
     if (!master["failure"].is_null())
         std::cout << "note: vdc-hil reported a failure (the comparison still holds): " << master["failure"] << "\n";
 
-    const RunResult d = run_tool({VDC_DUMP_BIN, "-r", cap, "--summary", "--json"});
+    // vdc-hil runs the master with its default deadlines: A replies due 0.35 period, C replies
+    // 0.8 period after its wake-up (vdc-master --a-deadline/--c-deadline; 1 kHz here).
+    const RunResult d = run_tool({VDC_DUMP_BIN, "-r", cap, "--summary", "--json", "--a-deadline-us", "350",
+                                  "--c-deadline-us", "800"});
     ASSERT_EQ(d.exit_code, 0) << d.err << "\n" << slurp((c.dir / "tcpdump.log").string());
     const json s = json::parse(d.out);
     // Every cycle the master ran is in the capture, each with its A request, none corrupt.
@@ -140,15 +143,25 @@ TEST(DumpHil, TcpdumpCaptureOfAHilRunAgreesWithTheMaster) {
     EXPECT_EQ(*seen.rbegin() - *seen.begin() + 1, static_cast<std::uint32_t>(cycles)) << "cycles are consecutive";
     EXPECT_EQ(s["crc_errors"], 0);
     // Loss: the master counts a reply lost when it is missing at its phase's deadline; the
-    // capture sees that as a reply that never came or came after the next phase's frame.
-    EXPECT_EQ(s["lost_replies"].get<long>(), master["lost_replies"]["total"].get<long>()) << d.out;
+    // capture sees that as a reply that never came, came after the next phase's frame (the
+    // master sends B/D only after the deadline) or after A request + deadline (the master's
+    // wake-up precedes its A request). So every capture-lost reply is master-lost; the
+    // converse can miss only replies captured just before A request + deadline, within the
+    // wake-up → send latency (near_deadline, margin 50 us). Usually the counts are equal.
     const json& names = master["module_names"];
     ASSERT_EQ(names.size(), 3u);
+    long near_total = 0;
     for (std::size_t k = 0; k < names.size(); ++k) {
         const std::string name = names[k].get<std::string>();
         const long want = master["lost_replies"]["per_module"].value(name, 0L);
-        EXPECT_EQ(s["modules"][std::to_string(k + 1)]["lost"].get<long>(), want) << name;
+        const json& mod = s["modules"][std::to_string(k + 1)];
+        const long got = mod["lost"].get<long>(), near = mod["near_deadline"].get<long>();
+        near_total += near;
+        EXPECT_LE(got, want) << name << ": the capture shows a loss the master did not count";
+        EXPECT_LE(want - got, near) << name << ": master lost " << want << ", capture " << got << ", near deadline " << near;
     }
+    std::cout << "lost replies: master " << master["lost_replies"]["total"] << ", capture " << s["lost_replies"]
+              << " (near deadline " << near_total << ")\n";
     const long complete = s["complete_cycles"].get<long>();
     EXPECT_LE(complete, cycles);
     if (master["lost_replies"]["total"].get<long>() == 0) EXPECT_EQ(complete, cycles);

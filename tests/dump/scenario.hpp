@@ -28,6 +28,15 @@ struct Frame {
     bool corrupt = false;
 };
 
+inline Frame make_frame(std::int64_t ts_ns, proto::MsgType type, std::uint32_t cycle, std::uint8_t address) {
+    Frame f;
+    f.ts_ns = ts_ns;
+    f.type = type;
+    f.cycle = cycle;
+    f.address = address;
+    return f;
+}
+
 constexpr std::uint32_t kFirstCycle = 100;
 constexpr int kCycles = 5;
 constexpr int kModules = 3;
@@ -64,12 +73,12 @@ inline std::vector<Frame> make_scenario() {
         const MessageContext mctx{cyc, 0x1234, 2, {}};
         const MessageContext sctx{cyc, 0x1234, 2, {}};
         {
-            Frame f{t0, {}, MsgType::a_request, cyc, kBroadcast};
+            Frame f = make_frame(t0, MsgType::a_request, cyc, kBroadcast);
             emit(std::move(f), master, cfg.group_mac, encode_a_request(buf, cfg, mctx, 1, kModules), buf);
         }
         for (std::uint8_t a = 1; a <= kModules; ++a) {
             if (k == 1 && a == 2) continue;  // lost
-            Frame f{t0 + (50 * a + k) * 1000, {}, MsgType::a_reply, cyc, a};
+            Frame f = make_frame(t0 + (50 * a + k) * 1000, MsgType::a_reply, cyc, a);
             CommA v;
             v.joint_position = 0.1 * a + 0.01 * k;
             f.a = {v};
@@ -80,7 +89,7 @@ inline std::vector<Frame> make_scenario() {
             }
         }
         {
-            Frame f{t0 + 200 * 1000, {}, MsgType::b, cyc, kBroadcast};
+            Frame f = make_frame(t0 + 200 * 1000, MsgType::b, cyc, kBroadcast);
             for (int a = 1; a <= kModules; ++a) {
                 CommB v;
                 v.velocity << 0.1 * a, -0.05 * k, 0.0, 0.2, 0.0, -0.3 * a;
@@ -93,7 +102,7 @@ inline std::vector<Frame> make_scenario() {
             emit(std::move(f), master, cfg.group_mac, encode_b(buf, cfg, mctx, 1, vals), buf);
         }
         for (std::uint8_t a = 1; a <= kModules; ++a) {
-            Frame f{t0 + (200 + 30 * a + k) * 1000, {}, MsgType::c_reply, cyc, a};
+            Frame f = make_frame(t0 + (200 + 30 * a + k) * 1000, MsgType::c_reply, cyc, a);
             CommC v;
             v.required_net_force << 1.5 * a, -2.0, 49.05 + k, 0.5, -1.25 * a, 0.01 * k;
             f.c = {v};
@@ -111,7 +120,7 @@ inline std::vector<Frame> make_scenario() {
             out.push_back(st);
         }
         {
-            Frame f{t0 + (400 + 10 * k) * 1000, {}, MsgType::d, cyc, kBroadcast};
+            Frame f = make_frame(t0 + (400 + 10 * k) * 1000, MsgType::d, cyc, kBroadcast);
             for (int a = 1; a <= kModules; ++a) {
                 CommD v;
                 v.projection_torque = (k == 4 && a == 3) ? 150.0 : 2.5 * a - 0.75 * k;

@@ -61,6 +61,21 @@ int main(int argc, char** argv) {
     app.add_option("-c,--count", count, "stop after this many frames")->check(CLI::PositiveNumber);
     app.add_flag("--json", json, "one JSON object per line per message; with --summary, one summary object");
     app.add_flag("--summary", summary, "rebuild the cycles and print timing and error statistics instead of messages");
+    vdc::dump::CycleTracker::Deadlines deadlines;
+    app.add_option("--a-deadline-us", deadlines.a_us,
+                   "--summary: the master's A reply deadline after its wake-up, us (vdc-master --a-deadline x "
+                   "period; 350 at 1 kHz by default). With it, A replies captured before a B that came later than "
+                   "A request + this - margin are counted near_deadline: the master may have missed them. "
+                   "Default 0: unknown")
+        ->check(CLI::NonNegativeNumber);
+    app.add_option("--c-deadline-us", deadlines.c_us,
+                   "--summary: the master's C reply deadline after its wake-up, us (--c-deadline x period; 800 at "
+                   "1 kHz by default)")
+        ->check(CLI::NonNegativeNumber);
+    app.add_option("--margin-us", deadlines.margin_us,
+                   "--summary: the master's wake-up to A request latency allowed for near_deadline")
+        ->check(CLI::NonNegativeNumber)
+        ->capture_default_str();
     app.add_option("--robot", robot,
                    "robot file whose protocol: section gives the compact16 full scales and EtherType "
                    "(default: the protocol's default scales, docs/protocol.md 4.2)");
@@ -139,7 +154,7 @@ int main(int argc, char** argv) {
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
 
-    vdc::dump::CycleTracker tracker;
+    vdc::dump::CycleTracker tracker(deadlines);
     int rc = 0;
     long long n = 0;
     while (count < 0 || n < count) {

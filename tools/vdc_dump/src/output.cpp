@@ -332,7 +332,7 @@ ordered_json summary_json(const Summary& s) {
     j["complete_cycles"] = s.complete_cycles;
     j["incomplete_cycles"] = s.incomplete_cycles;
     j["comm_us"] = pct_json(s.comm_us);
-    std::uint64_t lost = 0, dup = 0, crc = 0;
+    std::uint64_t lost = 0, dup = 0, crc = 0, near = 0;
     ordered_json mods = ordered_json::object();
     for (const auto& [a, m] : s.modules) {
         ordered_json mj;
@@ -344,6 +344,7 @@ ordered_json summary_json(const Summary& s) {
         mj["duplicate"] = m.duplicate;
         mj["out_of_order"] = m.out_of_order;
         mj["late"] = m.late;
+        mj["near_deadline"] = m.near_deadline;
         mj["crc_errors"] = m.crc_errors;
         mj["decode_errors"] = m.decode_errors;
         mj["saturated_packages"] = m.saturated;
@@ -353,6 +354,7 @@ ordered_json summary_json(const Summary& s) {
         lost += m.lost_a + m.lost_c;
         dup += m.duplicate;
         crc += m.crc_errors;
+        near += m.near_deadline;
     }
     j["modules"] = mods;
     j["master"] = ordered_json{{"a_requests", s.master.a_requests}, {"b_frames", s.master.b_frames},
@@ -363,6 +365,8 @@ ordered_json summary_json(const Summary& s) {
     j["lost_replies"] = lost;
     j["duplicates"] = dup + s.master.duplicate;
     j["crc_errors"] = crc + s.master.crc_errors;
+    j["near_deadline_replies"] = near;
+    j["deadlines_us"] = ordered_json{{"a", s.a_deadline_us}, {"c", s.c_deadline_us}, {"margin", s.margin_us}};
     ordered_json pc = ordered_json::array();
     for (const CycleReport& r : s.per_cycle) {
         ordered_json cj;

@@ -115,6 +115,8 @@ void CycleTracker::add(const DecodedFrame& f) {
                 }
             }
             (t == MsgType::b ? cy.last_b_ns : cy.last_d_ns) = ts;
+            std::int64_t& first_ns = t == MsgType::b ? cy.first_b_ns : cy.first_d_ns;
+            if (first_ns < 0) first_ns = ts;
         }
         note_newest(c);
         return;
@@ -155,10 +157,38 @@ void CycleTracker::add(const DecodedFrame& f) {
 Summary CycleTracker::finish() {
     Summary s = s_;
     s.cycles = cycles_.size();
-    for (const Cycle& cy : cycles_) {
+    s.a_deadline_us = dl_.a_us;
+    s.c_deadline_us = dl_.c_us;
+    s.margin_us = dl_.margin_us;
+    for (Cycle& cy : cycles_) {
         CycleReport r;
         r.cycle = cy.cycle;
         r.has_a_request = cy.a_request_ns >= 0;
+        // Latencies of every reply used in its cycle, and the replies near the master's deadline.
+        for (const auto& [a, sl] : cy.slots) {
+            ModuleStats& m = s.modules[a];
+            if (sl.asked && r.has_a_request && sl.a_reply_ns >= 0 && sl.a_reply_ns >= cy.a_request_ns) {
+                const double us = static_cast<double>(sl.a_reply_ns - cy.a_request_ns) / 1e3;
+                r.a_latency_us[a] = us;
+                m.a_latency_us.push_back(us);
+            }
+            if (sl.b_ns >= 0 && sl.c_reply_ns >= sl.b_ns) {
+                const double us = static_cast<double>(sl.c_reply_ns - sl.b_ns) / 1e3;
+                r.c_latency_us[a] = us;
+                m.c_latency_us.push_back(us);
+            }
+            if (!r.has_a_request) continue;
+            // The master closes a phase when all replies are in or at its deadline. A next-phase
+            // frame captured later than A request + deadline − margin means the phase may have
+            // ended by the deadline: a reply captured before that frame may still have been too
+            // late for the master (it crossed the bridge after the deadline). Counted, not judged.
+            auto near = [&](std::int64_t reply_ns, std::int64_t next_ns, double deadline_us) {
+                if (deadline_us <= 0 || reply_ns < 0 || next_ns < reply_ns) return;
+                if (static_cast<double>(next_ns - cy.a_request_ns) / 1e3 > deadline_us - dl_.margin_us) ++m.near_deadline;
+            };
+            near(sl.a_reply_ns, cy.first_b_ns, dl_.a_us);
+            near(sl.c_reply_ns, cy.first_d_ns, dl_.c_us);
+        }
         bool complete = r.has_a_request && cy.count > 0;
         bool all_d = true;
         for (const auto& [a, sl] : cy.slots) {
@@ -175,16 +205,6 @@ Summary CycleTracker::finish() {
         r.cut_by_capture_end = newest_open && !stopped_in_newest_;
         for (const auto& [a, sl] : cy.slots) {
             ModuleStats& m = s.modules[a];
-            if (sl.asked && r.has_a_request && sl.a_reply_ns >= 0 && sl.a_reply_ns >= cy.a_request_ns) {
-                const double us = static_cast<double>(sl.a_reply_ns - cy.a_request_ns) / 1e3;
-                r.a_latency_us[a] = us;
-                m.a_latency_us.push_back(us);
-            }
-            if (sl.b_ns >= 0 && sl.c_reply_ns >= sl.b_ns) {
-                const double us = static_cast<double>(sl.c_reply_ns - sl.b_ns) / 1e3;
-                r.c_latency_us[a] = us;
-                m.c_latency_us.push_back(us);
-            }
             if (!sl.asked || r.cut_by_capture_end) continue;
             if (sl.a_reply_ns < 0) {
                 ++m.lost_a;

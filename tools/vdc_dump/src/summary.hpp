@@ -27,6 +27,7 @@ struct ModuleStats {
     std::uint64_t duplicate = 0;      // a second intact copy of the same (cycle, type, address)
     std::uint64_t out_of_order = 0;   // stale (its cycle is not the newest) or before its trigger
     std::uint64_t late = 0;           // after the master closed the phase (next phase or cycle seen): unused, lost
+    std::uint64_t near_deadline = 0;  // used here, but its phase ended near the master's deadline
     std::uint64_t crc_errors = 0;     // frames from this module that failed the CRC (address as read)
     std::uint64_t decode_errors = 0;  // CRC fine, payload rejected (bad_length, bad_address, ...)
     std::uint64_t saturated = 0;      // packages with the SATURATED bit (to or from the module)
@@ -58,6 +59,7 @@ struct Summary {
     std::uint64_t vdc_messages = 0;
     std::uint64_t management_messages = 0;
     std::uint64_t undecodable = 0;     // header unreadable / unknown type (no attribution)
+    double a_deadline_us = 0, c_deadline_us = 0, margin_us = 0;  // as given (0: unknown)
     std::uint64_t cycles = 0;
     std::uint64_t complete_cycles = 0;
     std::uint64_t incomplete_cycles = 0;
@@ -69,6 +71,14 @@ struct Summary {
 
 class CycleTracker {
 public:
+    // The master's reply deadlines after its wake-up (vdc-master --a-deadline/--c-deadline ×
+    // period), when known (> 0): replies captured before a next-phase frame that itself came
+    // after A request + deadline − margin are near_deadline (the master may have missed them).
+    struct Deadlines {
+        double a_us = 0, c_us = 0, margin_us = 50;
+    };
+    CycleTracker() = default;
+    explicit CycleTracker(const Deadlines& d) : dl_(d) {}
     void add(const DecodedFrame& f);
     Summary finish();
 
@@ -79,7 +89,7 @@ private:
     };
     struct Cycle {
         std::uint32_t cycle = 0;
-        std::int64_t a_request_ns = -1, last_b_ns = -1, last_d_ns = -1;
+        std::int64_t a_request_ns = -1, first_b_ns = -1, last_b_ns = -1, first_d_ns = -1, last_d_ns = -1;
         std::uint8_t first = 0, count = 0;
         std::map<std::uint8_t, ModuleSlot> slots;
         std::map<std::uint32_t, int> seen;  // (type << 8 | address-or-first) → copies
@@ -88,6 +98,7 @@ private:
     bool stale(std::uint32_t c) const { return have_newest_ && proto::cycle_newer(newest_, c); }
     void note_newest(std::uint32_t c);
 
+    Deadlines dl_;
     Summary s_;
     std::unordered_map<std::uint32_t, std::size_t> index_;
     std::vector<Cycle> cycles_;
