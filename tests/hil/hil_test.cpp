@@ -75,7 +75,12 @@ protected:
 // 3 modules, lock-step arm, 2 s of the standard trajectory with the exact model.
 TEST_F(Hil, ShortLockstepRunTracksAndTearsDown) {
     const double duration = 2.0;
-    HilRun r = run_hil("short", {"--modules", "3", "--clock", "lockstep", "--rate", "1000", "--duration", "2",
+    // Tracking and teardown are what this test is about: the watchdog and hold thresholds are
+    // raised to 20 periods so that one scheduling stall of this non-PREEMPT_RT kernel
+    // (HZ=250, cyclictest max of several ms: MACHINE.md) does not stop the arm; the fault
+    // paths are the next two tests.
+    HilRun r = run_hil("short", {"--watchdog-periods", "20", "--hold-cycles", "20",
+                                 "--modules", "3", "--clock", "lockstep", "--rate", "1000", "--duration", "2",
                                  "--controller", "vdc", "--profile", "compact16", "--trajectory", "standard"});
     ASSERT_TRUE(r.status.ok()) << r.status.text() << "\n" << r.output;
     ASSERT_TRUE(r.report.is_object()) << r.output;
@@ -106,14 +111,14 @@ TEST_F(Hil, ShortLockstepRunTracksAndTearsDown) {
 // Module 2's daemon is SIGKILLed 1 s into the run: the master must stop the arm, exit 1 and
 // name the module.
 TEST_F(Hil, KilledDaemonStopsTheArmAndIsNamed) {
-    // This test is about the master's detection (hold 3 cycles, then stop), not the modules'
+    // This test is about the master's detection (hold 20 cycles, then stop), not the modules'
     // watchdog: 50 periods keeps a survivor's watchdog from racing the master on a loaded
     // machine (3 ms gaps happen on this non-PREEMPT_RT kernel); test 3 checks the watchdog.
     // Real-time arm: in lock-step the arm would wait (100 ms) for the dead module's torque, the
     // survivors' lock-step reads would wait for the arm, and every module would go silent at
     // once, so the master could rightly name any of them (seen: m1).
     HilRun r = run_hil("daemon", {"--modules", "3", "--clock", "realtime", "--rate", "1000", "--duration", "3",
-                                  "--watchdog-periods", "50", "--kill-daemon", "2@1.0"});
+                                  "--watchdog-periods", "50", "--hold-cycles", "20", "--kill-daemon", "2@1.0"});
     EXPECT_EQ(r.status.exited ? r.status.code : -1, 1) << r.status.text() << "\n" << r.output;
     ASSERT_TRUE(r.report.is_object()) << r.output;
     // The daemon was really killed (the arm was enabled for 1 s first), and the master's stop
@@ -139,15 +144,19 @@ TEST_F(Hil, KilledDaemonStopsTheArmAndIsNamed) {
 // The master is SIGKILLed 1 s into the run: every module's watchdog must switch its torque off
 // within its watchdog time, measured by the virtual arm (last torque command → zero applied).
 TEST_F(Hil, KilledMasterModulesDropTorqueWithinWatchdog) {
-    const int watchdog_periods = 3;
+    // 10 periods (not the default 3) and a master hold of 20 cycles: a 3-4 ms stall of this
+    // loaded non-RT VM must not end the run before the kill (that is a different path, the
+    // master's "module lost", tested above). The bound below scales with it.
+    const int watchdog_periods = 10;
     HilRun r = run_hil("master", {"--modules", "3", "--clock", "lockstep", "--rate", "1000", "--duration", "3",
-                                  "--watchdog-periods", std::to_string(watchdog_periods), "--kill-master-at", "1.0"});
+                                  "--hold-cycles", "20", "--watchdog-periods", std::to_string(watchdog_periods),
+                                  "--kill-master-at", "1.0"});
     ASSERT_TRUE(r.report.is_object()) << r.output;
     ASSERT_TRUE(r.report["fault_injection"]["master_kill"].is_object()) << r.report.dump(2);
     ASSERT_TRUE(r.report["fault_injection"]["master_kill"]["at_s"].is_number()) << r.report["master_output_tail"];
     EXPECT_TRUE(r.report["master_exit"].is_object() && r.report["master_exit"].value("signal", 0) == 9)
         << "the master ended before it was killed: " << r.report["master_output_tail"];
-    // Bound: the watchdog's 3 periods, + 1 period because a daemon notices the silence at its
+    // Bound: the watchdog's periods, + 1 period because a daemon notices the silence at its
     // next wait deadline, + 10 ms of scheduling slack: this kernel is not PREEMPT_RT (HZ=250,
     // cyclictest max of several ms on this machine kind, MACHINE.md) and 2 cores carry the
     // arm, 3 daemons and the build.
@@ -166,7 +175,9 @@ TEST_F(Hil, KilledMasterModulesDropTorqueWithinWatchdog) {
         // before it, so kill → zero + T bounds last D → zero.
         const json& zk = r.report["fault_injection"]["master_kill"]["torque_zero_after_kill_s"][k];
         ASSERT_TRUE(zk.is_number()) << "module " << k + 1;
-        EXPECT_GE(zk.get<double>() + period_s, (watchdog_periods - 1) * period_s)
+        // Lower bound with 5 ms of allowance for the master having been descheduled just
+        // before the kill (its last D is then older than one period).
+        EXPECT_GE(zk.get<double>() + period_s + 0.005, (watchdog_periods - 1) * period_s)
             << "module " << k + 1 << ": torque off too early for a watchdog of " << watchdog_periods << " periods";
         EXPECT_LE(zk.get<double>() + period_s, bound_s) << "module " << k + 1;
     }

@@ -176,12 +176,21 @@ void Run::start_processes() {
     // and the daemons (80); it sleeps between steps, so it takes little CPU from them.
     std::vector<std::string> sim_cmd;
     if (o_.sim_priority > 0) sim_cmd = {"chrt", "-f", std::to_string(o_.sim_priority)};
+    // Lock-step waits for every enabled module's torque, but at most two periods: when one
+    // cycle's D never reaches a module (a late master cycle gives up on its replies), an
+    // unbounded wait would stall every daemon's lock-step read, so their watchdogs would fire
+    // and the whole run would be lost for one late cycle. After two periods the arm steps with
+    // zero torque for the missing module and counts it (arm.json missed_commands).
     for (const std::string& a :
          {bin("vdc-sim-arm"), std::string("--robot"), robot_path_, std::string("--shm"), shm, std::string("--rate"),
           fmt(o_.rate_hz), std::string("--clock"), o_.clock, std::string("--perturb"), fmt(o_.perturb),
           std::string("--seed"), std::to_string(o_.seed), std::string("--log"), work("arm.csv"), std::string("--json"),
           work("arm.json")})
         sim_cmd.push_back(a);
+    if (o_.clock == "lockstep") {
+        sim_cmd.push_back("--command-timeout");
+        sim_cmd.push_back(fmt(2000.0 / o_.rate_hz));  // ms
+    }
     sim_ = std::make_unique<Child>("vdc-sim-arm", sim_cmd, work("arm.out"));
     sim_->start();
     // The segment appears once the model is built; the daemons' SimulatedJoint needs it.

@@ -27,8 +27,11 @@ struct HilOptions {
     std::string bridge = "vdcbr0";
     std::string bin_dir;  // where vdc-sim-arm, vdc-moduled, vdc-master are
     double startup_timeout_s = 30.0;
-    int hold_cycles = 3;
-    int watchdog_periods = 3;
+    // 10, not the programs' own default of 3: this harness runs every module, the master and
+    // the arm on one (often shared, non-PREEMPT_RT, HZ=250) machine, where single stalls of
+    // 3-4 ms are routine; 3 stopped 2 of 3 short runs on an idle 2-core VM, 10 none of 3.
+    int hold_cycles = 10;
+    int watchdog_periods = 10;
     int master_priority = 80;
     int master_cpu = 1;
     int sim_priority = 90;  // SCHED_FIFO of the virtual arm via chrt; 0 = SCHED_OTHER
