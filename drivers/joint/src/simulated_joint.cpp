@@ -1,6 +1,5 @@
 #include "vdcbus/drivers/simulated_joint.hpp"
 
-#include <sched.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -52,11 +51,19 @@ bool SimulatedJoint::read(JointReading& out) noexcept {
     if (h.clock == sim::ClockMode::lockstep && last_command_tag_ != ~0ull &&
         slot_->enabled.load(std::memory_order_relaxed) != 0 &&
         slot_->state_cycle.load(std::memory_order_acquire) <= last_command_tag_) {
-        const std::int64_t give_up = monotonic_ns() + lockstep_read_wait_ns_;
-        int spins = 0;
-        while (slot_->state_cycle.load(std::memory_order_acquire) <= last_command_tag_ && simulator_running() &&
-               monotonic_ns() < give_up)
-            if (++spins > 100) sched_yield();
+        // The step usually follows within microseconds: poll for at most 50 us, then block
+        // (futex), never spin-yield: see sim::wait_state_change. Slices of at most 1 ms so a
+        // crashed simulator (no more writes, stale heartbeat) is noticed.
+        const std::int64_t start = monotonic_ns();
+        const std::int64_t give_up = start + lockstep_read_wait_ns_;
+        for (;;) {
+            const std::uint32_t seen = slot_->state_seq.load(std::memory_order_acquire);
+            if (slot_->state_cycle.load(std::memory_order_acquire) > last_command_tag_ || !simulator_running()) break;
+            const std::int64_t now = monotonic_ns();
+            if (now >= give_up) break;
+            if (now - start < 50'000) continue;
+            sim::wait_state_change(*slot_, seen, std::min<std::int64_t>(give_up - now, 1'000'000));
+        }
     }
     sim::StateSample s;
     if (!sim::read_state(*slot_, s)) return false;

@@ -55,6 +55,8 @@ void SimServer::publish(std::uint64_t cycle, const double* applied) noexcept {
         sim::write_state(seg_.slots[k], {cycle, arm_.position(k), arm_.velocity(k), applied[k]});
     seg_.header.sim_time.store(static_cast<double>(cycle) * opt_.period_s, std::memory_order_relaxed);
     seg_.header.cycle.store(cycle, std::memory_order_release);
+    // Lock-step clients block on state_seq until the step their torque completes.
+    for (int k = 0; k < n_; ++k) sim::wake_state_waiters(seg_.slots[k]);
 }
 
 // An enabled → disabled transition: from now on the arm applies zero for module k.
@@ -72,6 +74,7 @@ void SimServer::observe_enable(int k, std::int64_t t) noexcept {
             st.max_last_command_to_zero_s = std::max(st.max_last_command_to_zero_s, 1e-9 * static_cast<double>(t - last));
         // Show the zero at once (the query reads applied_torque), not only after the next step.
         sim::write_state(slot, {cycle_, arm_.position(k), arm_.velocity(k), 0.0});
+        sim::wake_state_waiters(slot);
     }
     was = en;
 }

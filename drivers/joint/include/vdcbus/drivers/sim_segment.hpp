@@ -10,7 +10,13 @@
 //   slot.command (torque, command_cycle, enabled, brake, ...): the one client of that slot.
 //   slot.faults: the simulator sets bits (fetch_or), the client clears them (fetch_and).
 #pragma once
+#include <linux/futex.h>
 #include <sched.h>
+#include <sys/syscall.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <climits>
 
 #include <atomic>
 #include <cstddef>
@@ -129,6 +135,25 @@ inline void write_state(ModuleSlot& s, const StateSample& v) noexcept {
     s.velocity.store(v.velocity, std::memory_order_relaxed);
     s.applied_torque.store(v.applied_torque, std::memory_order_relaxed);
     s.state_seq.store(seq + 2, std::memory_order_release);
+}
+
+// Blocking wait for the next state write, across processes (a shared, not private, futex on
+// state_seq). A lock-step client must block here rather than spin: a SCHED_FIFO spinner
+// (even with sched_yield, which only yields to its own priority) keeps every lower class off
+// the CPU (softirq threads that deliver the bus frames, the kernel's fair server), and the
+// kernel then takes the CPU from all real-time tasks, the simulator's included, for
+// milliseconds. Returns when state_seq differs from `seen`, at `timeout_ns` at the latest,
+// or spuriously; the caller re-checks its condition.
+inline void wait_state_change(const ModuleSlot& s, std::uint32_t seen, std::int64_t timeout_ns) noexcept {
+    static_assert(sizeof(std::atomic<std::uint32_t>) == sizeof(std::uint32_t));
+    if (timeout_ns <= 0) return;
+    timespec ts{static_cast<time_t>(timeout_ns / 1'000'000'000), static_cast<long>(timeout_ns % 1'000'000'000)};
+    ::syscall(SYS_futex, const_cast<std::atomic<std::uint32_t>*>(&s.state_seq), FUTEX_WAIT, seen, &ts, nullptr, 0);
+}
+
+// The simulator after write_state: wakes the slot's client blocked in wait_state_change.
+inline void wake_state_waiters(ModuleSlot& s) noexcept {
+    ::syscall(SYS_futex, &s.state_seq, FUTEX_WAKE, INT_MAX, nullptr, nullptr, 0);
 }
 
 }  // namespace vdc::drv::sim
