@@ -152,6 +152,8 @@ TEST(SimServer, LockstepReadAfterCommandSeesTheNextCycle) {
         j0.command_torque(0.1);
         j1.command_torque(0.2);
     }
+    // The last torque set completes cycle 49; stopping before that step would race it.
+    ASSERT_TRUE(rig.wait_cycle(50));
     rig.finish();
     EXPECT_EQ(rig.summary.cycles, 50u);
     EXPECT_EQ(rig.summary.missed_commands[0] + rig.summary.missed_commands[1], 0u);
