@@ -72,15 +72,18 @@ protected:
     }
 };
 
-// 3 modules, lock-step arm, 2 s of the standard trajectory with the exact model.
-TEST_F(Hil, ShortLockstepRunTracksAndTearsDown) {
+// 3 modules, 2 s of the standard trajectory with the exact model.
+// Real-time arm clock: on this 2-core VM the lock-step chain (the arm waits for every torque,
+// each daemon's read waits for the arm) desynchronises within a few hundred cycles under
+// SCHED_FIFO load (docs/results.md, "Lock-step"), so it cannot carry a CI test yet.
+TEST_F(Hil, ShortRunTracksAndTearsDown) {
     const double duration = 2.0;
     // Tracking and teardown are what this test is about: the watchdog and hold thresholds are
     // raised to 20 periods so that one scheduling stall of this non-PREEMPT_RT kernel
     // (HZ=250, cyclictest max of several ms: MACHINE.md) does not stop the arm; the fault
     // paths are the next two tests.
     HilRun r = run_hil("short", {"--watchdog-periods", "20", "--hold-cycles", "20",
-                                 "--modules", "3", "--clock", "lockstep", "--rate", "1000", "--duration", "2",
+                                 "--modules", "3", "--clock", "realtime", "--rate", "1000", "--duration", "2",
                                  "--controller", "vdc", "--profile", "compact16", "--trajectory", "standard"});
     ASSERT_TRUE(r.status.ok()) << r.status.text() << "\n" << r.output;
     ASSERT_TRUE(r.report.is_object()) << r.output;
@@ -148,7 +151,7 @@ TEST_F(Hil, KilledMasterModulesDropTorqueWithinWatchdog) {
     // loaded non-RT VM must not end the run before the kill (that is a different path, the
     // master's "module lost", tested above). The bound below scales with it.
     const int watchdog_periods = 10;
-    HilRun r = run_hil("master", {"--modules", "3", "--clock", "lockstep", "--rate", "1000", "--duration", "3",
+    HilRun r = run_hil("master", {"--modules", "3", "--clock", "realtime", "--rate", "1000", "--duration", "3",
                                   "--hold-cycles", "20", "--watchdog-periods", std::to_string(watchdog_periods),
                                   "--kill-master-at", "1.0"});
     ASSERT_TRUE(r.report.is_object()) << r.output;
@@ -175,10 +178,10 @@ TEST_F(Hil, KilledMasterModulesDropTorqueWithinWatchdog) {
         // before it, so kill → zero + T bounds last D → zero.
         const json& zk = r.report["fault_injection"]["master_kill"]["torque_zero_after_kill_s"][k];
         ASSERT_TRUE(zk.is_number()) << "module " << k + 1;
-        // Lower bound with 5 ms of allowance for the master having been descheduled just
-        // before the kill (its last D is then older than one period).
-        EXPECT_GE(zk.get<double>() + period_s + 0.005, (watchdog_periods - 1) * period_s)
-            << "module " << k + 1 << ": torque off too early for a watchdog of " << watchdog_periods << " periods";
+        // Only the upper bound is asserted. A lower bound ("not before W periods") cannot be
+        // measured from here: vdc-hil (SCHED_OTHER) stamps the kill when its signal call
+        // returns, and a run was seen where the master's last D preceded that stamp by 9.4 ms
+        // (the torque went off 0.58 ms after the stamp, consistent with W periods after the last D).
         EXPECT_LE(zk.get<double>() + period_s, bound_s) << "module " << k + 1;
     }
     EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
