@@ -169,11 +169,11 @@ void Run::start_processes() {
         ".." + topo_->module_ns(n_) + " (modules); watch it with: tcpdump -i " + o_.bridge + " ether proto 0x88b5");
 
     const std::string shm = shm_name(self_);
-    // The arm is physics: it must never wait for the programs it serves. In lock-step a
-    // daemon's read spins (SCHED_FIFO 80, sched_yield) until the arm has stepped; an arm below
-    // that priority on the same core cannot step, and the daemons' replies miss the master's
-    // deadlines (seen: whole runs lost at load 9). So the arm runs SCHED_FIFO above the master
-    // and the daemons (80); it sleeps between steps, so it takes little CPU from them.
+    // The arm runs SCHED_FIFO (--sim-priority, default 60) below the daemons (70) and the
+    // master (80): in real time it only has to step once a period, while a reply delayed by
+    // its ≈91 µs RK4 step (12 modules) misses the master's deadline. This became possible once
+    // the daemons' lock-step read stopped spinning (it blocks on a futex), which had starved
+    // an arm placed below them.
     std::vector<std::string> sim_cmd;
     if (o_.sim_priority > 0) sim_cmd = {"chrt", "-f", std::to_string(o_.sim_priority)};
     // Lock-step waits for every enabled module's torque, but at most two periods: when one
@@ -221,7 +221,8 @@ void Run::start_processes() {
             in_namespace(topo_->module_ns(k),
                          {bin("vdc-moduled"), "--interface", bus_interface, "--robot", robot_path_, "--module", kk,
                           "--joint", "sim:" + shm, "--controller", joint_controller, "--watchdog-periods",
-                          std::to_string(o_.watchdog_periods), "--log", work("module-" + kk + ".log"), "--json",
+                          std::to_string(o_.watchdog_periods), "--priority", std::to_string(o_.daemon_priority),
+                          "--log", work("module-" + kk + ".log"), "--json",
                           work("module-" + kk + ".json")}),
             work("module-" + kk + ".out"));
         d->start();

@@ -33,8 +33,12 @@ struct HilOptions {
     int hold_cycles = 10;
     int watchdog_periods = 10;
     int master_priority = 80;
+    // Master above the daemons, daemons above the arm: a frame for the master is handled at
+    // once, and the arm (≈91 µs of RK4 per step for 12 modules) never delays a reply. Measured
+    // on 12 modules, 10 s: lost replies 1180 → 345, missed deadlines 37 → 5 against 80/80/90.
+    int daemon_priority = 70;  // the daemons' --priority
     int master_cpu = 1;
-    int sim_priority = 90;  // SCHED_FIFO of the virtual arm via chrt; 0 = SCHED_OTHER
+    int sim_priority = 60;  // SCHED_FIFO of the virtual arm via chrt; 0 = SCHED_OTHER
     std::vector<DaemonKill> kill_daemons;
     std::optional<double> kill_master_at_s;
     bool quiet = false;

@@ -97,6 +97,10 @@ int main(int argc, char** argv) {
     app.add_option("--master-priority", o.master_priority, "The master's SCHED_FIFO priority (--priority)")
         ->check(CLI::Range(1, 99))
         ->capture_default_str();
+    app.add_option("--daemon-priority", o.daemon_priority,
+                   "The daemons' SCHED_FIFO priority (vdc-moduled --priority; 0 = SCHED_OTHER)")
+        ->check(CLI::Range(0, 99))
+        ->capture_default_str();
     app.add_option("--master-cpu", o.master_cpu, "The master's CPU (--cpu)")->check(CLI::Range(0, 1023))
         ->capture_default_str();
     app.add_option("--sim-priority", o.sim_priority,
