@@ -17,6 +17,23 @@ void take_management(DecodedFrame& f, const proto::Decoded<proto::Management<R>>
     if (d.ok()) slot = d.value.body;
 }
 
+// A broadcast B or D frame: one Package per module package it carries.
+template <class P, class V>
+void take_broadcast(DecodedFrame& f, const proto::Decoded<std::size_t>& d, const std::array<P, kMaxPackages>& buf,
+                    V Package::*field) {
+    f.error = d.error;
+    if (!d.ok()) return;
+    for (std::size_t j = 0; j < d.value && j < buf.size(); ++j) {
+        Package p;
+        p.address = buf[j].address;
+        p.status = buf[j].status;
+        p.*field = buf[j].value;
+        f.packages.push_back(p);
+    }
+    f.first = f.packages.empty() ? 0 : f.packages.front().address;
+    f.count = static_cast<std::uint8_t>(f.packages.size());
+}
+
 void decode_cyclic(DecodedFrame& f, std::span<const std::uint8_t> msg, const proto::ProtocolConfig& cfg) {
     f.cyclic = true;
     switch (f.header.type) {
@@ -59,37 +76,13 @@ void decode_cyclic(DecodedFrame& f, std::span<const std::uint8_t> msg, const pro
         case MsgType::b: {
             f.exchange = proto::Exchange::B;
             static thread_local std::array<proto::BPackage, kMaxPackages> buf;
-            const auto d = proto::decode_b_all(msg, cfg, buf);
-            f.error = d.error;
-            if (d.ok()) {
-                for (std::size_t j = 0; j < d.value && j < buf.size(); ++j) {
-                    Package p;
-                    p.address = buf[j].address;
-                    p.status = buf[j].status;
-                    p.b = buf[j].value;
-                    f.packages.push_back(p);
-                }
-                f.first = f.packages.empty() ? 0 : f.packages.front().address;
-                f.count = static_cast<std::uint8_t>(f.packages.size());
-            }
+            take_broadcast(f, proto::decode_b_all(msg, cfg, buf), buf, &Package::b);
             break;
         }
         case MsgType::d: {
             f.exchange = proto::Exchange::D;
             static thread_local std::array<proto::DPackage, kMaxPackages> buf;
-            const auto d = proto::decode_d_all(msg, cfg, buf);
-            f.error = d.error;
-            if (d.ok()) {
-                for (std::size_t j = 0; j < d.value && j < buf.size(); ++j) {
-                    Package p;
-                    p.address = buf[j].address;
-                    p.status = buf[j].status;
-                    p.d = buf[j].value;
-                    f.packages.push_back(p);
-                }
-                f.first = f.packages.empty() ? 0 : f.packages.front().address;
-                f.count = static_cast<std::uint8_t>(f.packages.size());
-            }
+            take_broadcast(f, proto::decode_d_all(msg, cfg, buf), buf, &Package::d);
             break;
         }
         default: break;
