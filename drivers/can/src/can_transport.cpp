@@ -197,29 +197,7 @@ CanTransport::Rx CanTransport::recv_one(std::span<std::uint8_t> buffer, Received
 }
 
 Status CanTransport::receive(std::span<std::uint8_t> buffer, MonoNs deadline, Received& out) noexcept {
-    for (;;) {
-        switch (recv_one(buffer, out)) {
-            case Rx::frame:
-                if (out.length < out.wire_length) {
-                    ++c_.truncated;
-                    return Status::truncated;
-                }
-                ++c_.received;
-                return Status::ok;
-            case Rx::not_ours: continue;
-            case Rx::error: return status_from_errno(last_errno_);
-            case Rx::empty: break;
-        }
-        const int w = wait_readable(fd_, deadline);
-        if (w == 0) {
-            ++c_.timed_out;
-            return Status::timed_out;
-        }
-        if (w < 0) {
-            last_errno_ = -w;
-            return status_from_errno(last_errno_);
-        }
-    }
+    return receive_until(fd_, deadline, out, c_, last_errno_, [&] { return recv_one(buffer, out); });
 }
 
 std::size_t CanTransport::drain() noexcept {

@@ -189,7 +189,7 @@ Status EthTransport::receive(std::span<std::uint8_t> buffer, MonoNs deadline, Re
         const int w = wait_readable(fd_, deadline);
         if (w == 0) {
             // The deadline may have passed with the frame already queued; one look costs little.
-            if (recv_one(buffer, out) == Rx::frame) return finish(out);
+            if (recv_one(buffer, out) == Rx::frame) return count_received(out, c_);
             ++c_.timed_out;
             return Status::timed_out;
         }
@@ -198,32 +198,7 @@ Status EthTransport::receive(std::span<std::uint8_t> buffer, MonoNs deadline, Re
             return status_from_errno(last_errno_);
         }
     }
-    for (;;) {
-        switch (recv_one(buffer, out)) {
-            case Rx::frame: return finish(out);
-            case Rx::not_ours: continue;
-            case Rx::error: return status_from_errno(last_errno_);
-            case Rx::empty: break;
-        }
-        const int w = wait_readable(fd_, deadline);
-        if (w == 0) {
-            ++c_.timed_out;
-            return Status::timed_out;
-        }
-        if (w < 0) {
-            last_errno_ = -w;
-            return status_from_errno(last_errno_);
-        }
-    }
-}
-
-Status EthTransport::finish(const Received& out) noexcept {
-    if (out.length < out.wire_length) {
-        ++c_.truncated;
-        return Status::truncated;
-    }
-    ++c_.received;
-    return Status::ok;
+    return receive_until(fd_, deadline, out, c_, last_errno_, [&] { return recv_one(buffer, out); });
 }
 
 std::size_t EthTransport::drain() noexcept {

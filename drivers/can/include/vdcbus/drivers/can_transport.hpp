@@ -59,7 +59,7 @@ public:
     int fd() const noexcept { return fd_; }
 
 private:
-    enum class Rx : std::uint8_t { frame, not_ours, empty, error };
+    using Rx = RxResult;
     Rx recv_one(std::span<std::uint8_t> buffer, Received& out) noexcept;
 
     CanConfig cfg_;

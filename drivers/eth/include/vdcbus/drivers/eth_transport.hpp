@@ -42,10 +42,9 @@ public:
     const EthConfig& config() const noexcept { return cfg_; }
 
 private:
-    enum class Rx : std::uint8_t { frame, not_ours, empty, error };
+    using Rx = RxResult;
     Rx recv_one(std::span<std::uint8_t> buffer, Received& out) noexcept;
     bool is_ours(const std::uint8_t* dst) const noexcept;
-    Status finish(const Received& out) noexcept;
 
     EthConfig cfg_;
     int fd_ = -1;

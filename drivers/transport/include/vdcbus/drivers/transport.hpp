@@ -123,6 +123,44 @@ Status status_from_errno(int err) noexcept;
 // remaining time). Returns 1 readable, 0 deadline passed, -errno on error.
 int wait_readable(int fd, MonoNs deadline) noexcept;
 
+// What one non-blocking read of a kernel-backed transport found.
+enum class RxResult : std::uint8_t { frame, not_ours, empty, error };
+
+// Count a frame handed to the caller: `truncated` if it was longer than the buffer.
+inline Status count_received(const Received& out, Counters& c) noexcept {
+    if (out.length < out.wire_length) {
+        ++c.truncated;
+        return Status::truncated;
+    }
+    ++c.received;
+    return Status::ok;
+}
+
+// The receive loop every kernel-backed transport shares: take what is queued, skip frames not
+// for us, otherwise wait for `fd` until the absolute deadline. `recv_one()` reads one frame
+// into `out` and returns an RxResult; on `error` it has set `last_errno`.
+template <class RecvOne>
+Status receive_until(int fd, MonoNs deadline, const Received& out, Counters& c, int& last_errno,
+                     RecvOne recv_one) noexcept {
+    for (;;) {
+        switch (recv_one()) {
+            case RxResult::frame: return count_received(out, c);
+            case RxResult::not_ours: continue;
+            case RxResult::error: return status_from_errno(last_errno);
+            case RxResult::empty: break;
+        }
+        const int w = wait_readable(fd, deadline);
+        if (w == 0) {
+            ++c.timed_out;
+            return Status::timed_out;
+        }
+        if (w < 0) {
+            last_errno = -w;
+            return status_from_errno(last_errno);
+        }
+    }
+}
+
 // Map a SO_TIMESTAMPNS (CLOCK_REALTIME) stamp to CLOCK_MONOTONIC using the current offset
 // between the two clocks (two vDSO reads; a clock step between arrival and now shows up here).
 MonoNs realtime_to_monotonic(std::int64_t realtime_ns) noexcept;
