@@ -246,7 +246,7 @@ TEST(Golden, DocumentBytesEqualEncoderOutput) {
     }
 }
 
-TEST(Golden, DocumentBytesDecodeToDocumentedValues) {
+TEST(Golden, DocumentBytesDecodeAsTheDocumentSays) {
     const auto& h = doc().hex;
     const auto c16 = cfg(Profile::compact16);
     const auto f32 = cfg(Profile::full32);

@@ -17,6 +17,18 @@ void take_management(DecodedFrame& f, const proto::Decoded<proto::Management<R>>
     if (d.ok()) slot = d.value.body;
 }
 
+// A module's A or C reply: one Package.
+template <class R, class V>
+void take_reply(DecodedFrame& f, const proto::Decoded<R>& d, V Package::*field) {
+    f.error = d.error;
+    if (!d.ok()) return;
+    Package p;
+    p.address = d.value.address;
+    p.status = d.value.status;
+    p.*field = d.value.value;
+    f.packages.push_back(p);
+}
+
 // A broadcast B or D frame: one Package per module package it carries.
 template <class P, class V>
 void take_broadcast(DecodedFrame& f, const proto::Decoded<std::size_t>& d, const std::array<P, kMaxPackages>& buf,
@@ -47,32 +59,14 @@ void decode_cyclic(DecodedFrame& f, std::span<const std::uint8_t> msg, const pro
             }
             break;
         }
-        case MsgType::a_reply: {
+        case MsgType::a_reply:
             f.exchange = proto::Exchange::A;
-            const auto d = proto::decode_a_reply(msg, cfg);
-            f.error = d.error;
-            if (d.ok()) {
-                Package p;
-                p.address = d.value.address;
-                p.status = d.value.status;
-                p.a = d.value.value;
-                f.packages.push_back(p);
-            }
+            take_reply(f, proto::decode_a_reply(msg, cfg), &Package::a);
             break;
-        }
-        case MsgType::c_reply: {
+        case MsgType::c_reply:
             f.exchange = proto::Exchange::C;
-            const auto d = proto::decode_c_reply(msg, cfg);
-            f.error = d.error;
-            if (d.ok()) {
-                Package p;
-                p.address = d.value.address;
-                p.status = d.value.status;
-                p.c = d.value.value;
-                f.packages.push_back(p);
-            }
+            take_reply(f, proto::decode_c_reply(msg, cfg), &Package::c);
             break;
-        }
         case MsgType::b: {
             f.exchange = proto::Exchange::B;
             static thread_local std::array<proto::BPackage, kMaxPackages> buf;
