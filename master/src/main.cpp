@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
                  "control loop (SCHED_FIFO, absolute deadlines). Exit codes: 0 ok, 1 runtime failure (arm "
                  "stopped, module lost), 2 bad command line or config. See docs/master.md."};
     MasterOptions o;
+    std::string wait = "sleep";
     std::string interface, robot_file, profile = "compact16", controller = "vdc", trajectory = "standard",
                 interpolation = "cubic";
     app.add_option("--interface", interface, "network interface of the bus (e.g. vdcbus0)")->required();
@@ -40,6 +41,17 @@ int main(int argc, char** argv) {
     app.add_option("--priority", o.priority, "SCHED_FIFO priority (0 = SCHED_OTHER)")->check(CLI::Range(0, 99))->capture_default_str();
     app.add_option("--cpu", o.cpu, "pin the real-time thread to this CPU (-1 = no pinning)")->capture_default_str();
     app.add_flag("!--no-mlock", o.lock_memory, "do not mlockall");
+    app.add_option("--wait", wait,
+                   "how the cycle waits for replies: sleep (ppoll, a wake-up per reply) or spin (poll without "
+                   "sleeping until the phase deadline, like SOEM: no wake-ups, the CPU stays busy for the "
+                   "communication window; for a master pinned to its own CPU)")
+        ->check(CLI::IsMember({"sleep", "spin"}))
+        ->capture_default_str();
+    app.add_option("--rx-ring", o.rx_ring_frames,
+                   "receive through a PACKET_RX_RING of this many frames (0 = recvmsg; the ring saves a system "
+                   "call per reply)")
+        ->check(CLI::Range(0, 4096))
+        ->capture_default_str();
     app.add_option("--hold-cycles", o.hold_cycles,
                    "a missing reply's last value is held for at most this many consecutive cycles, then the arm is stopped")
         ->capture_default_str();
@@ -76,6 +88,7 @@ int main(int argc, char** argv) {
         return app.exit(e) == 0 ? 0 : 2;
     }
     try {
+        o.spin_wait = wait == "spin";
         o.profile = profile == "full32" ? proto::Profile::full32 : proto::Profile::compact16;
         o.controller = controller == "ctc" ? Controller::ctc : controller == "pid" ? Controller::pid : Controller::vdc;
         o.trajectory.interpolation = interpolation == "linear" ? Interpolation::linear : Interpolation::cubic;
@@ -109,6 +122,7 @@ int main(int argc, char** argv) {
         ec.interface = interface;
         ec.ethertype = pc.ethertype;
         ec.group = pc.group_mac;
+        ec.rx_ring_frames = o.rx_ring_frames;
         drv::EthTransport eth(ec);
         return run_master(o, eth, drv::Address{pc.group_mac, 0});
     } catch (const drv::TransportError& e) {

@@ -76,6 +76,12 @@ CycleOutcome Master::run(std::uint64_t max_cycles) {
     MasterRuntime& m = *rt_;
     std::int64_t wake = rt::now_ns() + m.period_ns;
     CycleOutcome out;
+    // Spin only in the cyclic phase: start-up and shutdown wait seconds for management replies.
+    struct WaitModeScope {
+        drv::Transport& t;
+        ~WaitModeScope() { t.set_wait_mode(drv::WaitMode::sleep); }
+    } restore{bus_.transport};
+    bus_.transport.set_wait_mode(o_.spin_wait ? drv::WaitMode::spin : drv::WaitMode::sleep);
     for (std::uint64_t i = 0; i < max_cycles; ++i) {
         if (o_.interrupt && o_.interrupt->load(std::memory_order_relaxed) != 0) {
             out.stop = StopKind::interrupted;

@@ -41,6 +41,7 @@ struct Options {
     unsigned watchdog_periods = 3;
     int priority = 80;
     int cpu = -1;
+    std::size_t rx_ring_frames = 64;  // a B split over frames plus management: far below 64
 };
 
 const char* profile_name(proto::Profile p) { return p == proto::Profile::full32 ? "full32" : "compact16"; }
@@ -164,6 +165,11 @@ int main(int argc, char** argv) {
     app.add_option("--cpu", o.cpu, "pin the real-time thread to this CPU (-1 = no affinity)")
         ->check(CLI::Range(-1, 1023))
         ->capture_default_str();
+    app.add_option("--rx-ring", o.rx_ring_frames,
+                   "receive through a PACKET_RX_RING of this many frames (0 = recvmsg; the ring saves a system "
+                   "call per frame)")
+        ->check(CLI::Range(0, 4096))
+        ->capture_default_str();
     app.add_option("--log", o.log, "also write the log to this file");
     app.add_option("--json", o.json, "write diagnostics at exit: state, counters, parameter estimates");
     try {
@@ -241,6 +247,9 @@ int main(int argc, char** argv) {
         ec.ethertype = robot.protocol.ethertype;
         ec.group = robot.protocol.group_mac;
         ec.min_mtu = kMaxReplyBytes;
+        ec.read_first = false;         // one frame per phase: wait, then read
+        ec.kernel_timestamps = false;  // the node times frames with rt::now_ns() itself
+        ec.rx_ring_frames = o.rx_ring_frames;
         eth = std::make_unique<drv::EthTransport>(ec);
     } catch (const std::exception& e) {
         spdlog::error("module {}: {}", descriptor.name, e.what());

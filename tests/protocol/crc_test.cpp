@@ -28,3 +28,16 @@ TEST(Crc32c, IncrementalEqualsOneShot) {
     st = crc32c_update(st, d.subspan(4));
     EXPECT_EQ(crc32c_final(st), 0xE3069283u);
 }
+
+// The SSE4.2 path (8 bytes per instruction, then a byte tail) must equal the byte table for
+// every length and alignment: lengths 0..300 cover empty, tail-only and multi-word inputs.
+TEST(Crc32c, AcceleratedEqualsPortableForEveryLengthAndOffset) {
+    std::array<std::uint8_t, 320> buf{};
+    std::uint32_t x = 12345;
+    for (auto& b : buf) b = static_cast<std::uint8_t>((x = x * 1103515245u + 12345u) >> 16);
+    for (std::size_t off = 0; off < 8; ++off)
+        for (std::size_t n = 0; n + off <= 300; ++n) {
+            const std::span<const std::uint8_t> d(buf.data() + off, n);
+            ASSERT_EQ(crc32c_update(crc32c_init, d), crc32c_update_portable(crc32c_init, d)) << "off " << off << " n " << n;
+        }
+}

@@ -197,6 +197,8 @@ CanTransport::Rx CanTransport::recv_one(std::span<std::uint8_t> buffer, Received
 }
 
 Status CanTransport::receive(std::span<std::uint8_t> buffer, MonoNs deadline, Received& out) noexcept {
+    if (wait_mode_ == WaitMode::spin)
+        return spin_receive_until(deadline, out, c_, last_errno_, [&] { return recv_one(buffer, out); });
     return receive_until(fd_, deadline, out, c_, last_errno_, [&] { return recv_one(buffer, out); });
 }
 

@@ -8,6 +8,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
@@ -82,7 +83,7 @@ EthTransport::EthTransport(const EthConfig& cfg) : cfg_(cfg), ethertype_be_(hton
     const int one = 1;
     if (cfg.qdisc_bypass && setsockopt(fd_, SOL_PACKET, PACKET_QDISC_BYPASS, &one, sizeof one) < 0)
         fail(fd_, "PACKET_QDISC_BYPASS", errno, cfg.interface);
-    if (setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) < 0)
+    if (cfg.kernel_timestamps && setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) < 0)
         fail(fd_, "SO_TIMESTAMPNS", errno, cfg.interface);
     if (cfg.busy_poll_us > 0 &&
         setsockopt(fd_, SOL_SOCKET, SO_BUSY_POLL, &cfg.busy_poll_us, sizeof cfg.busy_poll_us) < 0) {
@@ -99,6 +100,10 @@ EthTransport::EthTransport(const EthConfig& cfg) : cfg_(cfg), ethertype_be_(hton
     if (cfg.rcvbuf_bytes > 0 &&
         setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &cfg.rcvbuf_bytes, sizeof cfg.rcvbuf_bytes) < 0)
         fail(fd_, "SO_RCVBUF", errno, cfg.interface);
+    if (cfg.rx_ring_frames > 0) {
+        if (const int e = ring_.attach(fd_, cfg.rx_ring_frames, mtu_); e != 0)
+            fail(fd_, "PACKET_RX_RING of " + std::to_string(cfg.rx_ring_frames) + " frames", e, cfg.interface);
+    }
     // Start the drop counter from zero: reading PACKET_STATISTICS resets it.
     tpacket_stats st{};
     socklen_t len = sizeof st;
@@ -146,8 +151,10 @@ EthTransport::Rx EthTransport::recv_one(std::span<std::uint8_t> buffer, Received
     msghdr msg{};
     msg.msg_iov = iov;
     msg.msg_iovlen = 2;
-    msg.msg_control = ctrl;
-    msg.msg_controllen = sizeof ctrl;
+    if (cfg_.kernel_timestamps) {
+        msg.msg_control = ctrl;
+        msg.msg_controllen = sizeof ctrl;
+    }
     // MSG_TRUNC: packet sockets then return the frame's real length even if it did not fit.
     const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT | MSG_TRUNC);
     if (n < 0) {
@@ -170,7 +177,7 @@ EthTransport::Rx EthTransport::recv_one(std::span<std::uint8_t> buffer, Received
     std::memcpy(out.source.mac.data(), hdr + 6, 6);
     out.destination.can_id = out.source.can_id = 0;
     out.kernel_realtime_ns = 0;
-    for (cmsghdr* cm = CMSG_FIRSTHDR(&msg); cm; cm = CMSG_NXTHDR(&msg, cm)) {
+    for (cmsghdr* cm = msg.msg_controllen ? CMSG_FIRSTHDR(&msg) : nullptr; cm; cm = CMSG_NXTHDR(&msg, cm)) {
         if (cm->cmsg_level == SOL_SOCKET && cm->cmsg_type == SCM_TIMESTAMPNS) {
             timespec ts;
             std::memcpy(&ts, CMSG_DATA(cm), sizeof ts);
@@ -181,15 +188,41 @@ EthTransport::Rx EthTransport::recv_one(std::span<std::uint8_t> buffer, Received
     return Rx::frame;
 }
 
+EthTransport::Rx EthTransport::ring_one(std::span<std::uint8_t> buffer, Received& out) noexcept {
+    RingFrame f;
+    if (!ring_.peek(f)) return Rx::empty;
+    // Same checks as recv_one: our EtherType (the bind guarantees it, but the ring is cheap to
+    // check) and a destination that is ours.
+    if (f.captured < kHeader || std::memcmp(f.mac + 12, &ethertype_be_, 2) != 0 || !is_ours(f.mac)) {
+        ring_.release();
+        ++c_.filtered;
+        return Rx::not_ours;
+    }
+    const std::size_t wire = f.wire - kHeader;
+    const std::size_t have = f.captured - kHeader;
+    out.wire_length = wire;
+    out.length = std::min(have, buffer.size());
+    std::memcpy(out.destination.mac.data(), f.mac, 6);
+    std::memcpy(out.source.mac.data(), f.mac + 6, 6);
+    out.destination.can_id = out.source.can_id = 0;
+    std::memcpy(buffer.data(), f.mac + kHeader, out.length);
+    out.kernel_realtime_ns = f.realtime_ns;
+    out.kernel_monotonic_ns = realtime_to_monotonic(f.realtime_ns);
+    ring_.release();
+    return Rx::frame;
+}
+
 Status EthTransport::receive(std::span<std::uint8_t> buffer, MonoNs deadline, Received& out) noexcept {
+    if (wait_mode_ == WaitMode::spin)
+        return spin_receive_until(deadline, out, c_, last_errno_, [&] { return take_one(buffer, out); });
     // Right after a send the reply cannot be queued yet: wait first and save the recvmsg that
     // would fail with EAGAIN. Otherwise (burst of replies) read first: frames are likely queued.
-    if (just_sent_) {
+    if (just_sent_ || !cfg_.read_first) {
         just_sent_ = false;
         const int w = wait_readable(fd_, deadline);
         if (w == 0) {
             // The deadline may have passed with the frame already queued; one look costs little.
-            if (recv_one(buffer, out) == Rx::frame) return count_received(out, c_);
+            if (take_one(buffer, out) == Rx::frame) return count_received(out, c_);
             ++c_.timed_out;
             return Status::timed_out;
         }
@@ -198,12 +231,16 @@ Status EthTransport::receive(std::span<std::uint8_t> buffer, MonoNs deadline, Re
             return status_from_errno(last_errno_);
         }
     }
-    return receive_until(fd_, deadline, out, c_, last_errno_, [&] { return recv_one(buffer, out); });
+    return receive_until(fd_, deadline, out, c_, last_errno_, [&] { return take_one(buffer, out); });
 }
 
 std::size_t EthTransport::drain() noexcept {
     std::size_t n = 0;
     std::uint8_t sink[64];
+    for (RingFrame f; ring_.attached() && ring_.peek(f);) {
+        ring_.release();
+        ++n;
+    }
     for (;;) {
         const ssize_t r = ::recv(fd_, sink, sizeof sink, MSG_DONTWAIT | MSG_TRUNC);
         if (r < 0) break;

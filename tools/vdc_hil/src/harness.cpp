@@ -222,7 +222,7 @@ void Run::start_processes() {
                          {bin("vdc-moduled"), "--interface", bus_interface, "--robot", robot_path_, "--module", kk,
                           "--joint", "sim:" + shm, "--controller", joint_controller, "--watchdog-periods",
                           std::to_string(o_.watchdog_periods), "--priority", std::to_string(o_.daemon_priority),
-                          "--log", work("module-" + kk + ".log"), "--json",
+                          "--rx-ring", std::to_string(o_.rx_ring ? 64 : 0), "--log", work("module-" + kk + ".log"), "--json",
                           work("module-" + kk + ".json")}),
             work("module-" + kk + ".out"));
         d->start();
@@ -244,7 +244,9 @@ void Run::start_processes() {
                      {bin("vdc-master"), "--interface", bus_interface, "--robot", robot_path_, "--rate",
                       fmt(o_.rate_hz), "--duration", fmt(o_.duration_s), "--profile", o_.profile, "--controller",
                       o_.controller, "--trajectory", o_.trajectory, "--priority", std::to_string(o_.master_priority),
-                      "--cpu", std::to_string(o_.master_cpu), "--hold-cycles", std::to_string(o_.hold_cycles),
+                      "--cpu", std::to_string(o_.master_cpu), "--wait", o_.master_wait, "--rx-ring",
+                      std::to_string(o_.rx_ring ? 256 : 0), "--hold-cycles",
+                      std::to_string(o_.hold_cycles),
                       "--json", work("master.json"), "--log", work("master.csv")}),
         work("master.out"));
     master_->start();

@@ -38,6 +38,8 @@ struct HilOptions {
     // on 12 modules, 10 s: lost replies 1180 → 345, missed deadlines 37 → 5 against 80/80/90.
     int daemon_priority = 70;  // the daemons' --priority
     int master_cpu = 1;
+    std::string master_wait = "spin";  // vdc-master --wait
+    bool rx_ring = true;               // master and daemons receive through PACKET_RX_RING
     int sim_priority = 60;  // SCHED_FIFO of the virtual arm via chrt; 0 = SCHED_OTHER
     std::vector<DaemonKill> kill_daemons;
     std::optional<double> kill_master_at_s;

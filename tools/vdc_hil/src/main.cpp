@@ -101,6 +101,12 @@ int main(int argc, char** argv) {
                    "The daemons' SCHED_FIFO priority (vdc-moduled --priority; 0 = SCHED_OTHER)")
         ->check(CLI::Range(0, 99))
         ->capture_default_str();
+    app.add_option("--master-wait", o.master_wait,
+                   "vdc-master --wait: spin (poll for replies during the communication window; the daemons, "
+                   "at a higher priority, still preempt it, so they use both CPUs) or sleep (a wake-up per reply)")
+        ->check(CLI::IsMember({"spin", "sleep"}))
+        ->capture_default_str();
+    app.add_flag("!--no-rx-ring", o.rx_ring, "master and daemons receive with recvmsg instead of a PACKET_RX_RING");
     app.add_option("--master-cpu", o.master_cpu, "The master's CPU (--cpu)")->check(CLI::Range(0, 1023))
         ->capture_default_str();
     app.add_option("--sim-priority", o.sim_priority,

@@ -39,7 +39,10 @@ std::string Topology::master_ns() const { return master_namespace(owner_); }
 std::string Topology::module_ns(int k) const { return module_namespace(owner_, k); }
 
 void Topology::build(int modules) {
-    run_checked({"ip", "link", "add", bridge_, "type", "bridge", "stp_state", "0", "mcast_snooping", "0"});
+    // nf_call_* 0: our frames are not IP, so the br_netfilter hooks (on when the module is
+    // loaded) would only add work to every forwarded frame.
+    run_checked({"ip", "link", "add", bridge_, "type", "bridge", "stp_state", "0", "mcast_snooping", "0",
+                 "nf_call_iptables", "0", "nf_call_ip6tables", "0", "nf_call_arptables", "0"});
     bridge_created_ = true;
     // The alias marks the bridge as this run's, so a later run can tell our debris from a
     // bridge somebody else made.

@@ -41,6 +41,8 @@ struct MasterOptions {
     int priority = 80;
     int cpu = 1;
     bool lock_memory = true;
+    bool spin_wait = false;          // --wait spin: poll for replies in the cycle (drv::WaitMode::spin)
+    std::size_t rx_ring_frames = 256;  // --rx-ring: PACKET_RX_RING slots (0 = recvmsg); two per module is plenty
     // Start-up.
     std::optional<RobotDescription> robot;  // --robot: order and check the modules against it
     std::size_t expected_modules = 0;       // --modules (0: the robot file's count, or whatever answers)

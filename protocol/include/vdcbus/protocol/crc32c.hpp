@@ -1,5 +1,5 @@
-// CRC-32C (Castagnoli), table-driven: reflected polynomial 0x82F63B78, init and final XOR
-// 0xFFFFFFFF. Check value: "123456789" → 0xE3069283 (docs/protocol.md §3.2).
+// CRC-32C (Castagnoli): reflected polynomial 0x82F63B78, init and final XOR 0xFFFFFFFF; SSE4.2
+// instruction where the CPU has it, byte table otherwise.
 #pragma once
 #include <cstdint>
 #include <span>
@@ -10,6 +10,8 @@ namespace vdc::proto {
 // after crc32c_final.
 constexpr std::uint32_t crc32c_init = 0xFFFFFFFFu;
 std::uint32_t crc32c_update(std::uint32_t state, std::span<const std::uint8_t> data);
+// The byte-table version crc32c_update uses where the CPU has no SSE4.2 (tests compare the two).
+std::uint32_t crc32c_update_portable(std::uint32_t state, std::span<const std::uint8_t> data);
 constexpr std::uint32_t crc32c_final(std::uint32_t state) { return state ^ 0xFFFFFFFFu; }
 inline std::uint32_t crc32c(std::span<const std::uint8_t> data) { return crc32c_final(crc32c_update(crc32c_init, data)); }
 

@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 
+#include "vdcbus/drivers/packet_rx_ring.hpp"
 #include "vdcbus/drivers/transport.hpp"
 
 namespace vdc::drv {
@@ -19,6 +20,17 @@ struct EthConfig {
     bool qdisc_bypass = true;                 // PACKET_QDISC_BYPASS: skip the qdisc layer on send
     int busy_poll_us = 0;                     // SO_BUSY_POLL (0 = off; >0 needs CAP_NET_ADMIN)
     int rcvbuf_bytes = 0;                     // SO_RCVBUF (0 = kernel default)
+    // receive() first tries recvmsg, then waits (right for a master collecting a burst of
+    // replies); false waits first: a module's frames come one at a time, so a read before the
+    // wait would nearly always fail with EAGAIN, one wasted system call per frame.
+    bool read_first = true;
+    // SO_TIMESTAMPNS: Received::kernel_*_ns is the kernel's arrival time; false = the time
+    // receive() returned (saves the control message on every frame).
+    bool kernel_timestamps = true;
+    // > 0: receive through a PACKET_RX_RING of this many frames (packet_rx_ring.hpp) instead of
+    // recvmsg: one system call less per frame. A burst longer than the ring is dropped and
+    // counted in rx_queue_overflows, as a full socket queue is.
+    std::size_t rx_ring_frames = 0;
 };
 
 class EthTransport final : public Transport {
@@ -44,6 +56,10 @@ public:
 private:
     using Rx = RxResult;
     Rx recv_one(std::span<std::uint8_t> buffer, Received& out) noexcept;
+    Rx ring_one(std::span<std::uint8_t> buffer, Received& out) noexcept;
+    Rx take_one(std::span<std::uint8_t> buffer, Received& out) noexcept {
+        return ring_.attached() ? ring_one(buffer, out) : recv_one(buffer, out);
+    }
     bool is_ours(const std::uint8_t* dst) const noexcept;
 
     EthConfig cfg_;
@@ -55,6 +71,7 @@ private:
     int last_errno_ = 0;
     bool just_sent_ = false;  // receive() waits before reading (see receive())
     Counters c_{};
+    PacketRxRing ring_;
 };
 
 }  // namespace vdc::drv

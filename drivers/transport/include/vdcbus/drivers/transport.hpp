@@ -67,6 +67,11 @@ struct Counters {
     std::uint64_t drained = 0;             // frames discarded by drain()
 };
 
+// How receive() waits for a frame: sleep in the kernel until one arrives or the deadline
+// passes (the default), or poll without sleeping (spin_receive_until below), which saves a
+// wake-up per frame and occupies the CPU: for a pinned thread during short reply windows.
+enum class WaitMode : std::uint8_t { sleep, spin };
+
 class Transport {
 public:
     virtual ~Transport() = default;
@@ -88,6 +93,13 @@ public:
     virtual Address local_address() const noexcept = 0;
     // errno of the last call that returned io_error/link_down/tx_queue_full (0 if none).
     virtual int last_errno() const noexcept = 0;
+
+    // Kernel-backed transports honour it; the in-process loopback always sleeps.
+    void set_wait_mode(WaitMode mode) noexcept { wait_mode_ = mode; }
+    WaitMode wait_mode() const noexcept { return wait_mode_; }
+
+protected:
+    WaitMode wait_mode_ = WaitMode::sleep;
 };
 
 // Why a transport could not be opened. The message names the interface and what to do.
@@ -158,6 +170,29 @@ Status receive_until(int fd, MonoNs deadline, const Received& out, Counters& c, 
             last_errno = -w;
             return status_from_errno(last_errno);
         }
+    }
+}
+
+// The same loop without sleeping: poll recv_one until the deadline (SOEM's recv(MSG_DONTWAIT)
+// loop). Saves the wake-up of a sleeping thread per frame (tens of microseconds on a VM whose
+// idle vCPUs halt) and costs the CPU for the whole wait: for a pinned thread that owns its CPU.
+template <class RecvOne>
+Status spin_receive_until(MonoNs deadline, const Received& out, Counters& c, int& last_errno,
+                          RecvOne recv_one) noexcept {
+    for (;;) {
+        switch (recv_one()) {
+            case RxResult::frame: return count_received(out, c);
+            case RxResult::not_ours: continue;
+            case RxResult::error: return status_from_errno(last_errno);
+            case RxResult::empty: break;
+        }
+        if (monotonic_now() >= deadline) {
+            ++c.timed_out;
+            return Status::timed_out;
+        }
+#if defined(__x86_64__) || defined(__i386__)
+        __builtin_ia32_pause();  // spin-wait hint to the CPU (and to the hypervisor's PLE)
+#endif
     }
 }
 
