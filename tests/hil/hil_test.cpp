@@ -72,10 +72,10 @@ protected:
     }
 };
 
-// 3 modules, 2 s of the standard trajectory with the exact model.
-// Real-time arm clock: on this 2-core VM the lock-step chain (the arm waits for every torque,
-// each daemon's read waits for the arm) desynchronises within a few hundred cycles under
-// SCHED_FIFO load (docs/results.md, "Lock-step"), so it cannot carry a CI test yet.
+// 3 modules, 2 s of the standard trajectory with the exact model, lock-step arm clock: the
+// arm advances one period only when every module's torque for that cycle has arrived (or,
+// for a cycle whose D never came, after a 2-period timeout that it counts as a missed
+// command), so what is checked is the control, not the scheduling of the arm.
 TEST_F(Hil, ShortRunTracksAndTearsDown) {
     const double duration = 2.0;
     // Tracking and teardown are what this test is about: the watchdog and hold thresholds are
@@ -83,7 +83,7 @@ TEST_F(Hil, ShortRunTracksAndTearsDown) {
     // (HZ=250, cyclictest max of several ms: MACHINE.md) does not stop the arm; the fault
     // paths are the next two tests.
     HilRun r = run_hil("short", {"--watchdog-periods", "20", "--hold-cycles", "20",
-                                 "--modules", "3", "--clock", "realtime", "--rate", "1000", "--duration", "2",
+                                 "--modules", "3", "--clock", "lockstep", "--rate", "1000", "--duration", "2",
                                  "--controller", "vdc", "--profile", "compact16", "--trajectory", "standard"});
     ASSERT_TRUE(r.status.ok()) << r.status.text() << "\n" << r.output;
     ASSERT_TRUE(r.report.is_object()) << r.output;
@@ -108,7 +108,19 @@ TEST_F(Hil, ShortRunTracksAndTearsDown) {
     EXPECT_TRUE(r.report["failure"].is_null()) << r.report["failure"];
     // The arm really moved under the daemons' torques (it is not the master's own model).
     ASSERT_TRUE(r.report["arm"].is_object());
-    EXPECT_GT(r.report["arm"]["cycles"].get<double>(), 0.9 * rate_hz * duration);
+    EXPECT_EQ(r.report["arm"]["clock"], "lockstep");
+    // Lock-step: one arm step per master cycle, give or take the ends: steps before the
+    // master's first cycle (each module's torque while the master enables the arm; 0-3 seen)
+    // and the last cycle or two, whose torque reaches the arm after vdc-hil has stopped it.
+    // [cycles − 2, cycles + 10] allows for those, not for a free-running or stalled arm.
+    const double arm_cycles = r.report["arm"]["cycles"].get<double>();
+    EXPECT_GE(arm_cycles, cycles - 2.0);
+    EXPECT_LE(arm_cycles, cycles + 10.0);
+    // A step without a module's torque happens only for a cycle whose D the master gave up on
+    // (seen: 5-10 per module in 2000 cycles on this VM); 2 % of the cycles bounds that well
+    // below what a desynchronised chain gives (every step after the desync, i.e. most of them).
+    for (const auto& missed : r.report["arm"]["missed_commands"])
+        EXPECT_LE(missed.get<double>(), 0.02 * cycles) << r.report["arm"].dump();
 }
 
 // Module 2's daemon is SIGKILLed 1 s into the run: the master must stop the arm, exit 1 and

@@ -38,7 +38,10 @@ struct HilOptions {
     // on 12 modules, 10 s: lost replies 1180 → 345, missed deadlines 37 → 5 against 80/80/90.
     int daemon_priority = 70;  // the daemons' --priority
     int master_cpu = 1;
-    std::string master_wait = "spin";  // vdc-master --wait
+    // vdc-master --wait. Not spin: on this VM a spinning master starves ksoftirqd on its CPU,
+    // and a capture of the bridge then shows replies in time that the master got late
+    // (tests/dump hil_capture_test failed 2 of 6 runs with spin, 0 of 9 with sleep).
+    std::string master_wait = "sleep";
     bool rx_ring = true;               // master and daemons receive through PACKET_RX_RING
     int sim_priority = 60;  // SCHED_FIFO of the virtual arm via chrt; 0 = SCHED_OTHER
     std::vector<DaemonKill> kill_daemons;

@@ -102,8 +102,10 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0, 99))
         ->capture_default_str();
     app.add_option("--master-wait", o.master_wait,
-                   "vdc-master --wait: spin (poll for replies during the communication window; the daemons, "
-                   "at a higher priority, still preempt it, so they use both CPUs) or sleep (a wake-up per reply)")
+                   "vdc-master --wait: sleep (a wake-up per reply) or spin (poll for replies during the "
+                   "communication window). Spin starves the deferred packet processing (ksoftirqd, "
+                   "SCHED_OTHER) of the master's CPU, so replies already on the bridge reach the master late; "
+                   "sleep is the default here (docs/hil.md)")
         ->check(CLI::IsMember({"spin", "sleep"}))
         ->capture_default_str();
     app.add_flag("!--no-rx-ring", o.rx_ring, "master and daemons receive with recvmsg instead of a PACKET_RX_RING");

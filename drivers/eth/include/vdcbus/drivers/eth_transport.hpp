@@ -25,7 +25,8 @@ struct EthConfig {
     // wait would nearly always fail with EAGAIN, one wasted system call per frame.
     bool read_first = true;
     // SO_TIMESTAMPNS: Received::kernel_*_ns is the kernel's arrival time; false = the time
-    // receive() returned (saves the control message on every frame).
+    // receive() returned (saves the control message on every frame). With the ring below the
+    // kernel's time is in every slot anyway, so it is always used.
     bool kernel_timestamps = true;
     // > 0: receive through a PACKET_RX_RING of this many frames (packet_rx_ring.hpp) instead of
     // recvmsg: one system call less per frame. A burst longer than the ring is dropped and

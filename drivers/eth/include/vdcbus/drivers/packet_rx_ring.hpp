@@ -24,8 +24,8 @@ public:
     ~PacketRxRing();
 
     // Sets TPACKET_V2 and maps a ring of at least `frames` slots, each large enough for an
-    // Ethernet frame of `mtu` payload bytes. Returns 0 or an errno (the socket is unchanged
-    // on failure).
+    // Ethernet frame of `mtu` payload bytes. Returns 0 or an errno; on failure no ring is attached
+    // (the socket may stay on TPACKET_V2, which recvmsg ignores; EthTransport throws anyway).
     int attach(int fd, std::size_t frames, int mtu) noexcept;
     bool attached() const noexcept { return base_ != nullptr; }
 
