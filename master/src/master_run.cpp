@@ -106,7 +106,7 @@ std::string Master::describe(const CycleOutcome& o) const {
     if (o.stop == StopKind::fault) {
         char bits[16];
         std::snprintf(bits, sizeof bits, "0x%08x", o.fault_bits);
-        return who + " reported a fault (fault bits " + bits + ")";
+        return who + " reported a fault (fault bits " + bits + ": " + proto::fault_text(o.fault_bits) + ")";
     }
     return who + " lost: no " + (o.stop == StopKind::lost_a ? "A" : "C") + " reply for " + std::to_string(o.count) +
            " cycles";

@@ -46,15 +46,7 @@ struct Options {
 
 const char* profile_name(proto::Profile p) { return p == proto::Profile::full32 ? "full32" : "compact16"; }
 
-std::string fault_text(std::uint32_t f) {
-    static const char* names[] = {"over_temperature", "over_current", "encoder",        "supply",
-                                  "cycle_watchdog",   "integrity",    "saturation",     "configuration",
-                                  "position_limit",   "velocity_limit", "joint_link",   "non_finite"};
-    std::string s;
-    for (unsigned i = 0; i < 12; ++i)
-        if (f & (1u << i)) s += (s.empty() ? "" : "|") + std::string(names[i]);
-    return s.empty() ? "none" : s;
-}
+using proto::fault_text;
 
 void log_transition(const TransitionRecord& r) {
     if (r.result == proto::ReportResult::accepted)

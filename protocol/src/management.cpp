@@ -7,6 +7,20 @@
 #include "vdcbus/protocol/quantize.hpp"
 
 namespace vdc::proto {
+
+std::string fault_text(std::uint32_t bits) {
+    static constexpr const char* names[] = {"over_temperature", "over_current",   "encoder",    "supply",
+                                            "cycle_watchdog",   "integrity",      "saturation", "configuration",
+                                            "position_limit",   "velocity_limit", "joint_link", "non_finite"};
+    std::string s;
+    for (unsigned i = 0; i < 32; ++i) {
+        if ((bits & (1u << i)) == 0) continue;
+        if (!s.empty()) s += '|';
+        s += i < std::size(names) ? std::string(names[i]) : "bit" + std::to_string(i);
+    }
+    return s.empty() ? "none" : s;
+}
+
 namespace {
 
 using detail::Reader;

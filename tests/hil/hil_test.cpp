@@ -159,12 +159,14 @@ TEST_F(Hil, KilledDaemonStopsTheArmAndIsNamed) {
 // The master is SIGKILLed 1 s into the run: every module's watchdog must switch its torque off
 // within its watchdog time, measured by the virtual arm (last torque command → zero applied).
 TEST_F(Hil, KilledMasterModulesDropTorqueWithinWatchdog) {
-    // 10 periods (not the default 3) and a master hold of 20 cycles: a 3-4 ms stall of this
-    // loaded non-RT VM must not end the run before the kill (that is a different path, the
-    // master's "module lost", tested above). The bound below scales with it.
-    const int watchdog_periods = 10;
+    // 30 periods (not the default 3) and a master hold of 30 cycles: a stall of this non-RT VM
+    // must not end the run before the kill (those are the other paths, tested above). 10 was
+    // not enough: one run in 14 on a PVM guest stalled the SCHED_FIFO master for 11 ms (wake-up
+    // p99 11.2 ms), a daemon's watchdog fired (cycle_watchdog) and the master stopped before
+    // the kill. The bound below scales with it.
+    const int watchdog_periods = 30;
     HilRun r = run_hil("master", {"--modules", "3", "--clock", "realtime", "--rate", "1000", "--duration", "3",
-                                  "--hold-cycles", "20", "--watchdog-periods", std::to_string(watchdog_periods),
+                                  "--hold-cycles", "30", "--watchdog-periods", std::to_string(watchdog_periods),
                                   "--kill-master-at", "1.0"});
     ASSERT_TRUE(r.report.is_object()) << r.output;
     ASSERT_TRUE(r.report["fault_injection"]["master_kill"].is_object()) << r.report.dump(2);

@@ -127,3 +127,14 @@ TEST(Management, StateCommandAndStatusReport) {
     s.state = static_cast<ModuleState>(9);
     EXPECT_EQ(encode_status_report(buf, {}, Profile::compact16, 3, s).error, Error::bad_field);
 }
+
+// The master's stop message and the daemon's log name fault bits with this: each bit by its
+// wire name, in bit order, unknown bits by number (a newer module's bit is still visible).
+TEST(Management, FaultTextNamesEveryBit) {
+    using namespace vdc::proto;
+    EXPECT_EQ(fault_text(0), "none");
+    EXPECT_EQ(fault_text(fault::cycle_watchdog), "cycle_watchdog");
+    EXPECT_EQ(fault_text(0x10u), "cycle_watchdog");  // the value a STATUS_REPORT carries
+    EXPECT_EQ(fault_text(fault::encoder | fault::non_finite), "encoder|non_finite");
+    EXPECT_EQ(fault_text(fault::over_temperature | (1u << 31)), "over_temperature|bit31");
+}

@@ -29,13 +29,13 @@
 
 namespace vdc::moduled {
 
-// STATUS_REPORT fault bits this daemon adds in the reserved range 8-31 of docs/protocol.md
-// §5.5 (a receiver that does not know them still sees a non-zero fault word).
+// STATUS_REPORT fault bits this daemon adds in the range 8-31 of docs/protocol.md §5.5; defined
+// with the wire format (protocol/management.hpp) so that the master and vdc-dump can name them.
 namespace fault {
-constexpr std::uint32_t position_limit = 1u << 8;  // q_k outside limits.position
-constexpr std::uint32_t velocity_limit = 1u << 9;  // |q̇_k| > limits.velocity
-constexpr std::uint32_t joint_link = 1u << 10;     // joint hardware unreachable / refused / internal
-constexpr std::uint32_t non_finite = 1u << 11;     // Step 4/8 produced NaN or ∞ (no torque applied)
+inline constexpr std::uint32_t position_limit = proto::fault::position_limit;
+inline constexpr std::uint32_t velocity_limit = proto::fault::velocity_limit;
+inline constexpr std::uint32_t joint_link = proto::fault::joint_link;
+inline constexpr std::uint32_t non_finite = proto::fault::non_finite;
 }  // namespace fault
 
 enum class ControllerMode : std::uint8_t {

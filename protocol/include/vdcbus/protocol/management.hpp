@@ -4,6 +4,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <span>
 
 #include "vdcbus/protocol/config.hpp"
@@ -27,7 +28,16 @@ constexpr std::uint32_t cycle_watchdog = 1u << 4;
 constexpr std::uint32_t integrity = 1u << 5;
 constexpr std::uint32_t saturation = 1u << 6;
 constexpr std::uint32_t configuration = 1u << 7;
+// Bits vdc-moduled adds in the range 8-31 that docs/protocol.md §5.5 leaves to the module (a
+// receiver that does not know them still sees a non-zero fault word).
+constexpr std::uint32_t position_limit = 1u << 8;  // q_k outside limits.position
+constexpr std::uint32_t velocity_limit = 1u << 9;  // |q̇_k| > limits.velocity
+constexpr std::uint32_t joint_link = 1u << 10;     // joint hardware unreachable / refused / internal
+constexpr std::uint32_t non_finite = 1u << 11;     // Step 4/8 produced NaN or ∞ (no torque applied)
 }  // namespace fault
+
+// "cycle_watchdog|encoder", "none" for 0; bits without a name as "bit12" etc.
+std::string fault_text(std::uint32_t bits);
 
 constexpr std::uint8_t kProfileCompact16Bit = 0x01;
 constexpr std::uint8_t kProfileFull32Bit = 0x02;
