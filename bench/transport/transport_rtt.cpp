@@ -1,7 +1,8 @@
 // bench_transport_rtt: round-trip latency of EthTransport between two network namespaces over
 // a veth pair, against a minimal bare AF_PACKET echo measured in the same run (interleaved
 // exchange by exchange, so machine noise hits both alike). Two shapes: one request -> one reply, and one
-// request -> a burst of N replies (a master's broadcast answered by N modules). Needs root.
+// request -> a burst of N replies (a master's broadcast answered by N modules). The transport also
+// runs with a PACKET_RX_RING on the side that collects the replies, sleeping and spinning. Needs root.
 #include <arpa/inet.h>
 #include <linux/if_packet.h>
 #include <net/ethernet.h>
@@ -16,6 +17,7 @@
 #include <atomic>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <memory>
 #include <thread>
 #include <vector>
@@ -29,6 +31,11 @@ using vdc::test::NetNs;
 namespace {
 constexpr std::uint16_t kTransportType = 0x88B5;
 constexpr std::uint16_t kBareType = 0x88B6;
+// Each transport variant on its own EtherType: a packet socket gets a copy of every frame of its
+// type, so sharing one would queue every variant's replies on all the others.
+constexpr std::uint16_t kRingType = 0x88B7;
+constexpr std::uint16_t kRingSpinType = 0x88B8;
+constexpr std::size_t kRingFrames = 256;  // >= the largest --burst: a burst never overflows it
 const MacAddress kGroup{0x01, 0x76, 0x64, 0x63, 0x00, 0x01};
 const MacAddress kMacA{0x02, 0x76, 0x64, 0x63, 0xcc, 0x01};
 const MacAddress kMacB{0x02, 0x76, 0x64, 0x63, 0xcc, 0x02};
@@ -61,6 +68,10 @@ void bare_frame(std::uint8_t* f, const MacAddress& dst, const MacAddress& src) {
     f[12] = kBareType >> 8;
     f[13] = kBareType & 0xff;
 }
+
+// The implementations, in table order.
+enum Impl { kBare, kBarePpoll, kTransport, kRing, kRingSpin, kImpls };
+const char* const kImplName[kImpls] = {"bare", "bare_ppoll", "transport", "transport_ring", "transport_ring_spin"};
 
 struct Stats {
     double median_us, p99_us, min_us;
@@ -101,25 +112,41 @@ int main(int argc, char** argv) {
     cfg.group = kGroup;
     auto ta = a.in([&] { return std::make_unique<EthTransport>(cfg); });
     auto tb = b.in([&] { return std::make_unique<EthTransport>(cfg); });
+    // Ring variants: only the master side (A, which collects the replies) changes; B's echo is
+    // the plain transport, as for `transport`.
+    EthConfig ring_cfg = cfg, ring_echo_cfg = cfg;
+    ring_cfg.ethertype = ring_echo_cfg.ethertype = kRingType;
+    ring_cfg.rx_ring_frames = kRingFrames;
+    EthConfig spin_cfg = ring_cfg, spin_echo_cfg = ring_echo_cfg;
+    spin_cfg.ethertype = spin_echo_cfg.ethertype = kRingSpinType;
+    auto ta_ring = a.in([&] { return std::make_unique<EthTransport>(ring_cfg); });
+    auto tb_ring = b.in([&] { return std::make_unique<EthTransport>(ring_echo_cfg); });
+    auto ta_spin = a.in([&] { return std::make_unique<EthTransport>(spin_cfg); });
+    auto tb_spin = b.in([&] { return std::make_unique<EthTransport>(spin_echo_cfg); });
+    ta_spin->set_wait_mode(WaitMode::spin);
     const int bare_a = a.in([] { return bare_socket("bus0"); });
     const int bare_b = b.in([] { return bare_socket("bus0"); });
 
     std::atomic<bool> stop{false};
     std::atomic<int> n_replies{1};
-    // Echo servers in namespace B (the socket, not the thread, carries the namespace).
-    std::thread transport_echo([&] {
+    // Echo servers in namespace B (the socket, not the thread, carries the namespace). One
+    // thread per transport, each asleep in receive() while the others' exchanges run.
+    auto transport_echo = [&](Transport& t) {
         try_fifo(79);
         std::vector<std::uint8_t> buf(2048);
         Received rx;
         while (!stop.load(std::memory_order_relaxed)) {
-            if (tb->receive(buf, monotonic_now() + 100'000'000, rx) != Status::ok) continue;
+            if (t.receive(buf, monotonic_now() + 100'000'000, rx) != Status::ok) continue;
             const int n = n_replies.load(std::memory_order_relaxed);
             for (int i = 0; i < n; ++i) {
                 buf[0] = static_cast<std::uint8_t>(i);
-                (void)tb->send(rx.source, std::span(buf.data(), rx.length));
+                (void)t.send(rx.source, std::span(buf.data(), rx.length));
             }
         }
-    });
+    };
+    std::thread echo_plain(transport_echo, std::ref(*tb));
+    std::thread echo_ring(transport_echo, std::ref(*tb_ring));
+    std::thread echo_spin(transport_echo, std::ref(*tb_spin));
     std::thread bare_echo([&] {
         try_fifo(79);
         std::uint8_t f[2048];
@@ -140,15 +167,12 @@ int main(int argc, char** argv) {
     struct Shape {
         const char* name;
         int replies;
-        std::vector<double> bare, transport, bare_ppoll;
+        std::vector<double> rtt[kImpls];  // us per exchange, indexed by Impl
         int lost = 0;
     };
-    std::vector<Shape> shapes{{"one_frame", 1, {}, {}, {}}, {"burst", burst, {}, {}, {}}};
-    for (Shape& s : shapes) {
-        s.bare.reserve(static_cast<std::size_t>(iterations));
-        s.bare_ppoll.reserve(static_cast<std::size_t>(iterations));
-        s.transport.reserve(static_cast<std::size_t>(iterations));
-    }
+    std::vector<Shape> shapes{{"one_frame", 1, {}, 0}, {"burst", burst, {}, 0}};
+    for (Shape& s : shapes)
+        for (auto& v : s.rtt) v.reserve(static_cast<std::size_t>(iterations));
     std::thread client([&] {
         try_fifo(80);
         std::vector<std::uint8_t> payload(static_cast<std::size_t>(payload_len), 0x5a);
@@ -156,14 +180,14 @@ int main(int argc, char** argv) {
         std::vector<std::uint8_t> f(14 + payload.size());
         bare_frame(f.data(), kMacB, kMacA);
         // One exchange of each implementation per iteration, in rotating order, so load from
-        // other processes on this shared VM hits all three alike.
+        // other processes on this shared VM hits all of them alike.
         auto bare_rt = [&](Shape& sh) {
             // Bare: blocking send + blocking recv, no timestamps, no filtering.
             const MonoNs t0 = monotonic_now();
             (void)::send(bare_a, f.data(), f.size(), 0);
             for (int got = 0; got < sh.replies; ++got)
                 if (::recv(bare_a, buf.data(), buf.size(), 0) < 0) return void(++sh.lost);
-            sh.bare.push_back((monotonic_now() - t0) / 1e3);
+            sh.rtt[kBare].push_back((monotonic_now() - t0) / 1e3);
         };
         auto bare_ppoll_rt = [&](Shape& sh) {
             // Bare, SOEM style: non-blocking recv, ppoll to an absolute deadline when empty
@@ -178,80 +202,112 @@ int main(int argc, char** argv) {
                 }
                 if (wait_readable(bare_a, deadline) <= 0) return void(++sh.lost);
             }
-            sh.bare_ppoll.push_back((monotonic_now() - t0) / 1e3);
+            sh.rtt[kBarePpoll].push_back((monotonic_now() - t0) / 1e3);
         };
-        auto transport_rt = [&](Shape& sh) {
+        // The same exchange for each transport variant; only `t` differs.
+        auto transport_rt = [&](Shape& sh, EthTransport& t, Impl impl) {
             Received rx;
             const MonoNs t0 = monotonic_now();
             const MonoNs deadline = t0 + 1'000'000'000;
-            (void)ta->send(Address{kMacB, 0}, payload);
+            (void)t.send(Address{kMacB, 0}, payload);
             for (int got = 0; got < sh.replies; ++got)
-                if (ta->receive(buf, deadline, rx) != Status::ok) return void(++sh.lost);
-            sh.transport.push_back((monotonic_now() - t0) / 1e3);
+                if (t.receive(buf, deadline, rx) != Status::ok) return void(++sh.lost);
+            sh.rtt[impl].push_back((monotonic_now() - t0) / 1e3);
+        };
+        auto run = [&](Shape& sh, int impl) {
+            switch (impl) {
+                case kBare: return bare_rt(sh);
+                case kBarePpoll: return bare_ppoll_rt(sh);
+                case kTransport: return transport_rt(sh, *ta, kTransport);
+                case kRing: return transport_rt(sh, *ta_ring, kRing);
+                default: return transport_rt(sh, *ta_spin, kRingSpin);
+            }
         };
         for (Shape& s : shapes) {
             n_replies = s.replies;
             usleep(1000);
-            (void)ta->drain();
-            for (int i = 0; i < iterations; ++i) {
-                switch (i % 3) {
-                    case 0: bare_rt(s); bare_ppoll_rt(s); transport_rt(s); break;
-                    case 1: bare_ppoll_rt(s); transport_rt(s); bare_rt(s); break;
-                    default: transport_rt(s); bare_rt(s); bare_ppoll_rt(s); break;
-                }
-            }
+            for (EthTransport* t : {ta.get(), ta_ring.get(), ta_spin.get()}) (void)t->drain();
+            // Iteration i starts with implementation i % kImpls, so each takes every position
+            // in the order equally often.
+            for (int i = 0; i < iterations; ++i)
+                for (int k = 0; k < kImpls; ++k) run(s, (i + k) % kImpls);
         }
     });
     client.join();
     stop = true;
-    transport_echo.join();
+    echo_plain.join();
+    echo_ring.join();
+    echo_spin.join();
     bare_echo.join();
     ::close(bare_a);
     ::close(bare_b);
-    const Counters ca = ta->counters();
 
     if (json) std::printf("{\"benchmark\":\"transport_rtt\",\"link\":\"veth\",\"sched_fifo\":%s,\"mlockall\":%s,"
-                          "\"iterations\":%d,\"frame_bytes\":%d,\"shapes\":[",
-                          g_fifo ? "true" : "false", locked ? "true" : "false", iterations, payload_len + 14);
+                          "\"iterations\":%d,\"frame_bytes\":%d,\"rx_ring_frames\":%zu,\"shapes\":[",
+                          g_fifo ? "true" : "false", locked ? "true" : "false", iterations, payload_len + 14,
+                          kRingFrames);
     else
         std::printf("transport round trip over veth, %d-byte frames, %d interleaved iterations, SCHED_FIFO %s, "
-                    "mlockall %s\n"
-                    "%-10s %8s %-10s %10s %10s %10s\n",
-                    payload_len + 14, iterations, g_fifo ? "on" : "off (not permitted)", locked ? "on" : "off", "shape",
-                    "replies", "impl", "median_us", "p99_us", "min_us");
+                    "mlockall %s; transport_ring*: %zu-frame PACKET_RX_RING on the receiving side\n"
+                    "%-10s %8s %-19s %10s %10s %10s\n",
+                    payload_len + 14, iterations, g_fifo ? "on" : "off (not permitted)", locked ? "on" : "off",
+                    kRingFrames, "shape", "replies", "impl", "median_us", "p99_us", "min_us");
     bool first = true;
     for (Shape& s : shapes) {
-        const Stats bs = stats(s.bare), ts = stats(s.transport), ps = stats(s.bare_ppoll);
+        Stats st[kImpls];
+        for (int k = 0; k < kImpls; ++k) st[k] = stats(s.rtt[k]);
+        const Stats &bs = st[kBare], &ts = st[kTransport], &ps = st[kBarePpoll];
         const double rm = ts.median_us / bs.median_us, rp = ts.p99_us / bs.p99_us;
         const double rpm = ts.median_us / ps.median_us;
+        // Ring variants against the plain transport (what the ring buys) and against bare.
+        auto vs = [&](Impl impl, Impl base, bool p99) {
+            return p99 ? st[impl].p99_us / st[base].p99_us : st[impl].median_us / st[base].median_us;
+        };
         if (json) {
-            std::printf("%s{\"shape\":\"%s\",\"replies\":%d,\"samples\":%zu,\"lost\":%d,"
-                        "\"bare\":{\"median_us\":%.2f,\"p99_us\":%.2f,\"min_us\":%.2f},"
-                        "\"bare_ppoll\":{\"median_us\":%.2f,\"p99_us\":%.2f,\"min_us\":%.2f},"
-                        "\"transport\":{\"median_us\":%.2f,\"p99_us\":%.2f,\"min_us\":%.2f},"
-                        "\"ratio_median\":%.3f,\"ratio_p99\":%.3f,\"ratio_median_vs_bare_ppoll\":%.3f,"
-                        "\"target_ratio_median\":1.1}",
-                        first ? "" : ",", s.name, s.replies, s.transport.size(), s.lost, bs.median_us, bs.p99_us,
-                        bs.min_us, ps.median_us, ps.p99_us, ps.min_us, ts.median_us, ts.p99_us, ts.min_us, rm, rp,
-                        rpm);
+            std::printf("%s{\"shape\":\"%s\",\"replies\":%d,\"samples\":%zu,\"lost\":%d,", first ? "" : ",", s.name,
+                        s.replies, s.rtt[kTransport].size(), s.lost);
+            for (int k = 0; k < kImpls; ++k)
+                std::printf("\"%s\":{\"median_us\":%.2f,\"p99_us\":%.2f,\"min_us\":%.2f,\"samples\":%zu},",
+                            kImplName[k], st[k].median_us, st[k].p99_us, st[k].min_us, s.rtt[k].size());
+            std::printf("\"ratio_median\":%.3f,\"ratio_p99\":%.3f,\"ratio_median_vs_bare_ppoll\":%.3f,"
+                        "\"target_ratio_median\":1.1,"
+                        "\"ratio_median_ring_vs_transport\":%.3f,\"ratio_p99_ring_vs_transport\":%.3f,"
+                        "\"ratio_median_ring_vs_bare\":%.3f,\"ratio_p99_ring_vs_bare\":%.3f,"
+                        "\"ratio_median_ring_spin_vs_transport\":%.3f,\"ratio_p99_ring_spin_vs_transport\":%.3f,"
+                        "\"ratio_median_ring_spin_vs_bare\":%.3f,\"ratio_p99_ring_spin_vs_bare\":%.3f}",
+                        rm, rp, rpm, vs(kRing, kTransport, false), vs(kRing, kTransport, true),
+                        vs(kRing, kBare, false), vs(kRing, kBare, true), vs(kRingSpin, kTransport, false),
+                        vs(kRingSpin, kTransport, true), vs(kRingSpin, kBare, false), vs(kRingSpin, kBare, true));
         } else {
-            std::printf("%-10s %8d %-10s %10.2f %10.2f %10.2f\n", s.name, s.replies, "bare", bs.median_us,
-                        bs.p99_us, bs.min_us);
-            std::printf("%-10s %8d %-10s %10.2f %10.2f %10.2f\n", s.name, s.replies, "bare_ppoll", ps.median_us,
-                        ps.p99_us, ps.min_us);
-            std::printf("%-10s %8d %-10s %10.2f %10.2f %10.2f\n", s.name, s.replies, "transport", ts.median_us,
-                        ts.p99_us, ts.min_us);
+            for (int k = 0; k < kImpls; ++k)
+                std::printf("%-10s %8d %-19s %10.2f %10.2f %10.2f\n", s.name, s.replies, kImplName[k],
+                            st[k].median_us, st[k].p99_us, st[k].min_us);
             std::printf("%-10s %8s ratio transport/bare: median %.3f (target <= 1.1), p99 %.3f; "
                         "transport/bare_ppoll median %.3f; lost %d\n",
                         s.name, "", rm, rp, rpm, s.lost);
+            for (Impl k : {kRing, kRingSpin})
+                std::printf("%-10s %8s ratio %s/transport: median %.3f, p99 %.3f; %s/bare: median %.3f, p99 %.3f\n",
+                            s.name, "", kImplName[k], vs(k, kTransport, false), vs(k, kTransport, true),
+                            kImplName[k], vs(k, kBare, false), vs(k, kBare, true));
         }
         first = false;
     }
-    if (json)
-        std::printf("],\"transport_counters\":{\"sent\":%llu,\"received\":%llu,\"filtered\":%llu,"
-                    "\"timed_out\":%llu,\"rx_queue_overflows\":%llu}}\n",
-                    static_cast<unsigned long long>(ca.sent), static_cast<unsigned long long>(ca.received),
-                    static_cast<unsigned long long>(ca.filtered), static_cast<unsigned long long>(ca.timed_out),
-                    static_cast<unsigned long long>(ca.rx_queue_overflows));
+    if (json) {
+        // Per master-side transport: timed_out counts its lost replies, rx_queue_overflows a
+        // burst that did not fit (the ring's or the socket queue's).
+        auto counters = [](const char* name, EthTransport& t) {
+            const Counters c = t.counters();
+            std::printf(",\"%s_counters\":{\"sent\":%llu,\"received\":%llu,\"filtered\":%llu,"
+                        "\"timed_out\":%llu,\"rx_queue_overflows\":%llu}",
+                        name, static_cast<unsigned long long>(c.sent), static_cast<unsigned long long>(c.received),
+                        static_cast<unsigned long long>(c.filtered), static_cast<unsigned long long>(c.timed_out),
+                        static_cast<unsigned long long>(c.rx_queue_overflows));
+        };
+        std::printf("]");
+        counters("transport", *ta);
+        counters("transport_ring", *ta_ring);
+        counters("transport_ring_spin", *ta_spin);
+        std::printf("}\n");
+    }
     return 0;
 }

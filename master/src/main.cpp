@@ -48,8 +48,9 @@ int main(int argc, char** argv) {
         ->check(CLI::IsMember({"sleep", "spin"}))
         ->capture_default_str();
     app.add_option("--rx-ring", o.rx_ring_frames,
-                   "receive through a PACKET_RX_RING of this many frames (0 = recvmsg; the ring saves a system "
-                   "call per reply)")
+                   "receive through a PACKET_RX_RING of this many frames (0 = recvmsg). The ring saves a system "
+                   "call per reply but pays only with --wait spin (e.g. 256): a sleeping master empties it "
+                   "faster than replies come and sleeps again mid-burst (docs/master.md)")
         ->check(CLI::Range(0, 4096))
         ->capture_default_str();
     app.add_option("--hold-cycles", o.hold_cycles,

@@ -245,7 +245,7 @@ void Run::start_processes() {
                       fmt(o_.rate_hz), "--duration", fmt(o_.duration_s), "--profile", o_.profile, "--controller",
                       o_.controller, "--trajectory", o_.trajectory, "--priority", std::to_string(o_.master_priority),
                       "--cpu", std::to_string(o_.master_cpu), "--wait", o_.master_wait, "--rx-ring",
-                      std::to_string(o_.rx_ring ? 256 : 0), "--hold-cycles",
+                      std::to_string(o_.rx_ring && o_.master_wait == "spin" ? 256 : 0), "--hold-cycles",
                       std::to_string(o_.hold_cycles),
                       "--json", work("master.json"), "--log", work("master.csv")}),
         work("master.out"));

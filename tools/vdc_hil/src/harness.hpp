@@ -42,7 +42,9 @@ struct HilOptions {
     // and a capture of the bridge then shows replies in time that the master got late
     // (tests/dump hil_capture_test failed 2 of 6 runs with spin, 0 of 9 with sleep).
     std::string master_wait = "sleep";
-    bool rx_ring = true;               // master and daemons receive through PACKET_RX_RING
+    // Daemons receive through a PACKET_RX_RING (64); the master too (256) when it spins: a
+    // sleeping master is faster with recvmsg (vdc-master --rx-ring, docs/master.md).
+    bool rx_ring = true;
     int sim_priority = 60;  // SCHED_FIFO of the virtual arm via chrt; 0 = SCHED_OTHER
     std::vector<DaemonKill> kill_daemons;
     std::optional<double> kill_master_at_s;

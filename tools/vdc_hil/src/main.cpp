@@ -108,7 +108,7 @@ int main(int argc, char** argv) {
                    "sleep is the default here (docs/hil.md)")
         ->check(CLI::IsMember({"spin", "sleep"}))
         ->capture_default_str();
-    app.add_flag("!--no-rx-ring", o.rx_ring, "master and daemons receive with recvmsg instead of a PACKET_RX_RING");
+    app.add_flag("!--no-rx-ring", o.rx_ring, "daemons (and a spinning master) receive with recvmsg instead of a PACKET_RX_RING");
     app.add_option("--master-cpu", o.master_cpu, "The master's CPU (--cpu)")->check(CLI::Range(0, 1023))
         ->capture_default_str();
     app.add_option("--sim-priority", o.sim_priority,

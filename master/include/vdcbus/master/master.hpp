@@ -42,7 +42,10 @@ struct MasterOptions {
     int cpu = 1;
     bool lock_memory = true;
     bool spin_wait = false;          // --wait spin: poll for replies in the cycle (drv::WaitMode::spin)
-    std::size_t rx_ring_frames = 256;  // --rx-ring: PACKET_RX_RING slots (0 = recvmsg); two per module is plenty
+    // --rx-ring: PACKET_RX_RING slots (0 = recvmsg). Off by default: a sleeping master empties
+    // the ring faster than replies come and sleeps again mid-burst (bench_transport_rtt: a
+    // 12-reply burst 1.42-1.54 × slower than recvmsg); with --wait spin it pays (0.86-0.93 ×).
+    std::size_t rx_ring_frames = 0;
     // Start-up.
     std::optional<RobotDescription> robot;  // --robot: order and check the modules against it
     std::size_t expected_modules = 0;       // --modules (0: the robot file's count, or whatever answers)
