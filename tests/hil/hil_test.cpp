@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
@@ -33,10 +34,15 @@ struct HilRun {
 
 // Runs vdc-hil with `args` (plus --json and a test-unique bridge) as a child whose pid we know,
 // so the teardown check can look for exactly that run's namespaces, links, shm and processes.
+// The runs' directories (report, output, --keep-logs): removed after a passing test, kept for
+// a failing one (the fixture says where).
+std::vector<std::string> g_run_dirs;
+
 HilRun run_hil(const std::string& tag, std::vector<std::string> args) {
     const std::string dir = (fs::temp_directory_path() / ("vdc-hil-test-" + std::to_string(::getpid()) + "-" + tag)).string();
     fs::remove_all(dir);
     fs::create_directories(dir);
+    g_run_dirs.push_back(dir);
     const std::string json_path = dir + "/report.json", out_path = dir + "/output.txt";
     // A bridge of our own: the tests may run next to a user's `./vdcbus demo` on vdcbr0.
     const std::string bridge = "vdct" + std::to_string(::getpid() % 1000000);
@@ -69,6 +75,15 @@ class Hil : public ::testing::Test {
 protected:
     void SetUp() override {
         if (::geteuid() != 0) GTEST_SKIP() << "hil tests need root (network namespaces, veth, bridge); run as root";
+    }
+    void TearDown() override {
+        for (const std::string& d : g_run_dirs) {
+            if (HasFailure())
+                std::cout << "logs of the failed run kept in " << d << "\n";
+            else
+                fs::remove_all(d);
+        }
+        g_run_dirs.clear();
     }
 };
 
@@ -109,12 +124,14 @@ TEST_F(Hil, ShortRunTracksAndTearsDown) {
     // The arm really moved under the daemons' torques (it is not the master's own model).
     ASSERT_TRUE(r.report["arm"].is_object());
     EXPECT_EQ(r.report["arm"]["clock"], "lockstep");
-    // Lock-step: one arm step per master cycle, give or take the ends: steps before the
-    // master's first cycle (each module's torque while the master enables the arm; 0-3 seen)
-    // and the last cycle or two, whose torque reaches the arm after vdc-hil has stopped it.
-    // [cycles − 2, cycles + 10] allows for those, not for a free-running or stalled arm.
+    // Lock-step: one arm step per master cycle, give or take: steps before the master's first
+    // cycle (each module's torque while the master enables the arm; 0-4 seen), the last
+    // cycles, whose torques reach the arm after vdc-hil has stopped it, and one master cycle
+    // without a step each time a module that got a step ahead falls back in step
+    // (SimulatedJoint's quarter-period read wait; 0-7 per 2000 cycles seen). [cycles − 20,
+    // cycles + 10] allows for those; a stalled arm or one stepping on its timeout is far out.
     const double arm_cycles = r.report["arm"]["cycles"].get<double>();
-    EXPECT_GE(arm_cycles, cycles - 2.0);
+    EXPECT_GE(arm_cycles, cycles - 20.0);
     EXPECT_LE(arm_cycles, cycles + 10.0);
     // A step without a module's torque happens only for a cycle whose D the master gave up on
     // (seen: 5-10 per module in 2000 cycles on this VM); 2 % of the cycles bounds that well

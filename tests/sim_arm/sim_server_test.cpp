@@ -91,6 +91,10 @@ TEST(SimServer, LockstepAdvancesOnePeriodPerCompleteTorqueSet) {
     q0 << 0.3, -0.2;
     Rig rig(robot, lockstep(), q0);
     SimulatedJoint j0(rig.seg.name(), 0), j1(rig.seg.name(), 1);
+    // Each read must see the step the last torque set completes: a generous wait so a
+    // preempted simulator thread (2 shared cores) cannot make a read give up.
+    j0.set_lockstep_read_wait(2'000'000'000);
+    j1.set_lockstep_read_wait(2'000'000'000);
 
     std::this_thread::sleep_for(30ms);
     EXPECT_EQ(rig.cycle(), 0u) << "no module enabled: the arm must not advance";
@@ -156,6 +160,54 @@ TEST(SimServer, LockstepReadAfterCommandSeesTheNextCycle) {
     ASSERT_TRUE(rig.wait_cycle(50));
     rig.finish();
     EXPECT_EQ(rig.summary.cycles, 50u);
+    EXPECT_EQ(rig.summary.missed_commands[0] + rig.summary.missed_commands[1], 0u);
+}
+
+// One module a step ahead of the other (it has answered the awaited cycle, the other not yet,
+// as after a stall in which the arm stepped on its timeout): with the default read wait (a
+// quarter period) its next read gives up on a step that only the other module's torque can
+// bring and returns the current state; its torque for the same cycle then replaces the
+// first, the arm steps with both, and the two are in step again. The old default (100 ms)
+// blocked here, and in vdc-hil kept one daemon's replies late in every cycle.
+TEST(SimServer, LockstepModuleAheadDoesNotWaitAndFallsBackInStep) {
+    const auto robot = simtest::random_robot(2, 23);
+    Rig rig(robot, lockstep(), Eigen::VectorXd::Zero(2));
+    SimulatedJoint j0(rig.seg.name(), 0), j1(rig.seg.name(), 1);
+    for (SimulatedJoint* j : {&j0, &j1}) {
+        j->enable();
+        j->set_brake(false);  // so that the applied torque shows which command was used
+    }
+    vdc::drv::JointReading r;
+    ASSERT_TRUE(j0.read(r));
+    ASSERT_EQ(r.sample, 1u);
+    ASSERT_TRUE(j0.command_torque(0.5));  // j0 has answered cycle 0; j1 has not
+    const auto t0 = std::chrono::steady_clock::now();
+    ASSERT_TRUE(j0.read(r));
+    // The wait is 0.25 ms at this 1 kHz segment; 50 ms allows a preempted test thread on two
+    // shared cores and is still half the old default it must not come near.
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, 50ms) << "read waited for a step j1 must bring";
+    EXPECT_EQ(r.sample, 1u);  // still cycle 0: the arm cannot have stepped
+    EXPECT_EQ(rig.cycle(), 0u);
+    ASSERT_TRUE(j0.command_torque(0.1));  // answers cycle 0 again: replaces 0.5
+    // From here the reads must see each step: a generous wait, semantics not timing.
+    j0.set_lockstep_read_wait(2'000'000'000);
+    j1.set_lockstep_read_wait(2'000'000'000);
+    ASSERT_TRUE(j1.read(r));
+    ASSERT_EQ(r.sample, 1u);
+    ASSERT_TRUE(j1.command_torque(0.2));  // now both are in: the arm steps
+    ASSERT_TRUE(j0.read(r));              // waits for that step
+    EXPECT_EQ(r.sample, 2u);
+    sim::StateSample s0;
+    ASSERT_TRUE(sim::read_state(rig.seg.segment().slots[0], s0));
+    EXPECT_EQ(s0.applied_torque, 0.1) << "the arm must apply j0's latest torque for the cycle";
+    ASSERT_TRUE(j1.read(r));
+    EXPECT_EQ(r.sample, 2u);
+    // In step from here: both answer cycle 1 and the arm steps once more.
+    ASSERT_TRUE(j0.command_torque(0.0));
+    ASSERT_TRUE(j1.command_torque(0.0));
+    ASSERT_TRUE(rig.wait_cycle(2));
+    rig.finish();
+    EXPECT_EQ(rig.summary.cycles, 2u);
     EXPECT_EQ(rig.summary.missed_commands[0] + rig.summary.missed_commands[1], 0u);
 }
 

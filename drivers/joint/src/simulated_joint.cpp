@@ -18,7 +18,10 @@ std::int64_t monotonic_ns() noexcept {
 }  // namespace
 
 SimulatedJoint::SimulatedJoint(const std::string& shm_name, unsigned module_index)
-    : seg_(sim::SharedSegment::open(shm_name)), slot_(nullptr), index_(module_index) {
+    : seg_(sim::SharedSegment::open(shm_name)),
+      slot_(nullptr),
+      index_(module_index),
+      lockstep_read_wait_ns_(static_cast<std::int64_t>(0.25e9 * seg_.segment().header.period_s)) {
     const auto n = seg_.segment().header.n_modules;
     if (module_index >= n)
         throw std::runtime_error("module index " + std::to_string(module_index) + " is outside 0.." +

@@ -7,10 +7,16 @@
 // torque answering an old cycle is ignored by the simulator, never applied to a later one.
 // So that a daemon driven by a master's packets never reads the same cycle twice (its torque
 // would then answer a cycle already stepped, and the simulator would wait in vain), read()
-// in lock-step waits for the step its last command completes: at most lockstep_read_wait
-// (default 100 ms, the simulator's default command timeout; the step follows the last
-// module's torque within microseconds unless the machine is overloaded), then it
-// returns the sample it has. This is the only wait in the class and only in lock-step.
+// in lock-step waits for the step its last command completes: at most lockstep_read_wait,
+// then it returns the sample it has. The default is a quarter period: the step follows the
+// last module's torque within microseconds, and a step that takes longer is waiting for a
+// module that is a step behind, which acts only after the master's next exchange. Waiting
+// for that (the earlier default was 100 ms) kept this module's A reply past the master's
+// deadline in every cycle, one step ahead of the others for good, until the master stopped
+// the arm; returning the current state instead lets the next torque for the same cycle
+// replace the first, and the arm steps with all modules in step again (the master cycle in
+// which that happens has no arm step). This is the only wait in the class and only in
+// lock-step.
 #pragma once
 #include <string>
 
@@ -50,7 +56,7 @@ private:
     unsigned index_;
     std::uint64_t last_read_cycle_ = ~0ull;
     std::uint64_t last_command_tag_ = ~0ull;
-    std::int64_t lockstep_read_wait_ns_ = 100'000'000;
+    std::int64_t lockstep_read_wait_ns_;  // a quarter of the segment's period
 };
 
 }  // namespace vdc::drv
