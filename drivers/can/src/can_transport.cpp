@@ -197,9 +197,7 @@ CanTransport::Rx CanTransport::recv_one(std::span<std::uint8_t> buffer, Received
 }
 
 Status CanTransport::receive(std::span<std::uint8_t> buffer, MonoNs deadline, Received& out) noexcept {
-    if (wait_mode_ == WaitMode::spin)
-        return spin_receive_until(deadline, out, c_, last_errno_, [&] { return recv_one(buffer, out); });
-    return receive_until(fd_, deadline, out, c_, last_errno_, [&] { return recv_one(buffer, out); });
+    return receive_until(fd_, wait_mode_, deadline, out, c_, last_errno_, [&] { return recv_one(buffer, out); });
 }
 
 std::size_t CanTransport::drain() noexcept {

@@ -213,11 +213,10 @@ EthTransport::Rx EthTransport::ring_one(std::span<std::uint8_t> buffer, Received
 }
 
 Status EthTransport::receive(std::span<std::uint8_t> buffer, MonoNs deadline, Received& out) noexcept {
-    if (wait_mode_ == WaitMode::spin)
-        return spin_receive_until(deadline, out, c_, last_errno_, [&] { return take_one(buffer, out); });
     // Right after a send the reply cannot be queued yet: wait first and save the recvmsg that
     // would fail with EAGAIN. Otherwise (burst of replies) read first: frames are likely queued.
-    if (just_sent_ || !cfg_.read_first) {
+    // A spinning receiver never sleeps, so it always reads first.
+    if (wait_mode_ == WaitMode::sleep && (just_sent_ || !cfg_.read_first)) {
         just_sent_ = false;
         const int w = wait_readable(fd_, deadline);
         if (w == 0) {
@@ -231,7 +230,7 @@ Status EthTransport::receive(std::span<std::uint8_t> buffer, MonoNs deadline, Re
             return status_from_errno(last_errno_);
         }
     }
-    return receive_until(fd_, deadline, out, c_, last_errno_, [&] { return take_one(buffer, out); });
+    return receive_until(fd_, wait_mode_, deadline, out, c_, last_errno_, [&] { return take_one(buffer, out); });
 }
 
 std::size_t EthTransport::drain() noexcept {

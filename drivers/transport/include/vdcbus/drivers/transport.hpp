@@ -68,7 +68,7 @@ struct Counters {
 };
 
 // How receive() waits for a frame: sleep in the kernel until one arrives or the deadline
-// passes (the default), or poll without sleeping (spin_receive_until below), which saves a
+// passes (the default), or poll without sleeping (receive_until below), which saves a
 // wake-up per frame and occupies the CPU: for a pinned thread during short reply windows.
 enum class WaitMode : std::uint8_t { sleep, spin };
 
@@ -149,10 +149,13 @@ inline Status count_received(const Received& out, Counters& c) noexcept {
 }
 
 // The receive loop every kernel-backed transport shares: take what is queued, skip frames not
-// for us, otherwise wait for `fd` until the absolute deadline. `recv_one()` reads one frame
-// into `out` and returns an RxResult; on `error` it has set `last_errno`.
+// for us, otherwise wait until the absolute deadline: `sleep` waits for `fd` in the kernel,
+// `spin` polls recv_one again (SOEM's recv(MSG_DONTWAIT) loop: no wake-up per frame, tens of
+// microseconds on a VM whose idle vCPUs halt, but the CPU is busy for the whole wait; for a
+// pinned thread that owns its CPU). `recv_one()` reads one frame into `out` and returns an
+// RxResult; on `error` it has set `last_errno`.
 template <class RecvOne>
-Status receive_until(int fd, MonoNs deadline, const Received& out, Counters& c, int& last_errno,
+Status receive_until(int fd, WaitMode mode, MonoNs deadline, const Received& out, Counters& c, int& last_errno,
                      RecvOne recv_one) noexcept {
     for (;;) {
         switch (recv_one()) {
@@ -160,6 +163,16 @@ Status receive_until(int fd, MonoNs deadline, const Received& out, Counters& c, 
             case RxResult::not_ours: continue;
             case RxResult::error: return status_from_errno(last_errno);
             case RxResult::empty: break;
+        }
+        if (mode == WaitMode::spin) {
+            if (monotonic_now() < deadline) {
+#if defined(__x86_64__) || defined(__i386__)
+                __builtin_ia32_pause();  // spin-wait hint to the CPU (and to the hypervisor's PLE)
+#endif
+                continue;
+            }
+            ++c.timed_out;
+            return Status::timed_out;
         }
         const int w = wait_readable(fd, deadline);
         if (w == 0) {
@@ -170,29 +183,6 @@ Status receive_until(int fd, MonoNs deadline, const Received& out, Counters& c, 
             last_errno = -w;
             return status_from_errno(last_errno);
         }
-    }
-}
-
-// The same loop without sleeping: poll recv_one until the deadline (SOEM's recv(MSG_DONTWAIT)
-// loop). Saves the wake-up of a sleeping thread per frame (tens of microseconds on a VM whose
-// idle vCPUs halt) and costs the CPU for the whole wait: for a pinned thread that owns its CPU.
-template <class RecvOne>
-Status spin_receive_until(MonoNs deadline, const Received& out, Counters& c, int& last_errno,
-                          RecvOne recv_one) noexcept {
-    for (;;) {
-        switch (recv_one()) {
-            case RxResult::frame: return count_received(out, c);
-            case RxResult::not_ours: continue;
-            case RxResult::error: return status_from_errno(last_errno);
-            case RxResult::empty: break;
-        }
-        if (monotonic_now() >= deadline) {
-            ++c.timed_out;
-            return Status::timed_out;
-        }
-#if defined(__x86_64__) || defined(__i386__)
-        __builtin_ia32_pause();  // spin-wait hint to the CPU (and to the hypervisor's PLE)
-#endif
     }
 }
 
