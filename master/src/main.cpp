@@ -89,7 +89,7 @@ int main(int argc, char** argv) {
         return app.exit(e) == 0 ? 0 : 2;
     }
     try {
-        o.spin_wait = wait == "spin";
+        o.wait_mode = wait == "spin" ? drv::WaitMode::spin : drv::WaitMode::sleep;
         o.profile = profile == "full32" ? proto::Profile::full32 : proto::Profile::compact16;
         o.controller = controller == "ctc" ? Controller::ctc : controller == "pid" ? Controller::pid : Controller::vdc;
         o.trajectory.interpolation = interpolation == "linear" ? Interpolation::linear : Interpolation::cubic;

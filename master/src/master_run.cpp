@@ -81,7 +81,7 @@ CycleOutcome Master::run(std::uint64_t max_cycles) {
         drv::Transport& t;
         ~WaitModeScope() { t.set_wait_mode(drv::WaitMode::sleep); }
     } restore{bus_.transport};
-    bus_.transport.set_wait_mode(o_.spin_wait ? drv::WaitMode::spin : drv::WaitMode::sleep);
+    bus_.transport.set_wait_mode(o_.wait_mode);
     for (std::uint64_t i = 0; i < max_cycles; ++i) {
         if (o_.interrupt && o_.interrupt->load(std::memory_order_relaxed) != 0) {
             out.stop = StopKind::interrupted;

@@ -41,7 +41,7 @@ struct MasterOptions {
     int priority = 80;
     int cpu = 1;
     bool lock_memory = true;
-    bool spin_wait = false;          // --wait spin: poll for replies in the cycle (drv::WaitMode::spin)
+    drv::WaitMode wait_mode = drv::WaitMode::sleep;  // --wait: how the cyclic phase waits for replies
     // --rx-ring: PACKET_RX_RING slots (0 = recvmsg). Off by default: a sleeping master empties
     // the ring faster than replies come and sleeps again mid-burst (bench_transport_rtt: a
     // 12-reply burst 1.42-1.54 × slower than recvmsg); with --wait spin it pays (0.86-0.93 ×).
