@@ -200,6 +200,10 @@ Status CanTransport::receive(std::span<std::uint8_t> buffer, MonoNs deadline, Re
     return receive_until(fd_, wait_mode_, deadline, out, c_, last_errno_, [&] { return recv_one(buffer, out); });
 }
 
+Status CanTransport::try_receive(std::span<std::uint8_t> buffer, Received& out) noexcept {
+    return receive_queued(out, c_, last_errno_, [&] { return recv_one(buffer, out); });
+}
+
 std::size_t CanTransport::drain() noexcept {
     std::size_t n = 0;
     canfd_frame f;

@@ -233,6 +233,10 @@ Status EthTransport::receive(std::span<std::uint8_t> buffer, MonoNs deadline, Re
     return receive_until(fd_, wait_mode_, deadline, out, c_, last_errno_, [&] { return take_one(buffer, out); });
 }
 
+Status EthTransport::try_receive(std::span<std::uint8_t> buffer, Received& out) noexcept {
+    return receive_queued(out, c_, last_errno_, [&] { return take_one(buffer, out); });
+}
+
 std::size_t EthTransport::drain() noexcept {
     std::size_t n = 0;
     std::uint8_t sink[64];

@@ -64,11 +64,20 @@ void LoopbackEndpoint::enqueue(const MacAddress& src, const MacAddress& dst,
 }
 
 Status LoopbackEndpoint::receive(std::span<std::uint8_t> buffer, MonoNs deadline, Received& out) noexcept {
+    return take(buffer, deadline, true, out);
+}
+
+Status LoopbackEndpoint::try_receive(std::span<std::uint8_t> buffer, Received& out) noexcept {
+    return take(buffer, 0, false, out);
+}
+
+Status LoopbackEndpoint::take(std::span<std::uint8_t> buffer, MonoNs deadline, bool count_timeout,
+                              Received& out) noexcept {
     std::unique_lock lk(mu_);
     for (;;) {
         while (count_ == 0) {
             if (monotonic_now() >= deadline) {
-                ++c_.timed_out;
+                if (count_timeout) ++c_.timed_out;
                 return Status::timed_out;
             }
             cv_.wait_until(lk, to_steady(deadline));

@@ -48,6 +48,8 @@ public:
 
     Status send(const Address& destination, std::span<const std::uint8_t> payload) noexcept override;
     Status receive(std::span<std::uint8_t> buffer, MonoNs deadline, Received& out) noexcept override;
+    Status try_receive(std::span<std::uint8_t> buffer, Received& out) noexcept override;
+    int wait_fd() const noexcept override { return fd_; }
     std::size_t drain() noexcept override;
     Counters counters() noexcept override { return c_; }
     std::size_t max_payload() const noexcept override { return cfg_.fd ? 64 : 8; }

@@ -41,6 +41,7 @@ public:
 
     Status send(const Address& destination, std::span<const std::uint8_t> payload) noexcept override;
     Status receive(std::span<std::uint8_t> buffer, MonoNs deadline, Received& out) noexcept override;
+    Status try_receive(std::span<std::uint8_t> buffer, Received& out) noexcept override;
     std::size_t drain() noexcept override;
     Counters counters() noexcept override;
     std::size_t max_payload() const noexcept override { return max_payload_; }
@@ -59,6 +60,7 @@ private:
         MonoNs mono_ns = 0;
     };
     bool is_ours(const MacAddress& dst) const noexcept;
+    Status take(std::span<std::uint8_t> buffer, MonoNs deadline, bool count_timeout, Received& out) noexcept;
 
     LoopbackBus& bus_;
     std::size_t index_;  // 0 = master, i+1 = module i

@@ -84,6 +84,13 @@ public:
     // Wait until `deadline` (absolute CLOCK_MONOTONIC ns) for one frame addressed to us and
     // copy its payload into `buffer`. Frames not for us are counted as filtered and skipped.
     virtual Status receive(std::span<std::uint8_t> buffer, MonoNs deadline, Received& out) noexcept = 0;
+    // One frame if one is queued, without waiting: ok (or truncated) with `out` filled, or
+    // timed_out when nothing is queued (not counted in Counters::timed_out: nothing was awaited).
+    // For a thread that waits on many transports at once (WaitSet) and then reads each.
+    virtual Status try_receive(std::span<std::uint8_t> buffer, Received& out) noexcept = 0;
+    // The descriptor that becomes readable when a frame is queued (for a WaitSet); -1 when the
+    // transport has none (the in-process loopback).
+    virtual int wait_fd() const noexcept { return -1; }
     // Discard everything queued; returns how many frames were dropped.
     virtual std::size_t drain() noexcept = 0;
     // Snapshot of the counters (kernel-backed transports fold in the kernel drop count).
@@ -154,16 +161,25 @@ inline Status count_received(const Received& out, Counters& c) noexcept {
 // microseconds on a VM whose idle vCPUs halt, but the CPU is busy for the whole wait; for a
 // pinned thread that owns its CPU). `recv_one()` reads one frame into `out` and returns an
 // RxResult; on `error` it has set `last_errno`.
+// The non-waiting half (Transport::try_receive): the first queued frame for us, skipping the
+// others; timed_out (not counted) when nothing is queued.
 template <class RecvOne>
-Status receive_until(int fd, WaitMode mode, MonoNs deadline, const Received& out, Counters& c, int& last_errno,
-                     RecvOne recv_one) noexcept {
+Status receive_queued(const Received& out, Counters& c, int& last_errno, RecvOne recv_one) noexcept {
     for (;;) {
         switch (recv_one()) {
             case RxResult::frame: return count_received(out, c);
             case RxResult::not_ours: continue;
             case RxResult::error: return status_from_errno(last_errno);
-            case RxResult::empty: break;
+            case RxResult::empty: return Status::timed_out;
         }
+    }
+}
+
+template <class RecvOne>
+Status receive_until(int fd, WaitMode mode, MonoNs deadline, const Received& out, Counters& c, int& last_errno,
+                     RecvOne recv_one) noexcept {
+    for (;;) {
+        if (const Status s = receive_queued(out, c, last_errno, recv_one); s != Status::timed_out) return s;
         if (mode == WaitMode::spin) {
             if (monotonic_now() < deadline) {
 #if defined(__x86_64__) || defined(__i386__)
