@@ -1,14 +1,20 @@
-# vdc-moduled: one process per module running the module side of VDC (seed Steps 4 and 8).
-# vdc_module_node is the I/O-free core (ModuleNode, state machine, descriptor identity);
-# src/main.cpp is the I/O edge (EthTransport, RT thread, SimulatedJoint, logging).
+# vdc-moduled: the module side of VDC (seed Steps 4 and 8) for one module, or several hosted in
+# one process. vdc_module_node is the I/O-free core (ModuleNode, state machine, descriptor
+# identity, the module list); vdc_module_host serves nodes from one real-time thread over their
+# transports; src/main.cpp is the edge (options, EthTransport per node, SimulatedJoint, logging).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+find_package(nlohmann_json 3 REQUIRED)
 
-add_library(vdc_module_node STATIC src/module_node.cpp src/descriptor_identity.cpp)
+add_library(vdc_module_node STATIC src/module_node.cpp src/descriptor_identity.cpp src/module_list.cpp)
 target_include_directories(vdc_module_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # vdc_joint for the JointHardware interface header; vdc_rt for SpscRing.
 target_link_libraries(vdc_module_node PUBLIC vdc_core vdc_protocol vdc_joint vdc_rt PRIVATE vdc_robot PkgConfig::SODIUM)
 
+add_library(vdc_module_host STATIC src/module_host.cpp)
+target_link_libraries(vdc_module_host PUBLIC vdc_module_node vdc_transport vdc_rt)
+
 add_executable(vdc-moduled src/main.cpp)
-target_link_libraries(vdc-moduled PRIVATE vdc_module_node vdc_robot vdc_eth vdc_joint vdc_rt
-                      CLI11::CLI11 spdlog::spdlog)
+target_link_libraries(vdc-moduled PRIVATE vdc_module_host vdc_robot vdc_eth vdc_joint vdc_rt
+                      CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json)
+target_compile_definitions(vdc-moduled PRIVATE VDCBUS_VERSION="${PROJECT_VERSION}")

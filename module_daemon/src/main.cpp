@@ -1,8 +1,9 @@
-// vdc-moduled: the I/O edge around ModuleNode. Owns the raw-Ethernet transport (the bus
-// group and EtherType of docs/protocol.md §2), the real-time thread (receive with the
-// watchdog's expiry as deadline → ModuleNode → send the replies), the joint hardware
-// (SimulatedJoint for `--joint sim:NAME`), the non-RT logger (the main thread: drains the
-// transition ring and prints with spdlog) and the exit diagnostics (--json).
+// vdc-moduled: the I/O edge around one or more ModuleNodes. For each hosted module it opens
+// the raw-Ethernet transport (the bus group and EtherType of docs/protocol.md §2; in the
+// interface's network namespace when --netns is given) and the joint hardware, then runs ONE
+// real-time thread (ModuleHost: one wait over every socket → ModuleNode → replies), while the
+// main thread drains the nodes' transition rings into spdlog and waits for signals. At exit
+// it writes each node's diagnostics (--json).
 // Exit codes: 0 ok (also after SIGINT/SIGTERM), 1 runtime failure, 2 bad command line/config.
 #include <pthread.h>
 #include <signal.h>
@@ -10,9 +11,12 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -20,108 +24,179 @@
 #include <thread>
 
 #include "vdcbus/drivers/eth_transport.hpp"
+#include "vdcbus/drivers/netns.hpp"
 #include "vdcbus/drivers/simulated_joint.hpp"
 #include "vdcbus/module_daemon/descriptor_identity.hpp"
-#include "vdcbus/module_daemon/module_node.hpp"
+#include "vdcbus/module_daemon/module_host.hpp"
+#include "vdcbus/module_daemon/module_list.hpp"
 #include "vdcbus/protocol/ethernet.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 #include "vdcbus/rt/realtime.hpp"
-#include "vdcbus/rt/spsc_ring.hpp"
 
 namespace {
 
 using namespace vdc;
 using namespace vdc::moduled;
-
-constexpr std::int64_t kMaxWaitNs = 20'000'000;  // poll the stop flag at least every 20 ms
+using nlohmann::json;
 
 struct Options {
-    std::string interface, robot, joint, controller = "vdc", serial, log, json;
-    unsigned module = 0;
+    std::vector<std::string> modules, interfaces, netns;
+    std::string robot, joint, controller = "vdc", serial, log, json;
     unsigned watchdog_periods = 3;
     int priority = 80;
     int cpu = -1;
     std::size_t rx_ring_frames = 64;  // a B split over frames plus management: far below 64
+    unsigned spin_us = 0;
 };
 
 const char* profile_name(proto::Profile p) { return p == proto::Profile::full32 ? "full32" : "compact16"; }
 
 using proto::fault_text;
 
-void log_transition(const TransitionRecord& r) {
+struct BadUsage : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+void log_transition(const std::string& name, const TransitionRecord& r) {
     if (r.result == proto::ReportResult::accepted)
-        spdlog::info("state {} -> {} on {} (cycle {}, faults {})", to_string(r.from), to_string(r.to),
+        spdlog::info("{}: state {} -> {} on {} (cycle {}, faults {})", name, to_string(r.from), to_string(r.to),
                      to_string(r.event), r.cycle, fault_text(r.fault_bits));
     else
-        spdlog::warn("refused {} in state {} ({}; cycle {})", to_string(r.event), to_string(r.from),
+        spdlog::warn("{}: refused {} in state {} ({}; cycle {})", name, to_string(r.event), to_string(r.from),
                      r.result == proto::ReportResult::rejected_invalid ? "invalid value" : "not allowed in this state",
                      r.cycle);
 }
 
-void log_diagnostics(const NodeDiagnostics& d) {
+void log_diagnostics(const std::string& name, const NodeDiagnostics& d) {
     const auto& c = d.counters;
     spdlog::info(
-        "diagnostics: state {} faults {} address {} session {} cycle {} profile {} rate {} Hz | q {:.6f} qd {:.6f} "
+        "{}: diagnostics: state {} faults {} address {} session {} cycle {} profile {} rate {} Hz | q {:.6f} qd {:.6f} "
         "tau {:.4f} | A {} B {} C {} D {} torque {} | crc {} decode {} session {} stale {} d_without_b {} "
         "clamped {} watchdog {} limits {} hw {}",
-        to_string(d.state), fault_text(d.fault_bits), d.address, d.session, d.cycle, profile_name(d.profile),
+        name, to_string(d.state), fault_text(d.fault_bits), d.address, d.session, d.cycle, profile_name(d.profile),
         d.rate_hz, d.joint_position, d.joint_velocity, d.last_torque, c.a_requests, c.b_received, c.c_replies,
         c.d_received, c.torque_commands, c.crc_errors, c.decode_errors, c.wrong_session, c.stale_cycle,
         c.d_without_b, c.torque_clamped, c.watchdog_trips, c.limit_trips, c.hardware_faults);
-    spdlog::info("estimates: joint [I_m k_c k_v c] = [{:.6g} {:.6g} {:.6g} {:.6g}], link masses {:.6g} / {:.6g}",
-                 d.joint_estimate[0], d.joint_estimate[1], d.joint_estimate[2], d.joint_estimate[3],
+    spdlog::info("{}: estimates: joint [I_m k_c k_v c] = [{:.6g} {:.6g} {:.6g} {:.6g}], link masses {:.6g} / {:.6g}",
+                 name, d.joint_estimate[0], d.joint_estimate[1], d.joint_estimate[2], d.joint_estimate[3],
                  d.proximal_estimate[0], d.distal_estimate[0]);
 }
 
-template <std::size_t N>
-void json_array(std::FILE* f, const std::array<double, N>& a) {
-    std::fputc('[', f);
-    for (std::size_t i = 0; i < N; ++i) std::fprintf(f, "%s%.17g", i ? ", " : "", a[i]);
-    std::fputc(']', f);
+json node_json(const HostedNode& h, bool open, const Options& o, const NodeDiagnostics& d, const drv::Counters& t,
+               const rt::RealtimeReport& rep, std::uint64_t log_dropped, const HostCounters& hc, std::size_t hosted) {
+    const auto& c = d.counters;
+    return json{
+        {"module", h.name},
+        {"module_index", h.module},
+        {"controller", o.controller},
+        {"state", to_string(d.state)},
+        {"fault_bits", d.fault_bits},
+        {"faults", fault_text(d.fault_bits)},
+        {"address", d.address},
+        {"session", d.session},
+        {"cycle", d.cycle},
+        {"profile", profile_name(d.profile)},
+        {"rate_hz", d.rate_hz},
+        {"watchdog_periods", o.watchdog_periods},
+        {"closed_in_host", !open},
+        {"joint", {{"position", d.joint_position}, {"velocity", d.joint_velocity}, {"last_torque", d.last_torque}}},
+        {"counters",
+         {{"frames", c.frames},
+          {"a_requests", c.a_requests},
+          {"a_replies", c.a_replies},
+          {"b_received", c.b_received},
+          {"c_replies", c.c_replies},
+          {"b_ignored_torque_mode", c.b_ignored_torque_mode},
+          {"d_received", c.d_received},
+          {"d_without_b", c.d_without_b},
+          {"torque_commands", c.torque_commands},
+          {"torque_clamped", c.torque_clamped},
+          {"encoder_saturated", c.encoder_saturated},
+          {"crc_errors", c.crc_errors},
+          {"decode_errors", c.decode_errors},
+          {"wrong_session", c.wrong_session},
+          {"stale_cycle", c.stale_cycle},
+          {"not_addressed", c.not_addressed},
+          {"ignored_in_state", c.ignored_in_state},
+          {"watchdog_trips", c.watchdog_trips},
+          {"limit_trips", c.limit_trips},
+          {"hardware_faults", c.hardware_faults},
+          {"hardware_refusals", c.hardware_refusals},
+          {"joint_read_failures", c.joint_read_failures},
+          {"missed_command_reports", c.missed_command_reports},
+          {"management_rejected", c.management_rejected},
+          {"replies_dropped", c.replies_dropped}}},
+        {"estimates", {{"proximal", d.proximal_estimate}, {"distal", d.distal_estimate}, {"joint", d.joint_estimate}}},
+        {"transport",
+         {{"sent", t.sent},
+          {"received", t.received},
+          {"filtered", t.filtered},
+          {"timed_out", t.timed_out},
+          {"rx_queue_overflows", t.rx_queue_overflows},
+          {"send_errors", t.send_errors},
+          {"truncated", t.truncated}}},
+        {"realtime", {{"memory_locked", rep.memory_locked}, {"fifo", rep.fifo}, {"pinned", rep.pinned}}},
+        {"host",
+         {{"nodes", hosted},
+          {"wakeups", hc.wakeups},
+          {"frames", hc.frames},
+          {"spin_hits", hc.spin_hits},
+          {"send_errors", hc.send_errors},
+          {"wait_errors", hc.wait_errors},
+          {"rt_allocations", hc.rt_allocations}}},
+        {"log_records_dropped", log_dropped},
+    };
 }
 
-bool write_json(const std::string& path, const std::string& name, const Options& o, const NodeDiagnostics& d,
-                const drv::Counters& t, const rt::RealtimeReport& rep, std::uint64_t log_dropped) {
-    std::FILE* f = std::fopen(path.c_str(), "w");
-    if (f == nullptr) return false;
-    const auto& c = d.counters;
-    std::fprintf(f, "{\n  \"module\": \"%s\",\n  \"module_index\": %u,\n  \"controller\": \"%s\",\n", name.c_str(),
-                 o.module, o.controller.c_str());
-    std::fprintf(f, "  \"state\": \"%s\",\n  \"fault_bits\": %u,\n  \"faults\": \"%s\",\n", to_string(d.state),
-                 d.fault_bits, fault_text(d.fault_bits).c_str());
-    std::fprintf(f, "  \"address\": %u,\n  \"session\": %u,\n  \"cycle\": %u,\n  \"profile\": \"%s\",\n"
-                    "  \"rate_hz\": %u,\n  \"watchdog_periods\": %u,\n",
-                 d.address, d.session, d.cycle, profile_name(d.profile), d.rate_hz, o.watchdog_periods);
-    std::fprintf(f, "  \"joint\": {\"position\": %.17g, \"velocity\": %.17g, \"last_torque\": %.17g},\n",
-                 d.joint_position, d.joint_velocity, d.last_torque);
-    std::fprintf(f,
-                 "  \"counters\": {\"frames\": %lu, \"a_requests\": %lu, \"a_replies\": %lu, \"b_received\": %lu, "
-                 "\"c_replies\": %lu, \"b_ignored_torque_mode\": %lu, \"d_received\": %lu, \"d_without_b\": %lu, "
-                 "\"torque_commands\": %lu, \"torque_clamped\": %lu, \"encoder_saturated\": %lu, "
-                 "\"crc_errors\": %lu, \"decode_errors\": %lu, \"wrong_session\": %lu, \"stale_cycle\": %lu, "
-                 "\"not_addressed\": %lu, \"ignored_in_state\": %lu, \"watchdog_trips\": %lu, \"limit_trips\": %lu, "
-                 "\"hardware_faults\": %lu, \"hardware_refusals\": %lu, \"joint_read_failures\": %lu, "
-                 "\"missed_command_reports\": %lu, \"management_rejected\": %lu, \"replies_dropped\": %lu},\n",
-                 c.frames, c.a_requests, c.a_replies, c.b_received, c.c_replies, c.b_ignored_torque_mode,
-                 c.d_received, c.d_without_b, c.torque_commands, c.torque_clamped, c.encoder_saturated,
-                 c.crc_errors, c.decode_errors, c.wrong_session, c.stale_cycle, c.not_addressed,
-                 c.ignored_in_state, c.watchdog_trips, c.limit_trips, c.hardware_faults, c.hardware_refusals,
-                 c.joint_read_failures, c.missed_command_reports, c.management_rejected, c.replies_dropped);
-    std::fprintf(f, "  \"estimates\": {\"proximal\": ");
-    json_array(f, d.proximal_estimate);
-    std::fprintf(f, ", \"distal\": ");
-    json_array(f, d.distal_estimate);
-    std::fprintf(f, ", \"joint\": ");
-    json_array(f, d.joint_estimate);
-    std::fprintf(f, "},\n");
-    std::fprintf(f,
-                 "  \"transport\": {\"sent\": %lu, \"received\": %lu, \"filtered\": %lu, \"timed_out\": %lu, "
-                 "\"rx_queue_overflows\": %lu, \"send_errors\": %lu, \"truncated\": %lu},\n",
-                 t.sent, t.received, t.filtered, t.timed_out, t.rx_queue_overflows, t.send_errors, t.truncated);
-    std::fprintf(f, "  \"realtime\": {\"memory_locked\": %s, \"fifo\": %s, \"pinned\": %s},\n",
-                 rep.memory_locked ? "true" : "false", rep.fifo ? "true" : "false", rep.pinned ? "true" : "false");
-    std::fprintf(f, "  \"log_records_dropped\": %lu\n}\n", log_dropped);
-    return std::fclose(f) == 0;
+// One node: descriptor, identity, joint, transport (inside its namespace), ModuleNode.
+HostedNode open_node(const RobotDescription& robot, const Options& o, unsigned k, std::size_t i, std::size_t count) {
+    const ModuleDescriptor& descriptor = robot.modules[k - 1];
+    HostedNode h;
+    h.name = descriptor.name;
+    h.module = k;
+    const std::string serial = o.serial.empty() ? descriptor.name : per_module(o.serial, k);
+    if (serial.size() > 16)
+        throw BadUsage("--serial " + serial + ": too long (allowed: 1..16 ASCII characters)");
+    if (descriptor.name.size() > 32)
+        throw BadUsage(o.robot + ": modules[" + std::to_string(k - 1) +
+                       "].name: longer than the 32 bytes DISCOVERY_REPLY carries");
+    h.descriptor_text = std::make_unique<const std::string>(descriptor_text(descriptor));
+    NodeIdentity id;
+    id.name = proto::fixed_text<32>(descriptor.name.c_str());
+    id.serial = proto::fixed_text<16>(serial.c_str());
+    id.descriptor_text = {reinterpret_cast<const std::uint8_t*>(h.descriptor_text->data()), h.descriptor_text->size()};
+    id.descriptor_hash = descriptor_hash(*h.descriptor_text);
+
+    try {
+        h.joint = std::make_unique<drv::SimulatedJoint>(o.joint.substr(4), k - 1);
+    } catch (const std::exception& e) {
+        throw std::runtime_error("module " + descriptor.name + ": joint " + o.joint + ": " + e.what());
+    }
+    drv::EthConfig ec;
+    ec.interface = pick(o.interfaces, i, count, k);
+    ec.ethertype = robot.protocol.ethertype;
+    ec.group = robot.protocol.group_mac;
+    ec.min_mtu = kMaxReplyBytes;
+    ec.read_first = false;         // the host waits (epoll) before it reads
+    ec.kernel_timestamps = false;  // the node times frames with rt::now_ns() itself
+    ec.rx_ring_frames = o.rx_ring_frames;
+    try {
+        if (o.netns.empty()) {
+            h.transport = std::make_unique<drv::EthTransport>(ec);
+        } else {
+            const drv::NetnsScope in(pick(o.netns, i, count, k));
+            h.transport = std::make_unique<drv::EthTransport>(ec);
+        }
+    } catch (const std::exception& e) {
+        throw std::runtime_error("module " + descriptor.name + ": " + e.what());
+    }
+    NodeOptions nopt;
+    nopt.controller = o.controller == "torque" ? ControllerMode::torque : ControllerMode::vdc;
+    nopt.watchdog_periods = o.watchdog_periods;
+    h.transitions = std::make_unique<rt::SpscRing<TransitionRecord>>(1024);
+    h.node = std::make_unique<ModuleNode>(descriptor, robot.control, id, nopt, *h.joint, h.transitions.get());
+    h.master = drv::Address{robot.protocol.group_mac, 0};  // until a CONFIGURE names the master
+    return h;
 }
 
 }  // namespace
@@ -129,18 +204,32 @@ bool write_json(const std::string& path, const std::string& name, const Options&
 int main(int argc, char** argv) {
     Options o;
     CLI::App app{
-        "vdc-moduled: one module of a VDC arm (seed Steps 4 and 8). Answers discovery, descriptor reads,\n"
-        "CONFIGURE and state commands; each cycle answers A, runs Step 4 on B and answers C, runs Step 8 on D\n"
-        "and commands the joint torque. Safety: watchdog, limits from its descriptor, no torque before enabled.\n"
-        "SIGUSR1 logs the diagnostics; SIGINT/SIGTERM: torque off, brake on, exit 0. See docs/module-daemon.md."};
-    app.add_option("--interface", o.interface, "network interface of the bus (raw Ethernet, needs CAP_NET_RAW)")
+        "vdc-moduled: the module side of a VDC arm (seed Steps 4 and 8) for one module, or several hosted in one\n"
+        "process. Each module answers discovery, descriptor reads, CONFIGURE and state commands; each cycle it\n"
+        "answers A, runs Step 4 on B and answers C, runs Step 8 on D and commands its joint torque. Safety per\n"
+        "module: watchdog, limits from its descriptor, no torque before enabled. One real-time thread serves\n"
+        "every hosted module. SIGUSR1 logs the diagnostics; SIGUSR2 with a value K (sigqueue) closes module K\n"
+        "(torque off, brake on, no more answers); SIGINT/SIGTERM: torque off, brake on, exit 0.\n"
+        "See docs/module-daemon.md."};
+    app.set_version_flag("--version", std::string("vdc-moduled ") + VDCBUS_VERSION);
+    app.add_option("--module", o.modules,
+                   "1-based index K of the module in the robot file; repeatable, also as a list or range "
+                   "(--module 3, --module 1-12, --module 1,4,7)")
         ->required();
-    app.add_option("--robot", o.robot, "robot file (YAML, docs/robot-file.md): this module's descriptor, the "
+    app.add_option("--interface", o.interfaces,
+                   "network interface of the bus (raw Ethernet, needs CAP_NET_RAW): one for every module ({K} in "
+                   "the name becomes the module's index), or one per module in --module order")
+        ->required();
+    app.add_option("--netns", o.netns,
+                   "open the interface inside this network namespace (`ip netns` name or path, needs "
+                   "CAP_SYS_ADMIN): one for every module ({K} becomes the index) or one per module")
+        ->take_all();
+    app.add_option("--robot", o.robot, "robot file (YAML, docs/robot-file.md): the modules' descriptors, the "
                                        "control: gains and the protocol: EtherType/group")
         ->required()
         ->check(CLI::ExistingFile);
-    app.add_option("--module", o.module, "1-based index K of this module in the robot file")->required();
-    app.add_option("--joint", o.joint, "joint hardware: sim:SHM_NAME = vdc-sim-arm's segment, slot K-1")->required();
+    app.add_option("--joint", o.joint, "joint hardware: sim:SHM_NAME = vdc-sim-arm's segment, slot K-1 for module K")
+        ->required();
     app.add_option("--controller", o.controller,
                    "vdc: Steps 4 and 8; torque: apply D's value as the joint torque (ctc/pid baselines), no C reply")
         ->check(CLI::IsMember({"vdc", "torque"}))
@@ -150,7 +239,7 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(1u, 1000u))
         ->capture_default_str();
     app.add_option("--serial", o.serial, "serial number sent in DISCOVERY_REPLY (≤ 16 ASCII characters; default "
-                                         "the module name)");
+                                         "the module name; with several modules it must contain {K})");
     app.add_option("--priority", o.priority, "SCHED_FIFO priority of the real-time thread (1..99, 0 = SCHED_OTHER)")
         ->check(CLI::Range(0, 99))
         ->capture_default_str();
@@ -158,12 +247,19 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(-1, 1023))
         ->capture_default_str();
     app.add_option("--rx-ring", o.rx_ring_frames,
-                   "receive through a PACKET_RX_RING of this many frames (0 = recvmsg; the ring saves a system "
-                   "call per frame)")
+                   "receive through a PACKET_RX_RING of this many frames per module (0 = recvmsg; the ring saves a "
+                   "system call per frame)")
         ->check(CLI::Range(0, 4096))
         ->capture_default_str();
+    app.add_option("--spin-us", o.spin_us,
+                   "after a wake-up that brought frames, poll every socket this long before sleeping again (0 = "
+                   "always sleep; for a host pinned to a CPU of its own, docs/module-daemon.md)")
+        ->check(CLI::Range(0u, 100000u))
+        ->capture_default_str();
     app.add_option("--log", o.log, "also write the log to this file");
-    app.add_option("--json", o.json, "write diagnostics at exit: state, counters, parameter estimates");
+    app.add_option("--json", o.json,
+                   "write diagnostics at exit: state, counters, parameter estimates (with several modules the "
+                   "name must contain {K}: one file per module)");
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -181,129 +277,76 @@ int main(int argc, char** argv) {
     }
 
     RobotDescription robot;
+    std::vector<unsigned> ks;
     try {
         robot = load_robot_file(o.robot);
+        ks = parse_module_list(o.modules, static_cast<unsigned>(robot.modules.size()), o.robot);
+        check_per_module("--interface", o.interfaces, ks.size());
+        check_per_module("--netns", o.netns, ks.size());
+        if (ks.size() > 1 && !o.json.empty() && o.json.find("{K}") == std::string::npos)
+            throw BadUsage("--json " + o.json + ": with " + std::to_string(ks.size()) +
+                           " modules the file name must contain {K} (one file per module)");
+        if (ks.size() > 1 && !o.serial.empty() && o.serial.find("{K}") == std::string::npos)
+            throw BadUsage("--serial " + o.serial + ": with several modules it must contain {K}");
+        if (o.joint.rfind("sim:", 0) != 0 || o.joint.size() <= 4)
+            throw BadUsage("--joint " + o.joint + ": unknown joint hardware (allowed: sim:SHM_NAME)");
     } catch (const std::exception& e) {
         std::fprintf(stderr, "vdc-moduled: %s\n", e.what());
         return 2;
     }
-    if (o.module < 1 || o.module > robot.modules.size()) {
-        std::fprintf(stderr, "vdc-moduled: --module %u: %s has %zu modules (allowed: 1..%zu)\n", o.module,
-                     o.robot.c_str(), robot.modules.size(), robot.modules.size());
-        return 2;
-    }
-    if (o.joint.rfind("sim:", 0) != 0 || o.joint.size() <= 4) {
-        std::fprintf(stderr, "vdc-moduled: --joint %s: unknown joint hardware (allowed: sim:SHM_NAME)\n",
-                     o.joint.c_str());
-        return 2;
-    }
-    const ModuleDescriptor& descriptor = robot.modules[o.module - 1];
-    if (o.serial.empty()) o.serial = descriptor.name;
-    if (o.serial.size() > 16) {
-        std::fprintf(stderr, "vdc-moduled: --serial %s: too long (allowed: 1..16 ASCII characters)\n",
-                     o.serial.c_str());
-        return 2;
-    }
-    if (descriptor.name.size() > 32) {
-        std::fprintf(stderr, "vdc-moduled: %s: modules[%u].name: longer than the 32 bytes DISCOVERY_REPLY carries\n",
-                     o.robot.c_str(), o.module - 1);
-        return 2;
-    }
 
-    const std::string text = descriptor_text(descriptor);
-    NodeIdentity id;
-    id.name = proto::fixed_text<32>(descriptor.name.c_str());
-    id.serial = proto::fixed_text<16>(o.serial.c_str());
-    id.descriptor_text = {reinterpret_cast<const std::uint8_t*>(text.data()), text.size()};
+    std::vector<HostedNode> nodes;
     try {
-        id.descriptor_hash = descriptor_hash(text);
+        for (std::size_t i = 0; i < ks.size(); ++i) nodes.push_back(open_node(robot, o, ks[i], i, ks.size()));
+    } catch (const BadUsage& e) {
+        std::fprintf(stderr, "vdc-moduled: %s\n", e.what());
+        return 2;
+    } catch (const std::exception& e) {
+        spdlog::error("{}", e.what());
+        return 1;  // the nodes opened so far detach (torque off, brake on) as `nodes` goes
+    }
+    for (const HostedNode& h : nodes)
+        spdlog::info("module {} (K={}) on {} (MAC {}), joint {}, controller {}, watchdog {} periods", h.name, h.module,
+                     dynamic_cast<const drv::EthTransport&>(*h.transport).config().interface,
+                     drv::to_string(h.transport->local_address().mac), o.joint, o.controller, o.watchdog_periods);
+
+    HostOptions hopt;
+    hopt.spin_ns = static_cast<std::int64_t>(o.spin_us) * 1000;
+    hopt.min_payload = proto::kEthMinPayload;
+    std::unique_ptr<ModuleHost> host;
+    try {
+        host = std::make_unique<ModuleHost>(std::move(nodes), hopt);
     } catch (const std::exception& e) {
         spdlog::error("{}", e.what());
         return 1;
     }
-    NodeOptions nopt;
-    nopt.controller = o.controller == "torque" ? ControllerMode::torque : ControllerMode::vdc;
-    nopt.watchdog_periods = o.watchdog_periods;
-
-    std::unique_ptr<drv::SimulatedJoint> joint;
-    std::unique_ptr<drv::EthTransport> eth;
-    try {
-        joint = std::make_unique<drv::SimulatedJoint>(o.joint.substr(4), o.module - 1);
-    } catch (const std::exception& e) {
-        spdlog::error("module {}: joint {}: {}", descriptor.name, o.joint, e.what());
-        return 1;
-    }
-    try {
-        drv::EthConfig ec;
-        ec.interface = o.interface;
-        ec.ethertype = robot.protocol.ethertype;
-        ec.group = robot.protocol.group_mac;
-        ec.min_mtu = kMaxReplyBytes;
-        ec.read_first = false;         // one frame per phase: wait, then read
-        ec.kernel_timestamps = false;  // the node times frames with rt::now_ns() itself
-        ec.rx_ring_frames = o.rx_ring_frames;
-        eth = std::make_unique<drv::EthTransport>(ec);
-    } catch (const std::exception& e) {
-        spdlog::error("module {}: {}", descriptor.name, e.what());
-        return 1;
-    }
-
-    rt::SpscRing<TransitionRecord> transitions(1024);
-    rt::SpscRing<NodeDiagnostics> diagnostics(4);
-    ModuleNode node(descriptor, robot.control, id, nopt, *joint, &transitions);
+    if (host->size() > 1) spdlog::info("hosting {} modules on one real-time thread", host->size());
 
     // Signals go to the main thread only (sigtimedwait below); the RT thread never sees them.
     sigset_t sigs;
     sigemptyset(&sigs);
-    sigaddset(&sigs, SIGINT);
-    sigaddset(&sigs, SIGTERM);
-    sigaddset(&sigs, SIGUSR1);
+    for (int s : {SIGINT, SIGTERM, SIGUSR1, SIGUSR2}) sigaddset(&sigs, s);
     pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
 
-    std::atomic<bool> stop{false}, want_diagnostics{false}, rt_ready{false};
+    std::atomic<bool> stop{false}, rt_ready{false};
     rt::RealtimeReport rep;
-    spdlog::info("module {} (K={}) on {} (MAC {}), joint {}, controller {}, watchdog {} periods", descriptor.name,
-                 o.module, o.interface, drv::to_string(eth->mac()), o.joint, o.controller, o.watchdog_periods);
-
     std::thread rt_thread([&] {
         rt::RealtimeSettings rs;
         rs.priority = o.priority;
         rs.cpu = o.cpu;
         rep = rt::apply_realtime(rs);
         rt_ready.store(true, std::memory_order_release);
-
-        std::array<std::uint8_t, proto::kEthMaxPayload> rx{};
-        std::array<ReplyFrame, kMaxRepliesPerCall> out{};
-        drv::Address master{robot.protocol.group_mac, 0};  // until a CONFIGURE names the master
-        auto send = [&](std::size_t n, const drv::Address& sender) {
-            for (std::size_t i = 0; i < n; ++i) {
-                ReplyFrame& f = out[i];
-                // Pad to the Ethernet minimum with zeros (docs/protocol.md §2).
-                const std::size_t len = std::max(f.length, proto::kEthMinPayload);
-                std::fill(f.bytes.begin() + static_cast<std::ptrdiff_t>(f.length),
-                          f.bytes.begin() + static_cast<std::ptrdiff_t>(len), std::uint8_t{0});
-                eth->send(f.to_sender ? sender : master, {f.bytes.data(), len});
-            }
-        };
-        while (!stop.load(std::memory_order_relaxed)) {
-            const std::int64_t now = rt::now_ns();
-            const std::int64_t deadline = std::min(node.next_deadline_ns(), now + kMaxWaitNs);
-            drv::Received r;
-            const drv::Status st = eth->receive(rx, deadline, r);
-            if (st == drv::Status::ok) {
-                const bool unicast = r.destination.mac == eth->mac();
-                const HandleResult h = node.handle({rx.data(), r.length}, rt::now_ns(), unicast, out);
-                if (h.accepted_configure) master = r.source;
-                send(h.replies, r.source);
-            } else if (st != drv::Status::timed_out && st != drv::Status::truncated) {
-                rt::sleep_until_ns(rt::now_ns() + 1'000'000);  // link down: do not spin
-            }
-            send(node.tick(rt::now_ns(), out), master);
-            if (want_diagnostics.exchange(false, std::memory_order_acq_rel)) diagnostics.push(node.diagnostics());
-        }
-        node.safe_stop();
+        host->run(stop);
     });
 
+    auto drain_logs = [&] {
+        for (std::size_t i = 0; i < host->size(); ++i) {
+            TransitionRecord tr;
+            while (host->node(i).transitions->pop(tr)) log_transition(host->node(i).name, tr);
+        }
+        ModuleHost::Snapshot s;
+        while (host->snapshots().pop(s)) log_diagnostics(host->node(s.node).name, s.diagnostics);
+    };
     bool rt_warned = false;
     timespec wait{0, 50'000'000};
     for (;;) {
@@ -313,11 +356,19 @@ int main(int argc, char** argv) {
             rt_warned = true;
             if (!rep.warnings.empty()) spdlog::warn("real-time settings refused, running on: {}", rep.warnings);
         }
-        TransitionRecord tr;
-        while (transitions.pop(tr)) log_transition(tr);
-        NodeDiagnostics d;
-        while (diagnostics.pop(d)) log_diagnostics(d);
-        if (sig == SIGUSR1) want_diagnostics.store(true, std::memory_order_release);
+        drain_logs();
+        if (sig == SIGUSR1) host->request_diagnostics();
+        if (sig == SIGUSR2) {
+            const int k = info.si_code == SI_QUEUE ? info.si_value.sival_int : 0;
+            const auto it = std::find(ks.begin(), ks.end(), static_cast<unsigned>(k));
+            if (it == ks.end()) {
+                spdlog::warn("SIGUSR2 with value {}: not a hosted module (send it with sigqueue and the index K)", k);
+            } else {
+                spdlog::warn("{}: closing on request (SIGUSR2): torque off, brake on, no more answers",
+                             host->node(static_cast<std::size_t>(it - ks.begin())).name);
+                host->request_close(static_cast<std::size_t>(it - ks.begin()));
+            }
+        }
         if (sig == SIGINT || sig == SIGTERM) {
             spdlog::info("signal {}: torque off, brake on, detaching", sig == SIGINT ? "SIGINT" : "SIGTERM");
             break;
@@ -325,16 +376,25 @@ int main(int argc, char** argv) {
     }
     stop.store(true, std::memory_order_relaxed);
     rt_thread.join();
-    TransitionRecord tr;
-    while (transitions.pop(tr)) log_transition(tr);
-    const NodeDiagnostics d = node.diagnostics();
-    log_diagnostics(d);
+    drain_logs();
     int rc = 0;
-    if (!o.json.empty() &&
-        !write_json(o.json, descriptor.name, o, d, eth->counters(), rep, transitions.dropped())) {
-        spdlog::error("--json {}: cannot write: {}", o.json, std::strerror(errno));
-        rc = 1;
+    for (std::size_t i = 0; i < host->size(); ++i) {
+        HostedNode& h = host->node(i);
+        const NodeDiagnostics d = h.node->diagnostics();
+        log_diagnostics(h.name, d);
+        if (o.json.empty()) continue;
+        const std::string path = per_module(o.json, h.module);
+        std::ofstream f(path);
+        f << node_json(h, host->is_open(i), o, d, h.transport->counters(), rep, h.transitions->dropped(),
+                       host->counters(), host->size())
+                 .dump(2)
+          << "\n";
+        f.close();
+        if (!f) {
+            spdlog::error("--json {}: cannot write: {}", path, std::strerror(errno));
+            rc = 1;
+        }
     }
-    joint.reset();  // detach: torque off, brake engaged
+    host.reset();  // detach every joint: torque off, brake engaged
     return rc;
 }

@@ -1,5 +1,7 @@
 #include "vdcbus/rt/realtime.hpp"
 
+#include "vdcbus/rt/allocation_guard.hpp"
+
 #include <cerrno>
 #include <cstring>
 #include <ctime>
@@ -75,4 +77,10 @@ void sleep_until_ns(std::int64_t deadline_ns) noexcept {
     }
 }
 
+}  // namespace vdc::rt
+
+namespace vdc::rt {
+// Programs that do not link vdc_rt_allocation_counter count nothing: this weak definition
+// answers 0 and the counter's strong one replaces it in test binaries.
+__attribute__((weak)) std::uint64_t thread_allocation_count() noexcept { return 0; }
 }  // namespace vdc::rt

@@ -97,6 +97,7 @@ private:
     std::vector<std::string> names_;
     std::unique_ptr<Topology> topo_;
     std::unique_ptr<Child> sim_, master_;
+    std::vector<std::unique_ptr<Child>> awake_;  // --keep-cpus-awake busy loops
     std::vector<std::unique_ptr<Child>> daemons_;
     std::optional<drv::sim::SharedSegment> seg_;
     std::string failure_;
@@ -128,9 +129,11 @@ void Run::prepare() {
     n_ = static_cast<int>(robot.modules.size());
     if (n_ > 64) throw BadInput("the robot has " + std::to_string(n_) + " modules; vdc-hil supports 1..64");
     for (const auto& m : robot.modules) names_.push_back(m.name);
-    for (const auto& k : o_.kill_daemons)
+    for (const auto& k : o_.kill_modules)
         if (k.module < 1 || k.module > n_)
-            throw BadInput("--kill-daemon: module " + std::to_string(k.module) + " is not in 1.." + std::to_string(n_));
+            throw BadInput("--kill-module: module " + std::to_string(k.module) + " is not in 1.." + std::to_string(n_));
+    if (o_.daemons != "shared" && o_.daemons != "per-module")
+        throw BadInput("--daemons " + o_.daemons + ": allowed: shared, per-module");
 
     removed_debris_ = remove_stale_debris();
     for (const auto& r : removed_debris_) log("removed stale debris of an earlier run: " + r);
@@ -158,7 +161,7 @@ void Run::prepare() {
     } else {
         robot_path_ = fs::absolute(o_.robot_file).string();
     }
-    daemon_killed_at_.assign(o_.kill_daemons.size(), std::nullopt);
+    daemon_killed_at_.assign(o_.kill_modules.size(), std::nullopt);
     zero_after_kill_s_.assign(static_cast<std::size_t>(n_), std::nullopt);
     zero_after_last_command_s_.assign(static_cast<std::size_t>(n_), std::nullopt);
 }
@@ -169,13 +172,32 @@ void Run::start_processes() {
         ".." + topo_->module_ns(n_) + " (modules); watch it with: tcpdump -i " + o_.bridge + " ether proto 0x88b5");
 
     const std::string shm = shm_name(self_);
+    if (o_.keep_cpus_awake) {
+        // SCHED_IDLE runs only when the CPU would otherwise idle, so every real task preempts it
+        // at once, and the vCPU never halts (waking a halted vCPU costs tens to hundreds of µs).
+        // The shell's $0 is the shm name, so the leftover scan would find a loop left behind.
+        const long cpus = ::sysconf(_SC_NPROCESSORS_ONLN);
+        for (long c = 0; c < cpus; ++c) {
+            auto a = std::make_unique<Child>(
+                "cpu " + std::to_string(c) + " keep-awake loop",
+                std::vector<std::string>{"taskset", "-c", std::to_string(c), "chrt", "-i", "0", "sh", "-c",
+                                         "while :; do :; done", shm},
+                work("awake-" + std::to_string(c) + ".out"));
+            a->start();
+            awake_.push_back(std::move(a));
+        }
+        log("keeping " + std::to_string(cpus) + " CPUs awake (a SCHED_IDLE busy loop on each)");
+    }
     // The arm runs SCHED_FIFO (--sim-priority, default 60) below the daemons (70) and the
     // master (80): in real time it only has to step once a period, while a reply delayed by
     // its ≈91 µs RK4 step (12 modules) misses the master's deadline. This became possible once
     // the daemons' lock-step read stopped spinning (it blocks on a futex), which had starved
     // an arm placed below them.
     std::vector<std::string> sim_cmd;
-    if (o_.sim_priority > 0) sim_cmd = {"chrt", "-f", std::to_string(o_.sim_priority)};
+    if (o_.sim_cpu >= 0) sim_cmd = {"taskset", "-c", std::to_string(o_.sim_cpu)};
+    if (o_.sim_priority > 0)
+        for (const std::string& a : {std::string("chrt"), std::string("-f"), std::to_string(o_.sim_priority)})
+            sim_cmd.push_back(a);
     // Lock-step waits for every enabled module's torque, but at most two periods: when one
     // cycle's D never reaches a module (a late master cycle gives up on its replies), an
     // unbounded wait would stall every daemon's lock-step read, so their watchdogs would fire
@@ -214,19 +236,38 @@ void Run::start_processes() {
     }
 
     const std::string joint_controller = o_.controller == "vdc" ? "vdc" : "torque";
-    for (int k = 1; k <= n_; ++k) {
-        const std::string kk = std::to_string(k);
+    const std::vector<std::string> common{"--robot", robot_path_, "--joint", "sim:" + shm, "--controller",
+                                          joint_controller, "--watchdog-periods", std::to_string(o_.watchdog_periods),
+                                          "--priority", std::to_string(o_.daemon_priority), "--rx-ring",
+                                          std::to_string(o_.rx_ring ? 64 : 0)};
+    auto with = [](std::vector<std::string> a, const std::vector<std::string>& b) {
+        a.insert(a.end(), b.begin(), b.end());
+        return a;
+    };
+    if (o_.daemons == "shared") {
+        // One process in the root namespace; it opens node K's socket inside vdcP-kK itself.
         auto d = std::make_unique<Child>(
-            "vdc-moduled module " + kk + " (" + module_name(k) + ")",
-            in_namespace(topo_->module_ns(k),
-                         {bin("vdc-moduled"), "--interface", bus_interface, "--robot", robot_path_, "--module", kk,
-                          "--joint", "sim:" + shm, "--controller", joint_controller, "--watchdog-periods",
-                          std::to_string(o_.watchdog_periods), "--priority", std::to_string(o_.daemon_priority),
-                          "--rx-ring", std::to_string(o_.rx_ring ? 64 : 0), "--log", work("module-" + kk + ".log"), "--json",
-                          work("module-" + kk + ".json")}),
-            work("module-" + kk + ".out"));
+            "vdc-moduled host of modules 1.." + std::to_string(n_),
+            with({bin("vdc-moduled"), "--module", "1-" + std::to_string(n_), "--interface", bus_interface, "--netns",
+                  run_prefix(self_) + "-k{K}", "--cpu", std::to_string(o_.host_cpu), "--spin-us",
+                  std::to_string(o_.host_spin_us), "--log", work("modules.log"), "--json", work("module-{K}.json")},
+                 common),
+            work("modules.out"));
         d->start();
         daemons_.push_back(std::move(d));
+    } else {
+        for (int k = 1; k <= n_; ++k) {
+            const std::string kk = std::to_string(k);
+            auto d = std::make_unique<Child>(
+                "vdc-moduled module " + kk + " (" + module_name(k) + ")",
+                in_namespace(topo_->module_ns(k),
+                             with({bin("vdc-moduled"), "--interface", bus_interface, "--module", kk, "--log",
+                                   work("module-" + kk + ".log"), "--json", work("module-" + kk + ".json")},
+                                  common)),
+                work("module-" + kk + ".out"));
+            d->start();
+            daemons_.push_back(std::move(d));
+        }
     }
     // The daemons open their sockets in a few ms; the master's discovery must find them all.
     const auto settle = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
@@ -250,8 +291,11 @@ void Run::start_processes() {
                       "--json", work("master.json"), "--log", work("master.csv")}),
         work("master.out"));
     master_->start();
-    log("started vdc-sim-arm (pid " + std::to_string(sim_->pid()) + "), " + std::to_string(n_) +
-        " vdc-moduled, vdc-master (pid " + std::to_string(master_->pid()) + ")");
+    log("started vdc-sim-arm (pid " + std::to_string(sim_->pid()) + "), " +
+        (o_.daemons == "shared" ? "one vdc-moduled hosting " + std::to_string(n_) + " modules (pid " +
+                                      std::to_string(daemons_.front()->pid()) + ")"
+                                : std::to_string(n_) + " vdc-moduled") +
+        ", vdc-master (pid " + std::to_string(master_->pid()) + ")");
 }
 
 void Run::supervise() {
@@ -295,9 +339,11 @@ void Run::supervise() {
         for (std::size_t i = 0; i < daemons_.size(); ++i) {
             auto s = daemons_[i]->poll();
             if (!s) continue;
-            bool injected = false;
-            for (std::size_t j = 0; j < o_.kill_daemons.size(); ++j)
-                if (o_.kill_daemons[j].module == static_cast<int>(i + 1) && daemon_killed_at_[j]) injected = true;
+            bool injected = false;  // a per-module daemon we killed ourselves
+            for (std::size_t j = 0; j < o_.kill_modules.size(); ++j)
+                if (o_.daemons == "per-module" && o_.kill_modules[j].module == static_cast<int>(i + 1) &&
+                    daemon_killed_at_[j])
+                    injected = true;
             if (injected) continue;
             fail(daemons_[i]->name() + " (pid " + std::to_string(daemons_[i]->pid()) + ") exited early (" + s->text() +
                  "); last output: " + daemons_[i]->log_tail(5));
@@ -317,13 +363,22 @@ void Run::supervise() {
                 }
         } else {
             const double t = 1e-9 * static_cast<double>(now - *enabled_ns_);
-            for (std::size_t j = 0; j < o_.kill_daemons.size(); ++j) {
-                if (daemon_killed_at_[j] || t < o_.kill_daemons[j].at_s) continue;
-                auto& d = daemons_[static_cast<std::size_t>(o_.kill_daemons[j].module - 1)];
-                d->signal(SIGKILL);
+            for (std::size_t j = 0; j < o_.kill_modules.size(); ++j) {
+                if (daemon_killed_at_[j] || t < o_.kill_modules[j].at_s) continue;
+                const int k = o_.kill_modules[j].module;
+                if (o_.daemons == "shared") {
+                    // Close node K inside the host: it stops answering, torque off, brake on.
+                    auto& h = daemons_.front();
+                    h->queue_signal(SIGUSR2, k);
+                    log("fault injection: close module " + std::to_string(k) + " (" + module_name(k) +
+                        ") in " + h->name() + " (pid " + std::to_string(h->pid()) + ") at " + fmt(t) + " s");
+                } else {
+                    auto& d = daemons_[static_cast<std::size_t>(k - 1)];
+                    d->signal(SIGKILL);
+                    log("fault injection: SIGKILL " + d->name() + " (pid " + std::to_string(d->pid()) + ") at " +
+                        fmt(t) + " s");
+                }
                 daemon_killed_at_[j] = t;
-                log("fault injection: SIGKILL " + d->name() + " (pid " + std::to_string(d->pid()) + ") at " +
-                    fmt(t) + " s");
             }
             if (o_.kill_master_at_s && t >= *o_.kill_master_at_s) {
                 master_->signal(SIGKILL);
@@ -350,6 +405,7 @@ void Run::stop_processes() {
     seg_.reset();
     // The arm writes its per-cycle truth log when it stops: give it time.
     if (sim_) sim_->stop(milliseconds(20000));
+    for (auto& a : awake_) a->stop(milliseconds(1000));
 }
 
 json Run::collect() {
@@ -378,6 +434,10 @@ json Run::collect() {
     report["robot_file"] = o_.robot_file.empty() ? json(nullptr) : json(o_.robot_file);
     report["module_names"] = names_;
     report["bridge"] = o_.bridge;
+    report["daemons"] = o_.daemons;
+    report["keep_cpus_awake"] = o_.keep_cpus_awake;
+    report["hold_cycles"] = o_.hold_cycles;
+    report["watchdog_periods"] = o_.watchdog_periods;
 
     json procs = json::array();
     auto proc = [&](const std::string& role, const std::unique_ptr<Child>& c, json extra) {
@@ -390,8 +450,12 @@ json Run::collect() {
         procs.push_back(extra);
     };
     proc("sim", sim_, json::object());
-    for (std::size_t i = 0; i < daemons_.size(); ++i)
-        proc("daemon", daemons_[i], json{{"module", i + 1}, {"module_name", names_[i]}});
+    if (o_.daemons == "shared") {
+        if (!daemons_.empty()) proc("module-host", daemons_.front(), json{{"modules", names_}});
+    } else {
+        for (std::size_t i = 0; i < daemons_.size(); ++i)
+            proc("daemon", daemons_[i], json{{"module", i + 1}, {"module_name", names_[i]}});
+    }
     proc("master", master_, json::object());
     report["processes"] = procs;
     if (master_) {
@@ -401,12 +465,13 @@ json Run::collect() {
 
     json fi = json::object();
     json kills = json::array();
-    for (std::size_t j = 0; j < o_.kill_daemons.size(); ++j)
-        kills.push_back({{"module", o_.kill_daemons[j].module},
-                         {"module_name", module_name(o_.kill_daemons[j].module)},
-                         {"planned_s", o_.kill_daemons[j].at_s},
+    for (std::size_t j = 0; j < o_.kill_modules.size(); ++j)
+        kills.push_back({{"module", o_.kill_modules[j].module},
+                         {"how", o_.daemons == "shared" ? "closed in the host" : "SIGKILL of its daemon"},
+                         {"module_name", module_name(o_.kill_modules[j].module)},
+                         {"planned_s", o_.kill_modules[j].at_s},
                          {"killed_at_s", daemon_killed_at_[j] ? json(*daemon_killed_at_[j]) : json(nullptr)}});
-    if (!kills.empty()) fi["daemon_kills"] = kills;
+    if (!kills.empty()) fi["module_kills"] = kills;
     if (o_.kill_master_at_s) {
         json zk = json::array(), zl = json::array();
         for (int k = 0; k < n_; ++k) {

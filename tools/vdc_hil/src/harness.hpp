@@ -36,7 +36,17 @@ struct HilOptions {
     // Master above the daemons, daemons above the arm: a frame for the master is handled at
     // once, and the arm (≈91 µs of RK4 per step for 12 modules) never delays a reply. Measured
     // on 12 modules, 10 s: lost replies 1180 → 345, missed deadlines 37 → 5 against 80/80/90.
-    int daemon_priority = 70;  // the daemons' --priority
+    int daemon_priority = 70;  // the module side's --priority (the host, or each daemon)
+    // shared: one vdc-moduled hosts every module node (one RT thread, one wait over all the
+    // sockets, each opened in its module's namespace); per-module: one vdc-moduled process per
+    // module, as on real hardware with one computer per module.
+    std::string daemons = "shared";
+    int host_cpu = 0;     // the shared host's CPU (vdc-moduled --cpu); -1 = none
+    int host_spin_us = 0;  // vdc-moduled --spin-us of the shared host
+    int sim_cpu = -1;     // the arm's CPU (taskset); -1 = none
+    // A SCHED_IDLE busy loop per CPU while the run lasts (user-space idle=poll): a vCPU that
+    // never halts wakes at once. For qualification runs: it keeps the machine 100 % busy.
+    bool keep_cpus_awake = false;
     int master_cpu = 1;
     // vdc-master --wait. Not spin: on this VM a spinning master starves ksoftirqd on its CPU,
     // and a capture of the bridge then shows replies in time that the master got late
@@ -46,7 +56,7 @@ struct HilOptions {
     // sleeping master is faster with recvmsg (vdc-master --rx-ring, docs/master.md).
     bool rx_ring = true;
     int sim_priority = 60;  // SCHED_FIFO of the virtual arm via chrt; 0 = SCHED_OTHER
-    std::vector<DaemonKill> kill_daemons;
+    std::vector<ModuleKill> kill_modules;  // --kill-module (and its older name --kill-daemon)
     std::optional<double> kill_master_at_s;
     bool quiet = false;
 };

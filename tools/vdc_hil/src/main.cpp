@@ -115,8 +115,29 @@ int main(int argc, char** argv) {
                    "SCHED_FIFO priority of the virtual arm (run under chrt -f; 0 = SCHED_OTHER)")
         ->check(CLI::Range(0, 99))
         ->capture_default_str();
-    app.add_option("--kill-daemon", kill_daemon,
-                   "Fault injection: K@T SIGKILLs module K's daemon T s after the arm is first enabled (repeatable)");
+    app.add_option("--daemons", o.daemons,
+                   "shared: one vdc-moduled hosts every module node on one real-time thread (each node with its "
+                   "own socket in its own namespace); per-module: one vdc-moduled process per module")
+        ->check(CLI::IsMember({"shared", "per-module"}))
+        ->capture_default_str();
+    app.add_option("--host-cpu", o.host_cpu, "The shared module host's CPU (vdc-moduled --cpu; -1 = none)")
+        ->check(CLI::Range(-1, 1023))
+        ->capture_default_str();
+    app.add_option("--host-spin-us", o.host_spin_us,
+                   "The shared module host polls this long after each burst of frames before sleeping "
+                   "(vdc-moduled --spin-us)")
+        ->check(CLI::Range(0, 100000))
+        ->capture_default_str();
+    app.add_option("--sim-cpu", o.sim_cpu, "The virtual arm's CPU (taskset; -1 = none)")
+        ->check(CLI::Range(-1, 1023))
+        ->capture_default_str();
+    app.add_flag("--keep-cpus-awake", o.keep_cpus_awake,
+                 "Run a SCHED_IDLE busy loop on every CPU while the run lasts, so no vCPU halts (user-space "
+                 "idle=poll): for qualification runs; the machine is then 100 % busy (docs/hil.md)");
+    app.add_option("--kill-module,--kill-daemon", kill_daemon,
+                   "Fault injection: K@T kills module K T s after the arm is first enabled (repeatable): with "
+                   "--daemons shared its node is closed inside the host (torque off, no more answers), with "
+                   "per-module its daemon is SIGKILLed");
     app.add_option("--kill-master-at", kill_master_at,
                    "Fault injection: SIGKILL the master T s after the arm is first enabled; vdc-hil then watches the "
                    "arm until every module's torque is zero")
@@ -126,7 +147,7 @@ int main(int argc, char** argv) {
 
     const int n = o.modules > 0 ? static_cast<int>(o.modules) : 64;
     try {
-        for (const auto& k : kill_daemon) o.kill_daemons.push_back(vdc::hil::parse_daemon_kill(k, n));
+        for (const auto& k : kill_daemon) o.kill_modules.push_back(vdc::hil::parse_module_kill(k, n));
     } catch (const std::exception& e) {
         std::cerr << "vdc-hil: " << e.what() << "\n";
         return 2;

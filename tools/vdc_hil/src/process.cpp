@@ -174,6 +174,13 @@ void Child::signal(int sig) {
     if (pid_ > 0 && !poll()) ::kill(pid_, sig);
 }
 
+void Child::queue_signal(int sig, int value) {
+    if (pid_ <= 0 || poll()) return;
+    sigval v{};
+    v.sival_int = value;
+    ::sigqueue(pid_, sig, v);
+}
+
 ExitStatus Child::stop(std::chrono::milliseconds grace) {
     if (pid_ <= 0) return {};
     if (auto s = poll()) return *s;

@@ -43,6 +43,8 @@ public:
     std::optional<ExitStatus> poll();
     // Sends sig (no-op once ended).
     void signal(int sig);
+    // sigqueue(2): the signal with an integer value (si_value), e.g. which module to close.
+    void queue_signal(int sig, int value);
     // SIGTERM, wait up to `grace`, then SIGKILL and reap. Returns the exit status.
     ExitStatus stop(std::chrono::milliseconds grace);
 

@@ -7,7 +7,7 @@
 namespace vdc::rt {
 
 // Allocations (operator new / new[] of any form) made by this thread since the process
-// started. Only counts when the binary links vdc_rt_allocation_counter.
+// started. Only counts when the binary links vdc_rt_allocation_counter (0 otherwise).
 std::uint64_t thread_allocation_count() noexcept;
 
 class AllocationGuard {

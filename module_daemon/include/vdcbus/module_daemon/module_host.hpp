@@ -1,0 +1,124 @@
+// ModuleHost: the real-time edge that serves one or more module nodes from ONE thread.
+//
+// Each hosted node is what a vdc-moduled process used to be: its own ModuleNode (state
+// machine, watchdog, counters), its own joint hardware and its own transport (socket, MAC,
+// and in the HIL its own network namespace). The host waits on all the transports at once
+// (one WaitSet, epoll), hands every received frame to its node, sends the replies, and ticks
+// every node at each wake-up, so each node's watchdog is served whatever the others do.
+//
+// Why one thread: on a machine with fewer cores than modules, N daemon processes each woken
+// three times a period cost N context switches per phase; one thread woken once per phase by
+// all N sockets costs one (docs/module-daemon.md, "Several nodes in one process"). On real
+// hardware one node per host (one module computer per module) is the normal case and runs
+// the same code.
+//
+// After start() nothing in run() allocates or takes a lock; state changes go to each node's
+// SpscRing, drained and logged by a non-RT thread.
+#pragma once
+#include <array>
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "vdcbus/drivers/joint_hardware.hpp"
+#include "vdcbus/drivers/transport.hpp"
+#include "vdcbus/drivers/wait_set.hpp"
+#include "vdcbus/module_daemon/module_node.hpp"
+#include "vdcbus/rt/spsc_ring.hpp"
+
+namespace vdc::moduled {
+
+// One node and everything it owns. Built by the caller (vdc-moduled's main, or a test), then
+// moved into the host.
+struct HostedNode {
+    std::string name;                              // the module's name (logs, JSON)
+    unsigned module = 0;                           // 1-based index K in the robot file
+    std::unique_ptr<const std::string> descriptor_text;  // NodeIdentity::descriptor_text points here
+    std::unique_ptr<drv::JointHardware> joint;
+    std::unique_ptr<drv::Transport> transport;
+    std::unique_ptr<rt::SpscRing<TransitionRecord>> transitions;
+    std::unique_ptr<ModuleNode> node;
+    drv::Address master{};  // where spontaneous reports go: the group until a CONFIGURE names the master
+};
+
+struct HostOptions {
+    // After a wake-up that brought frames, keep polling every node's queue without sleeping
+    // for this long before waiting in the kernel again (0 = always sleep). The next phase of
+    // the same cycle (B after A, D after C) comes within a few hundred microseconds; polling
+    // for it saves the wake-up, which on a VM whose idle vCPUs halt is the largest single
+    // cost. Only for a host pinned to a CPU of its own.
+    std::int64_t spin_ns = 0;
+    // The longest single wait, so that a stop request is seen within it.
+    std::int64_t max_wait_ns = 20'000'000;
+    // Ethernet pads every frame to its 46-byte minimum payload; 0 sends frames as they are.
+    std::size_t min_payload = 0;
+};
+
+// What the RT thread did, for the exit report.
+struct HostCounters {
+    std::uint64_t wakeups = 0;           // returns from the kernel wait
+    std::uint64_t frames = 0;            // frames handed to nodes
+    std::uint64_t spin_hits = 0;         // frames found while polling after a wake-up
+    std::uint64_t send_errors = 0;       // replies a transport refused (also in its Counters)
+    std::uint64_t wait_errors = 0;       // the wait itself failed (then the host sleeps 1 ms)
+    std::uint64_t closed_nodes = 0;
+    std::uint64_t rt_allocations = 0;    // heap allocations by the RT loop (counted in test builds only)
+};
+
+class ModuleHost {
+public:
+    // Registers every node's transport in one WaitSet. Throws TransportError when a transport
+    // has no descriptor to wait on (the in-process loopback) or epoll refuses it.
+    ModuleHost(std::vector<HostedNode> nodes, const HostOptions& options);
+    ~ModuleHost();
+    ModuleHost(const ModuleHost&) = delete;
+    ModuleHost& operator=(const ModuleHost&) = delete;
+
+    // The real-time loop, run by the caller's RT thread until `stop` is true; then every node
+    // still open is stopped safely (torque off, brake on).
+    void run(const std::atomic<bool>& stop) noexcept;
+
+    // From any thread: node i stops answering as if its process had died, but safely (torque
+    // off, brake on) and without touching the other nodes. The RT thread acts on it at its
+    // next wake-up (within max_wait_ns).
+    void request_close(std::size_t i) noexcept;
+    // From any thread: the RT thread pushes a NodeDiagnostics snapshot of every open node.
+    void request_diagnostics() noexcept { want_diagnostics_.store(true, std::memory_order_release); }
+
+    std::size_t size() const noexcept { return nodes_.size(); }
+    const HostedNode& node(std::size_t i) const noexcept { return nodes_[i]; }
+    HostedNode& node(std::size_t i) noexcept { return nodes_[i]; }
+    bool is_open(std::size_t i) const noexcept { return open_[i].load(std::memory_order_acquire) != 0; }
+    // Snapshots pushed after request_diagnostics(); node index and snapshot.
+    struct Snapshot {
+        std::uint32_t node = 0;
+        NodeDiagnostics diagnostics;
+    };
+    rt::SpscRing<Snapshot>& snapshots() noexcept { return snapshots_; }
+    // Valid after run() returned.
+    const HostCounters& counters() const noexcept { return c_; }
+
+private:
+    void serve(std::size_t i, std::int64_t& last_frame_ns) noexcept;
+    void send(std::size_t i, std::size_t n, const drv::Address& sender) noexcept;
+    void close_now(std::size_t i) noexcept;
+    std::int64_t next_deadline(std::int64_t now) const noexcept;
+
+    std::vector<HostedNode> nodes_;
+    HostOptions opt_;
+    drv::WaitSet waits_;
+    std::unique_ptr<std::atomic<std::uint8_t>[]> open_;
+    std::unique_ptr<std::atomic<std::uint8_t>[]> close_requested_;
+    std::atomic<bool> any_close_requested_{false};
+    std::atomic<bool> want_diagnostics_{false};
+    rt::SpscRing<Snapshot> snapshots_;
+    std::vector<std::uint32_t> ready_;
+    std::vector<std::uint8_t> rx_;  // the largest max_payload() of the transports
+    std::array<ReplyFrame, kMaxRepliesPerCall> out_{};
+    HostCounters c_{};
+};
+
+}  // namespace vdc::moduled
