@@ -9,3 +9,9 @@ foreach(t vdc-hil vdc-sim-arm vdc-moduled vdc-master)
   endif()
 endforeach()
 gtest_discover_tests(test_hil TEST_PREFIX "hil." PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 90)
+
+# The floor measurement (tools/vdc_hil/src/floor.hpp) on a 3-module bus. Needs root and fails
+# without it instead of skipping: CI runs as root.
+add_executable(test_hil_floor floor_test.cpp)
+target_link_libraries(test_hil_floor PRIVATE vdc_hil_lib GTest::gtest_main)
+gtest_discover_tests(test_hil_floor TEST_PREFIX "hil." PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 60)
