@@ -74,7 +74,8 @@ HilRun run_hil(const std::string& tag, std::vector<std::string> args) {
 class Hil : public ::testing::Test {
 protected:
     void SetUp() override {
-        if (::geteuid() != 0) GTEST_SKIP() << "hil tests need root (network namespaces, veth, bridge); run as root";
+        // Fails, not skips: where these tests are built, root is what they need to run.
+        if (::geteuid() != 0) GTEST_FAIL() << "hil tests need root (network namespaces, veth, bridge); run as root";
     }
     void TearDown() override {
         for (const std::string& d : g_run_dirs) {
@@ -93,12 +94,8 @@ protected:
 // command), so what is checked is the control, not the scheduling of the arm.
 TEST_F(Hil, ShortRunTracksAndTearsDown) {
     const double duration = 2.0;
-    // Tracking and teardown are what this test is about: the watchdog and hold thresholds are
-    // raised to 20 periods so that one scheduling stall of this non-PREEMPT_RT kernel
-    // (HZ=250, cyclictest max of several ms: MACHINE.md) does not stop the arm; the fault
-    // paths are the next two tests.
-    HilRun r = run_hil("short", {"--watchdog-periods", "20", "--hold-cycles", "20",
-                                 "--modules", "3", "--clock", "lockstep", "--rate", "1000", "--duration", "2",
+    // vdc-hil's defaults throughout (shared module host, hold and watchdog 3 periods).
+    HilRun r = run_hil("short", {"--modules", "3", "--clock", "lockstep", "--rate", "1000", "--duration", "2",
                                  "--controller", "vdc", "--profile", "compact16", "--trajectory", "standard"});
     ASSERT_TRUE(r.status.ok()) << r.status.text() << "\n" << r.output;
     ASSERT_TRUE(r.report.is_object()) << r.output;
@@ -140,23 +137,17 @@ TEST_F(Hil, ShortRunTracksAndTearsDown) {
         EXPECT_LE(missed.get<double>(), 0.02 * cycles) << r.report["arm"].dump();
 }
 
-// Module 2's daemon is SIGKILLed 1 s into the run: the master must stop the arm, exit 1 and
-// name the module.
-TEST_F(Hil, KilledDaemonStopsTheArmAndIsNamed) {
-    // This test is about the master's detection (hold 20 cycles, then stop), not the modules'
-    // watchdog: 50 periods keeps a survivor's watchdog from racing the master on a loaded
-    // machine (3 ms gaps happen on this non-PREEMPT_RT kernel); test 3 checks the watchdog.
-    // Real-time arm: in lock-step the arm would wait (100 ms) for the dead module's torque, the
-    // survivors' lock-step reads would wait for the arm, and every module would go silent at
-    // once, so the master could rightly name any of them (seen: m1).
-    HilRun r = run_hil("daemon", {"--modules", "3", "--clock", "realtime", "--rate", "1000", "--duration", "3",
-                                  "--watchdog-periods", "50", "--hold-cycles", "20", "--kill-daemon", "2@1.0"});
+// Module 2 dies 1 s into the run: the master must stop the arm, exit 1 and name the module,
+// and every surviving module must switch its torque off. Real-time arm: in lock-step the arm
+// would wait for the dead module's torque, the survivors' lock-step reads would wait for the
+// arm, and every module would go silent at once, so the master could rightly name any of them.
+void expect_module_2_lost(const HilRun& r) {
     EXPECT_EQ(r.status.exited ? r.status.code : -1, 1) << r.status.text() << "\n" << r.output;
     ASSERT_TRUE(r.report.is_object()) << r.output;
-    // The daemon was really killed (the arm was enabled for 1 s first), and the master's stop
+    // The module was really killed (the arm was enabled for 1 s first), and the master's stop
     // is the loss of its replies, not some earlier fault.
-    ASSERT_TRUE(r.report["fault_injection"]["daemon_kills"][0]["killed_at_s"].is_number())
-        << "the daemon was never killed: " << r.report["master_output_tail"];
+    ASSERT_TRUE(r.report["fault_injection"]["module_kills"][0]["killed_at_s"].is_number())
+        << "the module was never killed: " << r.report["master_output_tail"];
     ASSERT_TRUE(r.report["master_exit"].is_object()) << r.report.dump(2);
     EXPECT_EQ(r.report["master_exit"].value("exit_code", -1), 1) << r.report["master_output_tail"];
     const std::string reason = r.report["stopped_reason"].is_string() ? r.report["stopped_reason"].get<std::string>() : "";
@@ -173,18 +164,58 @@ TEST_F(Hil, KilledDaemonStopsTheArmAndIsNamed) {
     EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
 }
 
+// Shared host (the default): module 2's node is closed inside the host, the others run on.
+TEST_F(Hil, KilledModuleInSharedHostStopsTheArmAndIsNamed) {
+    HilRun r = run_hil("node", {"--modules", "3", "--clock", "realtime", "--rate", "1000", "--duration", "3",
+                                "--kill-module", "2@1.0"});
+    expect_module_2_lost(r);
+    EXPECT_EQ(r.report["daemons"], "shared");
+    ASSERT_TRUE(r.report["module_diagnostics"].is_array());
+    ASSERT_EQ(r.report["module_diagnostics"].size(), 3u);
+    EXPECT_TRUE(r.report["module_diagnostics"][1]["closed_in_host"].get<bool>());
+    EXPECT_FALSE(r.report["module_diagnostics"][0]["closed_in_host"].get<bool>());
+    // One process served all three nodes: one module-host entry, and it exited cleanly.
+    int hosts = 0;
+    for (const auto& p : r.report["processes"])
+        if (p["role"] == "module-host") {
+            ++hosts;
+            EXPECT_EQ(p["status"].value("exit_code", -1), 0) << p.dump();
+        }
+    EXPECT_EQ(hosts, 1);
+}
+
+// One daemon per module (real-hardware topology): module 2's daemon is SIGKILLed.
+TEST_F(Hil, KilledDaemonStopsTheArmAndIsNamed) {
+    HilRun r = run_hil("daemon", {"--daemons", "per-module", "--modules", "3", "--clock", "realtime", "--rate",
+                                  "1000", "--duration", "3", "--kill-module", "2@1.0"});
+    expect_module_2_lost(r);
+    EXPECT_EQ(r.report["daemons"], "per-module");
+}
+
+// 12 modules at 1 kHz for 5 s at the defaults: a functional bound (every cycle completed, at
+// most 1 % of the replies lost); the timing figures are the benchmark report's (docs/results.md).
+TEST_F(Hil, TwelveModulesOneKilohertzCompletes) {
+    const double duration = 5.0;
+    HilRun r = run_hil("twelve", {"--modules", "12", "--rate", "1000", "--duration", "5"});
+    ASSERT_TRUE(r.status.ok()) << r.status.text() << "\n" << r.output;
+    ASSERT_TRUE(r.report.is_object()) << r.output;
+    EXPECT_TRUE(r.report["stopped_reason"].is_null()) << r.report["stopped_reason"];
+    const double cycles = r.report["cycles"].get<double>();
+    EXPECT_NEAR(cycles, rate_hz * duration, 0.01 * rate_hz * duration + 2.0);
+    const double lost = r.report["lost_replies"]["total"].get<double>();
+    // Two replies (A and C) per module per cycle.
+    EXPECT_LE(lost, 0.01 * 2.0 * 12.0 * cycles) << r.report["lost_replies"].dump();
+    EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
+}
+
 // The master is SIGKILLed 1 s into the run: every module's watchdog must switch its torque off
 // within its watchdog time, measured by the virtual arm (last torque command → zero applied).
 TEST_F(Hil, KilledMasterModulesDropTorqueWithinWatchdog) {
-    // 30 periods (not the default 3) and a master hold of 30 cycles: a stall of this non-RT VM
-    // must not end the run before the kill (those are the other paths, tested above). 10 was
-    // not enough: one run in 14 on a PVM guest stalled the SCHED_FIFO master for 11 ms (wake-up
-    // p99 11.2 ms), a daemon's watchdog fired (cycle_watchdog) and the master stopped before
-    // the kill. The bound below scales with it.
-    const int watchdog_periods = 30;
+    // vdc-hil's defaults: watchdog 3 periods.
+    const int watchdog_periods = 3;
     HilRun r = run_hil("master", {"--modules", "3", "--clock", "realtime", "--rate", "1000", "--duration", "3",
-                                  "--hold-cycles", "30", "--watchdog-periods", std::to_string(watchdog_periods),
                                   "--kill-master-at", "1.0"});
+    ASSERT_EQ(r.report["watchdog_periods"], watchdog_periods);
     ASSERT_TRUE(r.report.is_object()) << r.output;
     ASSERT_TRUE(r.report["fault_injection"]["master_kill"].is_object()) << r.report.dump(2);
     ASSERT_TRUE(r.report["fault_injection"]["master_kill"]["at_s"].is_number()) << r.report["master_output_tail"];

@@ -27,11 +27,9 @@ struct HilOptions {
     std::string bridge = "vdcbr0";
     std::string bin_dir;  // where vdc-sim-arm, vdc-moduled, vdc-master are
     double startup_timeout_s = 30.0;
-    // 10, not the programs' own default of 3: this harness runs every module, the master and
-    // the arm on one (often shared, non-PREEMPT_RT, HZ=250) machine, where single stalls of
-    // 3-4 ms are routine; 3 stopped 2 of 3 short runs on an idle 2-core VM, 10 none of 3.
-    int hold_cycles = 10;
-    int watchdog_periods = 10;
+    // The programs' own defaults (vdc-master --hold-cycles, vdc-moduled --watchdog-periods).
+    int hold_cycles = 3;
+    int watchdog_periods = 3;
     int master_priority = 80;
     // Master above the daemons, daemons above the arm: a frame for the master is handled at
     // once, and the arm (≈91 µs of RK4 per step for 12 modules) never delays a reply. Measured

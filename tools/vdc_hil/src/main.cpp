@@ -89,9 +89,9 @@ int main(int argc, char** argv) {
                    "Seconds allowed beyond --duration for start-up (discovery, configuration, smooth start)")
         ->check(CLI::Range(1.0, 600.0))
         ->capture_default_str();
-    app.add_option("--hold-cycles", o.hold_cycles, "The master's --hold-cycles (vdc-master's own default is 3; 10 here because one machine runs every part, see docs/hil.md)")->check(CLI::Range(0, 1000))
+    app.add_option("--hold-cycles", o.hold_cycles, "The master's --hold-cycles: a module's reply may be missing this many cycles in a row before the arm is stopped")->check(CLI::Range(0, 1000))
         ->capture_default_str();
-    app.add_option("--watchdog-periods", o.watchdog_periods, "The daemons' --watchdog-periods (vdc-moduled's own default is 3; 10 here, see docs/hil.md)")
+    app.add_option("--watchdog-periods", o.watchdog_periods, "The modules' --watchdog-periods: no valid D for this many periods -> torque off, fault")
         ->check(CLI::Range(1, 1000))
         ->capture_default_str();
     app.add_option("--master-priority", o.master_priority, "The master's SCHED_FIFO priority (--priority)")
