@@ -17,8 +17,7 @@ ChainModel make_chain_model(std::span<const ModuleKinematics> modules, const Vec
         // T_k is bolted to B_{k+1} with a pure rotation (the standard interface).
         Pose next = modules[k].tip_frame;
         if (k + 1 < m.n) next = next * Pose{modules[k + 1].mount_R, Vec3::Zero()};
-        m.next_transform.push_back(force_transform(next));
-        m.next_rotation.push_back(next.R);
+        m.next_frame.push_back(next);
         m.lambda.push_back(lambda);
     }
     m.gravity_up_b1 = base_mount.R.transpose() * (-gravity);
@@ -27,7 +26,7 @@ ChainModel make_chain_model(std::span<const ModuleKinematics> modules, const Vec
 
 ChainData make_chain_data(const ChainModel& model) {
     ChainData d;
-    d.joint_transform.assign(model.n, Mat6::Identity());
+    d.joint_pose.assign(model.n, Pose{});
     d.force_at_base.assign(model.n, Vec6::Zero());
     return d;
 }
@@ -36,7 +35,6 @@ void required_velocities(const ChainModel& model, ChainData& data, std::span<con
                          std::span<const double> qd, std::span<const JointSetpoint> desired,
                          bool with_accelerations, std::span<CommB> b) {
     assert(q.size() == model.n && qd.size() == model.n && desired.size() == model.n && b.size() == model.n);
-    const Vec6 z = joint_axis();
     // B_1 is bolted to the base: ᴮ¹V = ᴮ¹V_r = d/dt ᴮ¹V_r = 0.
     Vec6 v = Vec6::Zero(), v_r = Vec6::Zero(), dv_r = Vec6::Zero();
     Vec3 g_up = model.gravity_up_b1;
@@ -53,30 +51,35 @@ void required_velocities(const ChainModel& model, ChainData& data, std::span<con
         out.required_joint_acceleration = with_accelerations ? qdd_r : 0.0;
 
         const Pose a_in_b = joint_pose(model.joint_frame[k], q[k]);
-        const Mat6 u_ba = force_transform(a_in_b);
-        data.joint_transform[k] = u_ba;
-        // Velocities at A_k, then across the fixed interface to B_{k+1} (eqs. 7, 8).
-        const Vec6 w = z * qd[k] + u_ba.transpose() * v;
-        const Vec6 w_r = z * qd_r + u_ba.transpose() * v_r;
-        const Vec6 dw_r = z * qdd_r - omega_operator(Vec3(0.0, 0.0, qd[k])) * u_ba.transpose() * v_r +
-                          u_ba.transpose() * dv_r;
-        const Mat6& u_next = model.next_transform[k];
-        v = u_next.transpose() * w;
-        v_r = u_next.transpose() * w_r;
-        dv_r = u_next.transpose() * dw_r;
-        g_up = (a_in_b.R * model.next_rotation[k]).transpose() * g_up;
+        data.joint_pose[k] = a_in_b;
+        // Velocities at A_k, then across the fixed interface to B_{k+1} (eqs. 7, 8):
+        // w = z q̇ + ᴮU_Aᵀ V, w_r = z q̇_r + ᴮU_Aᵀ V_r, dw_r = z q̈_r − Ω(z q̇) ᴮU_Aᵀ V_r + ᴮU_Aᵀ V̇_r.
+        // The U transforms are applied in block form (spatial.hpp), never built as 6×6.
+        const Pose& next = model.next_frame[k];
+        Vec6 w = velocity_to_child(a_in_b, v);
+        w(5) += qd[k];
+        const Vec6 u_v_r = velocity_to_child(a_in_b, v_r);
+        Vec6 w_r = u_v_r;
+        w_r(5) += qd_r;
+        v = velocity_to_child(next, w);
+        v_r = velocity_to_child(next, w_r);
+        if (with_accelerations) {  // only B of full32 carries them
+            Vec6 dw_r = velocity_to_child(a_in_b, dv_r) - joint_omega_times(qd[k], u_v_r);
+            dw_r(5) += qdd_r;
+            dv_r = velocity_to_child(next, dw_r);
+        }
+        g_up = next.R.transpose() * (a_in_b.R.transpose() * g_up);
     }
 }
 
 void projection_torques(const ChainModel& model, ChainData& data, std::span<const CommC> c,
                         std::span<CommD> d) {
     assert(c.size() == model.n && d.size() == model.n);
-    const Vec6 z = joint_axis();
     Vec6 downstream = Vec6::Zero();  // ᴮᵏ⁺¹F_r, zero beyond the free tip
     for (std::size_t i = model.n; i-- > 0;) {
-        const Vec6 at_a = model.next_transform[i] * downstream;  // ᴬᵏU_Bᵏ⁺¹ ᴮᵏ⁺¹F_r
-        d[i].projection_torque = z.dot(at_a);
-        data.force_at_base[i] = c[i].required_net_force + data.joint_transform[i] * at_a;
+        const Vec6 at_a = force_to_parent(model.next_frame[i], downstream);  // ᴬᵏU_Bᵏ⁺¹ ᴮᵏ⁺¹F_r
+        d[i].projection_torque = at_a(5);                                    // zᵀ (·)
+        data.force_at_base[i] = c[i].required_net_force + force_to_parent(data.joint_pose[i], at_a);
         downstream = data.force_at_base[i];
     }
 }

@@ -8,10 +8,11 @@
 namespace vdc {
 
 namespace {
-Mat6 link_gain(const ControlGains& g) {
-    Mat6 k = Mat6::Zero();
-    k.diagonal() << g.link_gain_linear, g.link_gain_linear, g.link_gain_linear,
-        g.link_gain_angular, g.link_gain_angular, g.link_gain_angular;
+// The diagonal of K_B, K_T (the gains are diagonal: a Vec6 saves a dense 6×6 product).
+Vec6 link_gain(const ControlGains& g) {
+    Vec6 k;
+    k << g.link_gain_linear, g.link_gain_linear, g.link_gain_linear, g.link_gain_angular, g.link_gain_angular,
+        g.link_gain_angular;
     return k;
 }
 
@@ -29,8 +30,7 @@ double sign(double x) { return (x > 0.0) - (x < 0.0); }
 ModuleModel make_module_model(const ModuleDescriptor& d, const ControlGains& g) {
     ModuleModel m;
     m.joint_frame = d.joint_frame;
-    m.tip_transform = force_transform(d.tip_frame);
-    m.tip_rotation = d.tip_frame.R;
+    m.tip_frame = d.tip_frame;
     m.proximal_gain = link_gain(g);
     m.distal_gain = link_gain(g);
     m.joint_gain = g.joint_gain;
@@ -58,9 +58,7 @@ ModuleData make_module_data(const ModuleModel& model, double dt, double cutoff_h
 
 CommC required_net_force(const ModuleModel& model, ModuleData& data, double q, double qd,
                          const CommB& b, double dt) {
-    const Vec6 z = joint_axis();
-    const Pose a_in_b = joint_pose(model.joint_frame, q);
-    const Mat6 u_ba = force_transform(a_in_b);  // ᴮᵏU_Aᵏ(q_k)
+    const Pose a_in_b = joint_pose(model.joint_frame, q);  // ᴮᵏU_Aᵏ(q_k)'s pose
 
     // Required accelerations: analytic when B carries them, else re-created (correction 3).
     Vec6 dV_r_b;
@@ -73,36 +71,40 @@ CommC required_net_force(const ModuleModel& model, ModuleData& data, double q, d
         qdd_r = data.required_acceleration_filter[6].update(b.required_joint_velocity);
     }
 
-    // Velocities at A_k (VDC-MATH Step 2 / seed eqs. 9, 10), then at T_k.
-    const Vec6 w = z * qd + u_ba.transpose() * b.velocity;
-    const Vec6 w_r = z * b.required_joint_velocity + u_ba.transpose() * b.required_velocity;
-    const Vec6 dw_r = z * qdd_r - omega_operator(Vec3(0.0, 0.0, qd)) * u_ba.transpose() * b.required_velocity +
-                      u_ba.transpose() * dV_r_b;
-    const Vec6 v_t = model.tip_transform.transpose() * w;
-    const Vec6 v_r_t = model.tip_transform.transpose() * w_r;
-    const Vec6 dv_r_t = model.tip_transform.transpose() * dw_r;
+    // Velocities at A_k (VDC-MATH Step 2 / seed eqs. 9, 10), then at T_k:
+    // w = z q̇ + ᴮU_Aᵀ V, w_r = z q̇_r + ᴮU_Aᵀ V_r, dw_r = z q̈_r − Ω(z q̇) ᴮU_Aᵀ V_r + ᴮU_Aᵀ V̇_r.
+    // The U transforms are applied in block form (spatial.hpp), never built as 6×6.
+    Vec6 w = velocity_to_child(a_in_b, b.velocity);
+    w(5) += qd;
+    const Vec6 u_v_r = velocity_to_child(a_in_b, b.required_velocity);
+    Vec6 w_r = u_v_r;
+    w_r(5) += b.required_joint_velocity;
+    Vec6 dw_r = velocity_to_child(a_in_b, dV_r_b) - joint_omega_times(qd, u_v_r);
+    dw_r(5) += qdd_r;
+    const Vec6 v_t = velocity_to_child(model.tip_frame, w);
+    const Vec6 v_r_t = velocity_to_child(model.tip_frame, w_r);
+    const Vec6 dv_r_t = velocity_to_child(model.tip_frame, dw_r);
 
     // Gravity in T_k: rotate B_k's by ᴮR_T = ᴮR_A ᴬR_T.
-    const Mat3 r_bt = a_in_b.R * model.tip_rotation;
-    const Vec3 g_t = r_bt.transpose() * b.gravity_up;
+    const Vec3 g_t = model.tip_frame.R.transpose() * (a_in_b.R.transpose() * b.gravity_up);
 
     // Seed eqs. 11-14.
     const Regressor13 y_b = rigid_body_regressor(dV_r_b, b.velocity.tail<3>(), b.required_velocity, b.gravity_up);
     const Regressor13 y_t = rigid_body_regressor(dv_r_t, v_t.tail<3>(), v_r_t, g_t);
     const Vec6 e_b = b.required_velocity - b.velocity;
     const Vec6 e_t = v_r_t - v_t;
-    const Vec6 f_b = y_b * data.proximal_estimate + model.proximal_gain * e_b;
-    const Vec6 f_t = y_t * data.distal_estimate + model.distal_gain * e_t;
+    const Vec6 f_b = regressor_times(y_b, data.proximal_estimate) + model.proximal_gain.cwiseProduct(e_b);
+    const Vec6 f_t = regressor_times(y_t, data.distal_estimate) + model.distal_gain.cwiseProduct(e_t);
 
     // Eqs. 15, 16: adapt after use, so this cycle's force uses θ̂(t).
     if (model.adaptation) {
-        p_function_update<13>(data.proximal_estimate, y_b.transpose() * e_b, model.proximal_bounds, dt);
-        p_function_update<13>(data.distal_estimate, y_t.transpose() * e_t, model.distal_bounds, dt);
+        p_function_update<13>(data.proximal_estimate, regressor_transpose_times(y_b, e_b), model.proximal_bounds, dt);
+        p_function_update<13>(data.distal_estimate, regressor_transpose_times(y_t, e_t), model.distal_bounds, dt);
     }
 
     // Eq. 17 and, for Step 8, the distal link's own share of the joint torque (correction 2).
-    const Vec6 f_t_at_a = model.tip_transform * f_t;
-    data.distal_projection = z.dot(f_t_at_a);
+    const Vec6 f_t_at_a = force_to_parent(model.tip_frame, f_t);  // ᴬᵏU_Tᵏ ᵀᵏF*_r
+    data.distal_projection = f_t_at_a(5);                          // zᵀ (·)
     data.joint_velocity = qd;
     data.required_joint_velocity = b.required_joint_velocity;
     data.required_joint_acceleration = qdd_r;
@@ -112,7 +114,7 @@ CommC required_net_force(const ModuleModel& model, ModuleData& data, double q, d
     data.distal_required_net_force = f_t;
 
     CommC c;
-    c.required_net_force = f_b + u_ba * f_t_at_a;  // ᴮᵏF*_r + ᴮᵏU_Tᵏ ᵀᵏF*_r
+    c.required_net_force = f_b + force_to_parent(a_in_b, f_t_at_a);  // ᴮᵏF*_r + ᴮᵏU_Tᵏ ᵀᵏF*_r
     return c;
 }
 

@@ -21,8 +21,7 @@ ModuleKinematics kinematics_of(const ModuleDescriptor& d);
 struct ChainModel {
     std::size_t n = 0;
     std::vector<Pose> joint_frame;      // per module
-    std::vector<Mat6> next_transform;   // ᴬᵏU_Bᵏ⁺¹ (for k = n: ᴬⁿU_Tⁿ)
-    std::vector<Mat3> next_rotation;    // ᴬᵏR_Bᵏ⁺¹
+    std::vector<Pose> next_frame;       // B_{k+1} in A_k (for k = n: T_n in A_n); ᴬᵏU_Bᵏ⁺¹ is its U
     std::vector<double> lambda;         // λ_k of seed eq. 6
     Vec3 gravity_up_b1 = Vec3::Zero();  // upward gravity in B_1 (correction 1)
 };
@@ -33,7 +32,7 @@ ChainModel make_chain_model(std::span<const ModuleKinematics> modules, const Vec
 
 // Per-cycle working memory, sized once by make_chain_data (no allocation per cycle).
 struct ChainData {
-    std::vector<Mat6> joint_transform;  // ᴮᵏU_Aᵏ(q_k) of this cycle (Step 2, reused in Step 6)
+    std::vector<Pose> joint_pose;       // A_k in B_k at this cycle's q_k, ᴮᵏU_Aᵏ's pose (Step 2, reused in Step 6)
     std::vector<Vec6> force_at_base;    // ᴮᵏF_r of this cycle (Step 6)
 };
 ChainData make_chain_data(const ChainModel& model);

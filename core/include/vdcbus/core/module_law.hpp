@@ -14,10 +14,9 @@ namespace vdc {
 // Constants derived once from the module's own descriptor.
 struct ModuleModel {
     Pose joint_frame;          // A_k in B_k at q = 0
-    Mat6 tip_transform;        // ᴬᵏU_Tᵏ (constant)
-    Mat3 tip_rotation;         // ᴬᵏR_Tᵏ
-    Mat6 proximal_gain;        // K_Bk (seed eq. 11)
-    Mat6 distal_gain;          // K_Tk (seed eq. 12)
+    Pose tip_frame;            // T_k in A_k (constant); ᴬᵏU_Tᵏ is its U
+    Vec6 proximal_gain;        // K_Bk (seed eq. 11), diagonal: its diagonal
+    Vec6 distal_gain;          // K_Tk (seed eq. 12), diagonal: its diagonal
     double joint_gain = 0.0;   // k_k (seed eq. 19)
     ParameterBounds<13> proximal_bounds;
     ParameterBounds<13> distal_bounds;

@@ -21,4 +21,9 @@ Vec6 gravity_force(const RigidBody& body, const Vec3& gravity_up);
 Regressor13 rigid_body_regressor(const Vec6& required_acceleration, const Vec3& omega,
                                  const Vec6& required_velocity, const Vec3& gravity_up);
 
+// Y θ and Yᵀ e for a regressor of rigid_body_regressor: the same as the dense products, without
+// the multiplications by Y's structural zeros (rows 0-2 of columns 4-12, rows 3-5 of column 0).
+Vec6 regressor_times(const Regressor13& y, const Theta13& theta);
+Theta13 regressor_transpose_times(const Regressor13& y, const Vec6& e);
+
 }  // namespace vdc

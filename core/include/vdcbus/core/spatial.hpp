@@ -38,12 +38,52 @@ inline Mat6 force_transform(const Pose& pose_of_b_in_a) {
     return u;
 }
 
+// The same two maps in block form, for the per-cycle code: ᴮV = ᴬU_Bᵀ ᴬV = [Rᵀ(v + ω × p); Rᵀ ω]
+// and ᴬF = ᴬU_B ᴮF = [R f; p × (R f) + R m]. Equal to the 6×6 products up to round-off, at a
+// fraction of the cost: no 6×6 matrix is built or multiplied. Written out per coefficient:
+// Eigen's small cross and transposed products mix scalar stores with vector loads of the same
+// temporaries here, which stalls on store forwarding.
+inline Vec6 velocity_to_child(const Pose& pose_of_b_in_a, const Vec6& v_a) {
+    const Mat3& r = pose_of_b_in_a.R;
+    const Vec3& p = pose_of_b_in_a.p;
+    const double ux = v_a(0) + (v_a(4) * p(2) - v_a(5) * p(1));  // v + ω × p
+    const double uy = v_a(1) + (v_a(5) * p(0) - v_a(3) * p(2));
+    const double uz = v_a(2) + (v_a(3) * p(1) - v_a(4) * p(0));
+    Vec6 v_b;
+    for (int i = 0; i < 3; ++i) {  // Rᵀ u, Rᵀ ω
+        v_b(i) = r(0, i) * ux + r(1, i) * uy + r(2, i) * uz;
+        v_b(i + 3) = r(0, i) * v_a(3) + r(1, i) * v_a(4) + r(2, i) * v_a(5);
+    }
+    return v_b;
+}
+inline Vec6 force_to_parent(const Pose& pose_of_b_in_a, const Vec6& f_b) {
+    const Mat3& r = pose_of_b_in_a.R;
+    const Vec3& p = pose_of_b_in_a.p;
+    double rf[3], rm[3];
+    for (int i = 0; i < 3; ++i) {  // R f, R m
+        rf[i] = r(i, 0) * f_b(0) + r(i, 1) * f_b(1) + r(i, 2) * f_b(2);
+        rm[i] = r(i, 0) * f_b(3) + r(i, 1) * f_b(4) + r(i, 2) * f_b(5);
+    }
+    Vec6 f_a;
+    f_a << rf[0], rf[1], rf[2],  // p × (R f) + R m
+        (p(1) * rf[2] - p(2) * rf[1]) + rm[0], (p(2) * rf[0] - p(0) * rf[2]) + rm[1],
+        (p(0) * rf[1] - p(1) * rf[0]) + rm[2];
+    return f_a;
+}
+
 // Ω(a) = blockdiag([a×], [a×]) (VDC-MATH Step 2).
 inline Mat6 omega_operator(const Vec3& a) {
     Mat6 o = Mat6::Zero();
     o.topLeftCorner<3, 3>() = skew(a);
     o.bottomRightCorner<3, 3>() = skew(a);
     return o;
+}
+
+// Ω(z q̇) x = q̇ [ẑ × x_v; ẑ × x_ω] for the joint axis, without building Ω.
+inline Vec6 joint_omega_times(double qd, const Vec6& x) {
+    Vec6 y;
+    y << -qd * x(1), qd * x(0), 0.0, -qd * x(4), qd * x(3), 0.0;
+    return y;
 }
 
 // z = [0,0,0,0,0,1]ᵀ: the joint's rotation about A_k's z axis.
@@ -54,8 +94,17 @@ inline Vec6 joint_axis() {
 }
 
 // Pose of A_k in B_k at joint angle q: the fixed joint_frame offset, then Rz(q).
+// R·Rz(q) column by column (the product's third column is R's own): the same values as the
+// full 3×3 product, without its multiplications by 0 and 1.
 inline Pose joint_pose(const Pose& joint_frame, double q) {
-    return {joint_frame.R * rot_z(q), joint_frame.p};
+    const double c = std::cos(q), s = std::sin(q);
+    const Mat3& r = joint_frame.R;
+    Pose a;
+    a.R.col(0) = r.col(0) * c + r.col(1) * s;
+    a.R.col(1) = r.col(0) * -s + r.col(1) * c;
+    a.R.col(2) = r.col(2);
+    a.p = joint_frame.p;
+    return a;
 }
 
 }  // namespace vdc
