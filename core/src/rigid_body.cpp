@@ -121,11 +121,16 @@ Vec6 regressor_times(const Regressor13& y, const Theta13& theta) {
     Vec6 f;
     for (int i = 0; i < 3; ++i)
         f(i) = y(i, 0) * theta(0) + y(i, 1) * theta(1) + y(i, 2) * theta(2) + y(i, 3) * theta(3);
-    for (int i = 3; i < 6; ++i) {
-        double acc = y(i, 1) * theta(1);
-        for (int j = 2; j < 13; ++j) acc += y(i, j) * theta(j);
-        f(i) = acc;
+    // The three moment rows side by side (independent sums, each in column order).
+    double n0 = y(3, 1) * theta(1), n1 = y(4, 1) * theta(1), n2 = y(5, 1) * theta(1);
+    for (int j = 2; j < 13; ++j) {
+        n0 += y(3, j) * theta(j);
+        n1 += y(4, j) * theta(j);
+        n2 += y(5, j) * theta(j);
     }
+    f(3) = n0;
+    f(4) = n1;
+    f(5) = n2;
     return f;
 }
 

@@ -59,15 +59,16 @@ inline Vec6 velocity_to_child(const Pose& pose_of_b_in_a, const Vec6& v_a) {
 inline Vec6 force_to_parent(const Pose& pose_of_b_in_a, const Vec6& f_b) {
     const Mat3& r = pose_of_b_in_a.R;
     const Vec3& p = pose_of_b_in_a.p;
-    double rf[3], rm[3];
-    for (int i = 0; i < 3; ++i) {  // R f, R m
-        rf[i] = r(i, 0) * f_b(0) + r(i, 1) * f_b(1) + r(i, 2) * f_b(2);
-        rm[i] = r(i, 0) * f_b(3) + r(i, 1) * f_b(4) + r(i, 2) * f_b(5);
-    }
+    const double fx = r(0, 0) * f_b(0) + r(0, 1) * f_b(1) + r(0, 2) * f_b(2);  // R f
+    const double fy = r(1, 0) * f_b(0) + r(1, 1) * f_b(1) + r(1, 2) * f_b(2);
+    const double fz = r(2, 0) * f_b(0) + r(2, 1) * f_b(1) + r(2, 2) * f_b(2);
     Vec6 f_a;
-    f_a << rf[0], rf[1], rf[2],  // p × (R f) + R m
-        (p(1) * rf[2] - p(2) * rf[1]) + rm[0], (p(2) * rf[0] - p(0) * rf[2]) + rm[1],
-        (p(0) * rf[1] - p(1) * rf[0]) + rm[2];
+    f_a(0) = fx;
+    f_a(1) = fy;
+    f_a(2) = fz;
+    f_a(3) = (p(1) * fz - p(2) * fy) + (r(0, 0) * f_b(3) + r(0, 1) * f_b(4) + r(0, 2) * f_b(5));  // p × (R f) + R m
+    f_a(4) = (p(2) * fx - p(0) * fz) + (r(1, 0) * f_b(3) + r(1, 1) * f_b(4) + r(1, 2) * f_b(5));
+    f_a(5) = (p(0) * fy - p(1) * fx) + (r(2, 0) * f_b(3) + r(2, 1) * f_b(4) + r(2, 2) * f_b(5));
     return f_a;
 }
 
