@@ -262,13 +262,12 @@ std::string kdl_name(std::size_t n) { return "kdl_rne/n:" + std::to_string(n); }
 void register_benchmarks() {
     for (std::size_t n : kSizes) {
         const auto s = make_scenario(n);
-        auto common = [n](benchmark::internal::Benchmark* b) {
+        auto common = [](benchmark::internal::Benchmark* b) {
             b->Repetitions(kRepetitions)
                 ->DisplayAggregatesOnly(true)
                 ->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); })
                 ->MinTime(0.1)
                 ->Unit(benchmark::kMicrosecond);
-            (void)n;
         };
         common(benchmark::RegisterBenchmark(kdl_name(n).c_str(), [s](benchmark::State& st) {
             auto k = make_kdl_arm(*s);
