@@ -14,7 +14,9 @@
 #include <stdexcept>
 #include <thread>
 
+#include "cyclictest.hpp"
 #include "debris.hpp"
+#include "floor.hpp"
 #include "naming.hpp"
 #include "plot.hpp"
 #include "process.hpp"
@@ -64,6 +66,7 @@ public:
 
 private:
     void prepare();
+    void measure_bus_floor(const RobotDescription& robot);
     void start_processes();
     void supervise();
     void stop_processes();
@@ -94,10 +97,16 @@ private:
     bool temp_work_ = false;
     std::string robot_path_;
     int n_ = 0;
+    RobotDescription robot_;
     std::vector<std::string> names_;
     std::unique_ptr<Topology> topo_;
     std::unique_ptr<Child> sim_, master_;
     std::vector<std::unique_ptr<Child>> awake_;  // --keep-cpus-awake busy loops
+    std::optional<FloorResult> floor_;
+    std::string floor_error_;
+    std::unique_ptr<Cyclictest> cyclictest_;
+    std::optional<CyclictestResult> cyclictest_result_;
+    std::string cyclictest_error_;
     std::vector<std::unique_ptr<Child>> daemons_;
     std::optional<drv::sim::SharedSegment> seg_;
     std::string failure_;
@@ -127,6 +136,7 @@ void Run::prepare() {
         throw BadInput(e.what());
     }
     n_ = static_cast<int>(robot.modules.size());
+    robot_ = robot;
     if (n_ > 64) throw BadInput("the robot has " + std::to_string(n_) + " modules; vdc-hil supports 1..64");
     for (const auto& m : robot.modules) names_.push_back(m.name);
     for (const auto& k : o_.kill_modules)
@@ -166,6 +176,35 @@ void Run::prepare() {
     zero_after_last_command_s_.assign(static_cast<std::size_t>(n_), std::nullopt);
 }
 
+// The floor of this run's bus (floor.hpp), measured before anything else runs on it, with the
+// CPUs and priorities the master and the module side will have. A failure is reported, not
+// fatal: the run itself does not depend on it.
+void Run::measure_bus_floor(const RobotDescription& robot) {
+    FloorOptions f;
+    f.master_netns = topo_->master_ns();
+    for (int k = 1; k <= n_; ++k) f.module_netns.push_back(topo_->module_ns(k));
+    f.interface = bus_interface;
+    f.ethertype = robot.protocol.ethertype;
+    f.group = robot.protocol.group_mac;
+    f.rate_hz = o_.rate_hz;
+    f.cycles = o_.floor_cycles;
+    f.master_priority = o_.master_priority;
+    f.module_priority = o_.daemon_priority > 0 ? o_.daemon_priority : 1;
+    f.master_cpu = o_.master_cpu;
+    f.module_cpu = o_.daemons == "shared" ? o_.host_cpu : -1;
+    f.rx_ring_frames = o_.rx_ring ? 64 : 0;
+    f.interrupt = &stop_;
+    try {
+        floor_ = measure_floor(f);
+        log("bus floor, " + std::to_string(floor_->four_exchanges.cycles) + " cycles: four exchanges p50 " +
+            fmt(floor_->four_exchanges.p50_us) + " us, p99 " + fmt(floor_->four_exchanges.p99_us) +
+            " us; one request, " + std::to_string(n_) + " replies p50 " + fmt(floor_->one_to_n.p50_us) + " us");
+    } catch (const std::exception& e) {
+        floor_error_ = e.what();
+        log(std::string("bus floor not measured: ") + e.what());
+    }
+}
+
 void Run::start_processes() {
     topo_ = std::make_unique<Topology>(self_, o_.bridge, n_);
     log("bus: bridge " + o_.bridge + ", namespaces " + topo_->master_ns() + " (master), " + topo_->module_ns(1) +
@@ -188,6 +227,8 @@ void Run::start_processes() {
         }
         log("keeping " + std::to_string(cpus) + " CPUs awake (a SCHED_IDLE busy loop on each)");
     }
+    if (o_.floor_cycles > 0) measure_bus_floor(robot_);
+    if (stop_.load()) return;
     // The arm runs SCHED_FIFO (--sim-priority, default 60) below the daemons (70) and the
     // master (80): in real time it only has to step once a period, while a reply delayed by
     // its ≈91 µs RK4 step (12 modules) misses the master's deadline. This became possible once
@@ -291,6 +332,22 @@ void Run::start_processes() {
                       "--json", work("master.json"), "--log", work("master.csv")}),
         work("master.out"));
     master_->start();
+    if (o_.cyclictest) {
+        CyclictestOptions c;
+        c.priority = o_.master_priority;
+        c.cpu = o_.master_cpu;
+        c.interval_us = static_cast<int>(std::lround(1e6 / o_.rate_hz));
+        c.duration_s = o_.duration_s + o_.startup_timeout_s;  // stopped with the master
+        c.work_dir = work("cyclictest");
+        try {
+            cyclictest_ = std::make_unique<Cyclictest>(c);
+            cyclictest_->start();
+        } catch (const std::exception& e) {
+            cyclictest_error_ = e.what();
+            cyclictest_.reset();
+            log(std::string("cyclictest not started: ") + e.what());
+        }
+    }
     log("started vdc-sim-arm (pid " + std::to_string(sim_->pid()) + "), " +
         (o_.daemons == "shared" ? "one vdc-moduled hosting " + std::to_string(n_) + " modules (pid " +
                                       std::to_string(daemons_.front()->pid()) + ")"
@@ -400,6 +457,14 @@ void Run::supervise() {
 void Run::stop_processes() {
     using std::chrono::milliseconds;
     if (master_) master_->stop(milliseconds(3000));
+    if (cyclictest_) {
+        try {
+            cyclictest_result_ = cyclictest_->stop();
+        } catch (const std::exception& e) {
+            cyclictest_error_ = e.what();
+        }
+        cyclictest_.reset();
+    }
     for (auto& d : daemons_) d->signal(SIGTERM);
     for (auto& d : daemons_) d->stop(milliseconds(3000));
     seg_.reset();
@@ -486,6 +551,37 @@ json Run::collect() {
                              {"torque_zero_after_last_command_s", zl}};
     }
     report["fault_injection"] = fi;
+
+    auto stats = [](const FloorStats& f) {
+        return json{{"p50_us", f.p50_us}, {"p99_us", f.p99_us}, {"max_us", f.max_us}, {"cycles", f.cycles},
+                    {"lost_replies", f.lost_replies}};
+    };
+    if (floor_) {
+        json fl{{"one_to_n", stats(floor_->one_to_n)},
+                {"four_exchanges", stats(floor_->four_exchanges)},
+                {"send_errors", floor_->send_errors}};
+        const json& comm = report["comm_us"];
+        if (comm.is_object() && comm["p50"].is_number() && floor_->four_exchanges.p50_us > 0) {
+            fl["comm_p50_over_floor_p50"] = comm["p50"].get<double>() / floor_->four_exchanges.p50_us;
+            fl["comm_p99_over_floor_p99"] = comm["p99"].get<double>() / floor_->four_exchanges.p99_us;
+        }
+        report["floor"] = fl;
+    } else {
+        report["floor"] = nullptr;
+        if (!floor_error_.empty()) report["floor_error"] = floor_error_;
+    }
+    if (cyclictest_result_) {
+        const auto& c = *cyclictest_result_;
+        json cj{{"p50_us", c.p50_us}, {"p99_us", c.p99_us}, {"max_us", c.max_us}, {"samples", c.samples},
+                {"overflows", c.overflows}};
+        const json& w = report["wakeup_latency_us"];
+        if (w.is_object() && w["p99"].is_number() && c.p99_us > 0)
+            cj["master_wakeup_p99_over_cyclictest_p99"] = w["p99"].get<double>() / c.p99_us;
+        report["cyclictest"] = cj;
+    } else if (o_.cyclictest) {
+        report["cyclictest"] = nullptr;
+        report["cyclictest_error"] = cyclictest_error_;
+    }
 
     json arm = read_json_file(work("arm.json"), &err);
     if (arm.is_object()) {

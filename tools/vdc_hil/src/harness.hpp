@@ -45,6 +45,14 @@ struct HilOptions {
     // A SCHED_IDLE busy loop per CPU while the run lasts (user-space idle=poll): a vCPU that
     // never halts wakes at once. For qualification runs: it keeps the machine 100 % busy.
     bool keep_cpus_awake = false;
+    // Before the run, on the same bus and CPUs, with nothing else started: the floor of the
+    // cycle's message pattern with no work (floor.hpp), this many cycles of each pattern; the
+    // report gives comm time as a ratio to it. 0 = skip.
+    std::size_t floor_cycles = 1000;
+    // cyclictest alongside the master at its priority, CPU and period (cyclictest.hpp): the
+    // report gives the master's wake-up p99 as a ratio to it. Off by default: the two
+    // SCHED_FIFO threads share a CPU and wake at the same period, so each delays the other.
+    bool cyclictest = false;
     int master_cpu = 1;
     // vdc-master --wait. Not spin: on this VM a spinning master starves ksoftirqd on its CPU,
     // and a capture of the bridge then shows replies in time that the master got late

@@ -134,6 +134,16 @@ int main(int argc, char** argv) {
     app.add_flag("--keep-cpus-awake", o.keep_cpus_awake,
                  "Run a SCHED_IDLE busy loop on every CPU while the run lasts, so no vCPU halts (user-space "
                  "idle=poll): for qualification runs; the machine is then 100 % busy (docs/hil.md)");
+    app.add_option("--floor-cycles", o.floor_cycles,
+                   "Before the run, measure the bus floor (the cycle's frames with no work, same bridge, CPUs and "
+                   "priorities) for this many cycles of each pattern; the report gives comm time as a ratio to it "
+                   "(0 = skip)")
+        ->check(CLI::Range(0, 1000000))
+        ->capture_default_str();
+    app.add_flag("--cyclictest", o.cyclictest,
+                 "Run cyclictest beside the master (same SCHED_FIFO priority, CPU and period) and report the "
+                 "master's wake-up p99 as a ratio to cyclictest's (the two share the CPU, so both are a little "
+                 "later than alone)");
     app.add_option("--kill-module,--kill-daemon", kill_daemon,
                    "Fault injection: K@T kills module K T s after the arm is first enabled (repeatable): with "
                    "--daemons shared its node is closed inside the host (torque off, no more answers), with "

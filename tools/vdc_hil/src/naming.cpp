@@ -30,7 +30,9 @@ std::optional<pid_t> owner_of_alias(const std::string& alias) {
 bool hil_process_alive(pid_t pid) {
     std::ifstream f("/proc/" + std::to_string(pid) + "/comm");
     std::string comm;
-    return f && std::getline(f, comm) && comm == "vdc-hil";
+    // Every program that builds a Topology of this scheme (comm is cut to 15 characters).
+    return f && std::getline(f, comm) &&
+           (comm == "vdc-hil" || comm == "bench_hil_floor" || comm == "test_hil_floor" || comm == "test_hil");
 }
 
 }  // namespace vdc::hil

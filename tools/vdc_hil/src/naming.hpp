@@ -29,8 +29,9 @@ std::optional<pid_t> owner_of_name(const std::string& name);
 // The creator pid from a bridge alias "vdc-hil:<pid>", nullopt otherwise.
 std::optional<pid_t> owner_of_alias(const std::string& alias);
 
-// True while a vdc-hil process with this pid runs (/proc/<pid>/comm is "vdc-hil"); a reused
-// pid of some other program counts as gone.
+// True while a program that builds buses of this scheme runs with this pid (/proc/<pid>/comm is
+// vdc-hil, bench_hil_floor or one of the hil test binaries); a reused pid of some other program
+// counts as gone.
 bool hil_process_alive(pid_t pid);
 
 }  // namespace vdc::hil

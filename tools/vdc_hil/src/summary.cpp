@@ -83,8 +83,17 @@ std::string human_summary(const nlohmann::json& r) {
       << ", lost replies " << (lost.is_object() ? num(at(lost, "total"), 9) : num(lost, 9)) << "\n";
     s << "  communication time us: p50 " << num(at(r, "comm_us", "p50")) << ", p99 " << num(at(r, "comm_us", "p99"))
       << ", p99.9 " << num(at(r, "comm_us", "p999")) << ", max " << num(at(r, "comm_us", "max")) << "\n";
+    if (at(r, "floor").is_object())
+        s << "  bus floor us:          p50 " << num(at(at(r, "floor"), "four_exchanges", "p50_us")) << ", p99 "
+          << num(at(at(r, "floor"), "four_exchanges", "p99_us")) << " (the four exchanges with no work); comm p50 = "
+          << num(at(r, "floor", "comm_p50_over_floor_p50")) << " x floor\n";
     s << "  wake-up latency us:    p50 " << num(at(r, "wakeup_latency_us", "p50")) << ", p99 "
       << num(at(r, "wakeup_latency_us", "p99")) << ", max " << num(at(r, "wakeup_latency_us", "max")) << "\n";
+    if (at(r, "cyclictest").is_object())
+        s << "  cyclictest us:         p50 " << num(at(r, "cyclictest", "p50_us")) << ", p99 "
+          << num(at(r, "cyclictest", "p99_us")) << ", max " << num(at(r, "cyclictest", "max_us"))
+          << "; master wake-up p99 = " << num(at(r, "cyclictest", "master_wakeup_p99_over_cyclictest_p99"))
+          << " x cyclictest\n";
     s << "  tracking rad: rms " << num(at(r, "tracking_rms_rad")) << ", max " << num(at(r, "tracking_max_rad"))
       << ", rms first half " << num(at(r, "tracking_rms_first_half_rad")) << ", second half "
       << num(at(r, "tracking_rms_second_half_rad")) << "\n";
