@@ -71,7 +71,7 @@ CommC required_net_force(const ModuleModel& model, ModuleData& data, double q, d
         qdd_r = data.required_acceleration_filter[6].update(b.required_joint_velocity);
     }
 
-    // Velocities at A_k (VDC-MATH Step 2 / seed eqs. 9, 10), then at T_k:
+    // Velocities at A_k (docs/vdc-math.md Step 2 / seed eqs. 9, 10), then at T_k:
     // w = z q̇ + ᴮU_Aᵀ V, w_r = z q̇_r + ᴮU_Aᵀ V_r, dw_r = z q̈_r − Ω(z q̇) ᴮU_Aᵀ V_r + ᴮU_Aᵀ V̇_r.
     // The U transforms are applied in block form (spatial.hpp), never built as 6×6.
     Vec6 w = velocity_to_child(a_in_b, b.velocity);

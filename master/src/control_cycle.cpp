@@ -155,7 +155,7 @@ CycleOutcome run_control_cycle(MasterRuntime& m, std::int64_t wake_ns) noexcept 
         return finish(rt::now_ns());
     }
 
-    // compact16 carries no q̇: re-create it from q (VDC-MATH correction 3).
+    // compact16 carries no q̇: re-create it from q (correction 3, docs/vdc-math.md).
     if (m.proto.profile == proto::Profile::compact16)
         for (std::size_t k = 0; k < n; ++k) m.qd[k] = m.qd_filter[k].update(m.q[k]);
 

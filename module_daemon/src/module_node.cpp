@@ -302,7 +302,7 @@ void ModuleNode::on_a_request(std::span<const std::uint8_t> msg, std::int64_t no
         return;
     }
     q_ = jr.position;
-    // One A per period, so one derivative sample per period (VDC-MATH correction 3).
+    // One A per period, so one derivative sample per period (correction 3, docs/vdc-math.md).
     const double filtered = velocity_filter_.update(q_);
     qd_ = jr.has_velocity ? jr.velocity : filtered;
 

@@ -1,4 +1,4 @@
-// The test that matters (VDC-MATH "Exactness test"): with exact parameters, q_d = q,
+// The test that matters (docs/vdc-math.md, "How it is checked"): with exact parameters, q_d = q,
 // q̇_d = q̇, q̈_d = q̈ and analytic accelerations, the distributed law's torques equal KDL's
 // recursive Newton-Euler plus the drive terms.
 #include <gtest/gtest.h>

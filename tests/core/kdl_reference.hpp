@@ -35,7 +35,7 @@ inline KDL::Chain kdl_chain(const std::vector<ModuleDescriptor>& modules, const 
     return chain;
 }
 
-// τ = RNE(q, q̇, q̈) + I_m q̈ + k_c sign(q̇) + k_v q̇ + c (VDC-MATH "Exactness test").
+// τ = RNE(q, q̇, q̈) + I_m q̈ + k_c sign(q̇) + k_v q̇ + c (docs/vdc-math.md, "How it is checked").
 inline std::vector<double> reference_torques(const std::vector<ModuleDescriptor>& modules, const Pose& base_mount,
                                              const Vec3& gravity, const std::vector<double>& q,
                                              const std::vector<double>& qd, const std::vector<double>& qdd) {

@@ -11,7 +11,7 @@ using namespace vdc::drv;
 
 namespace {
 constexpr MonoNs kMs = 1'000'000;
-// Deadline tolerance: never early (the contract); late by at most 20 ms. MACHINE.md: HZ=250
+// Deadline tolerance: never early (the contract); late by at most 20 ms. docs/design-notes.md: HZ=250
 // (4 ms ticks), non-RT kernel, cyclictest max "several ms" on this shared 2-core VM; 20 ms is
 // five ticks, so only a real bug (a missed wake-up, a relative/absolute mix-up) exceeds it.
 constexpr MonoNs kLateTolerance = 20 * kMs;

@@ -29,13 +29,13 @@ using vdc::test::NetNs;
 
 namespace {
 constexpr MonoNs kMs = 1'000'000;
-// Deadline tolerance: never early (the contract); late by at most 20 ms. MACHINE.md: HZ=250
+// Deadline tolerance: never early (the contract); late by at most 20 ms. docs/design-notes.md: HZ=250
 // (4 ms ticks), PREEMPT_DYNAMIC not RT, cyclictest max "several ms" on this shared 2-core VM.
 // 20 ms = five ticks: generous for scheduling noise, small against a missed wake-up or a
 // relative/absolute deadline mix-up (which would be off by the whole wait or never return).
 constexpr MonoNs kLateTolerance = 20 * kMs;
 // How long "nothing arrives" is awaited: a veth/bridge hop takes tens of microseconds
-// (MACHINE.md: median 25 us round trip), so 50 ms is three orders of magnitude of margin.
+// (docs/design-notes.md: median 25 us round trip), so 50 ms is three orders of magnitude of margin.
 constexpr MonoNs kSilence = 50 * kMs;
 
 const MacAddress kGroup{0x01, 0x76, 0x64, 0x63, 0x00, 0x01};

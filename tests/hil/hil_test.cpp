@@ -223,7 +223,7 @@ TEST_F(Hil, KilledMasterModulesDropTorqueWithinWatchdog) {
         << "the master ended before it was killed: " << r.report["master_output_tail"];
     // Bound: the watchdog's periods, + 1 period because a daemon notices the silence at its
     // next wait deadline, + 10 ms of scheduling slack: this kernel is not PREEMPT_RT (HZ=250,
-    // cyclictest max of several ms on this machine kind, MACHINE.md) and 2 cores carry the
+    // cyclictest max of several ms on this machine kind, docs/design-notes.md) and 2 cores carry the
     // arm, 3 daemons and the build.
     const double bound_s = (watchdog_periods + 1) * period_s + 0.010;
     ASSERT_TRUE(r.report["arm"].is_object()) << r.report.dump(2);

@@ -27,7 +27,7 @@ KDL::RigidBodyInertia to_kdl(const vdc::RigidBody& b) {
             KDL::RotationalInertia(I(0, 0), I(1, 1), I(2, 2), I(0, 1), I(0, 2), I(1, 2)));
 }
 
-// Per module (VDC-MATH.md, exactness test): a fixed segment ending in B_k that carries the
+// Per module (docs/vdc-math.md, exactness test): a fixed segment ending in B_k that carries the
 // proximal link (KDL keeps a segment's inertia in its tip frame), a fixed segment B_k → A_k,
 // then a RotZ segment ending in T_k that carries the distal link.
 KDL::Chain chain_of(const vdc::RobotDescription& r) {

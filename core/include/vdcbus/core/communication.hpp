@@ -17,7 +17,7 @@ struct CommB {
     Vec6 velocity = Vec6::Zero();           // ᴮᵏV
     Vec6 required_velocity = Vec6::Zero();  // ᴮᵏV_r
     double required_joint_velocity = 0.0;   // q̇_kr (seed eq. 6)
-    Vec3 gravity_up = Vec3::Zero();         // upward gravity vector in B_k (VDC-MATH correction 1)
+    Vec3 gravity_up = Vec3::Zero();         // upward gravity vector in B_k (correction 1, docs/vdc-math.md)
     // full32 (and in-process): analytic accelerations; compact16 re-creates them in the module.
     bool has_required_acceleration = false;
     Vec6 required_acceleration = Vec6::Zero();  // d/dt ᴮᵏV_r
@@ -31,8 +31,8 @@ struct CommC {
 
 // Communication D (Step 7): master → module k.
 struct CommD {
-    // D_k = zᵀ ᴬᵏU_Bᵏ⁺¹ ᴮᵏ⁺¹F_r: the downstream part of the projection torque (VDC-MATH
-    // correction 2); the module adds its own distal link's share.
+    // D_k = zᵀ ᴬᵏU_Bᵏ⁺¹ ᴮᵏ⁺¹F_r: the downstream part of the projection torque
+    // (correction 2 of docs/vdc-math.md); the module adds its own distal link's share.
     double projection_torque = 0.0;  // N·m
 };
 

@@ -45,7 +45,7 @@ struct JointSetpoint {
 
 // Step 2: required joint velocities (eq. 6), body-frame velocities and required velocities
 // (eqs. 7, 8), gravity in every B_k, and, if with_accelerations, the analytic required
-// accelerations (VDC-MATH Step 2). q̇ is measured (full32) or re-created by the caller.
+// accelerations (docs/vdc-math.md, Step 2). q̇ is measured (full32) or re-created by the caller.
 void required_velocities(const ChainModel& model, ChainData& data, std::span<const double> q,
                          std::span<const double> qd, std::span<const JointSetpoint> desired,
                          bool with_accelerations, std::span<CommB> b);

@@ -36,7 +36,7 @@ struct ModuleData {
     double joint_velocity = 0.0;           // q̇_k
     double required_joint_velocity = 0.0;  // q̇_kr
     double required_joint_acceleration = 0.0;
-    double distal_projection = 0.0;        // zᵀ ᴬᵏU_Tᵏ ᵀᵏF*_r (VDC-MATH correction 2)
+    double distal_projection = 0.0;        // zᵀ ᴬᵏU_Tᵏ ᵀᵏF*_r (correction 2, docs/vdc-math.md)
     // Re-creation of d/dt ᴮᵏV_r and q̈_kr when B does not carry them (compact16).
     FilteredDerivative required_acceleration_filter[7];
     // Diagnostics of the last cycle (virtual power flow test, logging).

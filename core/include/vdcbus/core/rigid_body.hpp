@@ -1,5 +1,5 @@
 // Rigid-body dynamics in a body frame {A} that need not sit at the centre of mass
-// (seed eqs. 3-4; matrices from VDC-MATH.md). All per-cycle functions are fixed-size.
+// (seed eqs. 3-4; matrices from docs/vdc-math.md). All per-cycle functions are fixed-size.
 #pragma once
 #include "vdcbus/core/module_descriptor.hpp"
 #include "vdcbus/core/types.hpp"

@@ -1,4 +1,4 @@
-// VDC-MATH correction 3: in the compact16 profile q̇_k (master) and d/dt V_r, q̈_kr (module)
+// correction 3 of docs/vdc-math.md: in the compact16 profile q̇_k (master) and d/dt V_r, q̈_kr (module)
 // are re-created from quantised samples. A difference quotient of a 16-bit value is noisy,
 // so it goes through a second-order low-pass (critically damped, discretised with the
 // bilinear transform). Pure: the caller passes Δt; no clock.

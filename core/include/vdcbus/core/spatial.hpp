@@ -72,7 +72,7 @@ inline Vec6 force_to_parent(const Pose& pose_of_b_in_a, const Vec6& f_b) {
     return f_a;
 }
 
-// Ω(a) = blockdiag([a×], [a×]) (VDC-MATH Step 2).
+// Ω(a) = blockdiag([a×], [a×]) (docs/vdc-math.md, Step 2).
 inline Mat6 omega_operator(const Vec3& a) {
     Mat6 o = Mat6::Zero();
     o.topLeftCorner<3, 3>() = skew(a);

@@ -10,7 +10,7 @@ using Mat3 = Eigen::Matrix<double, 3, 3>;
 // Generalized velocity V = [v; ω] and force F = [f; m]: linear part first (seed Section II-A).
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
-// The 13 rigid-body parameters θ_A of seed eq. 4 (order in VDC-MATH.md).
+// The 13 rigid-body parameters θ_A of seed eq. 4 (order in docs/vdc-math.md).
 using Theta13 = Eigen::Matrix<double, 13, 1>;
 using Regressor13 = Eigen::Matrix<double, 6, 13>;
 // The 4 joint parameters θ_k = [I_m, k_c, k_v, c] of seed eq. 21.

@@ -54,7 +54,7 @@ struct MasterOptions {
     double management_timeout_s = 0.1;
     int management_retries = 3;
     std::uint16_t descriptor_chunk = 1024;
-    // compact16: q̇ re-creation low-pass (VDC-MATH correction 3), clamped to 0.4·rate. A 24-bit
+    // compact16: q̇ re-creation low-pass (correction 3, docs/vdc-math.md), clamped to 0.4·rate. A 24-bit
     // q step is 1.5e-6 rad, so even the raw quotient is only 1.5e-3 rad/s noisy at 1 kHz: a
     // high corner buys little noise and removes most of the filter's delay (2/ω_c = 0.8 ms
     // at 400 Hz against 3.2 ms at 100 Hz), which measured 3.4x → 1.6x of full32's RMS.
