@@ -1,11 +1,17 @@
 // The simulator loop and its clients over real POSIX shared memory, in one process: the
 // server runs in a thread, the "module daemons" are SimulatedJoint objects in the test thread.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/mman.h>
 #include <time.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cstring>
+#include <memory>
+#include <random>
 #include <thread>
+#include <vector>
 
 #include "sim_test_robots.hpp"
 #include "vdcbus/drivers/simulated_joint.hpp"
@@ -393,6 +399,270 @@ TEST(SimServer, CrashedSimulatorIsSeenThroughItsHeartbeat) {
     vdc::drv::JointReading r;
     EXPECT_FALSE(j.read(r));
     EXPECT_FALSE(j.command_torque(1.0));
+}
+
+// ---- The arm's one step word: waiter registration, no wake-up without a waiter ----
+
+// announce_step advances the word and calls FUTEX_WAKE only for a registered waiter.
+TEST(StepWord, AnnounceWakesOnlyRegisteredWaiters) {
+    auto seg = sim::SharedSegment::create(unique_name(), 1, 1e-3, sim::ClockMode::lockstep);
+    auto& h = seg.segment().header;
+    EXPECT_FALSE(sim::announce_step(h)) << "nobody waits: no system call";
+    EXPECT_EQ(h.step_seq.load(), 1u);
+    EXPECT_EQ(h.step_wakes.load(), 0u);
+    h.step_waiters.store(1);  // as wait_step does before it sleeps
+    EXPECT_TRUE(sim::announce_step(h));
+    EXPECT_EQ(h.step_seq.load(), 2u);
+    EXPECT_EQ(h.step_wakes.load(), 1u);
+    h.step_waiters.store(0);
+    // A word that already moved on is not slept on; a timeout is reported as such.
+    EXPECT_EQ(sim::wait_step(h, 1u, 1'000'000'000), sim::StepWait::changed);
+    EXPECT_EQ(sim::wait_step(h, 2u, 1'000'000), sim::StepWait::timed_out);
+    EXPECT_EQ(h.step_waiters.load(), 0u) << "a waiter deregisters after the wait";
+}
+
+// No lost wake-up: a waiter and a waker racing through thousands of steps, the waker
+// announcing at once, after a short spin or after a sleep (waiter not yet registered, between
+// its registration and the kernel, asleep in the kernel). A wake-up lost in any of these
+// would leave the waiter asleep for its whole 2 s timeout.
+TEST(StepWord, NoLostWakeUpBetweenRacingThreads) {
+    auto seg = sim::SharedSegment::create(unique_name(), 1, 1e-3, sim::ClockMode::lockstep);
+    auto& h = seg.segment().header;
+    constexpr std::uint32_t rounds = 20000;
+    std::atomic<std::uint32_t> done{0};  // rounds the waiter has completed
+    std::atomic<bool> quit{false};       // a lost wake-up was seen: stop early, do not hang
+    std::atomic<int> timed_out{0};
+    int woken = 0, changed = 0;
+    std::thread waiter([&] {
+        for (std::uint32_t i = 0; i < rounds && !quit.load(); ++i) {
+            while (h.step_seq.load(std::memory_order_acquire) == i && !quit.load()) {
+                const auto r = sim::wait_step(h, i, 2'000'000'000);
+                if (r == sim::StepWait::timed_out)
+                    ++timed_out;
+                else
+                    ++(r == sim::StepWait::woken ? woken : changed);
+            }
+            done.store(i + 1, std::memory_order_release);
+        }
+    });
+    std::mt19937 rng(11);
+    // Mostly at once or after a spin of up to ~0.2 us (the waiter registers within that of
+    // its acknowledgement), one round in ten after a sleep (the waiter is asleep by then).
+    std::uniform_int_distribution<int> how(0, 19), spin(0, 400), sleep_us(20, 200);
+    std::uint32_t stuck_round = rounds;
+    for (std::uint32_t i = 0; i < rounds && stuck_round == rounds; ++i) {
+        const int mode = how(rng);
+        if (mode >= 18)
+            std::this_thread::sleep_for(std::chrono::microseconds(sleep_us(rng)));
+        else if (mode >= 9)
+            for (int k = spin(rng); k > 0; --k) __asm__ __volatile__("" ::: "memory");  // kept
+        sim::announce_step(h);
+        while (done.load(std::memory_order_acquire) <= i) {
+            if (timed_out.load() > 0) {
+                stuck_round = i;
+                break;
+            }
+            std::this_thread::yield();
+        }
+    }
+    quit.store(true);
+    sim::announce_step(h);  // releases a waiter still asleep
+    waiter.join();
+    EXPECT_EQ(timed_out.load(), 0) << "a wait ended by its 2 s timeout (round " << stuck_round
+                                   << "): a lost wake-up";
+    EXPECT_EQ(stuck_round, rounds);
+    EXPECT_GT(woken, 0) << "the test never had the waiter asleep when the step came";
+    // `changed` (announced between the waiter's check and its sleep) is a window of a few
+    // nanoseconds: counted for the record, not required.
+    RecordProperty("woken", woken);
+    RecordProperty("changed", changed);
+    EXPECT_EQ(h.step_waiters.load(), 0u);
+}
+
+// Lock-step with clients that never wait (each reads after the step is out): the arm steps
+// every cycle without a single FUTEX_WAKE. (The per-slot scheme made one per slot and step.)
+TEST(SimServer, LockstepPublishIssuesNoWakeWhenNobodyWaits) {
+    constexpr int n = 12;
+    const auto robot = simtest::random_robot(n, 31);
+    Rig rig(robot, lockstep(), Eigen::VectorXd::Zero(n));
+    std::vector<std::unique_ptr<SimulatedJoint>> j;
+    for (int k = 0; k < n; ++k) {
+        j.push_back(std::make_unique<SimulatedJoint>(rig.seg.name(), static_cast<unsigned>(k)));
+        j.back()->enable();
+    }
+    const std::uint32_t seq0 = rig.seg.segment().header.step_seq.load();
+    for (std::uint64_t c = 0; c < 100; ++c) {
+        ASSERT_TRUE(rig.wait_cycle(c));  // the state of cycle c is out: no read needs to wait
+        for (auto& x : j) {
+            vdc::drv::JointReading r;
+            ASSERT_TRUE(x->read(r));
+            ASSERT_EQ(r.sample, c + 1);
+            ASSERT_TRUE(x->command_torque(0.0));
+        }
+    }
+    ASSERT_TRUE(rig.wait_cycle(100));
+    const auto& h = rig.seg.segment().header;
+    EXPECT_GE(h.step_seq.load() - seq0, 100u) << "one announcement per step";
+    rig.finish();
+    EXPECT_EQ(rig.summary.cycles, 100u);
+    for (auto& x : j) EXPECT_EQ(x->lockstep_wait_stats().waits, 0u) << "a read waited: the test is void";
+    EXPECT_EQ(rig.summary.step_wakes, 0u) << "publish woke the futex although nobody waited";
+    EXPECT_EQ(h.step_wakes.load(), 0u);
+    EXPECT_EQ(h.step_waiters.load(), 0u);
+}
+
+// A module blocked in its lock-step read (its torque is in, the other module's not yet) is
+// woken by the step the other module's torque brings, cycle after cycle, with the other
+// module answering after a random delay so the read is caught polling, registering and
+// asleep. A lost wake-up would show as a futex wait that sleeps to its end: about a second
+// (until the heartbeat it saw would be stale), far beyond any step here.
+TEST(SimServer, LockstepReadBlockedOnTheStepIsWoken) {
+    const auto robot = simtest::random_robot(2, 32);
+    Rig rig(robot, lockstep(), Eigen::VectorXd::Zero(2));
+    SimulatedJoint j0(rig.seg.name(), 0), j1(rig.seg.name(), 1);
+    j0.set_lockstep_read_wait(2'000'000'000);  // semantics, not timing
+    j1.set_lockstep_read_wait(2'000'000'000);
+    j0.enable();
+    j1.enable();
+    constexpr std::uint64_t cycles = 300;
+    std::atomic<int> wrong0{0}, wrong1{0};
+    std::atomic<std::uint64_t> answered0{0};  // cycles j0 has answered
+    std::thread t0([&] {
+        vdc::drv::JointReading r;
+        for (std::uint64_t c = 0; c < cycles; ++c) {
+            if (!j0.read(r) || r.sample != c + 1) ++wrong0;  // after c > 0: waits for step c
+            j0.command_torque(0.1);
+            answered0.store(c + 1, std::memory_order_release);
+        }
+    });
+    std::mt19937 rng(5);
+    std::uniform_int_distribution<int> delay_us(0, 400);
+    vdc::drv::JointReading r;
+    for (std::uint64_t c = 0; c < cycles; ++c) {
+        if (!j1.read(r) || r.sample != c + 1) ++wrong1;
+        // j1 answers only after j0 has: j0's next read then waits for the step j1 brings.
+        const auto give_up = std::chrono::steady_clock::now() + 3s;
+        while (answered0.load(std::memory_order_acquire) <= c && std::chrono::steady_clock::now() < give_up)
+            std::this_thread::yield();
+        std::this_thread::sleep_for(std::chrono::microseconds(delay_us(rng)));
+        j1.command_torque(0.2);
+    }
+    t0.join();
+    ASSERT_TRUE(rig.wait_cycle(cycles));
+    rig.finish();
+    EXPECT_EQ(wrong0.load(), 0);
+    EXPECT_EQ(wrong1.load(), 0);
+    EXPECT_EQ(rig.summary.cycles, cycles);
+    EXPECT_EQ(rig.summary.missed_commands[0] + rig.summary.missed_commands[1], 0u);
+    const auto& st = j0.lockstep_wait_stats();
+    EXPECT_GE(st.waits, cycles / 2) << "j0 should have waited for most steps";
+    EXPECT_GT(st.blocked, 0u) << "never asleep on the step word: the test is void";
+    EXPECT_EQ(st.timed_out, 0u) << "a futex wait ran out although the step came: a lost wake-up";
+    EXPECT_EQ(st.gave_up, 0u);
+    EXPECT_GT(rig.summary.step_wakes, 0u);
+    EXPECT_LE(rig.summary.step_wakes, cycles + 2) << "at most one FUTEX_WAKE per publish";
+}
+
+// The module host: one thread serving 12 SimulatedJoint objects, one per slot. Its first
+// read of a cycle waits for the step (on the one word); the other eleven normally find it
+// done, and the arm makes at most one FUTEX_WAKE per step.
+TEST(SimServer, OneThreadHostingTwelveJointsWaitsOnOneWord) {
+    constexpr int n = 12;
+    const auto robot = simtest::random_robot(n, 33);
+    Rig rig(robot, lockstep(), Eigen::VectorXd::Zero(n));
+    std::vector<std::unique_ptr<SimulatedJoint>> j;
+    for (int k = 0; k < n; ++k) {
+        j.push_back(std::make_unique<SimulatedJoint>(rig.seg.name(), static_cast<unsigned>(k)));
+        j.back()->set_lockstep_read_wait(2'000'000'000);
+        j.back()->enable();
+    }
+    constexpr std::uint64_t cycles = 100;
+    int wrong = 0;
+    for (std::uint64_t c = 0; c < cycles; ++c) {
+        for (auto& x : j) {
+            vdc::drv::JointReading r;
+            if (!x->read(r) || r.sample != c + 1) ++wrong;
+        }
+        for (auto& x : j) x->command_torque(0.0);
+    }
+    ASSERT_TRUE(rig.wait_cycle(cycles));
+    rig.finish();
+    EXPECT_EQ(wrong, 0);
+    EXPECT_EQ(rig.summary.cycles, cycles);
+    // The others wait only when the first read saw its own slot written while the simulator
+    // was still writing the rest (it announces the step after the last slot).
+    std::uint64_t others = 0;
+    for (int k = 1; k < n; ++k) others += j[static_cast<std::size_t>(k)]->lockstep_wait_stats().waits;
+    EXPECT_LT(others, cycles) << "the other joints should mostly find the step done";
+    EXPECT_LE(rig.summary.step_wakes, cycles + 2) << "at most one FUTEX_WAKE per publish for the whole arm";
+    EXPECT_EQ(j[0]->lockstep_wait_stats().timed_out, 0u);
+}
+
+// A read blocked on the step returns as soon as the simulator stops (it announces the stop),
+// not when its sleep (about a second, see LockstepReadBlockedOnTheStepIsWoken) runs out.
+TEST(SimServer, StopWakesABlockedRead) {
+    const auto robot = simtest::random_robot(2, 34);
+    Rig rig(robot, lockstep(), Eigen::VectorXd::Zero(2));
+    SimulatedJoint j0(rig.seg.name(), 0), j1(rig.seg.name(), 1);
+    j0.enable();
+    j1.enable();
+    j0.set_lockstep_read_wait(5'000'000'000);
+    vdc::drv::JointReading r;
+    ASSERT_TRUE(j0.read(r));
+    ASSERT_TRUE(j0.command_torque(0.1));  // j1 never answers: the arm does not step
+    std::thread stopper([&] {
+        const auto& h = rig.seg.segment().header;
+        const auto give_up = std::chrono::steady_clock::now() + 3s;
+        while (h.step_waiters.load() == 0 && std::chrono::steady_clock::now() < give_up) std::this_thread::yield();
+        std::this_thread::sleep_for(10ms);  // the read is asleep on the step word
+        rig.finish();
+    });
+    const auto t0 = std::chrono::steady_clock::now();
+    j0.read(r);
+    const auto waited = std::chrono::steady_clock::now() - t0;
+    stopper.join();
+    EXPECT_LT(waited, 2s);
+    EXPECT_GE(j0.lockstep_wait_stats().blocked, 1u);
+    EXPECT_EQ(j0.lockstep_wait_stats().timed_out, 0u) << "the stop did not wake the read";
+    EXPECT_EQ(rig.summary.cycles, 0u);
+}
+
+// A daemon and an arm of different segment versions refuse each other, naming both versions.
+TEST(SharedSegment, VersionMismatchIsRefusedWithBothVersions) {
+    {
+        auto seg = sim::SharedSegment::create(unique_name(), 1, 1e-3, sim::ClockMode::lockstep);
+        seg.segment().header.version = sim::segment_version + 1;  // as a newer arm would write
+        try {
+            SimulatedJoint j(seg.name(), 0);
+            FAIL() << "opened a segment of another version";
+        } catch (const std::runtime_error& e) {
+            const std::string m = e.what();
+            EXPECT_NE(m.find("version " + std::to_string(sim::segment_version + 1)), std::string::npos) << m;
+            EXPECT_NE(m.find("speaks version " + std::to_string(sim::segment_version)), std::string::npos) << m;
+        }
+    }
+    // A version-1 arm's segment (one header line, then the slots): another size as well.
+    const std::string name = "/" + unique_name();
+    const int fd = ::shm_open(name.c_str(), O_CREAT | O_EXCL | O_RDWR, 0600);
+    ASSERT_GE(fd, 0);
+    const std::size_t v1_bytes = 64 + sim::max_modules * sizeof(sim::ModuleSlot);
+    ASSERT_EQ(::ftruncate(fd, static_cast<off_t>(v1_bytes)), 0);
+    void* p = ::mmap(nullptr, v1_bytes, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+    ::close(fd);
+    ASSERT_NE(p, MAP_FAILED);
+    const std::uint64_t magic = sim::segment_magic;
+    const std::uint32_t v1 = 1;
+    std::memcpy(static_cast<char*>(p) + 8, &v1, sizeof v1);
+    std::memcpy(p, &magic, sizeof magic);
+    ::munmap(p, v1_bytes);
+    try {
+        sim::SharedSegment::open(name);
+        ADD_FAILURE() << "opened a version-1 segment";
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find("of version 1, this program speaks version"), std::string::npos)
+            << e.what();
+    }
+    ::shm_unlink(name.c_str());
 }
 
 }  // namespace

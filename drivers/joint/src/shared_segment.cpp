@@ -97,10 +97,35 @@ SharedSegment SharedSegment::open(const std::string& name_in) {
         throw sys_error("cannot open", name);
     }
     struct stat st {};
-    if (::fstat(fd, &st) != 0 || static_cast<std::size_t>(st.st_size) != segment_bytes) {
+    if (::fstat(fd, &st) != 0) {
+        auto e = sys_error("cannot stat", name);
         ::close(fd);
-        throw std::runtime_error("/dev/shm" + name + " has " + std::to_string(st.st_size) + " bytes, expected " +
-                                 std::to_string(segment_bytes) + ": not a vdc-sim-arm segment of this version");
+        throw e;
+    }
+    const auto size = static_cast<std::size_t>(st.st_size);
+    // Name the version first: magic and version sit at the same offsets in every layout, so a
+    // daemon and an arm of different builds tell each other which version each speaks.
+    if (size >= sizeof(std::uint64_t) + sizeof(std::uint32_t)) {
+        void* p = ::mmap(nullptr, sizeof(std::uint64_t) + sizeof(std::uint32_t), PROT_READ, MAP_SHARED, fd, 0);
+        if (p != MAP_FAILED) {
+            const auto* h = static_cast<const SegmentHeader*>(p);
+            const bool magic_ok = h->magic.load(std::memory_order_acquire) == segment_magic;
+            const std::uint32_t version = h->version;
+            ::munmap(p, sizeof(std::uint64_t) + sizeof(std::uint32_t));
+            if (magic_ok && version != segment_version) {
+                ::close(fd);
+                throw std::runtime_error("/dev/shm" + name + " is a vdc-sim-arm segment of version " +
+                                         std::to_string(version) + ", this program speaks version " +
+                                         std::to_string(segment_version) +
+                                         ": vdc-sim-arm and its clients come from different builds");
+            }
+        }
+    }
+    if (size != segment_bytes) {
+        ::close(fd);
+        throw std::runtime_error("/dev/shm" + name + " has " + std::to_string(size) + " bytes, expected " +
+                                 std::to_string(segment_bytes) + ": not a vdc-sim-arm segment of version " +
+                                 std::to_string(segment_version));
     }
     void* p = ::mmap(nullptr, segment_bytes, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
     ::close(fd);
@@ -109,7 +134,7 @@ SharedSegment SharedSegment::open(const std::string& name_in) {
     if (seg->header.magic.load(std::memory_order_acquire) != segment_magic || seg->header.version != segment_version) {
         ::munmap(p, segment_bytes);
         throw std::runtime_error("/dev/shm" + name + " is not a vdc-sim-arm segment of version " +
-                                 std::to_string(segment_version));
+                                 std::to_string(segment_version) + " (not yet published, or not vdc-sim-arm's)");
     }
     return SharedSegment(name, seg, false);
 }
@@ -137,6 +162,7 @@ void SharedSegment::release() noexcept {
     if (!seg_) return;
     if (owner_) {
         seg_->header.running.store(0, std::memory_order_release);
+        announce_step(seg_->header);  // clients blocked in wait_step see running = 0 at once
         ::shm_unlink(name_.c_str());
     }
     ::munmap(seg_, segment_bytes);

@@ -36,12 +36,15 @@ SimulatedJoint::~SimulatedJoint() {
     slot_->client_pid.store(0, std::memory_order_release);
 }
 
+std::int64_t SimulatedJoint::heartbeat_limit_ns() const noexcept {
+    const auto three_periods = static_cast<std::int64_t>(3e9 * seg_.segment().header.period_s);
+    return std::max(sim::heartbeat_stale_ns, three_periods);
+}
+
 bool SimulatedJoint::simulator_running() const noexcept {
     const auto& h = seg_.segment().header;
-    const auto three_periods = static_cast<std::int64_t>(3e9 * h.period_s);
     return h.running.load(std::memory_order_acquire) != 0 &&
-           monotonic_ns() - h.heartbeat_ns.load(std::memory_order_relaxed) <
-               std::max(sim::heartbeat_stale_ns, three_periods);
+           monotonic_ns() - h.heartbeat_ns.load(std::memory_order_relaxed) < heartbeat_limit_ns();
 }
 
 std::uint64_t SimulatedJoint::simulator_cycle() const noexcept {
@@ -55,17 +58,29 @@ bool SimulatedJoint::read(JointReading& out) noexcept {
         slot_->enabled.load(std::memory_order_relaxed) != 0 &&
         slot_->state_cycle.load(std::memory_order_acquire) <= last_command_tag_) {
         // The step usually follows within microseconds: poll for at most 50 us, then block
-        // (futex), never spin-yield: see sim::wait_state_change. Slices of at most 1 ms so a
-        // crashed simulator (no more writes, stale heartbeat) is noticed.
+        // on the arm's step word (futex), never spin-yield: see sim::wait_step. `seen` is read
+        // before the condition, so a step published after the check changes the word the
+        // wait sleeps on. The simulator wakes the word after every step and when it stops
+        // (running = 0); what it cannot announce is its own crash, seen only as a heartbeat
+        // grown stale, so one sleep lasts at most until the current heartbeat would be stale
+        // (then the loop re-checks; a live simulator has refreshed it by then).
+        ++wait_stats_.waits;
+        auto& hdr = seg_.segment().header;
         const std::int64_t start = monotonic_ns();
         const std::int64_t give_up = start + lockstep_read_wait_ns_;
         for (;;) {
-            const std::uint32_t seen = slot_->state_seq.load(std::memory_order_acquire);
+            const std::uint32_t seen = hdr.step_seq.load(std::memory_order_acquire);
             if (slot_->state_cycle.load(std::memory_order_acquire) > last_command_tag_ || !simulator_running()) break;
             const std::int64_t now = monotonic_ns();
-            if (now >= give_up) break;
+            if (now >= give_up) {
+                ++wait_stats_.gave_up;
+                break;
+            }
             if (now - start < 50'000) continue;
-            sim::wait_state_change(*slot_, seen, std::min<std::int64_t>(give_up - now, 1'000'000));
+            ++wait_stats_.blocked;
+            const std::int64_t stale_at = hdr.heartbeat_ns.load(std::memory_order_relaxed) + heartbeat_limit_ns();
+            const std::int64_t until = std::min(give_up, std::max(stale_at, now + 1000));
+            if (sim::wait_step(hdr, seen, until - now) == sim::StepWait::timed_out) ++wait_stats_.timed_out;
         }
     }
     sim::StateSample s;

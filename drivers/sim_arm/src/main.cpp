@@ -28,7 +28,9 @@ std::string query_json(const vdc::drv::sim::Segment& s) {
                     std::to_string(h.sim_time.load()) + ", \"running\": " + (h.running.load() ? "true" : "false") +
                     ", \"sim_pid\": " + std::to_string(h.sim_pid) + ", \"period_s\": " + std::to_string(h.period_s) +
                     ", \"clock\": \"" + (h.clock == vdc::drv::sim::ClockMode::lockstep ? "lockstep" : "realtime") +
-                    "\", \"modules\": [";
+                    "\", \"step_seq\": " + std::to_string(h.step_seq.load()) +
+                    ", \"step_waiters\": " + std::to_string(h.step_waiters.load()) +
+                    ", \"step_wakes\": " + std::to_string(h.step_wakes.load()) + ", \"modules\": [";
     for (std::uint32_t k = 0; k < h.n_modules; ++k) {
         const auto& sl = s.slots[k];
         vdc::drv::sim::StateSample st;

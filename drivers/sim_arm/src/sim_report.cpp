@@ -97,6 +97,7 @@ std::string summary_json(const SimRunInfo& info, const RobotDescription& truth, 
     j += "  \"sim_time_s\": " + num(sum.sim_time_s) + ",\n";
     j += "  \"wall_time_s\": " + num(sum.wall_time_s) + ",\n";
     j += "  \"overruns\": " + std::to_string(sum.overruns) + ",\n";
+    j += "  \"step_wakes\": " + std::to_string(sum.step_wakes) + ",\n";
     j += "  \"missed_commands\": " + list(sum.missed_commands) + ",\n";
     j += "  \"saturated\": " + list(sum.saturated) + ",\n";
     j += "  \"commands\": " + list(sum.commands) + ",\n";

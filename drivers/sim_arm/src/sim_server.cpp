@@ -55,8 +55,10 @@ void SimServer::publish(std::uint64_t cycle, const double* applied) noexcept {
         sim::write_state(seg_.slots[k], {cycle, arm_.position(k), arm_.velocity(k), applied[k]});
     seg_.header.sim_time.store(static_cast<double>(cycle) * opt_.period_s, std::memory_order_relaxed);
     seg_.header.cycle.store(cycle, std::memory_order_release);
-    // Lock-step clients block on state_seq until the step their torque completes.
-    for (int k = 0; k < n_; ++k) sim::wake_state_waiters(seg_.slots[k]);
+    // Lock-step clients block on the arm's step word until the step their torque completes:
+    // one FUTEX_WAKE for all of them, none when nobody waits (a system call per slot used to
+    // cost ~1 us each, every step).
+    if (sim::announce_step(seg_.header)) ++sum_.step_wakes;
 }
 
 // An enabled → disabled transition: from now on the arm applies zero for module k.
@@ -73,8 +75,8 @@ void SimServer::observe_enable(int k, std::int64_t t) noexcept {
         if (last > 0)
             st.max_last_command_to_zero_s = std::max(st.max_last_command_to_zero_s, 1e-9 * static_cast<double>(t - last));
         // Show the zero at once (the query reads applied_torque), not only after the next step.
+        // Same cycle: no step, so nobody's wait condition changes and nobody is woken.
         sim::write_state(slot, {cycle_, arm_.position(k), arm_.velocity(k), 0.0});
-        sim::wake_state_waiters(slot);
     }
     was = en;
 }
@@ -200,6 +202,7 @@ SimRunSummary SimServer::run(const std::atomic<bool>& stop) {
     else
         run_realtime(stop);
     seg_.header.running.store(0, std::memory_order_release);
+    if (sim::announce_step(seg_.header)) ++sum_.step_wakes;  // blocked clients see running = 0 now
     sum_.cycles = cycle_;
     sum_.sim_time_s = static_cast<double>(cycle_) * opt_.period_s;
     sum_.wall_time_s = 1e-9 * static_cast<double>(now_ns() - start);

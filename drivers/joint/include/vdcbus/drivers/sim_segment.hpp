@@ -9,6 +9,8 @@
 //     per-slot seqlock `state_seq` (odd while writing), so a reader gets a consistent sample.
 //   slot.command (torque, command_cycle, enabled, brake, ...): the one client of that slot.
 //   slot.faults: the simulator sets bits (fetch_or), the client clears them (fetch_and).
+//   header.step_seq: the simulator (+1 after every publish); header.step_waiters: the clients
+//     blocked in wait_step (+1 before, −1 after). One futex word for the whole arm.
 #pragma once
 #include <linux/futex.h>
 #include <sched.h>
@@ -16,6 +18,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <climits>
 
 #include <atomic>
@@ -26,7 +29,9 @@
 namespace vdc::drv::sim {
 
 inline constexpr std::uint64_t segment_magic = 0x5644434253494D31ull;  // "VDCBSIM1"
-inline constexpr std::uint32_t segment_version = 1;
+// 2: header.step_seq / step_waiters / step_wakes (one futex word for the arm) replace the
+//    per-slot futex wake on state_seq; the header grew to two cache lines.
+inline constexpr std::uint32_t segment_version = 2;
 inline constexpr std::uint32_t max_modules = 64;
 
 enum class ClockMode : std::uint32_t {
@@ -40,7 +45,7 @@ static_assert(std::atomic<std::int64_t>::is_always_lock_free);
 static_assert(std::atomic<std::uint32_t>::is_always_lock_free);
 
 struct alignas(64) ModuleSlot {
-    // --- state, written by the simulator under state_seq ---
+    // --- state, written by the simulator under state_seq (a seqlock only, not a futex word) ---
     std::atomic<std::uint32_t> state_seq{0};
     std::atomic<std::uint64_t> state_cycle{0};  // the cycle whose start this sample describes
     std::atomic<double> position{0.0};          // rad
@@ -66,6 +71,8 @@ struct alignas(64) ModuleSlot {
 };
 
 struct alignas(64) SegmentHeader {
+    // magic, version and sim_pid keep these offsets in every version of the layout, so open()
+    // can name the version of a segment of any layout and create() the pid of any stale one.
     std::atomic<std::uint64_t> magic{0};  // published last by the simulator (release)
     std::uint32_t version = 0;
     std::uint32_t n_modules = 0;
@@ -79,6 +86,14 @@ struct alignas(64) SegmentHeader {
     // its wait (lock-step, ≤ 0.2 ms), so a client can tell a crashed simulator, which leaves
     // running = 1 behind, from a slow one.
     std::atomic<std::int64_t> heartbeat_ns{0};
+
+    // --- "the arm stepped": one futex word for all slots, on its own cache line ---
+    // step_seq: +1 after every publish (all slots' states written) and when the simulator
+    // stops. step_waiters: clients now inside wait_step; the simulator calls FUTEX_WAKE only
+    // when it is non-zero (see announce_step). step_wakes: FUTEX_WAKE calls it made.
+    alignas(64) std::atomic<std::uint32_t> step_seq{0};
+    std::atomic<std::uint32_t> step_waiters{0};
+    std::atomic<std::uint64_t> step_wakes{0};
 };
 
 // A heartbeat older than this (or than 3 periods, if longer) means the simulator is gone
@@ -92,6 +107,10 @@ struct Segment {
 
 // The segment is mapped in several processes; these make that safe.
 static_assert(std::is_standard_layout_v<Segment>);
+// The fields every version keeps in place (SharedSegment::open and create read them from a
+// segment of any version).
+static_assert(offsetof(SegmentHeader, magic) == 0 && offsetof(SegmentHeader, version) == 8 &&
+              offsetof(SegmentHeader, sim_pid) == 28);
 inline constexpr std::size_t segment_bytes = sizeof(Segment);
 
 // Consistent read of a slot's state (seqlock reader: retries while the simulator writes).
@@ -137,23 +156,59 @@ inline void write_state(ModuleSlot& s, const StateSample& v) noexcept {
     s.state_seq.store(seq + 2, std::memory_order_release);
 }
 
-// Blocking wait for the next state write, across processes (a shared, not private, futex on
-// state_seq). A lock-step client must block here rather than spin: a SCHED_FIFO spinner
-// (even with sched_yield, which only yields to its own priority) keeps every lower class off
-// the CPU (softirq threads that deliver the bus frames, the kernel's fair server), and the
-// kernel then takes the CPU from all real-time tasks, the simulator's included, for
-// milliseconds. Returns when state_seq differs from `seen`, at `timeout_ns` at the latest,
-// or spuriously; the caller re-checks its condition.
-inline void wait_state_change(const ModuleSlot& s, std::uint32_t seen, std::int64_t timeout_ns) noexcept {
+// Blocking wait for the arm's next step, across processes (a shared, not private, futex on
+// header.step_seq: every client of the arm, in any process, waits on this one word). A
+// lock-step client must block rather than spin: a SCHED_FIFO spinner (even with sched_yield,
+// which only yields to its own priority) keeps every lower class off the CPU (softirq
+// threads that deliver the bus frames, the kernel's fair server), and the kernel then takes
+// the CPU from all real-time tasks, the simulator's included, for milliseconds.
+//
+// No lost wake-up (the waker skips FUTEX_WAKE when nobody is registered), by the classic
+// pairing of two seq_cst accesses on each side:
+//   waiter: step_waiters += 1; load step_seq;  if still `seen`: FUTEX_WAIT(seen); −= 1
+//   waker:  step_seq += 1;     load step_waiters; if non-zero: FUTEX_WAKE
+// In the single total order of seq_cst operations either the waiter's increment comes before
+// the waker's load (the waker sees a waiter and wakes), or the waker's increment of step_seq
+// comes before the waiter's load (the waiter sees the new value and does not sleep). A waiter
+// between its load and the kernel's queueing is covered by FUTEX_WAIT itself: the kernel
+// compares the word with `seen` under its bucket lock and returns at once if it changed.
+// The caller reads `seen` (acquire) before it checks its own condition (a slot's
+// state_cycle), so a step published after that check changes the word it sleeps on.
+// A client killed inside the wait leaves step_waiters too high: the simulator then calls
+// FUTEX_WAKE once per step for nothing (the cost of the old per-slot scheme divided by the
+// module count), never a missed wake.
+enum class StepWait : std::uint8_t {
+    changed,    // step_seq already differed from `seen`: did not sleep
+    woken,      // slept and was woken (or interrupted: the caller re-checks anyway)
+    timed_out,  // slept for the whole timeout_ns
+};
+
+inline StepWait wait_step(SegmentHeader& h, std::uint32_t seen, std::int64_t timeout_ns) noexcept {
     static_assert(sizeof(std::atomic<std::uint32_t>) == sizeof(std::uint32_t));
-    if (timeout_ns <= 0) return;
-    timespec ts{static_cast<time_t>(timeout_ns / 1'000'000'000), static_cast<long>(timeout_ns % 1'000'000'000)};
-    ::syscall(SYS_futex, const_cast<std::atomic<std::uint32_t>*>(&s.state_seq), FUTEX_WAIT, seen, &ts, nullptr, 0);
+    static_assert(std::atomic<std::uint32_t>::is_always_lock_free);
+    if (timeout_ns <= 0) return StepWait::timed_out;
+    StepWait result = StepWait::changed;
+    h.step_waiters.fetch_add(1, std::memory_order_seq_cst);
+    if (h.step_seq.load(std::memory_order_seq_cst) == seen) {
+        timespec ts{static_cast<time_t>(timeout_ns / 1'000'000'000), static_cast<long>(timeout_ns % 1'000'000'000)};
+        if (::syscall(SYS_futex, &h.step_seq, FUTEX_WAIT, seen, &ts, nullptr, 0) == 0)
+            result = StepWait::woken;
+        else
+            result = errno == ETIMEDOUT ? StepWait::timed_out : errno == EAGAIN ? StepWait::changed : StepWait::woken;
+    }
+    h.step_waiters.fetch_sub(1, std::memory_order_release);
+    return result;
 }
 
-// The simulator after write_state: wakes the slot's client blocked in wait_state_change.
-inline void wake_state_waiters(ModuleSlot& s) noexcept {
-    ::syscall(SYS_futex, &s.state_seq, FUTEX_WAKE, INT_MAX, nullptr, nullptr, 0);
+// The simulator, after it has written every slot's state for the new cycle (and when it
+// stops): advances step_seq and wakes the clients blocked in wait_step, with one FUTEX_WAKE
+// for the whole arm and none at all when nobody waits. True if it called FUTEX_WAKE.
+inline bool announce_step(SegmentHeader& h) noexcept {
+    h.step_seq.fetch_add(1, std::memory_order_seq_cst);
+    if (h.step_waiters.load(std::memory_order_seq_cst) == 0) return false;
+    ::syscall(SYS_futex, &h.step_seq, FUTEX_WAKE, INT_MAX, nullptr, nullptr, 0);
+    h.step_wakes.fetch_add(1, std::memory_order_relaxed);
+    return true;
 }
 
 }  // namespace vdc::drv::sim

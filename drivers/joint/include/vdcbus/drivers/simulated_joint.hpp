@@ -17,6 +17,14 @@
 // replace the first, and the arm steps with all modules in step again (the master cycle in
 // which that happens has no arm step). This is the only wait in the class and only in
 // lock-step.
+//
+// The wait blocks on the arm's one step word (sim::wait_step on header.step_seq), not on the
+// slot: several SimulatedJoint objects of one process (a host serving many module nodes from
+// one thread), or of many, all wait on the same word, and the simulator makes at most one
+// FUTEX_WAKE per step for the whole arm, and none when nobody waits. Each object keeps its
+// own mapping of the segment and touches only its own slot (plus the shared header words),
+// so objects on different slots may live in different threads; one object is not
+// thread-safe.
 #pragma once
 #include <string>
 
@@ -24,6 +32,16 @@
 #include "vdcbus/drivers/shared_segment.hpp"
 
 namespace vdc::drv {
+
+// What the lock-step read wait did, counted per SimulatedJoint (diagnostics, plain counters
+// of the owning thread).
+struct LockstepWaitStats {
+    std::uint64_t waits = 0;      // read()s that waited for the step their last command completes
+    std::uint64_t gave_up = 0;    // ... of which returned without it (lockstep_read_wait passed)
+    std::uint64_t blocked = 0;    // futex waits on the step word (after the 50 us poll)
+    std::uint64_t timed_out = 0;  // ... of which slept to their end: the read wait or the heartbeat's
+                                  //     staleness limit passed, no step came
+};
 
 class SimulatedJoint final : public JointHardware {
 public:
@@ -47,9 +65,11 @@ public:
     std::uint64_t simulator_cycle() const noexcept;
     double period_s() const noexcept { return seg_.segment().header.period_s; }
     void set_lockstep_read_wait(std::int64_t ns) noexcept { lockstep_read_wait_ns_ = ns; }
+    const LockstepWaitStats& lockstep_wait_stats() const noexcept { return wait_stats_; }
 
 private:
     bool simulator_running() const noexcept;
+    std::int64_t heartbeat_limit_ns() const noexcept;  // a heartbeat older than this: simulator gone
 
     sim::SharedSegment seg_;
     sim::ModuleSlot* slot_;
@@ -57,6 +77,7 @@ private:
     std::uint64_t last_read_cycle_ = ~0ull;
     std::uint64_t last_command_tag_ = ~0ull;
     std::int64_t lockstep_read_wait_ns_;  // a quarter of the segment's period
+    LockstepWaitStats wait_stats_;
 };
 
 }  // namespace vdc::drv

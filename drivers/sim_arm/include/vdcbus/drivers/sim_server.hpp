@@ -42,6 +42,7 @@ struct SimRunSummary {
     double sim_time_s = 0.0;
     double wall_time_s = 0.0;
     std::uint64_t overruns = 0;  // real time: ticks whose step finished after the next tick
+    std::uint64_t step_wakes = 0;  // FUTEX_WAKE calls: only for steps a client waited for
     std::vector<std::uint64_t> missed_commands, saturated, commands;
     std::vector<TorqueOffStats> torque_off;
     std::vector<double> final_q;
@@ -61,8 +62,13 @@ public:
     const std::vector<double>& rows() const noexcept { return rows_; }
     int joints() const noexcept { return n_; }
 
-private:
+    // What the loop does after every step: writes each slot's state as that of `cycle`
+    // (position and velocity from the arm, `applied` torques), then the header's cycle, then
+    // announces the step on the arm's one futex word (sim::announce_step: FUTEX_WAKE only if
+    // a client waits). Public for the benchmark; never call it while run() runs.
     void publish(std::uint64_t cycle, const double* applied) noexcept;
+
+private:
     void observe_enable(int k, std::int64_t now_ns) noexcept;
     double decide_torque(int k, bool command_present) noexcept;
     void record_row(double t, const double* tau);
