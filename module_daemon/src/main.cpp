@@ -42,7 +42,7 @@ using nlohmann::json;
 struct Options {
     std::vector<std::string> modules, interfaces, netns;
     std::string robot, joint, controller = "vdc", serial, log, json;
-    unsigned watchdog_periods = 3;
+    unsigned watchdog_periods = NodeOptions{}.watchdog_periods;
     int priority = 80;
     int cpu = -1;
     std::size_t rx_ring_frames = 64;  // a B split over frames plus management: far below 64

@@ -94,7 +94,7 @@ protected:
 // command), so what is checked is the control, not the scheduling of the arm.
 TEST_F(Hil, ShortRunTracksAndTearsDown) {
     const double duration = 2.0;
-    // vdc-hil's defaults throughout (shared module host, hold and watchdog 3 periods).
+    // vdc-hil's defaults throughout (shared module host, the programs' hold and watchdog).
     HilRun r = run_hil("short", {"--modules", "3", "--clock", "lockstep", "--rate", "1000", "--duration", "2",
                                  "--controller", "vdc", "--profile", "compact16", "--trajectory", "standard"});
     ASSERT_TRUE(r.status.ok()) << r.status.text() << "\n" << r.output;
@@ -211,8 +211,8 @@ TEST_F(Hil, TwelveModulesOneKilohertzCompletes) {
 // The master is SIGKILLed 1 s into the run: every module's watchdog must switch its torque off
 // within its watchdog time, measured by the virtual arm (last torque command → zero applied).
 TEST_F(Hil, KilledMasterModulesDropTorqueWithinWatchdog) {
-    // vdc-hil's defaults: watchdog 3 periods.
-    const int watchdog_periods = 3;
+    // vdc-hil's defaults: the modules' watchdog is vdc-moduled's own default, 50 periods.
+    const int watchdog_periods = 50;
     HilRun r = run_hil("master", {"--modules", "3", "--clock", "realtime", "--rate", "1000", "--duration", "3",
                                   "--kill-master-at", "1.0"});
     ASSERT_EQ(r.report["watchdog_periods"], watchdog_periods);

@@ -28,8 +28,8 @@ struct HilOptions {
     std::string bin_dir;  // where vdc-sim-arm, vdc-moduled, vdc-master are
     double startup_timeout_s = 30.0;
     // The programs' own defaults (vdc-master --hold-cycles, vdc-moduled --watchdog-periods).
-    int hold_cycles = 3;
-    int watchdog_periods = 3;
+    int hold_cycles = 50;
+    int watchdog_periods = 50;
     int master_priority = 80;
     // Master above the daemons, daemons above the arm: a frame for the master is handled at
     // once, and the arm (≈91 µs of RK4 per step for 12 modules) never delays a reply. Measured
@@ -40,7 +40,10 @@ struct HilOptions {
     // module, as on real hardware with one computer per module.
     std::string daemons = "shared";
     int host_cpu = 0;     // the shared host's CPU (vdc-moduled --cpu); -1 = none
-    int host_spin_us = 0;  // vdc-moduled --spin-us of the shared host
+    // vdc-moduled --spin-us of the shared host. 600: the host polls from a burst until the next
+    // phase (B ≈ 100-200 µs after A, D after C) and sleeps only between cycles; 12 modules, 30 s:
+    // comm p50/p99 300/519-813 µs sleeping, 256/468 at 300 µs, 209/328 at 600 (docs/results.md).
+    int host_spin_us = 600;
     int sim_cpu = -1;     // the arm's CPU (taskset); -1 = none
     // A SCHED_IDLE busy loop per CPU while the run lasts (user-space idle=poll): a vCPU that
     // never halts wakes at once. For qualification runs: it keeps the machine 100 % busy.

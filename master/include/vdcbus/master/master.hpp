@@ -33,7 +33,9 @@ struct MasterOptions {
     proto::Profile profile = proto::Profile::compact16;
     Controller controller = Controller::vdc;
     TrajectoryOptions trajectory;
-    std::uint32_t hold_cycles = 3;
+    // A missing reply is held this many cycles in a row before the arm is stopped: 50, for the
+    // same measured stalls as the modules' watchdog (module_node.hpp, docs/results.md).
+    std::uint32_t hold_cycles = 50;
     // Reply deadlines as fractions of the period after the programmed wake-up.
     double a_deadline_fraction = 0.35;
     double c_deadline_fraction = 0.8;

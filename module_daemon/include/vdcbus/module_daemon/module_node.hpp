@@ -54,7 +54,11 @@ struct NodeIdentity {
 
 struct NodeOptions {
     ControllerMode controller = ControllerMode::vdc;
-    unsigned watchdog_periods = 3;  // no valid D for this many periods → fault
+    // No valid D for this many periods → fault. 50 (50 ms at 1 kHz, half the 100 ms an
+    // EtherCAT sync manager watchdog defaults to): on the development VMs a SCHED_FIFO thread
+    // is stalled ≥ 3 ms about 20 times and up to 10-24 ms once in 30 s (cyclictest), so 3
+    // periods stopped every 30 s run there (docs/results.md).
+    unsigned watchdog_periods = 50;
     std::uint8_t profiles = proto::kProfileCompact16Bit | proto::kProfileFull32Bit;
     double recreation_cutoff_hz = 100.0;  // low-pass of q̇ and d/dt V_r re-creation (lowered to rate/4)
 };
