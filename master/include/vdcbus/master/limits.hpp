@@ -5,7 +5,7 @@
 
 namespace vdc::master {
 
-constexpr std::size_t kMaxModules = 32;  // also the width of the per-cycle lost-reply bit mask
+constexpr std::size_t kMaxModules = 64;  // also the width of the per-cycle lost-reply bit mask (uint64_t)
 constexpr std::size_t kFrameBytes = 1600;  // one Ethernet payload (MTU 1500) with room to spare
 
 }  // namespace vdc::master

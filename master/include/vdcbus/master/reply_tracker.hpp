@@ -38,15 +38,16 @@ public:
     std::size_t outstanding() const noexcept { return outstanding_; }
 
     // Close the cycle: count misses. Returns the bit mask of modules that missed this cycle.
-    std::uint32_t end_cycle() noexcept {
-        std::uint32_t mask = 0;
+    std::uint64_t end_cycle() noexcept {
+        static_assert(kMaxModules <= 64, "the mask has one bit per module");
+        std::uint64_t mask = 0;
         for (std::size_t k = 0; k < n_; ++k) {
             if (seen_[k]) {
                 consecutive_[k] = 0;
             } else {
                 ++consecutive_[k];
                 ++total_[k];
-                mask |= 1u << k;
+                mask |= std::uint64_t{1} << k;
             }
         }
         return mask;
