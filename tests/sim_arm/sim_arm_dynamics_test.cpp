@@ -2,11 +2,16 @@
 #include <gtest/gtest.h>
 #include <mujoco/mujoco.h>
 
+#include <algorithm>
+#include <vector>
+
 #include <kdl/chaindynparam.hpp>
 #include <kdl/chainidsolver_recursive_newton_euler.hpp>
 
 #include "sim_test_robots.hpp"
+#include "vdcbus/drivers/mjcf_model.hpp"
 #include "vdcbus/drivers/sim_arm.hpp"
+#include "vdcbus/robot/robot_file.hpp"
 
 namespace {
 
@@ -178,6 +183,102 @@ TEST(SimArmDynamics, FreeFallInitialAccelerationMatchesKdl) {
     KDL::JntArray G(1);
     dyn.JntToGravity(to_jnt(q), G);
     EXPECT_NEAR(qdd[0], -G(0) / (0.002 + 2.0 * 0.04 + 0.05), 1e-9 * expected);
+}
+
+// The generator merges each distal link with the next module's proximal link (one body per
+// module); KDL keeps them as separate segments. Same mass matrix (rotors included) on random
+// chains of 3-6 modules, to round-off: any error in the merged com or tensor, or in the frame
+// the proximal link is moved into, shows here at 1e-3 and up.
+TEST(SimArmDynamics, MergedLinksGiveKdlsMassMatrix) {
+    for (std::uint64_t seed = 60; seed < 68; ++seed) {
+        const int n = 3 + static_cast<int>(seed % 4);
+        const auto r = simtest::random_robot(n, seed);
+        SimArm arm(r, SimArmOptions{});
+        const mjModel* m = arm.model();
+        ASSERT_EQ(m->nbody, n + 2) << "world, m1_proximal and one body per module";
+        ASSERT_EQ(m->nv, n);
+        std::mt19937_64 rng(seed);
+        const Eigen::VectorXd q = random_vector(rng, n, 3.0);
+        mjData* d = mj_makeData(m);
+        for (int k = 0; k < n; ++k) d->qpos[k] = q[k];
+        mj_forward(m, d);
+        std::vector<mjtNum> full(static_cast<std::size_t>(n * n));
+        mj_fullM(m, full.data(), d->qM);
+        mj_deleteData(d);
+        const KDL::Chain chain = simtest::kdl_chain(r);
+        KDL::ChainDynParam dyn(chain, simtest::kdl_gravity(r));
+        KDL::JntSpaceInertiaMatrix M(static_cast<unsigned>(n));
+        dyn.JntToMass(to_jnt(q), M);
+        const double scale = 1.0 + M.data.cwiseAbs().maxCoeff();
+        for (int i = 0; i < n; ++i)
+            for (int j = 0; j < n; ++j) {
+                const double expected =
+                    M.data(i, j) + (i == j ? r.modules[static_cast<std::size_t>(i)].drive.rotor_inertia : 0.0);
+                EXPECT_NEAR(full[static_cast<std::size_t>(i * n + j)], expected, 1e-8 * scale)
+                    << "seed " << seed << " M(" << i << "," << j << ")";
+            }
+    }
+}
+
+TEST(SimArmDynamics, RigidUnionOfTwoPointMasses) {
+    vdc::RigidBody a, b;
+    a.mass = 1.0;
+    a.com = vdc::Vec3(1.0, 0.0, 0.0);
+    a.inertia = vdc::Vec3(0.1, 0.2, 0.3).asDiagonal();
+    b.mass = 3.0;
+    b.com = vdc::Vec3(-1.0, 2.0, 0.0);
+    b.inertia = vdc::Vec3(0.01, 0.02, 0.03).asDiagonal();
+    const vdc::RigidBody u = vdc::drv::rigid_union(a, b);
+    EXPECT_DOUBLE_EQ(u.mass, 4.0);
+    EXPECT_NEAR((u.com - vdc::Vec3(-0.5, 1.5, 0.0)).norm(), 0.0, 1e-15);
+    // d_a = (1.5, -1.5, 0), d_b = (-0.5, 0.5, 0): Σ m d dᵀ = [[3, -3, 0], [-3, 3, 0], [0, 0, 0]].
+    vdc::Mat3 expected;
+    expected << 0.11 + 3.0, 3.0, 0.0,  //
+        3.0, 0.22 + 3.0, 0.0,          //
+        0.0, 0.0, 0.33 + 6.0;
+    EXPECT_NEAR((u.inertia - expected).cwiseAbs().maxCoeff(), 0.0, 1e-14) << u.inertia;
+}
+
+// `vdc-hil --modules 64`: the demo module 64 times. With two bodies per module the MJCF nested
+// ~130 elements deep and MuJoCo's XML parser (tinyxml2, limit 100) refused it. One body per
+// module: it compiles, matches KDL, and steps.
+TEST(SimArmDynamics, SixtyFourModulesCompileMatchKdlAndStep) {
+    constexpr int n = 64;
+    const auto r = vdc::replicate_module(vdc::load_robot_file(std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml"), n);
+    const std::string xml = vdc::drv::robot_to_mjcf(r, {});
+    int depth = 0, max_depth = 0;
+    for (std::size_t i = xml.find('<'); i != std::string::npos; i = xml.find('<', i + 1)) {
+        const std::size_t close = xml.find('>', i);
+        ASSERT_NE(close, std::string::npos);
+        if (xml[i + 1] == '/') {
+            --depth;
+        } else if (xml[close - 1] != '/') {
+            max_depth = std::max(max_depth, ++depth);
+        } else {
+            max_depth = std::max(max_depth, depth + 1);
+        }
+    }
+    EXPECT_EQ(depth, 0);
+    EXPECT_LE(max_depth, n + 4);
+
+    SimArm arm(r, SimArmOptions{});
+    ASSERT_EQ(arm.joints(), n);
+    ASSERT_EQ(arm.model()->nbody, n + 2);
+    std::mt19937_64 rng(64);
+    const Eigen::VectorXd q = random_vector(rng, n, 1.0), qd = random_vector(rng, n, 0.5),
+                          qdd = random_vector(rng, n, 1.0);
+    const Eigen::VectorXd expected = kdl_plant_torque(r, q, qd, qdd);
+    const Eigen::VectorXd got = arm.inverse_dynamics(q, qd, qdd);
+    const double scale = 1.0 + expected.cwiseAbs().maxCoeff();
+    for (int k = 0; k < n; ++k) EXPECT_NEAR(got[k], expected[k], 1e-8 * scale) << "joint " << k;
+
+    arm.set_state(q, Eigen::VectorXd::Zero(n));
+    const std::vector<double> zero(n, 0.0);
+    for (int i = 0; i < 100; ++i) arm.step_period(zero.data());
+    EXPECT_NEAR(arm.time(), 0.1, 1e-12);
+    EXPECT_TRUE(arm.positions().allFinite());
+    EXPECT_TRUE(arm.velocities().allFinite());
+    EXPECT_GT((arm.positions() - q).cwiseAbs().maxCoeff(), 1e-6) << "gravity moves the arm";
 }
 
 TEST(SimArmDynamics, InvalidInertiaIsReportedWithTheRobotName) {

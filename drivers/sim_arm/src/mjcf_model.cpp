@@ -36,7 +36,35 @@ std::string inertial(const RigidBody& b) {
            "\" diaginertia=\"" + vec(d) + "\"/>";
 }
 
+// b (given in frame C) in the coordinates of a frame P, C = P · {R, p}: the same body.
+RigidBody transformed(const RigidBody& b, const Pose& C_in_P) {
+    RigidBody out;
+    out.mass = b.mass;
+    out.com = C_in_P.p + C_in_P.R * b.com;
+    out.inertia = C_in_P.R * b.inertia * C_in_P.R.transpose();
+    return out;
+}
+
 }  // namespace
+
+RigidBody rigid_union(const RigidBody& a, const RigidBody& b) {
+    RigidBody u;
+    u.mass = a.mass + b.mass;
+    if (!(u.mass > 0.0)) {  // two massless links: nothing to weigh the centres by
+        u.com = a.com;
+        u.inertia = a.inertia + b.inertia;
+        return u;
+    }
+    u.com = (a.mass * a.com + b.mass * b.com) / u.mass;
+    // Parallel-axis theorem, each tensor moved from its own com to the common one.
+    const auto shifted = [&u](const RigidBody& l) -> Mat3 {
+        const Vec3 d = l.com - u.com;
+        return l.inertia + l.mass * (d.squaredNorm() * Mat3::Identity() - d * d.transpose());
+    };
+    u.inertia = shifted(a) + shifted(b);
+    u.inertia = 0.5 * (u.inertia + u.inertia.transpose());
+    return u;
+}
 
 const char* integrator_name(Integrator i) {
     switch (i) {
@@ -57,25 +85,37 @@ std::string robot_to_mjcf(const RobotDescription& robot, const MjcfOptions& opti
     x += "  <option timestep=\"" + num(options.timestep_s) + "\" gravity=\"" + vec(robot.gravity) +
          "\" integrator=\"" + integrator_name(options.integrator) + "\"/>\n";
     x += "  <worldbody>\n";
-    std::string indent = "    ";
-    std::string closing;
+    // Module 1's proximal link is welded to the world: a static body. Then one body per
+    // module, m<k> = frame T_k with hinge j<k>, carrying the distal link of module k and the
+    // proximal link of module k+1 (welded to it at mount_R) as one rigid body: n + 1 bodies,
+    // nested n deep (two bodies per module nested 2n deep, beyond tinyxml2's element-depth
+    // limit of 100 for 64 modules).
+    const ModuleDescriptor& first = robot.modules.front();
+    x += "    <body name=\"m1_proximal\" " + placement(robot.base_mount * Pose{first.mount_R, Vec3::Zero()}) + ">\n";
+    x += "      " + inertial(first.proximal_link) + "\n";
+    std::string indent = "      ";
+    std::string closing = "    </body>\n";
     for (std::size_t k = 0; k < robot.modules.size(); ++k) {
         const ModuleDescriptor& m = robot.modules[k];
-        const std::string id = "m" + std::to_string(k + 1);
-        const Pose mount{m.mount_R, Vec3::Zero()};
-        const Pose B_in_parent = k == 0 ? robot.base_mount * mount : mount;
-        x += indent + "<body name=\"" + id + "_proximal\" " + placement(B_in_parent) + ">\n";
-        x += indent + "  " + inertial(m.proximal_link) + "\n";
-        // T_k in B_k at q = 0; the hinge in T_k coordinates: A_k's origin and z axis.
+        const std::string id = std::to_string(k + 1);
+        // T_k at q = 0 in its parent: in B_k (module 1: the static body) or, for k > 1, in
+        // T_{k-1} through B_k = T_{k-1} · mount_R.
         const Pose T_in_B = m.joint_frame * m.tip_frame;
+        const Pose T_in_parent = k == 0 ? T_in_B : Pose{m.mount_R, Vec3::Zero()} * T_in_B;
+        // The hinge in T_k coordinates: A_k's origin and z axis.
         const Pose A_in_T = m.tip_frame.inverse();
-        x += indent + "  <body name=\"" + id + "_distal\" " + placement(T_in_B) + ">\n";
-        x += indent + "    <joint name=\"j" + std::to_string(k + 1) + "\" type=\"hinge\" pos=\"" + vec(A_in_T.p) +
-             "\" axis=\"" + vec(A_in_T.R.col(2)) + "\" limited=\"false\" armature=\"" + num(m.drive.rotor_inertia) +
+        RigidBody link = m.distal_link;  // in T_k
+        if (k + 1 < robot.modules.size()) {
+            const ModuleDescriptor& next = robot.modules[k + 1];
+            link = rigid_union(link, transformed(next.proximal_link, Pose{next.mount_R, Vec3::Zero()}));
+        }
+        x += indent + "<body name=\"m" + id + "\" " + placement(T_in_parent) + ">\n";
+        x += indent + "  <joint name=\"j" + id + "\" type=\"hinge\" pos=\"" + vec(A_in_T.p) + "\" axis=\"" +
+             vec(A_in_T.R.col(2)) + "\" limited=\"false\" armature=\"" + num(m.drive.rotor_inertia) +
              "\" damping=\"" + num(m.drive.viscous) + "\" frictionloss=\"" + num(m.drive.coulomb) + "\"/>\n";
-        x += indent + "    " + inertial(m.distal_link) + "\n";
-        closing = indent + "  </body>\n" + indent + "</body>\n" + closing;
-        indent += "    ";
+        x += indent + "  " + inertial(link) + "\n";
+        closing = indent + "</body>\n" + closing;
+        indent += "  ";
     }
     x += closing;
     x += "  </worldbody>\n</mujoco>\n";
