@@ -79,6 +79,7 @@ std::vector<std::string> lines(const std::string& text) {
 int main(int argc, char** argv) {
     std::size_t modules = 12, cycles = 2000;
     double rate_hz = 1000.0;
+    unsigned spin_us = 0;
     std::string json_out, bridge = "vdcflr0";
     CLI::App app{
         "bench_hil_floor: the floor of the HIL bus, what the OS and the bridge alone cost for one control\n"
@@ -87,10 +88,15 @@ int main(int argc, char** argv) {
         "A, B, C, D timed as vdc-master's comm_us (four_exchanges), with the real compact16 frame sizes,\n"
         "prints both and four_exchanges.p50 / one_to_n.p50, and tears the bus down. Needs root.\n"
         "See docs/benchmarks.md."};
-    app.add_option("--modules", modules, "Modules on the bus")->check(CLI::Range(1, 32))->capture_default_str();
+    app.add_option("--modules", modules, "Modules on the bus")->check(CLI::Range(1, 64))->capture_default_str();
     app.add_option("--rate", rate_hz, "Cycle rate in Hz")->check(CLI::Range(10.0, 10000.0))->capture_default_str();
     app.add_option("--cycles", cycles, "Measured cycles of each pattern (the run takes 2 x cycles periods)")
         ->check(CLI::Range(std::size_t{1}, std::size_t{10'000'000}))
+        ->capture_default_str();
+    app.add_option("--module-spin-us", spin_us,
+                   "The module side polls its sockets this long after a burst before sleeping, as the module "
+                   "host's --spin-us (vdc-hil's default host polls 600)")
+        ->check(CLI::Range(0u, 100000u))
         ->capture_default_str();
     app.add_option("--json", json_out, "Write the results as JSON to FILE; '-' prints them instead of the table");
     app.add_option("--bridge", bridge, "The bridge's name (not vdc-hil's vdcbr0, so both can run)")
@@ -130,6 +136,7 @@ int main(int argc, char** argv) {
             for (std::size_t k = 1; k <= modules; ++k) o.module_netns.push_back(topo->module_ns(static_cast<int>(k)));
             o.rate_hz = rate_hz;
             o.cycles = cycles;
+            o.module_spin_ns = std::int64_t{spin_us} * 1000;
             o.interrupt = &g_signal;
             r = vdc::hil::measure_floor(o);
         }

@@ -80,6 +80,15 @@ void ModuleHost::close_now(std::size_t i) noexcept {
     ++c_.closed_nodes;
 }
 
+std::int64_t ModuleHost::spin_cap_ns() const noexcept {
+    std::int64_t shortest = 0;  // 0 until a node is configured: no spinning before there are cycles
+    for (std::size_t i = 0; i < nodes_.size(); ++i) {
+        const std::int64_t p = nodes_[i].node->period_ns();
+        if (open_[i].load(std::memory_order_relaxed) && p > 0 && (shortest == 0 || p < shortest)) shortest = p;
+    }
+    return static_cast<std::int64_t>(opt_.spin_period_fraction * static_cast<double>(shortest));
+}
+
 std::int64_t ModuleHost::next_deadline(std::int64_t now) const noexcept {
     std::int64_t d = now + opt_.max_wait_ns;
     for (std::size_t i = 0; i < nodes_.size(); ++i)
@@ -93,6 +102,7 @@ void ModuleHost::run(const std::atomic<bool>& stop) noexcept {
     while (!stop.load(std::memory_order_relaxed)) {
         const int ready = waits_.wait(next_deadline(rt::now_ns()), ready_);
         ++c_.wakeups;
+        const std::int64_t woke = rt::now_ns();
         std::int64_t last_frame = 0;
         if (ready < 0) {
             ++c_.wait_errors;
@@ -103,8 +113,9 @@ void ModuleHost::run(const std::atomic<bool>& stop) noexcept {
             if (open_[i].load(std::memory_order_relaxed)) serve(i, last_frame);
         }
         // Poll for the next phase of the cycle instead of sleeping (HostOptions::spin_ns).
+        const std::int64_t spin_until = woke + (opt_.spin_ns > 0 ? spin_cap_ns() : 0);
         while (opt_.spin_ns > 0 && last_frame != 0 && rt::now_ns() - last_frame < opt_.spin_ns &&
-               !stop.load(std::memory_order_relaxed)) {
+               rt::now_ns() < spin_until && !stop.load(std::memory_order_relaxed)) {
             const std::uint64_t before = c_.frames;
             for (std::size_t i = 0; i < n; ++i)
                 if (open_[i].load(std::memory_order_relaxed)) serve(i, last_frame);

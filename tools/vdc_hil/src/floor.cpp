@@ -176,6 +176,7 @@ FloorResult measure_floor(const FloorOptions& o) {
                                      std::to_string(master_t->max_payload()) + " of " + o.interface + " in " +
                                      o.master_netns);
 
+    const auto spin_cap = static_cast<std::int64_t>(0.8e9 / o.rate_hz);  // as the module host's cap
     // Everything the loops touch, allocated here.
     std::vector<std::uint8_t> tx_a = tagged(pay.a_request, kARequest, 0), tx_b = tagged(pay.b, kB, 0),
                               tx_d = tagged(pay.d, kD, 0);
@@ -203,26 +204,35 @@ FloorResult measure_floor(const FloorOptions& o) {
         rs.cpu = o.module_cpu;
         module_warnings = rt::apply_realtime(rs).warnings;
         module_ready.store(true, std::memory_order_release);
+        auto serve = [&](std::size_t k, std::int64_t& last_frame) {
+            drv::Transport& t = *modules[k];
+            for (;;) {
+                drv::Received info;
+                const drv::Status s = t.try_receive(module_rx, info);
+                if (s == drv::Status::truncated) continue;
+                if (s != drv::Status::ok) break;
+                last_frame = rt::now_ns();
+                if (info.length < kTagBytes) continue;
+                std::vector<std::uint8_t>* reply = module_rx[kKindAt] == kARequest ? &a_reply[k]
+                                                   : module_rx[kKindAt] == kB      ? &c_reply[k]
+                                                                                   : nullptr;
+                if (!reply) continue;  // D: no reply
+                std::memcpy(reply->data() + kCycleAt, module_rx.data() + kCycleAt, 4);
+                if (t.send(info.source, *reply) != drv::Status::ok) ++module_send_errors;
+            }
+        };
         while (!stop.load(std::memory_order_relaxed)) {
             const int r = waits.wait(rt::now_ns() + kModuleMaxWaitNs, ready);
+            const std::int64_t woke = rt::now_ns();
             if (r < 0) rt::sleep_until_ns(rt::now_ns() + 1'000'000);  // do not spin on a broken wait
-            for (int j = 0; j < r; ++j) {
-                const std::size_t k = ready[static_cast<std::size_t>(j)];
-                drv::Transport& t = *modules[k];
-                for (;;) {
-                    drv::Received info;
-                    const drv::Status s = t.try_receive(module_rx, info);
-                    if (s == drv::Status::truncated) continue;
-                    if (s != drv::Status::ok) break;
-                    if (info.length < kTagBytes) continue;
-                    std::vector<std::uint8_t>* reply = module_rx[kKindAt] == kARequest ? &a_reply[k]
-                                                       : module_rx[kKindAt] == kB      ? &c_reply[k]
-                                                                                       : nullptr;
-                    if (!reply) continue;  // D: no reply
-                    std::memcpy(reply->data() + kCycleAt, module_rx.data() + kCycleAt, 4);
-                    if (t.send(info.source, *reply) != drv::Status::ok) ++module_send_errors;
-                }
-            }
+            std::int64_t last_frame = 0;
+            for (int j = 0; j < r; ++j) serve(ready[static_cast<std::size_t>(j)], last_frame);
+            // Poll after a burst as the module host does (HostOptions::spin_ns, capped at 0.8 of
+            // the period since the wake-up: HostOptions::spin_period_fraction).
+            const std::int64_t spin_until = woke + spin_cap;
+            while (o.module_spin_ns > 0 && last_frame != 0 && rt::now_ns() - last_frame < o.module_spin_ns &&
+                   rt::now_ns() < spin_until && !stop.load(std::memory_order_relaxed))
+                for (std::size_t k = 0; k < n; ++k) serve(k, last_frame);
         }
     });
     // The module thread is joined on every way out of here.

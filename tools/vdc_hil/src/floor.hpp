@@ -42,6 +42,9 @@ struct FloorOptions {
     int master_priority = 80, module_priority = 70;  // SCHED_FIFO, as vdc-hil runs them
     int master_cpu = 1, module_cpu = 0;              // -1: no pinning
     std::size_t rx_ring_frames = 64;  // module side (vdc-hil's daemons); the master uses recvmsg
+    // Module side: poll every socket this long after a burst before sleeping again, as the
+    // module host does (vdc-moduled --spin-us), so the floor is that of the same wait strategy.
+    std::int64_t module_spin_ns = 0;
     std::optional<FloorPayloads> payload;  // nullopt: compact16_payloads(module_netns.size())
     // Set (to a signal number) by the caller's handler: the run ends after the current cycle
     // and returns what it measured (cycles < requested).

@@ -193,6 +193,7 @@ void Run::measure_bus_floor(const RobotDescription& robot) {
     f.master_cpu = o_.master_cpu;
     f.module_cpu = o_.daemons == "shared" ? o_.host_cpu : -1;
     f.rx_ring_frames = o_.rx_ring ? 64 : 0;
+    f.module_spin_ns = o_.daemons == "shared" ? std::int64_t{o_.host_spin_us} * 1000 : 0;
     f.interrupt = &stop_;
     try {
         floor_ = measure_floor(f);

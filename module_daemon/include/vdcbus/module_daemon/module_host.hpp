@@ -46,11 +46,16 @@ struct HostedNode {
 
 struct HostOptions {
     // After a wake-up that brought frames, keep polling every node's queue without sleeping
-    // for this long before waiting in the kernel again (0 = always sleep). The next phase of
-    // the same cycle (B after A, D after C) comes within a few hundred microseconds; polling
-    // for it saves the wake-up, which on a VM whose idle vCPUs halt is the largest single
-    // cost. Only for a host pinned to a CPU of its own.
+    // until this long has passed since the last frame (0 = always sleep). The next phase of the
+    // same cycle (B after A, D after C) comes within a few hundred microseconds; polling for it
+    // saves the wake-up, and a CPU kept busy does not halt, which on a VM is the largest single
+    // cost (a halted vCPU can take hundreds of µs to run again).
     std::int64_t spin_ns = 0;
+    // But never poll longer than this fraction of the shortest configured period since the
+    // wake-up: the host then sleeps in every period, so it stays below the kernel's real-time
+    // bandwidth limit (sched_rt_runtime_us, 95 % of a CPU), past which every SCHED_FIFO thread
+    // on the CPU is stopped for the rest of the second (50 ms stalls, seen with an uncapped spin).
+    double spin_period_fraction = 0.8;
     // The longest single wait, so that a stop request is seen within it.
     std::int64_t max_wait_ns = 20'000'000;
     // Ethernet pads every frame to its 46-byte minimum payload; 0 sends frames as they are.
@@ -106,6 +111,7 @@ private:
     void send(std::size_t i, std::size_t n, const drv::Address& sender) noexcept;
     void close_now(std::size_t i) noexcept;
     std::int64_t next_deadline(std::int64_t now) const noexcept;
+    std::int64_t spin_cap_ns() const noexcept;
 
     std::vector<HostedNode> nodes_;
     HostOptions opt_;
