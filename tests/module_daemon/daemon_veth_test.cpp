@@ -17,6 +17,7 @@
 #include <thread>
 #include <vector>
 
+#include "sim_heartbeat.hpp"
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/drivers/shared_segment.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
@@ -103,24 +104,7 @@ TEST(ModuleDaemonVeth, DiscoverConfigureDriveWatchdogShutdown) {
     auto seg = drv::sim::SharedSegment::create(shm, 6, 1e-3, drv::sim::ClockMode::realtime);
     seg.segment().header.running.store(1);
     auto& slot = seg.segment().slots[0];
-    // Play the simulator's heartbeat: SimulatedJoint reports a communication fault once it is
-    // older than sim::heartbeat_stale_ns (1 s), and a loaded CI machine can take that long
-    // between creating the segment and enabling the module.
-    std::atomic<bool> beating{true};
-    std::thread heartbeat([&] {
-        while (beating.load()) {
-            seg.segment().header.heartbeat_ns.store(drv::monotonic_now());
-            std::this_thread::sleep_for(std::chrono::milliseconds(10));
-        }
-    });
-    struct StopBeat {
-        std::atomic<bool>& flag;
-        std::thread& t;
-        ~StopBeat() {
-            flag.store(false);
-            t.join();
-        }
-    } stop_beat{beating, heartbeat};
+    const vdc::test::SimHeartbeat heartbeat(seg);
 
     Daemon d({VDC_MODULED_BIN, "--interface", veth.a, "--robot", std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml",
               "--module", "1", "--joint", "sim:" + shm, "--controller", "torque", "--priority", "0"});

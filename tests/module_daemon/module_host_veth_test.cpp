@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "netns.hpp"
+#include "sim_heartbeat.hpp"
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/drivers/netns.hpp"
 #include "vdcbus/drivers/shared_segment.hpp"
@@ -127,21 +128,7 @@ TEST(ModuleHostVeth, ThreeNodesOneThreadCloseOneOthersRunAndStopSafely) {
     const std::string shm = "vdcmhtest" + std::to_string(::getpid());
     auto seg = drv::sim::SharedSegment::create(shm, kModules, 1e-3, drv::sim::ClockMode::realtime);
     seg.segment().header.running.store(1);
-    std::atomic<bool> beating{true};
-    std::thread heartbeat([&] {  // the simulator's heartbeat (SimulatedJoint checks it)
-        while (beating.load()) {
-            seg.segment().header.heartbeat_ns.store(drv::monotonic_now());
-            std::this_thread::sleep_for(std::chrono::milliseconds(10));
-        }
-    });
-    struct StopBeat {
-        std::atomic<bool>& flag;
-        std::thread& t;
-        ~StopBeat() {
-            flag.store(false);
-            t.join();
-        }
-    } stop_beat{beating, heartbeat};
+    const vdc::test::SimHeartbeat heartbeat(seg);
 
     // A watchdog of 20 periods at 1 kHz: the test thread is not real-time and must not trip
     // it by a scheduling gap while the cycles run; the watchdog is exercised at the end.

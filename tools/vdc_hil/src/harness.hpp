@@ -44,7 +44,10 @@ struct HilOptions {
     // phase (B ≈ 100-200 µs after A, D after C) and sleeps only between cycles; 12 modules, 30 s:
     // comm p50/p99 300/519-813 µs sleeping, 256/468 at 300 µs, 209/328 at 600 (docs/results.md).
     int host_spin_us = 600;
-    int sim_cpu = -1;     // the arm's CPU (taskset); -1 = none
+    // The arm's CPU (taskset; -1 = none). 1, with the master: CPU 0 is then the module host's
+    // alone, and the host's polling plus the arm's steps cannot add up to the kernel's real-time
+    // bandwidth limit on one CPU (a 12-module run stopped on a 50 ms stall with the arm free).
+    int sim_cpu = 1;
     // A SCHED_IDLE busy loop per CPU while the run lasts (user-space idle=poll): a vCPU that
     // never halts wakes at once. For qualification runs: it keeps the machine 100 % busy.
     bool keep_cpus_awake = false;
@@ -57,9 +60,11 @@ struct HilOptions {
     // SCHED_FIFO threads share a CPU and wake at the same period, so each delays the other.
     bool cyclictest = false;
     int master_cpu = 1;
-    // vdc-master --wait. Not spin: on this VM a spinning master starves ksoftirqd on its CPU,
-    // and a capture of the bridge then shows replies in time that the master got late
-    // (tests/dump hil_capture_test failed 2 of 6 runs with spin, 0 of 9 with sleep).
+    // vdc-master --wait. Not spin, though it is faster (12 modules, 30 s, 2 runs each: comm
+    // p50/p99 213-224/292-360 µs against 277-283/420-466): the spinning master then counts as
+    // lost a few replies that a capture of the bridge shows in time (tests/dump
+    // hil_capture_test failed 5 of 5 runs with spin), and a master-side delay must never be
+    // blamed on a module.
     std::string master_wait = "sleep";
     // Daemons receive through a PACKET_RX_RING (64); the master too (256) when it spins: a
     // sleeping master is faster with recvmsg (vdc-master --rx-ring, docs/master.md).

@@ -102,10 +102,9 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0, 99))
         ->capture_default_str();
     app.add_option("--master-wait", o.master_wait,
-                   "vdc-master --wait: sleep (a wake-up per reply) or spin (poll for replies during the "
-                   "communication window). Spin starves the deferred packet processing (ksoftirqd, "
-                   "SCHED_OTHER) of the master's CPU, so replies already on the bridge reach the master late; "
-                   "sleep is the default here (docs/hil.md)")
+                   "vdc-master --wait: sleep (a wake-up per reply: the default) or spin (poll the receive ring "
+                   "through the reply windows: faster, but the master then counts a few replies lost that a "
+                   "capture of the bridge shows in time, docs/results.md)")
         ->check(CLI::IsMember({"spin", "sleep"}))
         ->capture_default_str();
     app.add_flag("!--no-rx-ring", o.rx_ring, "daemons (and a spinning master) receive with recvmsg instead of a PACKET_RX_RING");
@@ -128,7 +127,7 @@ int main(int argc, char** argv) {
                    "(vdc-moduled --spin-us)")
         ->check(CLI::Range(0, 100000))
         ->capture_default_str();
-    app.add_option("--sim-cpu", o.sim_cpu, "The virtual arm's CPU (taskset; -1 = none)")
+    app.add_option("--sim-cpu", o.sim_cpu, "The virtual arm's CPU (taskset; -1 = none); by default the master's, so the module host has CPU 0 to itself")
         ->check(CLI::Range(-1, 1023))
         ->capture_default_str();
     app.add_flag("--keep-cpus-awake", o.keep_cpus_awake,
