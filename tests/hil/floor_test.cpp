@@ -32,7 +32,11 @@ TEST(HilFloor, Compact16PayloadsAreTheRealMessageSizes) {
     EXPECT_EQ(p.c_reply, 46u);                    // 16 + 14 + 4 = 34, padded
     EXPECT_EQ(p.d, 16u + 2 + 3 * 4 + 4);
     EXPECT_THROW(vdc::hil::compact16_payloads(0), std::runtime_error);
-    EXPECT_THROW(vdc::hil::compact16_payloads(33), std::runtime_error);
+    EXPECT_EQ(vdc::hil::compact16_payloads(32).b, 16u + 2 + 32 * 34 + 4);  // still one frame
+    // 64 modules: vdc-master's limit, but B (2 + 64·34 bytes) no longer fits one 1500-byte frame,
+    // and the floor sends B as one frame; beyond 64 is beyond vdc-master.
+    EXPECT_THROW(vdc::hil::compact16_payloads(64), std::runtime_error);
+    EXPECT_THROW(vdc::hil::compact16_payloads(65), std::runtime_error);
 }
 
 TEST(HilFloor, ThreeModulesMeasureAndTearDown) {
