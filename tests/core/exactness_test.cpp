@@ -90,7 +90,7 @@ TEST(Exactness, GravityInEveryDirection) {
     test::RobotGenerator gen(11);
     const auto base = gen.chain(4);
     const std::vector<double> q{0.3, -1.1, 2.0, 0.4}, qd{0, 0, 0, 0}, qdd{0, 0, 0, 0};
-    for (const Vec3 g : {Vec3(9.81, 0, 0), Vec3(0, 9.81, 0), Vec3(0, 0, 9.81), Vec3(-5, 5, -7)}) {
+    for (const Vec3& g : {Vec3(9.81, 0, 0), Vec3(0, 9.81, 0), Vec3(0, 0, 9.81), Vec3(-5, 5, -7)}) {
         auto c = base;
         c.gravity = g;
         expect_matches_kdl(c, q, qd, qdd, "gravity");

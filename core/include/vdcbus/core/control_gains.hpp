@@ -11,7 +11,7 @@ struct ControlGains {
     bool adaptation = false;           // P-function adaptation on/off (seed eqs. 15, 16, 23)
     double link_update_gain = 0.0;     // ρ for the 13 link parameters
     double joint_update_gain = 0.0;    // ρ for the 4 joint parameters
-    double bound_fraction = 0.5;       // θ± = θ̂(0) ± fraction·(|θ̂(0)| + scale), see p_function.hpp
+    double bound_fraction = 0.5;       // θ± = θ̂(0) ± fraction·max(|θ̂(0)|, floor), see p_function.hpp bounds_around
 };
 
 }  // namespace vdc
