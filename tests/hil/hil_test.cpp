@@ -193,7 +193,7 @@ TEST_F(Hil, KilledDaemonStopsTheArmAndIsNamed) {
 }
 
 // 12 modules at 1 kHz for 5 s at the defaults: a functional bound (every cycle completed, at
-// most 1 % of the replies lost); the timing figures are the benchmark report's (docs/results.md).
+// most 3 % of the replies lost); the timing figures are the benchmark report's (docs/results.md).
 TEST_F(Hil, TwelveModulesOneKilohertzCompletes) {
     const double duration = 5.0;
     HilRun r = run_hil("twelve", {"--modules", "12", "--rate", "1000", "--duration", "5"});
@@ -203,8 +203,11 @@ TEST_F(Hil, TwelveModulesOneKilohertzCompletes) {
     const double cycles = r.report["cycles"].get<double>();
     EXPECT_NEAR(cycles, rate_hz * duration, 0.01 * rate_hz * duration + 2.0);
     const double lost = r.report["lost_replies"]["total"].get<double>();
-    // Two replies (A and C) per module per cycle.
-    EXPECT_LE(lost, 0.01 * 2.0 * 12.0 * cycles) << r.report["lost_replies"].dump();
+    // Two replies (A and C) per module per cycle. A functional bound: 30 s runs at these
+    // defaults lost 0.23-0.81 % (docs/results.md) and one 5 s CI run 1.22 %, when the bus floor
+    // itself, with no work, lost 1.8 % (the VM delays ~1 % of wake-ups by > 500 µs); 3 % bounds
+    // that, while a module side that does not keep up loses most replies.
+    EXPECT_LE(lost, 0.03 * 2.0 * 12.0 * cycles) << r.report["lost_replies"].dump();
     EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
 }
 
