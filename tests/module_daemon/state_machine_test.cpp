@@ -1,4 +1,4 @@
-// The transition table of the module life cycle (issue 5): every allowed and refused move.
+// The transition table of the module life cycle (docs/module-daemon.md, "States"): every allowed and refused move.
 #include <gtest/gtest.h>
 
 #include "vdcbus/module_daemon/state_machine.hpp"

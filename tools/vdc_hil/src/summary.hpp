@@ -5,7 +5,7 @@
 
 namespace vdc::hil {
 
-// The keys issue 5 requires at the top level of --json (from the master's summary).
+// The keys every report has at the top level of --json (from the master's summary, docs/hil.md).
 const char* const* required_summary_keys();
 
 // Reads a JSON file; null if it is missing or unreadable (`error` says why).

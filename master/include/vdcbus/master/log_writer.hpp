@@ -1,6 +1,6 @@
 // The non-real-time side of the log: a thread pops CycleRecords from the ring, writes the
 // per-cycle CSV, keeps the statistics, prints at most one console line a second, and at the
-// end produces the JSON summary (columns and fields: notes/arm-contract.md, docs/master.md).
+// end produces the JSON summary (columns and fields: docs/master.md, "Outputs").
 #pragma once
 #include <atomic>
 #include <cstdio>

@@ -1,4 +1,4 @@
-// The module's life cycle (issue 5, notes/arm-contract.md): boot → discovered → configured →
+// The module's life cycle (docs/module-daemon.md, "States"): boot → discovered → configured →
 // enabled, plus fault (torque off, brake on). Stop and disable go back to configured; reset
 // clears a fault (back to configured). Pure: a table of allowed transitions, nothing else.
 #pragma once
