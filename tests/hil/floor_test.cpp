@@ -77,11 +77,12 @@ TEST(HilFloor, ThreeModulesMeasureAndTearDown) {
     EXPECT_EQ(r.one_to_n.cycles, cycles);
     EXPECT_EQ(r.four_exchanges.cycles, cycles);
     // Each cycle awaits n replies (one_to_n) or 2n (A and C). What is lost with no work at all
-    // is what the VM's stalls take: 0-1.8 % in CI runs, 8 % once during a build (a reply is
-    // lost when the master wakes after its deadline); 5 % bounds that, and a bus that does not
-    // work loses them all.
-    EXPECT_LE(r.one_to_n.lost_replies, 0.05 * n * cycles);
-    EXPECT_LE(r.four_exchanges.lost_replies, 0.05 * 2 * n * cycles);
+    // is what the VM's stalls take (a reply is lost when the master wakes after its deadline):
+    // 0-1.8 % in quiet CI runs, 3.5-3.8 % in a noisy one, 8 % once during a build. That is a
+    // timing figure (docs/results.md), not this test's; the functional bound is that the bus
+    // works: a dead module alone would lose 1/n = 33 % of them, a bus that does not work all.
+    EXPECT_LE(r.one_to_n.lost_replies, 0.20 * n * cycles);
+    EXPECT_LE(r.four_exchanges.lost_replies, 0.20 * 2 * n * cycles);
     expect_ordered(r.one_to_n, "one_to_n");
     expect_ordered(r.four_exchanges, "four_exchanges");
     EXPECT_GT(r.four_exchanges.p50_us, r.one_to_n.p50_us);

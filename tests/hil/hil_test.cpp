@@ -192,8 +192,9 @@ TEST_F(Hil, KilledDaemonStopsTheArmAndIsNamed) {
     EXPECT_EQ(r.report["daemons"], "per-module");
 }
 
-// 12 modules at 1 kHz for 5 s at the defaults: a functional bound (every cycle completed, at
-// most 3 % of the replies lost); the timing figures are the benchmark report's (docs/results.md).
+// 12 modules at 1 kHz for 5 s at the defaults: functional bounds (every cycle completed, every
+// module answering, no more lost than the bare bus loses in the same run); the timing figures
+// are the benchmark report's (docs/results.md).
 TEST_F(Hil, TwelveModulesOneKilohertzCompletes) {
     const double duration = 5.0;
     HilRun r = run_hil("twelve", {"--modules", "12", "--rate", "1000", "--duration", "5"});
@@ -202,12 +203,20 @@ TEST_F(Hil, TwelveModulesOneKilohertzCompletes) {
     EXPECT_TRUE(r.report["stopped_reason"].is_null()) << r.report["stopped_reason"];
     const double cycles = r.report["cycles"].get<double>();
     EXPECT_NEAR(cycles, rate_hz * duration, 0.01 * rate_hz * duration + 2.0);
-    const double lost = r.report["lost_replies"]["total"].get<double>();
-    // Two replies (A and C) per module per cycle. A functional bound: 30 s runs at these
-    // defaults lost 0.23-0.81 % (docs/results.md) and one 5 s CI run 1.22 %, when the bus floor
-    // itself, with no work, lost 1.8 % (the VM delays ~1 % of wake-ups by > 500 µs); 3 % bounds
-    // that, while a module side that does not keep up loses most replies.
-    EXPECT_LE(lost, 0.03 * 2.0 * 12.0 * cycles) << r.report["lost_replies"].dump();
+    // Two replies (A and C) per module per cycle. A reply is lost when it is late, and how
+    // many are late is the machine's (the VM delays ~1 % of wake-ups by > 500 µs, and a CI run
+    // saw the bare bus, with no work at all, lose 3.5 % of its replies in the floor measured
+    // just before). So the bounds are functional, against that same-run floor: every module
+    // answers (a module that is dead or cannot keep up loses most of its replies), and the
+    // stack loses at most 3 points more than the bare bus did.
+    const double replies = 2.0 * cycles;
+    for (const auto& [name, n] : r.report["lost_replies"]["per_module"].items())
+        EXPECT_LE(n.get<double>(), 0.10 * replies) << name << " " << r.report["lost_replies"].dump();
+    ASSERT_TRUE(r.report["floor"].is_object()) << r.report.value("floor_error", std::string{});
+    const json& fl = r.report["floor"]["four_exchanges"];
+    const double floor_lost = fl["lost_replies"].get<double>() / (2.0 * 12.0 * fl["cycles"].get<double>());
+    const double lost = r.report["lost_replies"]["total"].get<double>() / (12.0 * replies);
+    EXPECT_LE(lost, floor_lost + 0.03) << "floor lost " << floor_lost << "; " << r.report["lost_replies"].dump();
     EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
 }
 
