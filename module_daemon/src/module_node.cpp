@@ -59,18 +59,20 @@ HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int6
     ++c_.frames;
     check_watchdog(now_ns, out);  // a D arriving after the expiry does not rescue the module
 
+    // The only CRC check of this frame: the handlers decode the checked view.
     const auto m = proto::decode_message(message);
     if (!m.ok()) {
         count_decode_error(m.error);
     } else {
-        switch (m.value.header.type) {
-            case proto::MsgType::discovery_request: on_discovery(message, out); break;
-            case proto::MsgType::descriptor_read_request: on_descriptor_read(message, unicast, out); break;
-            case proto::MsgType::configure: on_configure(message, unicast, now_ns, r, out); break;
-            case proto::MsgType::state_command: on_state_command(message, now_ns, out); break;
-            case proto::MsgType::a_request: on_a_request(message, now_ns, out); break;
-            case proto::MsgType::b: on_b(message, out); break;
-            case proto::MsgType::d: on_d(message, now_ns, out); break;
+        const proto::MessageView& v = m.value;
+        switch (v.header.type) {
+            case proto::MsgType::discovery_request: on_discovery(v, out); break;
+            case proto::MsgType::descriptor_read_request: on_descriptor_read(v, unicast, out); break;
+            case proto::MsgType::configure: on_configure(v, unicast, now_ns, r, out); break;
+            case proto::MsgType::state_command: on_state_command(v, now_ns, out); break;
+            case proto::MsgType::a_request: on_a_request(v, now_ns, out); break;
+            case proto::MsgType::b: on_b(v, out); break;
+            case proto::MsgType::d: on_d(v, now_ns, out); break;
             default: ++c_.not_addressed; break;  // module → master traffic of other modules
         }
     }
@@ -97,7 +99,7 @@ void ModuleNode::count_decode_error(proto::Error e) {
 
 // ---------------------------------------------------------------- management
 
-void ModuleNode::on_discovery(std::span<const std::uint8_t> msg, Out& out) {
+void ModuleNode::on_discovery(const proto::MessageView& msg, Out& out) {
     const auto d = proto::decode_discovery_request(msg);
     if (!d.ok()) return count_decode_error(d.error);
     apply(Event::discovery, 0, proto::ReportResult::accepted);
@@ -124,7 +126,7 @@ void ModuleNode::on_discovery(std::span<const std::uint8_t> msg, Out& out) {
     }
 }
 
-void ModuleNode::on_descriptor_read(std::span<const std::uint8_t> msg, bool unicast, Out& out) {
+void ModuleNode::on_descriptor_read(const proto::MessageView& msg, bool unicast, Out& out) {
     const auto d = proto::decode_descriptor_read_request(msg);
     if (!d.ok()) return count_decode_error(d.error);
     const bool for_me = unicast || (address_ != proto::kUnconfigured && d.value.header.address == address_);
@@ -156,7 +158,7 @@ void ModuleNode::on_descriptor_read(std::span<const std::uint8_t> msg, bool unic
     }
 }
 
-void ModuleNode::on_configure(std::span<const std::uint8_t> msg, bool unicast, std::int64_t now, HandleResult& r,
+void ModuleNode::on_configure(const proto::MessageView& msg, bool unicast, std::int64_t now, HandleResult& r,
                               Out& out) {
     if (!unicast) {  // docs/protocol.md §5.3: CONFIGURE goes to the module's own MAC
         ++c_.not_addressed;
@@ -205,7 +207,7 @@ void ModuleNode::on_configure(std::span<const std::uint8_t> msg, bool unicast, s
     status_report(proto::ReportReason::configure_reply, proto::ReportResult::accepted, true, out);
 }
 
-void ModuleNode::on_state_command(std::span<const std::uint8_t> msg, std::int64_t now, Out& out) {
+void ModuleNode::on_state_command(const proto::MessageView& msg, std::int64_t now, Out& out) {
     const auto d = proto::decode_state_command(msg);
     if (!d.ok()) {
         count_decode_error(d.error);
@@ -274,7 +276,7 @@ bool ModuleNode::cyclic_allowed() {
     return false;
 }
 
-void ModuleNode::on_a_request(std::span<const std::uint8_t> msg, std::int64_t now, Out& out) {
+void ModuleNode::on_a_request(const proto::MessageView& msg, std::int64_t now, Out& out) {
     if (!cyclic_allowed()) return;
     const auto d = proto::decode_a_request(msg, cfg_);
     if (!d.ok()) return count_decode_error(d.error);
@@ -332,7 +334,7 @@ void ModuleNode::on_a_request(std::span<const std::uint8_t> msg, std::int64_t no
     }
 }
 
-void ModuleNode::on_b(std::span<const std::uint8_t> msg, Out& out) {
+void ModuleNode::on_b(const proto::MessageView& msg, Out& out) {
     if (!cyclic_allowed()) return;
     const auto d = proto::decode_b_for(msg, cfg_, address_);
     if (!d.ok()) return count_decode_error(d.error);
@@ -372,16 +374,25 @@ void ModuleNode::on_b(std::span<const std::uint8_t> msg, Out& out) {
     }
 }
 
-void ModuleNode::on_d(std::span<const std::uint8_t> msg, std::int64_t now, Out& out) {
+void ModuleNode::on_d(const proto::MessageView& msg, std::int64_t now, Out& out) {
     if (!cyclic_allowed()) return;
-    const auto d = proto::decode_d_for(msg, cfg_, address_);
-    if (!d.ok()) return count_decode_error(d.error);
-    const auto& p = d.value;
-    if (p.header.session != session_) {
+    // Same bytes, two meanings: VDC's projection torque D_k (Step 8 input) or, in torque mode,
+    // the baselines' joint torque τ_k (applied within the torque limit below).
+    const bool torque_mode = options_.controller == ControllerMode::torque;
+    proto::Decoded<proto::DPackage> vdc_d;
+    proto::Decoded<proto::DJointTorque> joint_d;
+    if (torque_mode)
+        joint_d = proto::decode_d_joint_torque_for(msg, cfg_, address_);
+    else
+        vdc_d = proto::decode_d_for(msg, cfg_, address_);
+    const proto::Error error = torque_mode ? joint_d.error : vdc_d.error;
+    if (error != proto::Error::ok) return count_decode_error(error);
+    const proto::Header& h = torque_mode ? joint_d.value.header : vdc_d.value.header;
+    if (h.session != session_) {
         ++c_.wrong_session;
         return;
     }
-    if (!have_cycle_ || p.header.cycle != cycle_ || d_done_) {
+    if (!have_cycle_ || h.cycle != cycle_ || d_done_) {
         ++c_.stale_cycle;
         return;
     }
@@ -391,14 +402,14 @@ void ModuleNode::on_d(std::span<const std::uint8_t> msg, std::int64_t now, Out& 
         return;
     }
     double tau = 0.0;
-    if (options_.controller == ControllerMode::torque) {
-        tau = p.value.projection_torque;  // ctc/pid baselines: D is the joint torque
+    if (torque_mode) {
+        tau = joint_d.value.value.joint_torque;
     } else {
         if (!b_done_) {  // Step 8 needs this cycle's Step 4; the watchdog bounds a run of these
             ++c_.d_without_b;
             return;
         }
-        tau = joint_control_torque(model_, data_, p.value, dt_);  // Step 8 (seed eqs. 19-23)
+        tau = joint_control_torque(model_, data_, vdc_d.value.value, dt_);  // Step 8 (seed eqs. 19-23)
     }
     d_done_ = true;
     if (!std::isfinite(tau)) {

@@ -89,8 +89,8 @@ Cycle cycle_load(const Bus& bus, Profile profile, std::size_t n) {
         }
     }
     if (!can) {  // B and D split across frames past the MTU
-        const std::size_t per_b = max_packages_per_message(Exchange::B, profile);
-        const std::size_t per_d = max_packages_per_message(Exchange::D, profile);
+        const std::size_t per_b = max_packages_per_message(Exchange::B, profile, 0, kEthMaxPayload);
+        const std::size_t per_d = max_packages_per_message(Exchange::D, profile, 0, kEthMaxPayload);
         for (std::size_t first = 1; first <= n; first += per_b) {
             const std::size_t cnt = n - first + 1 < per_b ? n - first + 1 : per_b;
             const Encoded b = encode_b(buf, cfg, ctx, static_cast<std::uint8_t>(first), std::span<const CommB>(b_all.data(), cnt));

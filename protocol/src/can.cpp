@@ -28,19 +28,23 @@ Decoded<std::uint8_t> can_node(std::uint8_t address) {
     return {0, Error::bad_address};
 }
 
-Decoded<std::uint32_t> can_id_for_message(std::span<const std::uint8_t> msg) {
-    const Decoded<MessageView> m = decode_message(msg);
-    if (!m.ok()) return {0, m.error};
-    const Header& h = m.value.header;
+Decoded<std::uint32_t> can_id_for_message(const MessageView& m) {
+    const Header& h = m.header;
     std::uint8_t address = h.address;
     // On CAN, B and D carry one package each; the identifier names that module.
-    if ((h.type == MsgType::b || h.type == MsgType::d) && m.value.payload.size() >= 2) {
-        if (m.value.payload[1] != 1) return {0, Error::bad_module_count};
-        address = m.value.payload[0];
+    if ((h.type == MsgType::b || h.type == MsgType::d) && m.payload.size() >= 2) {
+        if (m.payload[1] != 1) return {0, Error::bad_module_count};
+        address = m.payload[0];
     }
     const Decoded<std::uint8_t> node = can_node(address);
     if (!node.ok()) return {0, node.error};
     return {can_id(can_function(h.type), node.value), Error::ok};
+}
+
+Decoded<std::uint32_t> can_id_for_message(std::span<const std::uint8_t> msg) {
+    const Decoded<MessageView> m = decode_message(msg);
+    if (!m.ok()) return {0, m.error};
+    return can_id_for_message(m.value);
 }
 
 std::array<CanFilter, kModuleFilterCount> can_filters_for_module(std::uint8_t node) {

@@ -45,9 +45,16 @@ __attribute__((target("sse4.2"))) std::uint32_t crc32c_sse42(std::uint32_t state
 const bool kHaveSse42 = __builtin_cpu_supports("sse4.2");
 #endif
 
+thread_local std::uint64_t tl_crc_calls = 0;
+
 }  // namespace
 
+namespace detail {
+std::uint64_t crc32c_calls_on_this_thread() noexcept { return tl_crc_calls; }
+}  // namespace detail
+
 std::uint32_t crc32c_update(std::uint32_t state, std::span<const std::uint8_t> data) {
+    ++tl_crc_calls;
 #if defined(__x86_64__)
     if (kHaveSse42) return crc32c_sse42(state, data.data(), data.size());
 #endif

@@ -106,19 +106,37 @@ CommD get_d(const FieldCodec& fc, Reader& r) {
     d.projection_torque = fc.get(r, fc.cfg.scales.torque);
     return d;
 }
+// The baselines' joint torque: the same one value at the same scale, so the same bytes as D_k.
+void put_joint_torque(const FieldCodec& fc, Writer& w, const JointTorqueCommand& t, std::uint32_t& sat) {
+    fc.put(w, t.joint_torque, fc.cfg.scales.torque, sat);
+}
+JointTorqueCommand get_joint_torque(const FieldCodec& fc, Reader& r) {
+    return JointTorqueCommand{fc.get(r, fc.cfg.scales.torque)};
+}
 
 bool range_valid(std::size_t first, std::size_t count) {
     return first >= 1 && count >= 1 && first + count - 1 <= kMaxModuleAddress;
 }
 
-// Check a message is `type` in the configured profile.
-Decoded<MessageView> open(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg, MsgType type) {
-    Decoded<MessageView> m = decode_message(msg);
-    if (!m.ok()) return m;
-    if (m.value.header.type != type) m.error = Error::wrong_type;
-    else if (m.value.header.profile != cfg.profile) m.error = Error::bad_profile;
-    else if (!scales_valid(cfg.scales)) m.error = Error::bad_config;
-    return m;
+// Check a message decode_message accepted is `type` in the configured profile. No CRC here:
+// the view is already checked, so a receiver computes the CRC once per frame.
+Error open(const MessageView& m, const ProtocolConfig& cfg, MsgType type) {
+    if (m.header.type != type) return Error::wrong_type;
+    if (m.header.profile != cfg.profile) return Error::bad_profile;
+    if (!scales_valid(cfg.scales)) return Error::bad_config;
+    return Error::ok;
+}
+
+// The byte-span decoders: decode_message, then the view decoder.
+template <class R, class F>
+Decoded<R> from_bytes(std::span<const std::uint8_t> msg, F&& decode_view) {
+    const Decoded<MessageView> m = decode_message(msg);
+    if (!m.ok()) {
+        Decoded<R> r;
+        r.error = m.error;
+        return r;
+    }
+    return decode_view(m.value);
 }
 
 // Multi-module message (B, D): packages for first … first+count-1.
@@ -126,7 +144,10 @@ template <class T, class Put>
 Encoded encode_multi(std::span<std::uint8_t> out, const ProtocolConfig& cfg, const MessageContext& ctx, MsgType type,
                      Exchange x, std::uint8_t first, std::span<const T> values, Put put) {
     if (const Error e = validate(cfg); e != Error::ok) return {0, 0, e};
-    if (!range_valid(first, values.size()) || values.size() > max_packages_per_message(x, cfg.profile, ctx.auth_tag.size()))
+    // The protocol-wide cap is the raw-Ethernet MTU, the largest message any vdcbus transport
+    // carries; a caller on a smaller transport splits with its own max_payload() first.
+    if (!range_valid(first, values.size()) ||
+        values.size() > max_packages_per_message(x, cfg.profile, ctx.auth_tag.size(), kEthMaxPayload))
         return {0, 0, Error::bad_module_count};
     const std::size_t pb = package_bytes(x, cfg.profile);
     const std::size_t payload = kRangeBytes + values.size() * pb;
@@ -150,12 +171,11 @@ struct Multi {
     std::uint8_t first = 0;
     std::uint8_t count = 0;
 };
-Decoded<Multi> open_multi(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg, MsgType type, Exchange x) {
+Decoded<Multi> open_multi(const MessageView& msg, const ProtocolConfig& cfg, MsgType type, Exchange x) {
     Decoded<Multi> r;
-    const Decoded<MessageView> m = open(msg, cfg, type);
-    if (!m.ok()) { r.error = m.error; return r; }
-    r.value.view = m.value;
-    const auto& p = m.value.payload;
+    if (const Error e = open(msg, cfg, type); e != Error::ok) { r.error = e; return r; }
+    r.value.view = msg;
+    const auto& p = msg.payload;
     if (p.size() < kRangeBytes) { r.error = Error::bad_length; return r; }
     r.value.first = p[0];
     r.value.count = p[1];
@@ -182,16 +202,15 @@ Encoded encode_single(std::span<std::uint8_t> out, const ProtocolConfig& cfg, co
 }
 
 template <class R, class Get>
-Decoded<R> decode_single(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg, MsgType type, Exchange x, Get get) {
+Decoded<R> decode_single(const MessageView& m, const ProtocolConfig& cfg, MsgType type, Exchange x, Get get) {
     Decoded<R> r;
-    const Decoded<MessageView> m = open(msg, cfg, type);
-    if (!m.ok()) { r.error = m.error; return r; }
-    r.value.header = m.value.header;
-    if (m.value.payload.size() != package_bytes(x, cfg.profile)) { r.error = Error::bad_length; return r; }
-    Reader rd{m.value.payload};
+    if (const Error e = open(m, cfg, type); e != Error::ok) { r.error = e; return r; }
+    r.value.header = m.header;
+    if (m.payload.size() != package_bytes(x, cfg.profile)) { r.error = Error::bad_length; return r; }
+    Reader rd{m.payload};
     r.value.address = rd.u8();
     r.value.status = rd.u8();
-    if (r.value.address != m.value.header.address || r.value.address == kUnconfigured || r.value.address == kBroadcast) {
+    if (r.value.address != m.header.address || r.value.address == kUnconfigured || r.value.address == kBroadcast) {
         r.error = Error::bad_address;
         return r;
     }
@@ -200,7 +219,7 @@ Decoded<R> decode_single(std::span<const std::uint8_t> msg, const ProtocolConfig
 }
 
 template <class R, class Get>
-Decoded<R> decode_for(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg, MsgType type, Exchange x,
+Decoded<R> decode_for(const MessageView& msg, const ProtocolConfig& cfg, MsgType type, Exchange x,
                       std::uint8_t address, Get get) {
     Decoded<R> r;
     const Decoded<Multi> m = open_multi(msg, cfg, type, x);
@@ -217,7 +236,7 @@ Decoded<R> decode_for(std::span<const std::uint8_t> msg, const ProtocolConfig& c
 }
 
 template <class R, class Get>
-Decoded<std::size_t> decode_all(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg, MsgType type, Exchange x,
+Decoded<std::size_t> decode_all(const MessageView& msg, const ProtocolConfig& cfg, MsgType type, Exchange x,
                                 std::span<R> out, Get get) {
     Decoded<std::size_t> r;
     const Decoded<Multi> m = open_multi(msg, cfg, type, x);
@@ -239,10 +258,10 @@ Decoded<std::size_t> decode_all(std::span<const std::uint8_t> msg, const Protoco
 
 }  // namespace
 
-std::size_t max_packages_per_message(Exchange x, Profile p, std::size_t tag_bytes) {
+std::size_t max_packages_per_message(Exchange x, Profile p, std::size_t tag_bytes, std::size_t max_message_bytes) {
     const std::size_t fixed = message_length(kRangeBytes, tag_bytes);
-    if (fixed >= kEthMaxPayload) return 0;
-    const std::size_t n = (kEthMaxPayload - fixed) / package_bytes(x, p);
+    if (fixed >= max_message_bytes) return 0;
+    const std::size_t n = (max_message_bytes - fixed) / package_bytes(x, p);
     return n > kMaxModuleAddress ? kMaxModuleAddress : n;
 }
 
@@ -258,51 +277,84 @@ Encoded encode_a_request(std::span<std::uint8_t> out, const ProtocolConfig& cfg,
     return {detail::seal_message(out, kRangeBytes, ctx), 0, Error::ok};
 }
 
-Decoded<ARequest> decode_a_request(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg) {
+Decoded<ARequest> decode_a_request(const MessageView& m, const ProtocolConfig& cfg) {
     Decoded<ARequest> r;
-    const Decoded<MessageView> m = open(msg, cfg, MsgType::a_request);
-    if (!m.ok()) { r.error = m.error; return r; }
-    r.value.header = m.value.header;
-    if (m.value.payload.size() != kRangeBytes) { r.error = Error::bad_length; return r; }
-    r.value.first = m.value.payload[0];
-    r.value.count = m.value.payload[1];
+    if (const Error e = open(m, cfg, MsgType::a_request); e != Error::ok) { r.error = e; return r; }
+    r.value.header = m.header;
+    if (m.payload.size() != kRangeBytes) { r.error = Error::bad_length; return r; }
+    r.value.first = m.payload[0];
+    r.value.count = m.payload[1];
     if (!range_valid(r.value.first, r.value.count)) r.error = Error::bad_module_count;
     return r;
+}
+Decoded<ARequest> decode_a_request(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg) {
+    return from_bytes<ARequest>(msg, [&](const MessageView& m) { return decode_a_request(m, cfg); });
 }
 
 Encoded encode_a_reply(std::span<std::uint8_t> out, const ProtocolConfig& cfg, const MessageContext& ctx,
                        std::uint8_t address, std::uint8_t status, const CommA& value) {
     return encode_single(out, cfg, ctx, MsgType::a_reply, Exchange::A, address, status, value, put_a);
 }
-Decoded<AReply> decode_a_reply(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg) {
+Decoded<AReply> decode_a_reply(const MessageView& msg, const ProtocolConfig& cfg) {
     return decode_single<AReply>(msg, cfg, MsgType::a_reply, Exchange::A, get_a);
+}
+Decoded<AReply> decode_a_reply(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg) {
+    return from_bytes<AReply>(msg, [&](const MessageView& m) { return decode_a_reply(m, cfg); });
 }
 Encoded encode_b(std::span<std::uint8_t> out, const ProtocolConfig& cfg, const MessageContext& ctx, std::uint8_t first,
                  std::span<const CommB> values) {
     return encode_multi(out, cfg, ctx, MsgType::b, Exchange::B, first, values, put_b);
 }
-Decoded<BPackage> decode_b_for(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg, std::uint8_t address) {
+Decoded<BPackage> decode_b_for(const MessageView& msg, const ProtocolConfig& cfg, std::uint8_t address) {
     return decode_for<BPackage>(msg, cfg, MsgType::b, Exchange::B, address, get_b);
 }
-Decoded<std::size_t> decode_b_all(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg, std::span<BPackage> out) {
+Decoded<BPackage> decode_b_for(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg, std::uint8_t address) {
+    return from_bytes<BPackage>(msg, [&](const MessageView& m) { return decode_b_for(m, cfg, address); });
+}
+Decoded<std::size_t> decode_b_all(const MessageView& msg, const ProtocolConfig& cfg, std::span<BPackage> out) {
     return decode_all(msg, cfg, MsgType::b, Exchange::B, out, get_b);
+}
+Decoded<std::size_t> decode_b_all(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg, std::span<BPackage> out) {
+    return from_bytes<std::size_t>(msg, [&](const MessageView& m) { return decode_b_all(m, cfg, out); });
 }
 Encoded encode_c_reply(std::span<std::uint8_t> out, const ProtocolConfig& cfg, const MessageContext& ctx,
                        std::uint8_t address, std::uint8_t status, const CommC& value) {
     return encode_single(out, cfg, ctx, MsgType::c_reply, Exchange::C, address, status, value, put_c);
 }
-Decoded<CReply> decode_c_reply(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg) {
+Decoded<CReply> decode_c_reply(const MessageView& msg, const ProtocolConfig& cfg) {
     return decode_single<CReply>(msg, cfg, MsgType::c_reply, Exchange::C, get_c);
+}
+Decoded<CReply> decode_c_reply(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg) {
+    return from_bytes<CReply>(msg, [&](const MessageView& m) { return decode_c_reply(m, cfg); });
 }
 Encoded encode_d(std::span<std::uint8_t> out, const ProtocolConfig& cfg, const MessageContext& ctx, std::uint8_t first,
                  std::span<const CommD> values) {
     return encode_multi(out, cfg, ctx, MsgType::d, Exchange::D, first, values, put_d);
 }
-Decoded<DPackage> decode_d_for(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg, std::uint8_t address) {
+Decoded<DPackage> decode_d_for(const MessageView& msg, const ProtocolConfig& cfg, std::uint8_t address) {
     return decode_for<DPackage>(msg, cfg, MsgType::d, Exchange::D, address, get_d);
 }
-Decoded<std::size_t> decode_d_all(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg, std::span<DPackage> out) {
+Decoded<DPackage> decode_d_for(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg, std::uint8_t address) {
+    return from_bytes<DPackage>(msg, [&](const MessageView& m) { return decode_d_for(m, cfg, address); });
+}
+Decoded<std::size_t> decode_d_all(const MessageView& msg, const ProtocolConfig& cfg, std::span<DPackage> out) {
     return decode_all(msg, cfg, MsgType::d, Exchange::D, out, get_d);
+}
+Decoded<std::size_t> decode_d_all(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg, std::span<DPackage> out) {
+    return from_bytes<std::size_t>(msg, [&](const MessageView& m) { return decode_d_all(m, cfg, out); });
+}
+
+Encoded encode_d_joint_torque(std::span<std::uint8_t> out, const ProtocolConfig& cfg, const MessageContext& ctx,
+                              std::uint8_t first, std::span<const JointTorqueCommand> values) {
+    return encode_multi(out, cfg, ctx, MsgType::d, Exchange::D, first, values, put_joint_torque);
+}
+Decoded<DJointTorque> decode_d_joint_torque_for(const MessageView& msg, const ProtocolConfig& cfg,
+                                                std::uint8_t address) {
+    return decode_for<DJointTorque>(msg, cfg, MsgType::d, Exchange::D, address, get_joint_torque);
+}
+Decoded<DJointTorque> decode_d_joint_torque_for(std::span<const std::uint8_t> msg, const ProtocolConfig& cfg,
+                                                std::uint8_t address) {
+    return from_bytes<DJointTorque>(msg, [&](const MessageView& m) { return decode_d_joint_torque_for(m, cfg, address); });
 }
 
 }  // namespace vdc::proto

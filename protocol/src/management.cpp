@@ -46,19 +46,31 @@ Encoded encode_mgmt(std::span<std::uint8_t> out, const MessageContext& ctx, Prof
 
 // Open a management message of `type` with an exact payload length (or ≥ `payload` when
 // `at_least`), then parse(reader, body) → Error.
+// The view is already checked by decode_message: no CRC here.
 template <class T, class Parse>
-Decoded<Management<T>> decode_mgmt(std::span<const std::uint8_t> msg, MsgType type, std::size_t payload, bool at_least,
+Decoded<Management<T>> decode_mgmt(const MessageView& m, MsgType type, std::size_t payload, bool at_least,
                                    Parse&& parse) {
     Decoded<Management<T>> r;
-    const Decoded<MessageView> m = decode_message(msg);
-    if (!m.ok()) { r.error = m.error; return r; }
-    r.value.header = m.value.header;
-    if (m.value.header.type != type) { r.error = Error::wrong_type; return r; }
-    const std::size_t n = m.value.payload.size();
+    r.value.header = m.header;
+    if (m.header.type != type) { r.error = Error::wrong_type; return r; }
+    const std::size_t n = m.payload.size();
     if (at_least ? n < payload : n != payload) { r.error = Error::bad_length; return r; }
-    Reader rd{m.value.payload};
+    Reader rd{m.payload};
     r.error = parse(rd, r.value.body);
     return r;
+}
+
+// The byte-span decoders: decode_message, then the view decoder.
+template <class T>
+Decoded<Management<T>> from_bytes(std::span<const std::uint8_t> msg,
+                                  Decoded<Management<T>> (*decode_view)(const MessageView&)) {
+    const Decoded<MessageView> m = decode_message(msg);
+    if (!m.ok()) {
+        Decoded<Management<T>> r;
+        r.error = m.error;
+        return r;
+    }
+    return decode_view(m.value);
 }
 
 bool state_valid(std::uint8_t s) { return s <= static_cast<std::uint8_t>(ModuleState::fault); }
@@ -68,8 +80,11 @@ bool state_valid(std::uint8_t s) { return s <= static_cast<std::uint8_t>(ModuleS
 Encoded encode_discovery_request(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile) {
     return encode_mgmt(out, ctx, profile, MsgType::discovery_request, kBroadcast, 0, [](Writer&) {});
 }
-Decoded<Management<Empty>> decode_discovery_request(std::span<const std::uint8_t> msg) {
+Decoded<Management<Empty>> decode_discovery_request(const MessageView& msg) {
     return decode_mgmt<Empty>(msg, MsgType::discovery_request, 0, false, [](Reader&, Empty&) { return Error::ok; });
+}
+Decoded<Management<Empty>> decode_discovery_request(std::span<const std::uint8_t> msg) {
+    return from_bytes<Empty>(msg, &decode_discovery_request);
 }
 
 Encoded encode_discovery_reply(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
@@ -87,7 +102,7 @@ Encoded encode_discovery_reply(std::span<std::uint8_t> out, const MessageContext
         w.u8(static_cast<std::uint8_t>(v.state));
     });
 }
-Decoded<Management<DiscoveryReply>> decode_discovery_reply(std::span<const std::uint8_t> msg) {
+Decoded<Management<DiscoveryReply>> decode_discovery_reply(const MessageView& msg) {
     return decode_mgmt<DiscoveryReply>(msg, MsgType::discovery_reply, kDiscoveryReplyBytes, false,
                                        [](Reader& r, DiscoveryReply& v) {
         std::memcpy(v.name.data(), r.bytes(32).data(), 32);
@@ -104,6 +119,9 @@ Decoded<Management<DiscoveryReply>> decode_discovery_reply(std::span<const std::
         return Error::ok;
     });
 }
+Decoded<Management<DiscoveryReply>> decode_discovery_reply(std::span<const std::uint8_t> msg) {
+    return from_bytes<DiscoveryReply>(msg, &decode_discovery_reply);
+}
 
 Encoded encode_descriptor_read_request(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
                                        std::uint8_t address, const DescriptorReadRequest& v) {
@@ -111,13 +129,16 @@ Encoded encode_descriptor_read_request(std::span<std::uint8_t> out, const Messag
     return encode_mgmt(out, ctx, profile, MsgType::descriptor_read_request, address, kDescriptorRequestBytes,
                        [&](Writer& w) { w.u32(v.offset); w.u16(v.length); });
 }
-Decoded<Management<DescriptorReadRequest>> decode_descriptor_read_request(std::span<const std::uint8_t> msg) {
+Decoded<Management<DescriptorReadRequest>> decode_descriptor_read_request(const MessageView& msg) {
     return decode_mgmt<DescriptorReadRequest>(msg, MsgType::descriptor_read_request, kDescriptorRequestBytes, false,
                                               [](Reader& r, DescriptorReadRequest& v) {
         v.offset = r.u32();
         v.length = r.u16();
         return (v.length == 0 || v.length > kMaxDescriptorChunk) ? Error::bad_field : Error::ok;
     });
+}
+Decoded<Management<DescriptorReadRequest>> decode_descriptor_read_request(std::span<const std::uint8_t> msg) {
+    return from_bytes<DescriptorReadRequest>(msg, &decode_descriptor_read_request);
 }
 
 Encoded encode_descriptor_read_reply(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
@@ -132,7 +153,7 @@ Encoded encode_descriptor_read_reply(std::span<std::uint8_t> out, const MessageC
         w.bytes(v.chunk);
     });
 }
-Decoded<Management<DescriptorReadReply>> decode_descriptor_read_reply(std::span<const std::uint8_t> msg) {
+Decoded<Management<DescriptorReadReply>> decode_descriptor_read_reply(const MessageView& msg) {
     return decode_mgmt<DescriptorReadReply>(msg, MsgType::descriptor_read_reply, kDescriptorReplyFixed, true,
                                             [](Reader& r, DescriptorReadReply& v) {
         v.offset = r.u32();
@@ -143,6 +164,9 @@ Decoded<Management<DescriptorReadReply>> decode_descriptor_read_reply(std::span<
         v.chunk = r.bytes(n);
         return Error::ok;
     });
+}
+Decoded<Management<DescriptorReadReply>> decode_descriptor_read_reply(std::span<const std::uint8_t> msg) {
+    return from_bytes<DescriptorReadReply>(msg, &decode_descriptor_read_reply);
 }
 
 Encoded encode_configure(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
@@ -161,7 +185,7 @@ Encoded encode_configure(std::span<std::uint8_t> out, const MessageContext& ctx,
             w.f64(x);
     });
 }
-Decoded<Management<Configure>> decode_configure(std::span<const std::uint8_t> msg) {
+Decoded<Management<Configure>> decode_configure(const MessageView& msg) {
     return decode_mgmt<Configure>(msg, MsgType::configure, kConfigureBytes, false, [](Reader& r, Configure& v) {
         v.address = r.u8();
         const std::uint8_t p = r.u8();
@@ -178,6 +202,9 @@ Decoded<Management<Configure>> decode_configure(std::span<const std::uint8_t> ms
         return Error::ok;
     });
 }
+Decoded<Management<Configure>> decode_configure(std::span<const std::uint8_t> msg) {
+    return from_bytes<Configure>(msg, &decode_configure);
+}
 
 Encoded encode_state_command(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
                              std::uint8_t address, StateCommandCode v) {
@@ -185,7 +212,7 @@ Encoded encode_state_command(std::span<std::uint8_t> out, const MessageContext& 
     if (c < 1 || c > 4) return {0, 0, Error::bad_field};
     return encode_mgmt(out, ctx, profile, MsgType::state_command, address, kStateCommandBytes, [&](Writer& w) { w.u8(c); });
 }
-Decoded<Management<StateCommandCode>> decode_state_command(std::span<const std::uint8_t> msg) {
+Decoded<Management<StateCommandCode>> decode_state_command(const MessageView& msg) {
     return decode_mgmt<StateCommandCode>(msg, MsgType::state_command, kStateCommandBytes, false,
                                          [](Reader& r, StateCommandCode& v) {
         const std::uint8_t c = r.u8();
@@ -193,6 +220,9 @@ Decoded<Management<StateCommandCode>> decode_state_command(std::span<const std::
         v = static_cast<StateCommandCode>(c);
         return Error::ok;
     });
+}
+Decoded<Management<StateCommandCode>> decode_state_command(std::span<const std::uint8_t> msg) {
+    return from_bytes<StateCommandCode>(msg, &decode_state_command);
 }
 
 Encoded encode_status_report(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
@@ -209,7 +239,7 @@ Encoded encode_status_report(std::span<std::uint8_t> out, const MessageContext& 
         w.u32(v.saturation_count);
     });
 }
-Decoded<Management<StatusReport>> decode_status_report(std::span<const std::uint8_t> msg) {
+Decoded<Management<StatusReport>> decode_status_report(const MessageView& msg) {
     return decode_mgmt<StatusReport>(msg, MsgType::status_report, kStatusReportBytes, false,
                                      [](Reader& r, StatusReport& v) {
         const std::uint8_t s = r.u8(), reason = r.u8(), result = r.u8();
@@ -222,6 +252,9 @@ Decoded<Management<StatusReport>> decode_status_report(std::span<const std::uint
         v.result = static_cast<ReportResult>(result);
         return Error::ok;
     });
+}
+Decoded<Management<StatusReport>> decode_status_report(std::span<const std::uint8_t> msg) {
+    return from_bytes<StatusReport>(msg, &decode_status_report);
 }
 
 }  // namespace vdc::proto

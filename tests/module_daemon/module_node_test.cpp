@@ -11,6 +11,7 @@
 #include "vdcbus/core/in_process_arm.hpp"
 #include "vdcbus/module_daemon/descriptor_identity.hpp"
 #include "vdcbus/module_daemon/module_node.hpp"
+#include "vdcbus/protocol/crc32c.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/protocol/management.hpp"
 #include "vdcbus/robot/robot_file.hpp"
@@ -92,6 +93,11 @@ struct Master {
     Frame d(double projection_torque) {
         CommD v{projection_torque};
         return take(buf, p::encode_d(buf, cfg, ctx(), 1, std::span<const CommD>(&v, 1)));
+    }
+    // What the ctc/pid baselines send: D carrying the joint torque τ_k.
+    Frame d_joint_torque(double joint_torque) {
+        const p::JointTorqueCommand v{joint_torque};
+        return take(buf, p::encode_d_joint_torque(buf, cfg, ctx(), 1, std::span<const p::JointTorqueCommand>(&v, 1)));
     }
 };
 
@@ -522,4 +528,71 @@ TEST(ModuleNode, CycleAllocatesNothingAfterStartUp) {
     EXPECT_EQ(replies, 2000u);  // A and C replies, no faults
     EXPECT_EQ(r.joint.commands, 1000);
     EXPECT_EQ(r.node->state(), State::enabled);
+}
+
+// handle() computes each received frame's CRC once: decode_message, then the view decoders.
+// Counted with the protocol library's per-thread CRC counter; every reply the node seals costs
+// one more CRC (its own), so a frame costs exactly 1 + replies.
+TEST(ModuleNode, EachReceivedFrameCrcComputedOnce) {
+    Rig r(ControllerMode::vdc, p::Profile::compact16);
+    const auto crcs = [&](const Frame& f, bool unicast, std::size_t want_replies) {
+        const std::uint64_t before = p::detail::crc32c_calls_on_this_thread();
+        EXPECT_EQ(r.send(f, unicast), want_replies);
+        return p::detail::crc32c_calls_on_this_thread() - before;
+    };
+    const Frame discovery = r.master.discovery();
+    const Frame read = r.master.descriptor_read(0, 100);
+    const Frame configure = r.master.configure(1);
+    const Frame enable = r.master.command(p::StateCommandCode::enable);
+    EXPECT_EQ(crcs(discovery, false, 1), 2u);
+    EXPECT_EQ(crcs(read, true, 1), 2u);
+    EXPECT_EQ(crcs(configure, true, 1), 2u);
+    EXPECT_EQ(crcs(enable, false, 1), 2u);
+    for (int k = 0; k < 3; ++k) {
+        ++r.master.cycle;
+        r.now += 1'000'000;
+        const Frame a = r.master.a_request();
+        const Frame b = r.master.b(some_b());
+        const Frame d = r.master.d(0.2);
+        EXPECT_EQ(crcs(a, false, 1), 2u);  // A_REQUEST checked once + the A_REPLY sealed
+        EXPECT_EQ(crcs(b, false, 1), 2u);  // B checked once + the C_REPLY sealed
+        EXPECT_EQ(crcs(d, false, 0), 1u);  // D checked once, no reply
+    }
+    EXPECT_EQ(r.joint.commands, 3);
+    // A frame for other modules and a corrupted one: one CRC each, nothing else.
+    std::array<CommB, 2> others{some_b(), some_b()};
+    const Frame b_others = take(r.master.buf, p::encode_b(r.master.buf, r.master.cfg, r.master.ctx(), 2, others));
+    EXPECT_EQ(crcs(b_others, false, 0), 1u);
+    EXPECT_EQ(r.node->counters().not_addressed, 1u);
+    Frame bad = r.master.d(0.2);
+    bad[bad.size() - 1] ^= 0x01;
+    EXPECT_EQ(crcs(bad, false, 0), 1u);
+    EXPECT_EQ(r.node->counters().crc_errors, 1u);
+}
+
+// Torque mode takes the baselines' JointTorqueCommand from D and applies it (after the limit).
+TEST(ModuleNode, TorqueModeAppliesJointTorqueCommand) {
+    for (const p::Profile profile : {p::Profile::compact16, p::Profile::full32}) {
+        Rig r(ControllerMode::torque, profile);
+        r.bring_up();
+        ++r.master.cycle;
+        r.now += 1'000'000;
+        ASSERT_EQ(r.send(r.master.a_request()), 1u);
+        const Frame d = r.master.d_joint_torque(3.3);
+        EXPECT_EQ(d, r.master.d(3.3));  // the same bytes as a VDC D with D_k = 3.3
+        const double on_wire = p::decode_d_joint_torque_for(d, r.master.cfg, 1).value.value.joint_torque;
+        EXPECT_NEAR(on_wire, 3.3, profile == p::Profile::compact16 ? 100.0 / 32767 / 2 : 3.3 * 0x1p-24);
+        EXPECT_EQ(r.send(d), 0u);
+        EXPECT_EQ(r.joint.commands, 1);
+        EXPECT_EQ(r.joint.torque, on_wire);
+        EXPECT_EQ(r.node->diagnostics().last_torque, on_wire);
+        EXPECT_EQ(r.node->counters().torque_commands, 1u);
+        // Beyond the descriptor's limit: clamped like any torque.
+        ++r.master.cycle;
+        r.now += 1'000'000;
+        ASSERT_EQ(r.send(r.master.a_request()), 1u);
+        EXPECT_EQ(r.send(r.master.d_joint_torque(-80.0)), 0u);
+        EXPECT_EQ(r.joint.torque, -r.desc.limits.torque);
+        EXPECT_EQ(r.node->counters().torque_clamped, 1u);
+    }
 }

@@ -327,3 +327,15 @@ TEST(Golden, DocumentBytesDecodeAsTheDocumentSays) {
         EXPECT_NEAR(dd.value.value.projection_torque, 2.5, half(s.torque));
     }
 }
+
+// The baselines' joint torque in D (encode_d_joint_torque) is the documented D message byte for
+// byte: docs/protocol.md §4.3 says so, and a module in torque mode reads τ_k from it.
+TEST(Golden, JointTorqueDIsTheDocumentedD) {
+    const auto c16 = cfg(Profile::compact16);
+    const std::array<JointTorqueCommand, 2> tau{JointTorqueCommand{2.5}, JointTorqueCommand{-0.75}};
+    const Bytes m = run([&](auto o) { return encode_d_joint_torque(o, c16, kMaster, 1, tau); });
+    EXPECT_EQ(m, doc().hex.at("d_compact16")) << to_hex(m);
+    const auto t = decode_d_joint_torque_for(doc().hex.at("d_compact16"), c16, 1);
+    ASSERT_TRUE(t.ok());
+    EXPECT_NEAR(t.value.value.joint_torque, 2.5, half(c16.scales.torque));
+}

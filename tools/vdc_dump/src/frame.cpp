@@ -46,7 +46,8 @@ void take_broadcast(DecodedFrame& f, const proto::Decoded<std::size_t>& d, const
     f.count = static_cast<std::uint8_t>(f.packages.size());
 }
 
-void decode_cyclic(DecodedFrame& f, std::span<const std::uint8_t> msg, const proto::ProtocolConfig& cfg) {
+// `msg` is decode_message's checked view: the typed decoders do not compute the CRC again.
+void decode_cyclic(DecodedFrame& f, const proto::MessageView& msg, const proto::ProtocolConfig& cfg) {
     f.cyclic = true;
     switch (f.header.type) {
         case MsgType::a_request: {
@@ -83,7 +84,7 @@ void decode_cyclic(DecodedFrame& f, std::span<const std::uint8_t> msg, const pro
     }
 }
 
-void decode_management(DecodedFrame& f, std::span<const std::uint8_t> msg) {
+void decode_management(DecodedFrame& f, const proto::MessageView& msg) {
     switch (f.header.type) {
         case MsgType::discovery_request: f.error = proto::decode_discovery_request(msg).error; break;
         case MsgType::discovery_reply: take_management(f, proto::decode_discovery_reply(msg), f.discovery_reply); break;
@@ -163,8 +164,8 @@ DecodedFrame decode_frame(std::span<const std::uint8_t> bytes, std::size_t wire_
         case MsgType::a_reply:
         case MsgType::b:
         case MsgType::c_reply:
-        case MsgType::d: decode_cyclic(f, msg, cfg); break;
-        default: decode_management(f, msg); break;
+        case MsgType::d: decode_cyclic(f, m.value, cfg); break;
+        default: decode_management(f, m.value); break;
     }
     return f;
 }

@@ -29,7 +29,8 @@ struct CommC {
     Vec6 required_net_force = Vec6::Zero();  // F_kr (seed eq. 17), in B_k
 };
 
-// Communication D (Step 7): master → module k.
+// Communication D (Step 7): master → module k. VDC only: the ctc/pid baselines send the joint
+// torque itself in D, as proto::JointTorqueCommand (protocol/cyclic.hpp, same wire bytes).
 struct CommD {
     // D_k = zᵀ ᴬᵏU_Bᵏ⁺¹ ᴮᵏ⁺¹F_r: the downstream part of the projection torque
     // (correction 2 of docs/vdc-math.md); the module adds its own distal link's share.

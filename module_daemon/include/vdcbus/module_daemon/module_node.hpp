@@ -5,7 +5,9 @@
 //
 // Per cycle (seed Section IV-A): A_REQUEST → read the joint, answer A_REPLY; B → Step 4
 // (vdc::required_net_force), answer C_REPLY; D → Step 8 (vdc::joint_control_torque), clamp
-// to the descriptor's torque limit, JointHardware::command_torque. Safety: watchdog (no
+// to the descriptor's torque limit, JointHardware::command_torque. In torque mode D is read
+// as the joint torque (proto::decode_d_joint_torque_for) and applied after the same clamp.
+// Each received frame's CRC is computed once (decode_message in handle()). Safety: watchdog (no
 // valid D within N periods → torque off, brake, fault, STATUS_REPORT), position/velocity
 // limits, no torque before enabled, black-channel checks (session, cycle, CRC).
 // After construction no member function allocates (tests/module_daemon proves the cycle).
@@ -40,7 +42,7 @@ inline constexpr std::uint32_t non_finite = proto::fault::non_finite;
 
 enum class ControllerMode : std::uint8_t {
     vdc,     // Steps 4 and 8 (the seed's law)
-    torque,  // baselines ctc/pid: D's value is the joint torque; B is ignored, no C reply
+    torque,  // baselines ctc/pid: D carries the joint torque (proto::JointTorqueCommand); B is ignored, no C reply
 };
 
 // Who the module is (DISCOVERY_REPLY) and what it sends in a descriptor read.
@@ -158,13 +160,14 @@ private:
         ReplyFrame* next(bool to_sender);
     };
 
-    void on_discovery(std::span<const std::uint8_t> msg, Out& out);
-    void on_descriptor_read(std::span<const std::uint8_t> msg, bool unicast, Out& out);
-    void on_configure(std::span<const std::uint8_t> msg, bool unicast, std::int64_t now, HandleResult& r, Out& out);
-    void on_state_command(std::span<const std::uint8_t> msg, std::int64_t now, Out& out);
-    void on_a_request(std::span<const std::uint8_t> msg, std::int64_t now, Out& out);
-    void on_b(std::span<const std::uint8_t> msg, Out& out);
-    void on_d(std::span<const std::uint8_t> msg, std::int64_t now, Out& out);
+    // Each takes the view handle() got from decode_message (its CRC already checked, once).
+    void on_discovery(const proto::MessageView& msg, Out& out);
+    void on_descriptor_read(const proto::MessageView& msg, bool unicast, Out& out);
+    void on_configure(const proto::MessageView& msg, bool unicast, std::int64_t now, HandleResult& r, Out& out);
+    void on_state_command(const proto::MessageView& msg, std::int64_t now, Out& out);
+    void on_a_request(const proto::MessageView& msg, std::int64_t now, Out& out);
+    void on_b(const proto::MessageView& msg, Out& out);
+    void on_d(const proto::MessageView& msg, std::int64_t now, Out& out);
 
     void check_watchdog(std::int64_t now, Out& out);
     void check_joint_faults(std::int64_t now, Out& out);

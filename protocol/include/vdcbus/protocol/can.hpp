@@ -53,7 +53,9 @@ constexpr std::uint32_t can_id(CanFunction f, std::uint8_t node) {
 }
 constexpr std::uint8_t can_id_node(std::uint32_t id) { return static_cast<std::uint8_t>(id & 0x7Fu); }
 constexpr std::uint8_t can_id_function(std::uint32_t id) { return static_cast<std::uint8_t>((id >> 7) & 0x0Fu); }
-// The identifier a vdc message goes out on (from its header's type and address).
+// The identifier a vdc message goes out on (from its header's type and address). The view
+// form takes decode_message's result and does not compute the CRC again.
+Decoded<std::uint32_t> can_id_for_message(const MessageView& msg);
 Decoded<std::uint32_t> can_id_for_message(std::span<const std::uint8_t> msg);
 
 struct CanFilter {

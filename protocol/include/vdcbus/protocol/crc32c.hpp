@@ -15,4 +15,11 @@ std::uint32_t crc32c_update_portable(std::uint32_t state, std::span<const std::u
 constexpr std::uint32_t crc32c_final(std::uint32_t state) { return state ^ 0xFFFFFFFFu; }
 inline std::uint32_t crc32c(std::span<const std::uint8_t> data) { return crc32c_final(crc32c_update(crc32c_init, data)); }
 
+namespace detail {
+// How many times crc32c_update ran on the calling thread (crc32c_update_portable is not
+// counted). Only for tests that prove a receive path computes each frame's CRC once; per
+// thread, so the count costs one unshared increment and concurrent users do not race.
+std::uint64_t crc32c_calls_on_this_thread() noexcept;
+}  // namespace detail
+
 }  // namespace vdc::proto

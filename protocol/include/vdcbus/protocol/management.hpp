@@ -85,27 +85,36 @@ struct Management {
 };
 struct Empty {};
 
+// Every decoder has a MessageView form (what decode_message returned; the CRC is not computed
+// again) and a byte-span form (decode_message, then the view form): docs/protocol.md §9a.
 // Header `address`: destination for master → module, the sender's for module → master.
 // `profile` is the sender's current profile (carried, not used by the payload).
 Encoded encode_discovery_request(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile);
+Decoded<Management<Empty>> decode_discovery_request(const MessageView& msg);
 Decoded<Management<Empty>> decode_discovery_request(std::span<const std::uint8_t> msg);
 Encoded encode_discovery_reply(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
                                std::uint8_t address, const DiscoveryReply& v);
+Decoded<Management<DiscoveryReply>> decode_discovery_reply(const MessageView& msg);
 Decoded<Management<DiscoveryReply>> decode_discovery_reply(std::span<const std::uint8_t> msg);
 Encoded encode_descriptor_read_request(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
                                        std::uint8_t address, const DescriptorReadRequest& v);
+Decoded<Management<DescriptorReadRequest>> decode_descriptor_read_request(const MessageView& msg);
 Decoded<Management<DescriptorReadRequest>> decode_descriptor_read_request(std::span<const std::uint8_t> msg);
 Encoded encode_descriptor_read_reply(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
                                      std::uint8_t address, const DescriptorReadReply& v);
+Decoded<Management<DescriptorReadReply>> decode_descriptor_read_reply(const MessageView& msg);
 Decoded<Management<DescriptorReadReply>> decode_descriptor_read_reply(std::span<const std::uint8_t> msg);
 Encoded encode_configure(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
                          std::uint8_t address, const Configure& v);
+Decoded<Management<Configure>> decode_configure(const MessageView& msg);
 Decoded<Management<Configure>> decode_configure(std::span<const std::uint8_t> msg);
 Encoded encode_state_command(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
                              std::uint8_t address, StateCommandCode v);
+Decoded<Management<StateCommandCode>> decode_state_command(const MessageView& msg);
 Decoded<Management<StateCommandCode>> decode_state_command(std::span<const std::uint8_t> msg);
 Encoded encode_status_report(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
                              std::uint8_t address, const StatusReport& v);
+Decoded<Management<StatusReport>> decode_status_report(const MessageView& msg);
 Decoded<Management<StatusReport>> decode_status_report(std::span<const std::uint8_t> msg);
 
 // Copy a C string into a fixed NUL-padded field (truncating) and read one back as a view.
