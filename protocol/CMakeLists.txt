@@ -1,5 +1,5 @@
 # vdc_protocol: wire format of the four exchanges and management (pure codecs, no I/O).
-# Spec: docs/protocol.md.
+# Spec: docs/protocol.md. src/profile_names.cpp: the profile names of config.hpp.
 file(GLOB _proto_src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(vdc_protocol STATIC ${_proto_src})
 target_include_directories(vdc_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -2,5 +2,6 @@
 file(GLOB _robot_src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(vdc_robot STATIC ${_robot_src})
 target_include_directories(vdc_robot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(vdc_robot PUBLIC vdc_core vdc_protocol yaml-cpp)
+# vdc_support: the finite-number reader shared with the CSV readers.
+target_link_libraries(vdc_robot PUBLIC vdc_core vdc_protocol yaml-cpp PRIVATE vdc_support)
 set_target_properties(vdc_robot PROPERTIES POSITION_INDEPENDENT_CODE ON)

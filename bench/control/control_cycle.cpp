@@ -21,7 +21,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -39,6 +38,8 @@
 #include "vdcbus/core/module_law.hpp"
 #include "vdcbus/core/signal_recreation.hpp"
 #include "vdcbus/rt/allocation_guard.hpp"
+#include "vdcbus/support/json_output.hpp"
+#include "vdcbus/support/program_log.hpp"
 
 using namespace vdc;
 
@@ -214,7 +215,7 @@ bool check(const Scenario& s, Checks& out) {
     auto k = make_kdl_arm(s);
     for (std::size_t i = 0; i < 10; ++i) {
         vdc_cycle(a, s, i);
-        if (kdl_cycle(*k, i) < 0) return std::fprintf(stderr, "bench_control_cycle: KDL failed\n"), false;
+        if (kdl_cycle(*k, i) < 0) return spdlog::error("KDL failed"), false;
         for (std::size_t j = 0; j < s.n; ++j) {
             const Drive& d = s.chain.modules[j].drive;
             const double qd = s.qd[i][j], qdd = s.qdd[i][j];
@@ -224,8 +225,7 @@ bool check(const Scenario& s, Checks& out) {
         }
     }
     if (!(out.max_rel_error <= 1e-9)) {
-        std::fprintf(stderr, "bench_control_cycle: n=%zu: vdc differs from KDL by %.3g (relative)\n", s.n,
-                     out.max_rel_error);
+        spdlog::error("n={}: vdc differs from KDL by {:.3g} (relative)", s.n, out.max_rel_error);
         return false;
     }
     bool ok = true;
@@ -240,8 +240,7 @@ bool check(const Scenario& s, Checks& out) {
         }
         out.allocations[std::string("vdc_") + v.name] = allocations / 99;
         if (allocations != 0) {
-            std::fprintf(stderr, "bench_control_cycle: n=%zu %s allocates %llu times in 99 cycles\n", s.n, v.name,
-                         static_cast<unsigned long long>(allocations));
+            spdlog::error("n={} {} allocates {} times in 99 cycles", s.n, v.name, allocations);
             ok = false;
         }
     }
@@ -362,7 +361,8 @@ int main(int argc, char** argv) {
     benchmark::Initialize(&nargs, args.data());
     if (benchmark::ReportUnrecognizedArguments(nargs, args.data())) return 2;
 
-    nlohmann::json checks = nlohmann::json::object();
+    vdc::support::make_program_logger("bench_control_cycle");
+    nlohmann::ordered_json checks = nlohmann::ordered_json::object();
     for (std::size_t n : kSizes) {
         Checks c;
         if (!check(*make_scenario(n), c)) return 1;
@@ -374,12 +374,12 @@ int main(int argc, char** argv) {
     benchmark::Shutdown();
 
     // Summary: CPU time per cycle, median over the repetitions, ratio vdc / kdl (target ≤ 1).
-    nlohmann::json out = {{"benchmark", "control_cycle"},
+    nlohmann::ordered_json out = {{"benchmark", "control_cycle"},
                           {"time", "cpu_us_per_cycle"},
                           {"statistic", "median of repetitions"},
                           {"target_ratio", 1.0},
                           {"checks", checks},
-                          {"sizes", nlohmann::json::array()}};
+                          {"sizes", nlohmann::ordered_json::array()}};
     std::printf("\ncontrol cycle vs KDL ChainIdSolver_RNE: CPU time per cycle (median of repetitions), "
                 "ratio = vdc / kdl (target <= 1.0)\n%4s %12s", "n", "kdl_rne_us");
     for (const Variant& v : kVariants) std::printf(" %26s", v.name);
@@ -388,7 +388,7 @@ int main(int argc, char** argv) {
     for (std::size_t n : kSizes) {
         const Collector::Times* k = collector.find(kdl_name(n));
         if (k == nullptr) continue;
-        nlohmann::json row = {{"n", n}, {"kdl_rne_us", k->median}, {"kdl_rne_min_us", k->min}};
+        nlohmann::ordered_json row = {{"n", n}, {"kdl_rne_us", k->median}, {"kdl_rne_min_us", k->min}};
         std::printf("%4zu %12.3f", n, k->median);
         for (const Variant& v : kVariants) {
             const Collector::Times* t = collector.find(vdc_name(v, n));
@@ -410,15 +410,11 @@ int main(int argc, char** argv) {
     }
     if (any) std::printf("ratio <= 1.0 for every n and variant: %s\n", all_within ? "yes" : "no");
     if (!json_path.empty()) {
-        const std::string text = out.dump(2) + "\n";
-        if (json_path == "-") {
-            std::fputs(text.c_str(), stdout);
-        } else {
-            std::ofstream f(json_path);
-            if (!(f << text)) {
-                std::fprintf(stderr, "bench_control_cycle: cannot write %s\n", json_path.c_str());
-                return 1;
-            }
+        try {
+            vdc::support::write_json(out, json_path);
+        } catch (const std::exception& e) {
+            spdlog::error("{}", e.what());
+            return 1;
         }
     }
     return 0;

@@ -12,8 +12,6 @@
 #include <atomic>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -24,10 +22,13 @@
 #include "floor.hpp"
 #include "process.hpp"
 #include "topology.hpp"
+#include "vdcbus/protocol/config.hpp"
+#include "vdcbus/support/json_output.hpp"
+#include "vdcbus/support/program_log.hpp"
 
 namespace {
 namespace fs = std::filesystem;
-using nlohmann::json;
+using json = nlohmann::ordered_json;
 using vdc::hil::FloorResult;
 using vdc::hil::FloorStats;
 
@@ -38,7 +39,7 @@ constexpr double kMaxLostShare = 0.10;
 std::atomic<int> g_signal{0};
 void on_signal(int sig) { g_signal.store(sig); }
 
-void fail(const std::string& what) { std::fprintf(stderr, "%s: %s\n", kName, what.c_str()); }
+void fail(const std::string& what) { spdlog::error("{}", what); }
 
 // Topology::teardown, checked: whatever it could not remove (an `ip` it ran was killed by the
 // terminal's Ctrl-C, which reaches our whole process group) is found again by the naming
@@ -108,6 +109,7 @@ int main(int argc, char** argv) {
     } catch (const CLI::ParseError& e) {
         return app.exit(e) == 0 ? 0 : 2;
     }
+    vdc::support::make_program_logger(kName);
 
     if (::geteuid() != 0) {
         fail("needs root (network namespaces, veth pairs, a bridge, SCHED_FIFO): run it as root");
@@ -156,7 +158,7 @@ int main(int argc, char** argv) {
     if (rc != 0) return rc;
 
     for (const std::string& w : lines(r.realtime_warnings))
-        std::fprintf(stderr, "%s: warning: %s (running on without it)\n", kName, w.c_str());
+        spdlog::warn("{} (running on without it)", w);
     const double ratio_p50 = ratio(r.four_exchanges.p50_us, r.one_to_n.p50_us);
     const double ratio_p99 = ratio(r.four_exchanges.p99_us, r.one_to_n.p99_us);
     const json j = {
@@ -166,7 +168,7 @@ int main(int argc, char** argv) {
         {"rate_hz", rate_hz},
         {"cycles_per_pattern", cycles},
         {"bridge", bridge},
-        {"profile", "compact16"},
+        {"profile", vdc::proto::to_string(vdc::proto::Profile::compact16)},
         {"payload_bytes",
          {{"a_request", r.payload.a_request}, {"a_reply", r.payload.a_reply}, {"b", r.payload.b},
           {"c_reply", r.payload.c_reply}, {"d", r.payload.d}}},
@@ -178,7 +180,7 @@ int main(int argc, char** argv) {
         {"realtime_warnings", lines(r.realtime_warnings)},
     };
     if (json_out == "-") {
-        std::cout << j.dump(2) << "\n";
+        vdc::support::write_json(j, "-");
     } else {
         std::printf("HIL floor: %zu modules, %.0f Hz, %zu cycles of each pattern (interleaved), bridge %s\n"
                     "payload bytes (compact16, as on the HIL bus): A request %zu, A reply %zu, B %zu, C reply %zu, "
@@ -191,11 +193,10 @@ int main(int argc, char** argv) {
                         static_cast<unsigned long long>(s.lost_replies), s.p50_us, s.p99_us, s.max_us);
         std::printf("ratio four_exchanges / one_to_n: p50 %.2f, p99 %.2f\n", ratio_p50, ratio_p99);
         if (!json_out.empty()) {
-            std::ofstream f(json_out);
-            f << j.dump(2) << "\n";
-            f.close();
-            if (!f) {
-                fail("cannot write --json " + json_out);
+            try {
+                vdc::support::write_json(j, json_out);
+            } catch (const std::exception& e) {
+                fail(e.what());
                 return 1;
             }
         }

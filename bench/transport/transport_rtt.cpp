@@ -24,6 +24,10 @@
 
 #include "netns.hpp"
 #include "vdcbus/drivers/eth_transport.hpp"
+#include "vdcbus/rt/clock.hpp"
+#include "vdcbus/support/json_output.hpp"
+#include "vdcbus/support/percentile.hpp"
+#include "vdcbus/support/program_log.hpp"
 
 using namespace vdc::drv;
 using vdc::test::NetNs;
@@ -78,8 +82,8 @@ struct Stats {
 };
 Stats stats(std::vector<double>& v) {
     std::sort(v.begin(), v.end());
-    auto at = [&](double q) { return v[std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5))]; };
-    return {at(0.5), at(0.99), v.front()};
+    return {vdc::support::percentile_of_sorted(v, 50), vdc::support::percentile_of_sorted(v, 99),
+            vdc::support::percentile_of_sorted(v, 0)};
 }
 }  // namespace
 
@@ -97,8 +101,9 @@ int main(int argc, char** argv) {
     app.add_flag("--json", json, "print the results as one JSON object instead of a table");
     CLI11_PARSE(app, argc, argv);
 
+    vdc::support::make_program_logger("bench_transport_rtt");
     if (geteuid() != 0) {
-        std::fprintf(stderr, "bench_transport_rtt: needs root (creates network namespaces and a veth pair)\n");
+        spdlog::error("needs root (creates network namespaces and a veth pair)");
         return 2;
     }
     const bool locked = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
@@ -136,7 +141,7 @@ int main(int argc, char** argv) {
         std::vector<std::uint8_t> buf(2048);
         Received rx;
         while (!stop.load(std::memory_order_relaxed)) {
-            if (t.receive(buf, monotonic_now() + 100'000'000, rx) != Status::ok) continue;
+            if (t.receive(buf, vdc::rt::now_ns() + 100'000'000, rx) != Status::ok) continue;
             const int n = n_replies.load(std::memory_order_relaxed);
             for (int i = 0; i < n; ++i) {
                 buf[0] = static_cast<std::uint8_t>(i);
@@ -183,16 +188,16 @@ int main(int argc, char** argv) {
         // other processes on this shared VM hits all of them alike.
         auto bare_rt = [&](Shape& sh) {
             // Bare: blocking send + blocking recv, no timestamps, no filtering.
-            const MonoNs t0 = monotonic_now();
+            const MonoNs t0 = vdc::rt::now_ns();
             (void)::send(bare_a, f.data(), f.size(), 0);
             for (int got = 0; got < sh.replies; ++got)
                 if (::recv(bare_a, buf.data(), buf.size(), 0) < 0) return void(++sh.lost);
-            sh.rtt[kBare].push_back((monotonic_now() - t0) / 1e3);
+            sh.rtt[kBare].push_back((vdc::rt::now_ns() - t0) / 1e3);
         };
         auto bare_ppoll_rt = [&](Shape& sh) {
             // Bare, SOEM style: non-blocking recv, ppoll to an absolute deadline when empty
             // (what any deadline-driven receive must do; shows where the transport's cost is).
-            const MonoNs t0 = monotonic_now();
+            const MonoNs t0 = vdc::rt::now_ns();
             const MonoNs deadline = t0 + 1'000'000'000;
             (void)::send(bare_a, f.data(), f.size(), 0);
             for (int got = 0; got < sh.replies;) {
@@ -202,17 +207,17 @@ int main(int argc, char** argv) {
                 }
                 if (wait_readable(bare_a, deadline) <= 0) return void(++sh.lost);
             }
-            sh.rtt[kBarePpoll].push_back((monotonic_now() - t0) / 1e3);
+            sh.rtt[kBarePpoll].push_back((vdc::rt::now_ns() - t0) / 1e3);
         };
         // The same exchange for each transport variant; only `t` differs.
         auto transport_rt = [&](Shape& sh, EthTransport& t, Impl impl) {
             Received rx;
-            const MonoNs t0 = monotonic_now();
+            const MonoNs t0 = vdc::rt::now_ns();
             const MonoNs deadline = t0 + 1'000'000'000;
             (void)t.send(Address{kMacB, 0}, payload);
             for (int got = 0; got < sh.replies; ++got)
                 if (t.receive(buf, deadline, rx) != Status::ok) return void(++sh.lost);
-            sh.rtt[impl].push_back((monotonic_now() - t0) / 1e3);
+            sh.rtt[impl].push_back((vdc::rt::now_ns() - t0) / 1e3);
         };
         auto run = [&](Shape& sh, int impl) {
             switch (impl) {
@@ -242,17 +247,20 @@ int main(int argc, char** argv) {
     ::close(bare_a);
     ::close(bare_b);
 
-    if (json) std::printf("{\"benchmark\":\"transport_rtt\",\"link\":\"veth\",\"sched_fifo\":%s,\"mlockall\":%s,"
-                          "\"iterations\":%d,\"frame_bytes\":%d,\"rx_ring_frames\":%zu,\"shapes\":[",
-                          g_fifo ? "true" : "false", locked ? "true" : "false", iterations, payload_len + 14,
-                          kRingFrames);
-    else
+    nlohmann::ordered_json out = {{"benchmark", "transport_rtt"},
+                                  {"link", "veth"},
+                                  {"sched_fifo", g_fifo},
+                                  {"mlockall", locked},
+                                  {"iterations", iterations},
+                                  {"frame_bytes", payload_len + 14},
+                                  {"rx_ring_frames", kRingFrames},
+                                  {"shapes", nlohmann::ordered_json::array()}};
+    if (!json)
         std::printf("transport round trip over veth, %d-byte frames, %d interleaved iterations, SCHED_FIFO %s, "
                     "mlockall %s; transport_ring*: %zu-frame PACKET_RX_RING on the receiving side\n"
                     "%-10s %8s %-19s %10s %10s %10s\n",
                     payload_len + 14, iterations, g_fifo ? "on" : "off (not permitted)", locked ? "on" : "off",
                     kRingFrames, "shape", "replies", "impl", "median_us", "p99_us", "min_us");
-    bool first = true;
     for (Shape& s : shapes) {
         Stats st[kImpls];
         for (int k = 0; k < kImpls; ++k) st[k] = stats(s.rtt[k]);
@@ -264,20 +272,26 @@ int main(int argc, char** argv) {
             return p99 ? st[impl].p99_us / st[base].p99_us : st[impl].median_us / st[base].median_us;
         };
         if (json) {
-            std::printf("%s{\"shape\":\"%s\",\"replies\":%d,\"samples\":%zu,\"lost\":%d,", first ? "" : ",", s.name,
-                        s.replies, s.rtt[kTransport].size(), s.lost);
+            nlohmann::ordered_json shape = {
+                {"shape", s.name}, {"replies", s.replies}, {"samples", s.rtt[kTransport].size()}, {"lost", s.lost}};
             for (int k = 0; k < kImpls; ++k)
-                std::printf("\"%s\":{\"median_us\":%.2f,\"p99_us\":%.2f,\"min_us\":%.2f,\"samples\":%zu},",
-                            kImplName[k], st[k].median_us, st[k].p99_us, st[k].min_us, s.rtt[k].size());
-            std::printf("\"ratio_median\":%.3f,\"ratio_p99\":%.3f,\"ratio_median_vs_bare_ppoll\":%.3f,"
-                        "\"target_ratio_median\":1.1,"
-                        "\"ratio_median_ring_vs_transport\":%.3f,\"ratio_p99_ring_vs_transport\":%.3f,"
-                        "\"ratio_median_ring_vs_bare\":%.3f,\"ratio_p99_ring_vs_bare\":%.3f,"
-                        "\"ratio_median_ring_spin_vs_transport\":%.3f,\"ratio_p99_ring_spin_vs_transport\":%.3f,"
-                        "\"ratio_median_ring_spin_vs_bare\":%.3f,\"ratio_p99_ring_spin_vs_bare\":%.3f}",
-                        rm, rp, rpm, vs(kRing, kTransport, false), vs(kRing, kTransport, true),
-                        vs(kRing, kBare, false), vs(kRing, kBare, true), vs(kRingSpin, kTransport, false),
-                        vs(kRingSpin, kTransport, true), vs(kRingSpin, kBare, false), vs(kRingSpin, kBare, true));
+                shape[kImplName[k]] = {{"median_us", st[k].median_us},
+                                       {"p99_us", st[k].p99_us},
+                                       {"min_us", st[k].min_us},
+                                       {"samples", s.rtt[k].size()}};
+            shape["ratio_median"] = rm;
+            shape["ratio_p99"] = rp;
+            shape["ratio_median_vs_bare_ppoll"] = rpm;
+            shape["target_ratio_median"] = 1.1;
+            shape["ratio_median_ring_vs_transport"] = vs(kRing, kTransport, false);
+            shape["ratio_p99_ring_vs_transport"] = vs(kRing, kTransport, true);
+            shape["ratio_median_ring_vs_bare"] = vs(kRing, kBare, false);
+            shape["ratio_p99_ring_vs_bare"] = vs(kRing, kBare, true);
+            shape["ratio_median_ring_spin_vs_transport"] = vs(kRingSpin, kTransport, false);
+            shape["ratio_p99_ring_spin_vs_transport"] = vs(kRingSpin, kTransport, true);
+            shape["ratio_median_ring_spin_vs_bare"] = vs(kRingSpin, kBare, false);
+            shape["ratio_p99_ring_spin_vs_bare"] = vs(kRingSpin, kBare, true);
+            out["shapes"].push_back(shape);
         } else {
             for (int k = 0; k < kImpls; ++k)
                 std::printf("%-10s %8d %-19s %10.2f %10.2f %10.2f\n", s.name, s.replies, kImplName[k],
@@ -290,24 +304,22 @@ int main(int argc, char** argv) {
                             s.name, "", kImplName[k], vs(k, kTransport, false), vs(k, kTransport, true),
                             kImplName[k], vs(k, kBare, false), vs(k, kBare, true));
         }
-        first = false;
     }
     if (json) {
         // Per master-side transport: timed_out counts its lost replies, rx_queue_overflows a
         // burst that did not fit (the ring's or the socket queue's).
-        auto counters = [](const char* name, EthTransport& t) {
+        auto counters = [&](const char* name, EthTransport& t) {
             const Counters c = t.counters();
-            std::printf(",\"%s_counters\":{\"sent\":%llu,\"received\":%llu,\"filtered\":%llu,"
-                        "\"timed_out\":%llu,\"rx_queue_overflows\":%llu}",
-                        name, static_cast<unsigned long long>(c.sent), static_cast<unsigned long long>(c.received),
-                        static_cast<unsigned long long>(c.filtered), static_cast<unsigned long long>(c.timed_out),
-                        static_cast<unsigned long long>(c.rx_queue_overflows));
+            out[std::string(name) + "_counters"] = {{"sent", c.sent},
+                                                    {"received", c.received},
+                                                    {"filtered", c.filtered},
+                                                    {"timed_out", c.timed_out},
+                                                    {"rx_queue_overflows", c.rx_queue_overflows}};
         };
-        std::printf("]");
         counters("transport", *ta);
         counters("transport_ring", *ta_ring);
         counters("transport_ring_spin", *ta_spin);
-        std::printf("}\n");
+        vdc::support::write_json(out, "-");
     }
     return 0;
 }

@@ -6,7 +6,9 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "vdcbus/rt/realtime.hpp"
+#include "vdcbus/rt/clock.hpp"
+#include "vdcbus/support/json_output.hpp"
+#include "vdcbus/support/percentile.hpp"
 
 namespace vdc::master {
 
@@ -85,13 +87,13 @@ void LogWriter::finish(RunSummary& s) {
     if (csv_) std::fflush(csv_);
     s.cycles = cycles_;
     s.missed_deadlines = missed_;
-    s.comm_p50 = percentile(comm_us_, 50);
-    s.comm_p99 = percentile(comm_us_, 99);
-    s.comm_p999 = percentile(comm_us_, 99.9);
-    s.comm_max = percentile(comm_us_, 100);
-    s.wake_p50 = percentile(wake_us_, 50);
-    s.wake_p99 = percentile(wake_us_, 99);
-    s.wake_max = percentile(wake_us_, 100);
+    s.comm_p50 = support::percentile(comm_us_, 50);
+    s.comm_p99 = support::percentile(comm_us_, 99);
+    s.comm_p999 = support::percentile(comm_us_, 99.9);
+    s.comm_max = support::percentile(comm_us_, 100);
+    s.wake_p50 = support::percentile(wake_us_, 50);
+    s.wake_p99 = support::percentile(wake_us_, 99);
+    s.wake_max = support::percentile(wake_us_, 100);
     s.lost_per_module = lost_;
     s.lost_replies = 0;
     for (auto v : lost_) s.lost_replies += v;
@@ -105,63 +107,48 @@ void LogWriter::finish(RunSummary& s) {
     s.records_dropped = ring_.dropped();
 }
 
-namespace {
-std::string quoted(const std::string& s) {
-    std::string o = "\"";
-    for (char c : s) {
-        if (c == '"' || c == '\\') o += '\\';
-        if (static_cast<unsigned char>(c) < 0x20) {
-            o += ' ';
-            continue;
-        }
-        o += c;
-    }
-    return o + "\"";
+nlohmann::ordered_json summary_object(const RunSummary& s) {
+    using nlohmann::ordered_json;
+    auto per_module = [&](const std::vector<std::uint64_t>& v) {
+        ordered_json o = ordered_json::object();
+        for (std::size_t k = 0; k < v.size(); ++k)
+            o[k < s.module_names.size() ? s.module_names[k] : "m" + std::to_string(k + 1)] = v[k];
+        return o;
+    };
+    auto text_or_null = [](const std::optional<std::string>& t) { return t ? ordered_json(*t) : ordered_json(); };
+    const MasterSideCounters& m = s.master_side;
+    // NaN or inf (a run with no samples) is written as null by nlohmann::json.
+    return {
+        {"modules", s.modules},
+        {"rate_hz", s.rate_hz},
+        {"duration_s", s.duration_s},
+        {"cycles", s.cycles},
+        {"missed_deadlines", s.missed_deadlines},
+        {"comm_us", {{"p50", s.comm_p50}, {"p99", s.comm_p99}, {"p999", s.comm_p999}, {"max", s.comm_max}}},
+        {"wakeup_latency_us", {{"p50", s.wake_p50}, {"p99", s.wake_p99}, {"max", s.wake_max}}},
+        {"lost_replies", {{"total", s.lost_replies}, {"per_module", per_module(s.lost_per_module)}}},
+        {"late_replies", s.late_replies},
+        {"late_replies_per_module", per_module(s.late_per_module)},
+        {"rejected_frames", s.rejected_frames},
+        {"log_records_dropped", s.records_dropped},
+        {"tracking_rms_rad", s.tracking_rms},
+        {"tracking_max_rad", s.tracking_max},
+        {"tracking_rms_first_half_rad", s.tracking_rms_first},
+        {"tracking_rms_second_half_rad", s.tracking_rms_second},
+        {"controller", s.controller},
+        {"profile", s.profile},
+        {"stopped_reason", text_or_null(s.stopped_reason)},
+        {"lost_module", text_or_null(s.lost_module)},
+        {"master_side",
+         {{"send_errors", m.send_errors},
+          {"encode_errors", m.encode_errors},
+          {"kernel_drops", m.kernel_drops},
+          {"rejected_frames", m.rejected_frames},
+          {"late_replies", m.late_replies},
+          {"duplicate_replies", m.duplicate_replies}}},
+    };
 }
-std::string num(double v) {
-    if (!std::isfinite(v)) return "null";
-    char b[40];
-    std::snprintf(b, sizeof b, "%.6g", v);
-    return b;
-}
-}  // namespace
 
-std::string summary_json(const RunSummary& s) {
-    std::string j = "{\n";
-    j += "  \"modules\": " + std::to_string(s.modules) + ",\n";
-    j += "  \"rate_hz\": " + num(s.rate_hz) + ",\n";
-    j += "  \"duration_s\": " + num(s.duration_s) + ",\n";
-    j += "  \"cycles\": " + std::to_string(s.cycles) + ",\n";
-    j += "  \"missed_deadlines\": " + std::to_string(s.missed_deadlines) + ",\n";
-    j += "  \"comm_us\": {\"p50\": " + num(s.comm_p50) + ", \"p99\": " + num(s.comm_p99) + ", \"p999\": " + num(s.comm_p999) +
-         ", \"max\": " + num(s.comm_max) + "},\n";
-    j += "  \"wakeup_latency_us\": {\"p50\": " + num(s.wake_p50) + ", \"p99\": " + num(s.wake_p99) + ", \"max\": " +
-         num(s.wake_max) + "},\n";
-    j += "  \"lost_replies\": {\"total\": " + std::to_string(s.lost_replies) + ", \"per_module\": {";
-    for (std::size_t k = 0; k < s.lost_per_module.size(); ++k) {
-        const std::string name = k < s.module_names.size() ? s.module_names[k] : "m" + std::to_string(k + 1);
-        j += (k ? ", " : "") + quoted(name) + ": " + std::to_string(s.lost_per_module[k]);
-    }
-    j += "}},\n";
-    j += "  \"late_replies\": " + std::to_string(s.late_replies) + ",\n";
-    j += "  \"late_replies_per_module\": {";
-    for (std::size_t k = 0; k < s.late_per_module.size(); ++k) {
-        const std::string name = k < s.module_names.size() ? s.module_names[k] : "m" + std::to_string(k + 1);
-        j += (k ? ", " : "") + quoted(name) + ": " + std::to_string(s.late_per_module[k]);
-    }
-    j += "},\n";
-    j += "  \"rejected_frames\": " + std::to_string(s.rejected_frames) + ",\n";
-    j += "  \"log_records_dropped\": " + std::to_string(s.records_dropped) + ",\n";
-    j += "  \"tracking_rms_rad\": " + num(s.tracking_rms) + ",\n";
-    j += "  \"tracking_max_rad\": " + num(s.tracking_max) + ",\n";
-    j += "  \"tracking_rms_first_half_rad\": " + num(s.tracking_rms_first) + ",\n";
-    j += "  \"tracking_rms_second_half_rad\": " + num(s.tracking_rms_second) + ",\n";
-    j += "  \"controller\": " + quoted(s.controller) + ",\n";
-    j += "  \"profile\": " + quoted(s.profile) + ",\n";
-    j += "  \"stopped_reason\": " + (s.stopped_reason ? quoted(*s.stopped_reason) : std::string("null")) + ",\n";
-    j += "  \"lost_module\": " + (s.lost_module ? quoted(*s.lost_module) : std::string("null")) + "\n";
-    j += "}\n";
-    return j;
-}
+std::string summary_json(const RunSummary& s) { return support::json_text(summary_object(s)); }
 
 }  // namespace vdc::master

@@ -5,16 +5,6 @@
 
 namespace vdc::master {
 
-double percentile(std::span<const double> samples, double p) {
-    if (samples.empty()) return 0.0;
-    std::vector<double> s(samples.begin(), samples.end());
-    std::sort(s.begin(), s.end());
-    p = std::clamp(p, 0.0, 100.0);
-    // Nearest rank: the smallest value with at least p % of the samples at or below it.
-    const auto rank = static_cast<std::size_t>(std::ceil(p / 100.0 * static_cast<double>(s.size()) - 1e-9));  // 99.9 % of 1000 is 999, not 999.0000001
-    return s[rank == 0 ? 0 : rank - 1];
-}
-
 void TrackingStats::add(std::span<const double> q, std::span<const double> q_d) {
     double ss = 0.0;
     const std::size_t n = std::min(q.size(), q_d.size());

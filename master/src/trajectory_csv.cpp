@@ -1,9 +1,10 @@
-// Start-up I/O: the CSV trajectory file (t, q_1..q_n per row).
+// Start-up I/O: the CSV trajectory file (t, q_1..q_n per row), read with support::parse_csv_numbers.
+#include <algorithm>
 #include <fstream>
-#include <sstream>
 #include <stdexcept>
 
 #include "vdcbus/master/trajectory.hpp"
+#include "vdcbus/support/number_field.hpp"
 
 namespace vdc::master {
 
@@ -18,26 +19,17 @@ TrajectoryTable load_trajectory_csv(const std::string& path) {
     while (std::getline(in, line)) {
         ++lineno;
         if (line.empty() || line[0] == '#') continue;
-        std::vector<double> row;
-        std::stringstream ss(line);
-        std::string cell;
-        bool numeric = true;
-        while (std::getline(ss, cell, ',')) {
-            try {
-                std::size_t used = 0;
-                row.push_back(std::stod(cell, &used));
-                if (cell.find_first_not_of(" \t\r", used) != std::string::npos) numeric = false;
-            } catch (const std::exception&) {
-                numeric = false;
-            }
+        const auto fields = support::split_csv_line(line);
+        // A header is a first line with no field that starts like a number; any other line is a
+        // row and must be finite numbers throughout (a NaN set-point must never reach the law).
+        const bool header = std::none_of(fields.begin(), fields.end(), support::looks_numeric);
+        if (header && header_allowed) {
+            header_allowed = false;
+            continue;
         }
-        if (!numeric) {
-            if (header_allowed) {
-                header_allowed = false;
-                continue;
-            }
+        if (header)
             throw std::runtime_error(path + ":" + std::to_string(lineno) + ": not a row of numbers (t,q_1,...,q_n)");
-        }
+        const std::vector<double> row = support::parse_csv_numbers(line, path, lineno);
         header_allowed = false;
         if (row.size() < 2)
             throw std::runtime_error(path + ":" + std::to_string(lineno) + ": needs t and at least one joint column");

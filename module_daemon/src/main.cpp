@@ -11,14 +11,8 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
-#include <cerrno>
-#include <cstdio>
-#include <cstring>
-#include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <spdlog/sinks/basic_file_sink.h>
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <string>
 #include <thread>
@@ -32,12 +26,14 @@
 #include "vdcbus/protocol/ethernet.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 #include "vdcbus/rt/realtime.hpp"
+#include "vdcbus/support/json_output.hpp"
+#include "vdcbus/support/program_log.hpp"
 
 namespace {
 
 using namespace vdc;
 using namespace vdc::moduled;
-using nlohmann::json;
+using json = nlohmann::ordered_json;
 
 struct Options {
     std::vector<std::string> modules, interfaces, netns;
@@ -48,8 +44,6 @@ struct Options {
     std::size_t rx_ring_frames = 64;  // a B split over frames plus management: far below 64
     unsigned spin_us = 0;
 };
-
-const char* profile_name(proto::Profile p) { return p == proto::Profile::full32 ? "full32" : "compact16"; }
 
 using proto::fault_text;
 
@@ -73,7 +67,7 @@ void log_diagnostics(const std::string& name, const NodeDiagnostics& d) {
         "{}: diagnostics: state {} faults {} address {} session {} cycle {} profile {} rate {} Hz | q {:.6f} qd {:.6f} "
         "tau {:.4f} | A {} B {} C {} D {} torque {} | crc {} decode {} session {} stale {} d_without_b {} "
         "clamped {} watchdog {} limits {} hw {}",
-        name, to_string(d.state), fault_text(d.fault_bits), d.address, d.session, d.cycle, profile_name(d.profile),
+        name, to_string(d.state), fault_text(d.fault_bits), d.address, d.session, d.cycle, proto::to_string(d.profile),
         d.rate_hz, d.joint_position, d.joint_velocity, d.last_torque, c.a_requests, c.b_received, c.c_replies,
         c.d_received, c.torque_commands, c.crc_errors, c.decode_errors, c.wrong_session, c.stale_cycle,
         c.d_without_b, c.torque_clamped, c.watchdog_trips, c.limit_trips, c.hardware_faults);
@@ -95,7 +89,7 @@ json node_json(const HostedNode& h, bool open, const Options& o, const NodeDiagn
         {"address", d.address},
         {"session", d.session},
         {"cycle", d.cycle},
-        {"profile", profile_name(d.profile)},
+        {"profile", proto::to_string(d.profile)},
         {"rate_hz", d.rate_hz},
         {"watchdog_periods", o.watchdog_periods},
         {"closed_in_host", !open},
@@ -267,12 +261,10 @@ int main(int argc, char** argv) {
     }
 
     try {
-        std::vector<spdlog::sink_ptr> sinks{std::make_shared<spdlog::sinks::stderr_color_sink_mt>()};
-        if (!o.log.empty()) sinks.push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>(o.log, true));
-        auto logger = std::make_shared<spdlog::logger>("vdc-moduled", sinks.begin(), sinks.end());
-        spdlog::set_default_logger(logger);
+        support::make_program_logger("vdc-moduled", o.log);
     } catch (const spdlog::spdlog_ex& e) {
-        std::fprintf(stderr, "vdc-moduled: --log %s: %s\n", o.log.c_str(), e.what());
+        support::make_program_logger("vdc-moduled");
+        spdlog::error("--log {}: {}", o.log, e.what());
         return 2;
     }
 
@@ -291,7 +283,7 @@ int main(int argc, char** argv) {
         if (o.joint.rfind("sim:", 0) != 0 || o.joint.size() <= 4)
             throw BadUsage("--joint " + o.joint + ": unknown joint hardware (allowed: sim:SHM_NAME)");
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "vdc-moduled: %s\n", e.what());
+        spdlog::error("{}", e.what());
         return 2;
     }
 
@@ -299,7 +291,7 @@ int main(int argc, char** argv) {
     try {
         for (std::size_t i = 0; i < ks.size(); ++i) nodes.push_back(open_node(robot, o, ks[i], i, ks.size()));
     } catch (const BadUsage& e) {
-        std::fprintf(stderr, "vdc-moduled: %s\n", e.what());
+        spdlog::error("{}", e.what());
         return 2;
     } catch (const std::exception& e) {
         spdlog::error("{}", e.what());
@@ -383,15 +375,12 @@ int main(int argc, char** argv) {
         const NodeDiagnostics d = h.node->diagnostics();
         log_diagnostics(h.name, d);
         if (o.json.empty()) continue;
-        const std::string path = per_module(o.json, h.module);
-        std::ofstream f(path);
-        f << node_json(h, host->is_open(i), o, d, h.transport->counters(), rep, h.transitions->dropped(),
-                       host->counters(), host->size())
-                 .dump(2)
-          << "\n";
-        f.close();
-        if (!f) {
-            spdlog::error("--json {}: cannot write: {}", path, std::strerror(errno));
+        try {
+            support::write_json(node_json(h, host->is_open(i), o, d, h.transport->counters(), rep,
+                                          h.transitions->dropped(), host->counters(), host->size()),
+                                per_module(o.json, h.module));
+        } catch (const std::exception& e) {
+            spdlog::error("{}", e.what());
             rc = 1;
         }
     }

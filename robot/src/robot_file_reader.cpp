@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "vdcbus/robot/robot_file.hpp"
+#include "vdcbus/support/number_field.hpp"
 
 namespace vdc {
 
@@ -90,23 +91,22 @@ public:
     double number(const YAML::Node& n, const std::string& key, const std::string& allowed) const {
         if (!n.IsScalar()) fail(n, key, "expected a number, got " + node_kind(n), allowed);
         if (n.Tag() == "!") fail(n, key, "expected a number, got the quoted string \"" + n.Scalar() + "\"", allowed);
-        std::string s = n.Scalar();
+        const std::string& s = n.Scalar();
+        if (const auto v = support::to_finite_double(s)) return *v;
+        // Refused; say why: a YAML or C spelling of inf/nan, a number too large, or no number.
         std::string lower = s;
         std::transform(lower.begin(), lower.end(), lower.begin(),
                        [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-        for (const char* bad : {".inf", "+.inf", "-.inf", ".nan", "inf", "+inf", "-inf", "nan",
+        for (const char* bad : {".inf", "+.inf", "-.inf", ".nan", "inf", "+inf", "-inf", "nan", "-nan",
                                 "infinity", "-infinity", "+infinity"}) {
             if (lower == bad) fail(n, key, "non-finite number '" + s + "'", allowed);
         }
-        const char* first = s.data();
-        const char* last = s.data() + s.size();
-        if (first != last && *first == '+') ++first;
+        const char* first = s.data() + (!s.empty() && s[0] == '+' ? 1 : 0);
         double v = 0.0;
-        auto [ptr, ec] = std::from_chars(first, last, v);
-        if (ec == std::errc::result_out_of_range) fail(n, key, "number '" + s + "' is out of range", allowed);
-        if (ec != std::errc() || ptr != last || first == last) fail(n, key, "'" + s + "' is not a number", allowed);
-        if (!std::isfinite(v)) fail(n, key, "non-finite number '" + s + "'", allowed);
-        return v;
+        const auto [ptr, ec] = std::from_chars(first, s.data() + s.size(), v);
+        if (ec == std::errc::result_out_of_range && ptr == s.data() + s.size())
+            fail(n, key, "number '" + s + "' is out of range", allowed);
+        fail(n, key, "'" + s + "' is not a number", allowed);
     }
 
     double positive(const YAML::Node& n, const std::string& key, const std::string& unit) const {
@@ -266,11 +266,11 @@ public:
         check_map(n, key, {"profile", "ethertype", "scales"});
         proto::ProtocolConfig cfg;
         if (const YAML::Node p = n["profile"]; p.IsDefined()) {
-            const std::string allowed = "compact16 or full32";
+            const std::string allowed = std::string(proto::kProfileNames[0]) + " or " + std::string(proto::kProfileNames[1]);
             if (!p.IsScalar()) fail(p, child(key, "profile"), "expected a profile name, got " + node_kind(p), allowed);
-            if (p.Scalar() == "compact16") cfg.profile = proto::Profile::compact16;
-            else if (p.Scalar() == "full32") cfg.profile = proto::Profile::full32;
-            else fail(p, child(key, "profile"), "unknown profile '" + p.Scalar() + "'", allowed);
+            const auto profile = proto::parse_profile(p.Scalar());
+            if (!profile) fail(p, child(key, "profile"), "unknown profile '" + p.Scalar() + "'", allowed);
+            cfg.profile = *profile;
         }
         if (const YAML::Node e = n["ethertype"]; e.IsDefined()) {
             cfg.ethertype = ethertype(e, child(key, "ethertype"));

@@ -85,7 +85,7 @@ std::string robot_to_yaml(const RobotDescription& robot) {
     char ethertype[16];
     std::snprintf(ethertype, sizeof ethertype, "0x%04X", static_cast<unsigned>(p.ethertype));
     out << "protocol:\n"
-        << "  profile: " << (p.profile == proto::Profile::full32 ? "full32" : "compact16") << "\n"
+        << "  profile: " << proto::to_string(p.profile) << "\n"
         << "  ethertype: " << ethertype << "\n"
         << "  scales: {position: " << num(s.position) << ", joint_velocity: " << num(s.joint_velocity)
         << ", linear_velocity: " << num(s.linear_velocity) << ", angular_velocity: "

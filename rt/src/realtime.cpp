@@ -4,7 +4,6 @@
 
 #include <cerrno>
 #include <cstring>
-#include <ctime>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
@@ -61,20 +60,6 @@ RealtimeReport apply_realtime(const RealtimeSettings& s) {
         }
     }
     return r;
-}
-
-std::int64_t now_ns() noexcept {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
-void sleep_until_ns(std::int64_t deadline_ns) noexcept {
-    timespec ts{};
-    ts.tv_sec = deadline_ns / 1'000'000'000;
-    ts.tv_nsec = deadline_ns % 1'000'000'000;
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
 }
 
 }  // namespace vdc::rt

@@ -8,6 +8,7 @@
 #include "vdcbus/drivers/loopback.hpp"
 
 using namespace vdc::drv;
+using vdc::rt::now_ns;
 
 namespace {
 constexpr MonoNs kMs = 1'000'000;
@@ -21,7 +22,7 @@ std::array<std::uint8_t, 4> frame(std::uint8_t a) { return {a, 1, 2, 3}; }
 
 TEST(LoopbackBus, PairDeliversPayloadSourceAndTimestamp) {
     LoopbackBus bus;  // one module: a pair
-    const MonoNs before = monotonic_now();
+    const MonoNs before = now_ns();
     const auto f = frame(7);
     ASSERT_EQ(bus.master().send(Address{bus.group(), 0}, f), Status::ok);
     std::array<std::uint8_t, 64> buf{};
@@ -34,7 +35,7 @@ TEST(LoopbackBus, PairDeliversPayloadSourceAndTimestamp) {
     EXPECT_EQ(rx.source, bus.master().local_address());
     EXPECT_EQ(rx.destination.mac, bus.group());
     EXPECT_GE(rx.kernel_monotonic_ns, before);
-    EXPECT_LE(rx.kernel_monotonic_ns, monotonic_now());
+    EXPECT_LE(rx.kernel_monotonic_ns, now_ns());
     EXPECT_EQ(bus.master().counters().sent, 1u);
     EXPECT_EQ(bus.module(0).counters().received, 1u);
 }
@@ -50,20 +51,20 @@ TEST(LoopbackBus, MasterBroadcastReachesEveryModuleRepliesOnlyTheMaster) {
         const auto req = frame(static_cast<std::uint8_t>(r));
         ASSERT_EQ(bus.master().send(Address{bus.group(), 0}, req), Status::ok);
         for (std::size_t m = 0; m < bus.module_count(); ++m) {
-            ASSERT_EQ(bus.module(m).receive(buf, monotonic_now() + 100 * kMs, rx), Status::ok);
+            ASSERT_EQ(bus.module(m).receive(buf, now_ns() + 100 * kMs, rx), Status::ok);
             EXPECT_EQ(buf[0], r);
             const auto rep = frame(static_cast<std::uint8_t>(100 + m));
             ASSERT_EQ(bus.module(m).send(bus.master().local_address(), rep), Status::ok);
         }
         for (std::size_t m = 0; m < bus.module_count(); ++m) {
-            ASSERT_EQ(bus.master().receive(buf, monotonic_now() + 100 * kMs, rx), Status::ok);
+            ASSERT_EQ(bus.master().receive(buf, now_ns() + 100 * kMs, rx), Status::ok);
             EXPECT_EQ(buf[0], 100 + m);
             EXPECT_EQ(rx.source, bus.module(m).local_address());
         }
     }
     // No module ever sees another module's reply.
     for (std::size_t m = 0; m < bus.module_count(); ++m) {
-        EXPECT_EQ(bus.module(m).receive(buf, monotonic_now() + 5 * kMs, rx), Status::timed_out);
+        EXPECT_EQ(bus.module(m).receive(buf, now_ns() + 5 * kMs, rx), Status::timed_out);
         const Counters c = bus.module(m).counters();
         EXPECT_EQ(c.received, static_cast<std::uint64_t>(rounds));
         EXPECT_EQ(c.sent, static_cast<std::uint64_t>(rounds));
@@ -81,15 +82,15 @@ TEST(LoopbackBus, UnicastToOneModuleIsFilteredByTheOthers) {
     ASSERT_EQ(bus.master().send(bus.module(1).local_address(), f), Status::ok);
     std::array<std::uint8_t, 64> buf{};
     Received rx;
-    EXPECT_EQ(bus.module(1).receive(buf, monotonic_now() + 50 * kMs, rx), Status::ok);
-    EXPECT_EQ(bus.module(0).receive(buf, monotonic_now() + 5 * kMs, rx), Status::timed_out);
-    EXPECT_EQ(bus.module(2).receive(buf, monotonic_now() + 5 * kMs, rx), Status::timed_out);
+    EXPECT_EQ(bus.module(1).receive(buf, now_ns() + 50 * kMs, rx), Status::ok);
+    EXPECT_EQ(bus.module(0).receive(buf, now_ns() + 5 * kMs, rx), Status::timed_out);
+    EXPECT_EQ(bus.module(2).receive(buf, now_ns() + 5 * kMs, rx), Status::timed_out);
     EXPECT_EQ(bus.module(0).counters().filtered, 1u);
     EXPECT_EQ(bus.module(2).counters().filtered, 1u);
     EXPECT_EQ(bus.module(1).counters().filtered, 0u);
     // A foreign group is not ours either.
     ASSERT_EQ(bus.master().send(Address{{0x01, 0, 0x5e, 0, 0, 1}, 0}, f), Status::ok);
-    EXPECT_EQ(bus.module(1).receive(buf, monotonic_now() + 5 * kMs, rx), Status::timed_out);
+    EXPECT_EQ(bus.module(1).receive(buf, now_ns() + 5 * kMs, rx), Status::timed_out);
     EXPECT_EQ(bus.module(1).counters().filtered, 1u);
 }
 
@@ -98,9 +99,9 @@ TEST(LoopbackBus, DeadlineNeverEarlyAndNotMuchLate) {
     std::array<std::uint8_t, 16> buf{};
     Received rx;
     for (MonoNs wait : {1 * kMs, 5 * kMs, 10 * kMs}) {
-        const MonoNs deadline = monotonic_now() + wait;
+        const MonoNs deadline = now_ns() + wait;
         EXPECT_EQ(bus.module(0).receive(buf, deadline, rx), Status::timed_out);
-        const MonoNs now = monotonic_now();
+        const MonoNs now = now_ns();
         EXPECT_GE(now, deadline) << "returned early";
         EXPECT_LE(now - deadline, kLateTolerance);
     }
@@ -111,9 +112,9 @@ TEST(LoopbackBus, PastDeadlineStillReturnsQueuedFrame) {
     LoopbackBus bus;
     std::array<std::uint8_t, 16> buf{};
     Received rx;
-    EXPECT_EQ(bus.module(0).receive(buf, monotonic_now() - kMs, rx), Status::timed_out);
+    EXPECT_EQ(bus.module(0).receive(buf, now_ns() - kMs, rx), Status::timed_out);
     ASSERT_EQ(bus.master().send(Address{kBroadcastMac, 0}, frame(9)), Status::ok);
-    EXPECT_EQ(bus.module(0).receive(buf, monotonic_now() - kMs, rx), Status::ok);
+    EXPECT_EQ(bus.module(0).receive(buf, now_ns() - kMs, rx), Status::ok);
     EXPECT_EQ(buf[0], 9);
 }
 
@@ -126,9 +127,9 @@ TEST(LoopbackBus, ReceiverWakesWhenAnotherThreadSends) {
         (void)bus.master().send(Address{bus.group(), 0}, frame(5));
     });
     // A long deadline: the frame, not the deadline, must end the wait.
-    const MonoNs deadline = monotonic_now() + 5000 * kMs;
+    const MonoNs deadline = now_ns() + 5000 * kMs;
     EXPECT_EQ(bus.module(0).receive(buf, deadline, rx), Status::ok);
-    EXPECT_LT(monotonic_now(), deadline);
+    EXPECT_LT(now_ns(), deadline);
     EXPECT_EQ(buf[0], 5);
     sender.join();
 }
@@ -141,10 +142,10 @@ TEST(LoopbackBus, FullQueueDropsAndCountsOverflows) {
     std::array<std::uint8_t, 16> buf{};
     Received rx;
     for (int i = 0; i < 4; ++i) {
-        ASSERT_EQ(bus.module(0).receive(buf, monotonic_now(), rx), Status::ok);
+        ASSERT_EQ(bus.module(0).receive(buf, now_ns(), rx), Status::ok);
         EXPECT_EQ(buf[0], i);  // the oldest frames are kept, the newest dropped
     }
-    EXPECT_EQ(bus.module(0).receive(buf, monotonic_now(), rx), Status::timed_out);
+    EXPECT_EQ(bus.module(0).receive(buf, now_ns(), rx), Status::timed_out);
     const Counters c = bus.module(0).counters();
     EXPECT_EQ(c.rx_queue_overflows, 2u);
     EXPECT_EQ(c.received + c.rx_queue_overflows, bus.master().counters().sent);
@@ -162,13 +163,13 @@ TEST(LoopbackBus, TruncationTooLargeAndDrain) {
     EXPECT_EQ(bus.master().counters().send_errors, 1u);
     std::array<std::uint8_t, 10> small{};
     Received rx;
-    EXPECT_EQ(bus.module(0).receive(small, monotonic_now(), rx), Status::truncated);
+    EXPECT_EQ(bus.module(0).receive(small, now_ns(), rx), Status::truncated);
     EXPECT_EQ(rx.length, 10u);
     EXPECT_EQ(rx.wire_length, 32u);
     EXPECT_EQ(small[9], 42);
     for (int i = 0; i < 3; ++i) ASSERT_EQ(bus.master().send(Address{bus.group(), 0}, frame(0)), Status::ok);
     EXPECT_EQ(bus.module(0).drain(), 3u);
-    EXPECT_EQ(bus.module(0).receive(small, monotonic_now(), rx), Status::timed_out);
+    EXPECT_EQ(bus.module(0).receive(small, now_ns(), rx), Status::timed_out);
     EXPECT_EQ(bus.module(0).counters().drained, 3u);
     EXPECT_EQ(bus.module(0).counters().truncated, 1u);
 }

@@ -87,6 +87,15 @@ TEST(VdcDynamics, BadInputExitsWithTwo) {
     r = run("--robot " + robot + " --states " + write_file("nan.csv", row + "\n"));
     EXPECT_EQ(r.status, 2);
     EXPECT_NE(r.out.find("nan.csv:2: column 5: 'abc' is not a finite number"), std::string::npos) << r.out;
+    for (const char* bad : {"nan", "-inf", "1e999", "0.1x"}) {
+        std::string rows = "h\n";
+        for (int i = 0; i < 18; ++i) rows += (i ? "," : "") + std::string(i == 17 ? bad : "0.1");
+        r = run("--robot " + robot + " --states " + write_file("nonfinite.csv", rows + "\n"));
+        EXPECT_EQ(r.status, 2) << bad;
+        EXPECT_NE(r.out.find("nonfinite.csv:2: column 18: '" + std::string(bad) + "' is not a finite number"),
+                  std::string::npos)
+            << r.out;
+    }
 
     r = run("--robot " + write_file("bad.yaml", "name: x\n") + " --states " + write_file("ok.csv", "h\n"));
     EXPECT_EQ(r.status, 2);

@@ -17,10 +17,10 @@ target_link_libraries(test_hil_floor PRIVATE vdc_hil_lib GTest::gtest_main)
 gtest_discover_tests(test_hil_floor TEST_PREFIX "hil." PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 60)
 
 # The cyclictest reference (tools/vdc_hil/src/cyclictest.hpp): the histogram parser (label
-# unit, compared with vdc-master's percentile) and a 2 s run at FIFO 80 on CPU 1 (label hil;
+# unit, compared with support::percentile) and a 2 s run at FIFO 80 on CPU 1 (label hil;
 # needs root and fails without it instead of skipping: CI runs as root).
 add_executable(test_cyclictest cyclictest_test.cpp)
-target_link_libraries(test_cyclictest PRIVATE vdc_hil_lib vdc_master GTest::gtest_main)
+target_link_libraries(test_cyclictest PRIVATE vdc_hil_lib GTest::gtest_main)
 gtest_discover_tests(test_cyclictest TEST_PREFIX "unit." TEST_FILTER "CyclictestHistogram.*" PROPERTIES LABELS unit)
 gtest_discover_tests(test_cyclictest TEST_PREFIX "hil." TEST_FILTER "CyclictestRun.*"
                      PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 60)

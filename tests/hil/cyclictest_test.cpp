@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "cyclictest.hpp"
-#include "vdcbus/master/statistics.hpp"
+#include "vdcbus/support/percentile.hpp"
 
 using vdc::hil::Cyclictest;
 using vdc::hil::CyclictestOptions;
@@ -112,9 +112,9 @@ TEST(CyclictestHistogram, SameConventionAsTheMastersPercentile) {
         const auto max_us = static_cast<unsigned>(*std::max_element(samples.begin(), samples.end()));
         const CyclictestResult r = parse_cyclictest_histogram(histogram_text(counts, max_us, 0));
         ASSERT_EQ(r.samples, samples.size());
-        EXPECT_DOUBLE_EQ(r.p50_us, vdc::master::percentile(samples, 50)) << "trial " << trial;
-        EXPECT_DOUBLE_EQ(r.p99_us, vdc::master::percentile(samples, 99)) << "trial " << trial;
-        EXPECT_DOUBLE_EQ(r.max_us, vdc::master::percentile(samples, 100)) << "trial " << trial;
+        EXPECT_DOUBLE_EQ(r.p50_us, vdc::support::percentile(samples, 50)) << "trial " << trial;
+        EXPECT_DOUBLE_EQ(r.p99_us, vdc::support::percentile(samples, 99)) << "trial " << trial;
+        EXPECT_DOUBLE_EQ(r.max_us, vdc::support::percentile(samples, 100)) << "trial " << trial;
     }
 }
 

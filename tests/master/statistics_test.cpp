@@ -6,16 +6,7 @@
 
 using namespace vdc::master;
 
-TEST(Statistics, NearestRankPercentiles) {
-    std::vector<double> v;
-    for (int i = 1000; i >= 1; --i) v.push_back(i);  // unsorted on purpose
-    EXPECT_DOUBLE_EQ(percentile(v, 50), 500);
-    EXPECT_DOUBLE_EQ(percentile(v, 99), 990);
-    EXPECT_DOUBLE_EQ(percentile(v, 99.9), 999);
-    EXPECT_DOUBLE_EQ(percentile(v, 100), 1000);
-    EXPECT_DOUBLE_EQ(percentile(v, 0), 1);
-    EXPECT_DOUBLE_EQ(percentile(std::vector<double>{}, 50), 0);
-}
+// Percentiles: tests/support/support_test.cpp (support::percentile).
 
 TEST(Statistics, TrackingRmsHalves) {
     TrackingStats s;

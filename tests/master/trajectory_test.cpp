@@ -143,3 +143,33 @@ TEST(Trajectory, CsvFileIsReadAndBadRowsNameTheLine) {
     }
     std::remove(path.c_str());
 }
+
+// A non-finite or malformed set-point stops start-up with the file, line and column; it never
+// reaches the control law. The header line (no numeric field) is still skipped.
+TEST(Trajectory, CsvNonFiniteOrMalformedNumbersAreRejectedWithLineAndColumn) {
+    const std::string path = "/tmp/vdc_traj_bad_" + std::to_string(::getpid()) + ".csv";
+    const std::pair<const char*, const char*> cases[] = {
+        {"t,q1\n0,0.1\n0.5,nan\n", ":3: column 2: 'nan' is not a finite number"},
+        {"t,q1\n0,inf\n", ":2: column 2: 'inf' is not a finite number"},
+        {"0,-inf\n1,0\n", ":1: column 2: '-inf' is not a finite number"},
+        {"t,q1\n0,1e999\n", ":2: column 2: '1e999' is not a finite number"},
+        {"t,q1\n0,0.1\n0.5,0.2rad\n", ":3: column 2: '0.2rad' is not a finite number"},
+        {"t,q1\n0,0.1\n0.5,\n", ":3: column 2: '' is not a finite number"},
+        {"nan,0.1\n1,0.2\n", ":1: column 1: 'nan' is not a finite number"},  // not taken for a header
+        {"t,q1\n0,0.1\nt,q1\n", ":3: not a row of numbers"},
+    };
+    for (const auto& [text, expected] : cases) {
+        {
+            std::FILE* f = std::fopen(path.c_str(), "w");
+            std::fputs(text, f);
+            std::fclose(f);
+        }
+        try {
+            load_trajectory_csv(path);
+            ADD_FAILURE() << "accepted: " << text;
+        } catch (const std::runtime_error& e) {
+            EXPECT_NE(std::string(e.what()).find(path + expected), std::string::npos) << e.what();
+        }
+    }
+    std::remove(path.c_str());
+}

@@ -81,7 +81,7 @@ struct Bus {
     }
     // Next message of `type` within `ms`; its source in `from`.
     std::span<const std::uint8_t> wait_for(p::MsgType type, int ms, drv::Address* from = nullptr) {
-        const drv::MonoNs deadline = drv::monotonic_now() + ms * 1'000'000LL;
+        const drv::MonoNs deadline = vdc::rt::now_ns() + ms * 1'000'000LL;
         drv::Received r;
         while (eth.receive(rx, deadline, r) == drv::Status::ok) {
             const auto m = p::decode_message({rx.data(), r.length});

@@ -72,7 +72,7 @@ struct Master {
     std::vector<std::pair<drv::MacAddress, std::vector<std::uint8_t>>> collect(p::MsgType type, int ms,
                                                                                 std::size_t want) {
         std::vector<std::pair<drv::MacAddress, std::vector<std::uint8_t>>> got;
-        const drv::MonoNs deadline = drv::monotonic_now() + ms * 1'000'000LL;
+        const drv::MonoNs deadline = vdc::rt::now_ns() + ms * 1'000'000LL;
         drv::Received r;
         while (got.size() < want && eth->receive(rx, deadline, r) == drv::Status::ok) {
             const auto m = p::decode_message({rx.data(), r.length});

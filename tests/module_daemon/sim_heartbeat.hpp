@@ -8,7 +8,7 @@
 #include <thread>
 
 #include "vdcbus/drivers/shared_segment.hpp"
-#include "vdcbus/drivers/transport.hpp"
+#include "vdcbus/rt/clock.hpp"
 
 namespace vdc::test {
 
@@ -17,7 +17,7 @@ public:
     explicit SimHeartbeat(drv::sim::SharedSegment& seg)
         : thread_([this, &seg] {
               while (beating_.load()) {
-                  seg.segment().header.heartbeat_ns.store(drv::monotonic_now());
+                  seg.segment().header.heartbeat_ns.store(vdc::rt::now_ns());
                   std::this_thread::sleep_for(std::chrono::milliseconds(10));
               }
           }) {}

@@ -1,6 +1,7 @@
 // vdc-sim-arm as a process: start it, drive it through SimulatedJoint, query it, stop it
 // with SIGTERM, and check what it leaves behind (logs written, /dev/shm entry gone).
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -39,14 +40,6 @@ std::string run_capture(const std::string& cmd) {
     while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) out.append(buf, n);
     ::pclose(p);
     return out;
-}
-
-// The JSON writer's number format (shortest of %.15g / %.17g that round-trips).
-std::string num(double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.15g", v);
-    if (std::strtod(buf, nullptr) != v) std::snprintf(buf, sizeof buf, "%.17g", v);
-    return buf;
 }
 
 struct Child {
@@ -119,11 +112,17 @@ TEST(SimArmBinary, ServesStopsOnSigtermAndWritesTheTruth) {
 
     const std::string js = slurp(json);
     EXPECT_NE(js.find("\"cycles\": 100,"), std::string::npos) << js.substr(0, 600);
-    // The truth in the JSON is perturb_robot(file, F, seed): reproducible from outside.
+    // The truth in the JSON is perturb_robot(file, F, seed): reproducible from outside, and the
+    // numbers round-trip exactly.
+    const auto doc = nlohmann::json::parse(js);
     const auto truth = vdc::drv::perturb_robot(vdc::replicate_module(vdc::load_robot_file(robot), 2), 0.2, 3);
-    for (const auto& m : truth.modules) {
-        EXPECT_NE(js.find("\"mass\": " + num(m.distal_link.mass)), std::string::npos) << m.name;
-        EXPECT_NE(js.find("\"viscous\": " + num(m.drive.viscous)), std::string::npos) << m.name;
+    ASSERT_EQ(doc["true_parameters"].size(), truth.modules.size());
+    for (std::size_t k = 0; k < truth.modules.size(); ++k) {
+        const auto& m = truth.modules[k];
+        const auto& p = doc["true_parameters"][k];
+        EXPECT_EQ(p["name"], m.name);
+        EXPECT_EQ(p["distal_link"]["mass"].get<double>(), m.distal_link.mass) << m.name;
+        EXPECT_EQ(p["drive"]["viscous"].get<double>(), m.drive.viscous) << m.name;
     }
     std::ifstream log(csv);
     std::string header, first;

@@ -3,16 +3,17 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
-#include <iostream>
 #include <string>
+#include <vector>
 
 #include "vdcbus/protocol/budget.hpp"
+#include "vdcbus/protocol/config.hpp"
+#include "vdcbus/support/json_output.hpp"
+#include "vdcbus/support/program_log.hpp"
 
 using namespace vdc::proto;
 
 namespace {
-
-const char* profile_name(Profile p) { return p == Profile::compact16 ? "compact16" : "full32"; }
 
 std::string bus_name(const Bus& b) {
     char s[64];
@@ -24,35 +25,38 @@ std::string bus_name(const Bus& b) {
     return s;
 }
 
-void print_json(const Budget& b) {
-    auto ex = [](const char* name, const ExchangeLoad& x, bool last) {
-        std::printf("    \"%s\": {\"frames\": %zu, \"frame_bytes\": %zu, \"wire_us\": %.6f}%s\n", name, x.frames,
-                    x.frame_bytes, x.wire_us, last ? "" : ",");
+nlohmann::ordered_json budget_object(const Budget& b) {
+    auto ex = [](const ExchangeLoad& x) {
+        return nlohmann::ordered_json{{"frames", x.frames}, {"frame_bytes", x.frame_bytes}, {"wire_us", x.wire_us}};
     };
-    std::printf("{\n");
-    std::printf("  \"bus\": \"%s\",\n", bus_name(b.bus).c_str());
-    std::printf("  \"bitrate_bps\": %.0f,\n  \"data_bitrate_bps\": %.0f,\n", b.bus.bitrate, b.bus.data_bitrate);
-    std::printf("  \"profile\": \"%s\",\n  \"modules\": %zu,\n  \"rate_hz\": %.6f,\n  \"share_limit\": %.6f,\n",
-                profile_name(b.profile), b.modules, b.rate_hz, b.share_limit);
-    std::printf("  \"package_bytes\": {\"A\": %zu, \"B\": %zu, \"C\": %zu, \"D\": %zu},\n", b.package_bytes[0],
-                b.package_bytes[1], b.package_bytes[2], b.package_bytes[3]);
-    std::printf("  \"exchanges\": {\n");
-    ex("a_request", b.a_request, false);
-    ex("a_reply", b.a_reply, false);
-    ex("b", b.b, false);
-    ex("c_reply", b.c_reply, false);
-    ex("d", b.d, true);
-    std::printf("  },\n");
-    std::printf("  \"frames_per_cycle\": %zu,\n  \"frame_bytes_per_cycle\": %zu,\n", b.frames_per_cycle, b.frame_bytes_per_cycle);
-    if (b.bus.kind == BusKind::eth) std::printf("  \"wire_bytes_per_cycle\": %zu,\n", b.wire_bytes_per_cycle);
-    std::printf("  \"wire_us_per_cycle\": %.6f,\n  \"period_us\": %.6f,\n  \"period_share\": %.6f,\n", b.wire_us_per_cycle,
-                b.period_us, b.period_share);
-    std::printf("  \"max_modules_at_rate\": %zu,\n  \"max_rate_hz\": %.6f\n}\n", b.max_modules_at_rate, b.max_rate_hz);
+    nlohmann::ordered_json j = {
+        {"bus", bus_name(b.bus)},
+        {"bitrate_bps", b.bus.bitrate},
+        {"data_bitrate_bps", b.bus.data_bitrate},
+        {"profile", to_string(b.profile)},
+        {"modules", b.modules},
+        {"rate_hz", b.rate_hz},
+        {"share_limit", b.share_limit},
+        {"package_bytes",
+         {{"A", b.package_bytes[0]}, {"B", b.package_bytes[1]}, {"C", b.package_bytes[2]}, {"D", b.package_bytes[3]}}},
+        {"exchanges",
+         {{"a_request", ex(b.a_request)}, {"a_reply", ex(b.a_reply)}, {"b", ex(b.b)}, {"c_reply", ex(b.c_reply)},
+          {"d", ex(b.d)}}},
+        {"frames_per_cycle", b.frames_per_cycle},
+        {"frame_bytes_per_cycle", b.frame_bytes_per_cycle},
+    };
+    if (b.bus.kind == BusKind::eth) j["wire_bytes_per_cycle"] = b.wire_bytes_per_cycle;
+    j["wire_us_per_cycle"] = b.wire_us_per_cycle;
+    j["period_us"] = b.period_us;
+    j["period_share"] = b.period_share;
+    j["max_modules_at_rate"] = b.max_modules_at_rate;
+    j["max_rate_hz"] = b.max_rate_hz;
+    return j;
 }
 
 void print_text(const Budget& b) {
     std::printf("bus %s, profile %s, %zu modules at %.1f Hz (period %.1f us, bus share limit %.2f)\n",
-                bus_name(b.bus).c_str(), profile_name(b.profile), b.modules, b.rate_hz, b.period_us, b.share_limit);
+                bus_name(b.bus).c_str(), std::string(to_string(b.profile)).c_str(), b.modules, b.rate_hz, b.period_us, b.share_limit);
     std::printf("package bytes per module: A %zu, B %zu, C %zu, D %zu (B triggers C: no C request)\n",
                 b.package_bytes[0], b.package_bytes[1], b.package_bytes[2], b.package_bytes[3]);
     std::printf("%-10s %7s %12s %12s\n", "exchange", "frames", "frame bytes", "wire us");
@@ -83,7 +87,7 @@ int main(int argc, char** argv) {
     std::size_t modules = 12;
     double rate = 1000.0;
     double share = 1.0;
-    std::string profile_text = "compact16";
+    std::string profile_text(to_string(Profile::compact16));
     bool json = false;
     bool paper = false;
     app.add_option("--bus", bus_text,
@@ -95,7 +99,7 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     app.add_option("--rate", rate, "control rate in Hz (> 0)")->check(CLI::PositiveNumber)->capture_default_str();
     app.add_option("--profile", profile_text, "wire profile: compact16 (the seed's fixed point) or full32 (float32)")
-        ->check(CLI::IsMember({"compact16", "full32"}))
+        ->check(CLI::IsMember(std::vector<std::string>(kProfileNames.begin(), kProfileNames.end())))
         ->capture_default_str();
     app.add_option("--share", share, "fraction of the period the bus may use for the four exchanges (0 < share <= 1)")
         ->check(CLI::Range(0.0, 1.0))
@@ -105,26 +109,27 @@ int main(int argc, char** argv) {
                  "print the seed's bit-rate arithmetic (8 bits x 40 bytes x 4 packages x n / 200 us) next to the "
                  "same cycle computed with full framing on --bus");
     CLI11_PARSE(app, argc, argv);
+    vdc::support::make_program_logger("vdc-budget");
 
     const Decoded<Bus> bus = parse_bus(bus_text);
     if (!bus.ok()) {
-        std::cerr << "vdc-budget: --bus '" << bus_text
-                  << "' is not a bus: use eth100, eth1000, canfd:ARB/DATA (ARB <= 1M, ARB <= DATA <= 12M) or "
-                     "can:BITRATE (<= 1M)\n";
+        spdlog::error("--bus '{}' is not a bus: use eth100, eth1000, canfd:ARB/DATA (ARB <= 1M, ARB <= DATA <= 12M) "
+                      "or can:BITRATE (<= 1M)",
+                      bus_text);
         return 2;
     }
     if (bus.value.kind != BusKind::eth && modules > 126) {
-        std::cerr << "vdc-budget: --modules " << modules << " is out of range for CAN: 1-126 (7-bit node ids)\n";
+        spdlog::error("--modules {} is out of range for CAN: 1-126 (7-bit node ids)", modules);
         return 2;
     }
     if (!(share > 0.0)) {
-        std::cerr << "vdc-budget: --share must be in (0, 1]\n";
+        spdlog::error("--share must be in (0, 1]");
         return 2;
     }
-    const Profile profile = profile_text == "full32" ? Profile::full32 : Profile::compact16;
+    const Profile profile = *parse_profile(profile_text);  // CLI::IsMember checked it
     const Decoded<Budget> b = compute_budget(bus.value, profile, modules, rate, share);
     if (!b.ok()) {
-        std::cerr << "vdc-budget: cannot compute the budget: " << to_string(b.error) << "\n";
+        spdlog::error("cannot compute the budget: {}", to_string(b.error));
         return 1;
     }
 
@@ -133,23 +138,27 @@ int main(int argc, char** argv) {
         const double seed_bps = paper_bitrate(modules, window);
         const double framed_bits = b.value.wire_us_per_cycle * 1e-6 * b.value.bus.bitrate;
         if (json) {
-            std::printf("{\"modules\": %zu, \"window_us\": 200, \"paper_bitrate_bps\": %.1f, \"bus\": \"%s\", "
-                        "\"framed_bits_per_cycle\": %.1f, \"framed_bitrate_bps\": %.1f, \"framed_wire_us\": %.6f}\n",
-                        modules, seed_bps, bus_name(b.value.bus).c_str(), framed_bits, framed_bits / window,
-                        b.value.wire_us_per_cycle);
+            vdc::support::write_json({{"modules", modules},
+                                      {"window_us", 200},
+                                      {"paper_bitrate_bps", seed_bps},
+                                      {"bus", bus_name(b.value.bus)},
+                                      {"framed_bits_per_cycle", framed_bits},
+                                      {"framed_bitrate_bps", framed_bits / window},
+                                      {"framed_wire_us", b.value.wire_us_per_cycle}},
+                                     "-");
             return 0;
         }
         std::printf("seed (Section IV-B): 8 bits x 40 bytes x 4 packages x %zu nodes / 200 us = %.1f Mbit/s\n", modules,
                     seed_bps / 1e6);
         std::printf("with framing, %s, %s: %zu frames, %.0f bits per cycle -> %.1f Mbit/s to fit 200 us; "
                     "at %.0f Mbit/s the cycle takes %.2f us\n",
-                    bus_name(b.value.bus).c_str(), profile_name(profile), b.value.frames_per_cycle, framed_bits,
+                    bus_name(b.value.bus).c_str(), std::string(to_string(profile)).c_str(), b.value.frames_per_cycle, framed_bits,
                     framed_bits / window / 1e6, b.value.bus.bitrate / 1e6, b.value.wire_us_per_cycle);
         if (b.value.bus.kind == BusKind::canfd)
             std::printf("(CAN FD: bits counted at the arbitration rate; the wire time mixes both rates)\n");
         return 0;
     }
-    if (json) print_json(b.value);
+    if (json) vdc::support::write_json(budget_object(b.value), "-");
     else print_text(b.value);
     return 0;
 }

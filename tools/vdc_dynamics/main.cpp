@@ -3,13 +3,9 @@
 // q_d = q, q̇_d = q̇, q̈_d = q̈ and analytic accelerations. It runs the daemons' module-side and
 // master-side code (core/in_process_arm.hpp), with Communications A-D passed in-process.
 #include <cerrno>
-#include <cstring>
-#include <cmath>
 #include <cstdio>
-#include <cstdlib>
+#include <cstring>
 #include <fstream>
-#include <iostream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -17,6 +13,8 @@
 
 #include "vdcbus/core/in_process_arm.hpp"
 #include "vdcbus/robot/robot_file.hpp"
+#include "vdcbus/support/number_field.hpp"
+#include "vdcbus/support/program_log.hpp"
 
 namespace {
 
@@ -26,31 +24,18 @@ struct InputError : std::runtime_error {
     using std::runtime_error::runtime_error;
 };
 
-// One CSV row of 3n finite numbers; messages name the file, the line and the column.
+// One CSV row of 3n finite numbers (support::parse_csv_numbers names the file, line and column).
 std::vector<double> parse_row(const std::string& line, std::size_t expected, const std::string& file, int line_no) {
-    std::vector<double> values;
-    std::stringstream ss(line);
-    std::string cell;
-    std::size_t column = 0;
-    while (std::getline(ss, cell, ',')) {
-        ++column;
-        const auto first = cell.find_first_not_of(" \t\r");
-        const auto last = cell.find_last_not_of(" \t\r");
-        const std::string trimmed = first == std::string::npos ? "" : cell.substr(first, last - first + 1);
-        char* end = nullptr;
-        errno = 0;
-        const double v = std::strtod(trimmed.c_str(), &end);
-        if (trimmed.empty() || *end != '\0' || errno == ERANGE || !std::isfinite(v))
-            throw InputError(file + ":" + std::to_string(line_no) + ": column " + std::to_string(column) +
-                             ": '" + trimmed + "' is not a finite number");
-        values.push_back(v);
-    }
-    if (!line.empty() && line.back() == ',') ++column;  // a trailing comma is an empty cell
-    if (values.size() != expected || column != expected)
-        throw InputError(file + ":" + std::to_string(line_no) + ": " + std::to_string(column) +
+    const std::size_t columns = vdc::support::split_csv_line(line).size();
+    if (columns != expected)
+        throw InputError(file + ":" + std::to_string(line_no) + ": " + std::to_string(columns) +
                          " columns, expected " + std::to_string(expected) + " (q_1..q_n, qd_1..qd_n, qdd_1..qdd_n for n = " +
                          std::to_string(expected / 3) + " modules)");
-    return values;
+    try {
+        return vdc::support::parse_csv_numbers(line, file, static_cast<std::size_t>(line_no));
+    } catch (const vdc::support::NumberFieldError& e) {
+        throw InputError(e.what());
+    }
 }
 
 }  // namespace
@@ -72,6 +57,7 @@ int main(int argc, char** argv) {
         const int rc = app.exit(e);
         return rc == 0 ? 0 : kBadInput;
     }
+    vdc::support::make_program_logger("vdc-dynamics");
 
     try {
         const vdc::RobotDescription robot = vdc::load_robot_file(robot_path);
@@ -112,10 +98,10 @@ int main(int argc, char** argv) {
         }
         return 0;
     } catch (const vdc::RobotFileError& e) {
-        std::cerr << "vdc-dynamics: " << e.what() << "\n";
+        spdlog::error("{}", e.what());
         return kBadInput;
     } catch (const InputError& e) {
-        std::cerr << "vdc-dynamics: " << e.what() << "\n";
+        spdlog::error("{}", e.what());
         return kBadInput;
     }
 }

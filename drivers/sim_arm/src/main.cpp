@@ -5,8 +5,6 @@
 #include <CLI/CLI.hpp>
 #include <Eigen/Core>
 #include <atomic>
-#include <cstdio>
-#include <iostream>
 #include <string>
 #include <vector>
 
@@ -16,37 +14,43 @@
 #include "vdcbus/drivers/sim_report.hpp"
 #include "vdcbus/drivers/sim_server.hpp"
 #include "vdcbus/robot/robot_file.hpp"
+#include "vdcbus/support/json_output.hpp"
+#include "vdcbus/support/program_log.hpp"
 
 namespace {
 
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
 
-std::string query_json(const vdc::drv::sim::Segment& s) {
+nlohmann::ordered_json query_json(const vdc::drv::sim::Segment& s) {
     const auto& h = s.header;
-    std::string j = "{\"cycle\": " + std::to_string(h.cycle.load()) + ", \"sim_time_s\": " +
-                    std::to_string(h.sim_time.load()) + ", \"running\": " + (h.running.load() ? "true" : "false") +
-                    ", \"sim_pid\": " + std::to_string(h.sim_pid) + ", \"period_s\": " + std::to_string(h.period_s) +
-                    ", \"clock\": \"" + (h.clock == vdc::drv::sim::ClockMode::lockstep ? "lockstep" : "realtime") +
-                    "\", \"step_seq\": " + std::to_string(h.step_seq.load()) +
-                    ", \"step_waiters\": " + std::to_string(h.step_waiters.load()) +
-                    ", \"step_wakes\": " + std::to_string(h.step_wakes.load()) + ", \"modules\": [";
+    nlohmann::ordered_json modules = nlohmann::ordered_json::array();
     for (std::uint32_t k = 0; k < h.n_modules; ++k) {
         const auto& sl = s.slots[k];
         vdc::drv::sim::StateSample st;
         vdc::drv::sim::read_state(sl, st);
-        char buf[512];
-        std::snprintf(buf, sizeof buf,
-                      "%s{\"index\": %u, \"position\": %.17g, \"velocity\": %.17g, \"applied_torque\": %.17g, "
-                      "\"commanded_torque\": %.17g, \"enabled\": %s, \"brake\": %s, \"faults\": %u, "
-                      "\"client_pid\": %u, \"commands\": %llu, \"missed_commands\": %llu}",
-                      k ? ", " : "", k, st.position, st.velocity, st.applied_torque, sl.torque.load(),
-                      sl.enabled.load() ? "true" : "false", sl.brake.load() ? "true" : "false", sl.faults.load(),
-                      sl.client_pid.load(), static_cast<unsigned long long>(sl.command_count.load()),
-                      static_cast<unsigned long long>(sl.missed_commands.load()));
-        j += buf;
+        modules.push_back({{"index", k},
+                           {"position", st.position},
+                           {"velocity", st.velocity},
+                           {"applied_torque", st.applied_torque},
+                           {"commanded_torque", sl.torque.load()},
+                           {"enabled", sl.enabled.load()},
+                           {"brake", sl.brake.load()},
+                           {"faults", sl.faults.load()},
+                           {"client_pid", sl.client_pid.load()},
+                           {"commands", sl.command_count.load()},
+                           {"missed_commands", sl.missed_commands.load()}});
     }
-    return j + "]}";
+    return {{"cycle", h.cycle.load()},
+            {"sim_time_s", h.sim_time.load()},
+            {"running", h.running.load()},
+            {"sim_pid", h.sim_pid},
+            {"period_s", h.period_s},
+            {"clock", h.clock == vdc::drv::sim::ClockMode::lockstep ? "lockstep" : "realtime"},
+            {"step_seq", h.step_seq.load()},
+            {"step_waiters", h.step_waiters.load()},
+            {"step_wakes", h.step_wakes.load()},
+            {"modules", modules}};
 }
 
 }  // namespace
@@ -104,15 +108,16 @@ int main(int argc, char** argv) {
     app.add_flag("--query", query, "Print the running simulator's state (per joint: position, applied torque, "
                                    "enabled, brake, faults, counters) as JSON and exit");
     CLI11_PARSE(app, argc, argv);
+    vdc::support::make_program_logger("vdc-sim-arm");
 
     try {
         if (query) {
             auto seg = vdc::drv::sim::SharedSegment::open(shm);
-            std::cout << query_json(seg.segment()) << "\n";
+            vdc::support::write_json(query_json(seg.segment()), "-");
             return 0;
         }
         if (robot_file.empty()) {
-            std::cerr << "vdc-sim-arm: --robot FILE is required (or --query)\n";
+            spdlog::error("--robot FILE is required (or --query)");
             return 2;
         }
         vdc::RobotDescription nominal = vdc::load_robot_file(robot_file);
@@ -120,8 +125,7 @@ int main(int argc, char** argv) {
         const vdc::RobotDescription truth = vdc::drv::perturb_robot(nominal, perturb, seed);
         const int n = static_cast<int>(truth.modules.size());
         if (!initial_q.empty() && static_cast<int>(initial_q.size()) != n) {
-            std::cerr << "vdc-sim-arm: --initial-q has " << initial_q.size() << " values, the arm has " << n
-                      << " joints\n";
+            spdlog::error("--initial-q has {} values, the arm has {} joints", initial_q.size(), n);
             return 2;
         }
 
@@ -153,21 +157,20 @@ int main(int argc, char** argv) {
         so.duration_s = duration;
         so.record = !log_file.empty();
         vdc::drv::SimServer server(arm, seg, truth, so);
-        std::fprintf(stderr, "vdc-sim-arm: %d joints, %s clock at %g Hz (%d substeps, %s), shm /dev/shm/%s\n", n,
-                     clock.c_str(), rate, substeps, vdc::drv::integrator_name(ao.integrator),
-                     vdc::drv::sim::SharedSegment::normalized(shm).c_str() + 1);
+        spdlog::info("{} joints, {} clock at {:g} Hz ({} substeps, {}), shm /dev/shm/{}", n, clock, rate, substeps,
+                     vdc::drv::integrator_name(ao.integrator), vdc::drv::sim::SharedSegment::normalized(shm).substr(1));
         const vdc::drv::SimRunSummary sum = server.run(g_stop);
-        std::fprintf(stderr, "vdc-sim-arm: stopped after %llu cycles (%.3f s simulated, %.3f s wall)\n",
-                     static_cast<unsigned long long>(sum.cycles), sum.sim_time_s, sum.wall_time_s);
+        spdlog::info("stopped after {} cycles ({:.3f} s simulated, {:.3f} s wall)", sum.cycles, sum.sim_time_s,
+                     sum.wall_time_s);
         if (!log_file.empty()) vdc::drv::write_truth_csv(log_file, n, server.rows());
         if (!json_file.empty()) {
             vdc::drv::SimRunInfo info{robot_file, clock, vdc::drv::integrator_name(ao.integrator), rate, substeps,
                                       arm.timestep(), perturb, seed, shm};
-            vdc::drv::write_text_file(json_file, vdc::drv::summary_json(info, truth, sum));
+            vdc::support::write_json(vdc::drv::summary_json(info, truth, sum), json_file);
         }
         return 0;  // seg's destructor unlinks /dev/shm/<shm>
     } catch (const std::exception& e) {
-        std::cerr << "vdc-sim-arm: " << e.what() << "\n";
+        spdlog::error("{}", e.what());
         return 1;
     }
 }

@@ -2,9 +2,7 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
@@ -12,45 +10,13 @@
 namespace vdc::drv {
 namespace {
 
-std::string num(double v) {
-    if (!std::isfinite(v)) return "null";
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.15g", v);  // short when it round-trips, else 17 digits
-    if (std::strtod(buf, nullptr) != v) std::snprintf(buf, sizeof buf, "%.17g", v);
-    return buf;
-}
+using nlohmann::ordered_json;
 
-std::string quoted(const std::string& s) {
-    std::string out = "\"";
-    for (char c : s) {
-        if (c == '"' || c == '\\') out += '\\';
-        if (static_cast<unsigned char>(c) < 0x20) {
-            char buf[8];
-            std::snprintf(buf, sizeof buf, "\\u%04x", c);
-            out += buf;
-            continue;
-        }
-        out += c;
-    }
-    return out + "\"";
-}
+ordered_json vec3(const Vec3& v) { return {v[0], v[1], v[2]}; }
 
-std::string vec3(const Vec3& v) { return "[" + num(v[0]) + ", " + num(v[1]) + ", " + num(v[2]) + "]"; }
+ordered_json mat3(const Mat3& m) { return {vec3(m.row(0).transpose()), vec3(m.row(1).transpose()), vec3(m.row(2).transpose())}; }
 
-std::string mat3(const Mat3& m) {
-    return "[" + vec3(m.row(0).transpose()) + ", " + vec3(m.row(1).transpose()) + ", " + vec3(m.row(2).transpose()) + "]";
-}
-
-std::string body(const RigidBody& b) {
-    return "{\"mass\": " + num(b.mass) + ", \"com\": " + vec3(b.com) + ", \"inertia\": " + mat3(b.inertia) + "}";
-}
-
-template <class T>
-std::string list(const std::vector<T>& v) {
-    std::string s = "[";
-    for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + num(static_cast<double>(v[i]));
-    return s + "]";
-}
+ordered_json body(const RigidBody& b) { return {{"mass", b.mass}, {"com", vec3(b.com)}, {"inertia", mat3(b.inertia)}}; }
 
 }  // namespace
 
@@ -80,53 +46,53 @@ void write_truth_csv(const std::string& path, int n, const std::vector<double>& 
     write_text_file(path, s);
 }
 
-std::string summary_json(const SimRunInfo& info, const RobotDescription& truth, const SimRunSummary& sum) {
-    std::string j = "{\n";
-    j += "  \"robot_file\": " + quoted(info.robot_file) + ",\n";
-    j += "  \"robot\": " + quoted(truth.name) + ",\n";
-    j += "  \"modules\": " + std::to_string(truth.modules.size()) + ",\n";
-    j += "  \"shm\": " + quoted(info.shm) + ",\n";
-    j += "  \"clock\": " + quoted(info.clock) + ",\n";
-    j += "  \"rate_hz\": " + num(info.rate_hz) + ",\n";
-    j += "  \"substeps\": " + std::to_string(info.substeps) + ",\n";
-    j += "  \"timestep_s\": " + num(info.timestep_s) + ",\n";
-    j += "  \"integrator\": " + quoted(info.integrator) + ",\n";
-    j += "  \"perturb\": " + num(info.perturb) + ",\n";
-    j += "  \"seed\": " + std::to_string(info.seed) + ",\n";
-    j += "  \"cycles\": " + std::to_string(sum.cycles) + ",\n";
-    j += "  \"sim_time_s\": " + num(sum.sim_time_s) + ",\n";
-    j += "  \"wall_time_s\": " + num(sum.wall_time_s) + ",\n";
-    j += "  \"overruns\": " + std::to_string(sum.overruns) + ",\n";
-    j += "  \"step_wakes\": " + std::to_string(sum.step_wakes) + ",\n";
-    j += "  \"missed_commands\": " + list(sum.missed_commands) + ",\n";
-    j += "  \"saturated\": " + list(sum.saturated) + ",\n";
-    j += "  \"commands\": " + list(sum.commands) + ",\n";
-    j += "  \"final_q\": " + list(sum.final_q) + ",\n";
+nlohmann::ordered_json summary_json(const SimRunInfo& info, const RobotDescription& truth, const SimRunSummary& sum) {
+    ordered_json torque_off = ordered_json::array();
     double worst_off = 0.0, worst_last = 0.0;
-    j += "  \"torque_off\": [";
-    for (std::size_t k = 0; k < sum.torque_off.size(); ++k) {
-        const auto& t = sum.torque_off[k];
+    for (const auto& t : sum.torque_off) {
         worst_off = std::max(worst_off, t.max_disable_to_zero_s);
         worst_last = std::max(worst_last, t.max_last_command_to_zero_s);
-        j += std::string(k ? ", " : "") + "{\"events\": " + std::to_string(t.events) +
-             ", \"max_disable_to_zero_s\": " + num(t.max_disable_to_zero_s) +
-             ", \"max_last_command_to_zero_s\": " + num(t.max_last_command_to_zero_s) + "}";
+        torque_off.push_back({{"events", t.events},
+                              {"max_disable_to_zero_s", t.max_disable_to_zero_s},
+                              {"max_last_command_to_zero_s", t.max_last_command_to_zero_s}});
     }
-    j += "],\n";
-    j += "  \"max_disable_to_zero_s\": " + num(worst_off) + ",\n";
-    j += "  \"max_last_command_to_zero_s\": " + num(worst_last) + ",\n";
-    j += "  \"gravity\": " + vec3(truth.gravity) + ",\n";
-    j += "  \"true_parameters\": [\n";
-    for (std::size_t k = 0; k < truth.modules.size(); ++k) {
-        const auto& m = truth.modules[k];
-        j += "    {\"name\": " + quoted(m.name) + ", \"proximal_link\": " + body(m.proximal_link) +
-             ", \"distal_link\": " + body(m.distal_link) + ", \"drive\": {\"rotor_inertia\": " +
-             num(m.drive.rotor_inertia) + ", \"coulomb\": " + num(m.drive.coulomb) + ", \"viscous\": " +
-             num(m.drive.viscous) + ", \"offset\": " + num(m.drive.offset) + "}}" +
-             (k + 1 < truth.modules.size() ? "," : "") + "\n";
-    }
-    j += "  ]\n}\n";
-    return j;
+    ordered_json true_parameters = ordered_json::array();
+    for (const auto& m : truth.modules)
+        true_parameters.push_back({{"name", m.name},
+                                   {"proximal_link", body(m.proximal_link)},
+                                   {"distal_link", body(m.distal_link)},
+                                   {"drive",
+                                    {{"rotor_inertia", m.drive.rotor_inertia},
+                                     {"coulomb", m.drive.coulomb},
+                                     {"viscous", m.drive.viscous},
+                                     {"offset", m.drive.offset}}}});
+    return {
+        {"robot_file", info.robot_file},
+        {"robot", truth.name},
+        {"modules", truth.modules.size()},
+        {"shm", info.shm},
+        {"clock", info.clock},
+        {"rate_hz", info.rate_hz},
+        {"substeps", info.substeps},
+        {"timestep_s", info.timestep_s},
+        {"integrator", info.integrator},
+        {"perturb", info.perturb},
+        {"seed", info.seed},
+        {"cycles", sum.cycles},
+        {"sim_time_s", sum.sim_time_s},
+        {"wall_time_s", sum.wall_time_s},
+        {"overruns", sum.overruns},
+        {"step_wakes", sum.step_wakes},
+        {"missed_commands", sum.missed_commands},
+        {"saturated", sum.saturated},
+        {"commands", sum.commands},
+        {"final_q", sum.final_q},
+        {"torque_off", torque_off},
+        {"max_disable_to_zero_s", worst_off},
+        {"max_last_command_to_zero_s", worst_last},
+        {"gravity", vec3(truth.gravity)},
+        {"true_parameters", true_parameters},
+    };
 }
 
 }  // namespace vdc::drv

@@ -57,7 +57,7 @@ void LoopbackEndpoint::enqueue(const MacAddress& src, const MacAddress& dst,
         s.src = src;
         s.dst = dst;
         s.realtime_ns = realtime_now();
-        s.mono_ns = monotonic_now();
+        s.mono_ns = rt::now_ns();
         ++count_;
     }
     cv_.notify_one();
@@ -76,7 +76,7 @@ Status LoopbackEndpoint::take(std::span<std::uint8_t> buffer, MonoNs deadline, b
     std::unique_lock lk(mu_);
     for (;;) {
         while (count_ == 0) {
-            if (monotonic_now() >= deadline) {
+            if (rt::now_ns() >= deadline) {
                 if (count_timeout) ++c_.timed_out;
                 return Status::timed_out;
             }

@@ -8,12 +8,6 @@
 
 namespace vdc::drv {
 
-MonoNs monotonic_now() noexcept {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return static_cast<MonoNs>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
 MonoNs realtime_to_monotonic(std::int64_t realtime_ns) noexcept {
     timespec rt{}, mono{};
     clock_gettime(CLOCK_REALTIME, &rt);
@@ -56,7 +50,7 @@ Status status_from_errno(int err) noexcept {
 
 int wait_readable(int fd, MonoNs deadline) noexcept {
     for (;;) {
-        const MonoNs left = deadline - monotonic_now();
+        const MonoNs left = deadline - rt::now_ns();
         if (left <= 0) return 0;
         timespec ts{static_cast<time_t>(left / 1'000'000'000), static_cast<long>(left % 1'000'000'000)};
         pollfd p{fd, POLLIN, 0};

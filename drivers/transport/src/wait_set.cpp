@@ -37,7 +37,7 @@ int WaitSet::wait(MonoNs deadline, std::span<std::uint32_t> ready) noexcept {
     const int max_events = static_cast<int>(std::min(ready.size(), events_.size()));
     if (max_events == 0) return -EINVAL;
     for (;;) {
-        const MonoNs left = deadline - monotonic_now();
+        const MonoNs left = deadline - rt::now_ns();
         if (left <= 0) return 0;
         timespec ts{static_cast<time_t>(left / 1'000'000'000), static_cast<long>(left % 1'000'000'000)};
         const int r = ::epoll_pwait2(epfd_, events_.data(), max_events, &ts, nullptr);

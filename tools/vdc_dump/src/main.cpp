@@ -13,6 +13,8 @@
 #include "output.hpp"
 #include "summary.hpp"
 #include "vdcbus/robot/robot_file.hpp"
+#include "vdcbus/support/json_output.hpp"
+#include "vdcbus/support/program_log.hpp"
 
 namespace {
 
@@ -22,7 +24,7 @@ void on_signal(int) {
 }
 
 int fail(const std::string& msg) {
-    std::fprintf(stderr, "vdc-dump: %s\n", msg.c_str());
+    spdlog::error("{}", msg);
     return 2;
 }
 
@@ -88,6 +90,7 @@ int main(int argc, char** argv) {
         const int rc = app.exit(e);
         return rc == 0 ? 0 : 2;
     }
+    vdc::support::make_program_logger("vdc-dump");
     if (iface.empty() && rfile.empty()) return fail("give -i INTERFACE or -r FILE (see --help)");
 
     vdc::proto::ProtocolConfig cfg;
@@ -165,7 +168,7 @@ int main(int argc, char** argv) {
         if (r == PCAP_ERROR_BREAK) break;  // end of file or a signal
         if (r < 0) {
             // A damaged file (e.g. "truncated dump file"): report what was read, then fail.
-            std::fprintf(stderr, "vdc-dump: %s: after %lld frames: %s\n", source.c_str(), n, pcap_geterr(h));
+            spdlog::error("{}: after {} frames: {}", source, n, pcap_geterr(h));
             rc = 2;
             break;
         }
@@ -177,7 +180,7 @@ int main(int argc, char** argv) {
         if (summary) {
             tracker.add(f);
         } else if (json) {
-            if (f.is_vdc || !f.ethernet_ok) std::cout << vdc::dump::frame_json(f).dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace) << '\n';
+            if (f.is_vdc || !f.ethernet_ok) std::cout << vdc::support::json_line(vdc::dump::frame_json(f)) << '\n';
         } else {
             std::cout << vdc::dump::frame_text(f) << '\n';
         }
@@ -188,8 +191,16 @@ int main(int argc, char** argv) {
     pcap_close(h);
     if (summary) {
         const auto s = tracker.finish();
-        if (json) std::cout << vdc::dump::summary_json(s).dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace) << '\n';
-        else std::cout << vdc::dump::summary_text(s);
+        std::cout.flush();
+        if (json) {
+            try {
+                vdc::support::write_json(vdc::dump::summary_json(s), "-");
+            } catch (const std::exception& e) {
+                return fail(e.what());
+            }
+        } else {
+            std::cout << vdc::dump::summary_text(s);
+        }
     }
     std::cout.flush();
     return rc;

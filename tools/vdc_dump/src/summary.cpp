@@ -1,5 +1,7 @@
 #include "summary.hpp"
 
+#include "vdcbus/support/percentile.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -13,13 +15,8 @@ Percentiles percentiles(std::vector<double> v) {
     p.n = v.size();
     if (v.empty()) return p;
     std::sort(v.begin(), v.end());
-    // Nearest rank: the smallest value with at least p % of the samples at or below it.
-    auto rank = [&](double q) {
-        const auto k = static_cast<std::size_t>(std::ceil(q / 100.0 * static_cast<double>(v.size())));
-        return v[k == 0 ? 0 : k - 1];
-    };
-    p.p50 = rank(50);
-    p.p99 = rank(99);
+    p.p50 = support::percentile_of_sorted(v, 50);
+    p.p99 = support::percentile_of_sorted(v, 99);
     p.max = v.back();
     p.min = v.front();
     p.mean = std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());

@@ -16,7 +16,7 @@ struct Percentiles {
     std::size_t n = 0;
     double p50 = 0, p99 = 0, max = 0, min = 0, mean = 0;
 };
-// Nearest-rank percentiles of `v` (microseconds).
+// Nearest-rank percentiles of `v` (microseconds), support::percentile's convention.
 Percentiles percentiles(std::vector<double> v);
 
 struct ModuleStats {

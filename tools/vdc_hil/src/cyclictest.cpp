@@ -14,6 +14,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include "vdcbus/support/percentile.hpp"
+
 namespace vdc::hil {
 namespace {
 
@@ -36,11 +38,10 @@ std::vector<std::uint64_t> numbers(std::string_view s) {
 
 bool starts_with(std::string_view s, std::string_view prefix) { return s.substr(0, prefix.size()) == prefix; }
 
-// Nearest rank as vdc::master::percentile: rank = ceil(p/100 · N) (at least 1), the value of the
-// rank-th smallest sample. Buckets hold whole-µs samples; overflows rank above them all.
+// support::percentile's nearest rank, the value of the rank-th smallest sample. Buckets hold
+// whole-µs samples; overflows rank above them all.
 double percentile(const std::vector<std::uint64_t>& buckets, std::uint64_t samples, std::uint64_t max_us, double p) {
-    const auto rank = std::max<std::uint64_t>(
-        1, static_cast<std::uint64_t>(std::ceil(p / 100.0 * static_cast<double>(samples) - 1e-9)));
+    const std::uint64_t rank = support::nearest_rank(samples, p);
     std::uint64_t cum = 0;
     for (std::size_t b = 0; b < buckets.size(); ++b) {
         cum += buckets[b];

@@ -49,7 +49,7 @@ struct CyclictestResult {
 // Parses what cyclictest writes with --histogram (to --histfile or stdout): lines
 // "BUCKET COUNT [COUNT…]" (one count column per thread; the columns are summed), then
 // "# Max Latencies: …" and "# Histogram Overflows: …" (per thread; the maximum and the sum are
-// taken). Percentiles are nearest rank, as vdc-master's `percentile` (master/src/statistics.cpp):
+// taken). Percentiles are nearest rank, as support::percentile (rt/include/vdcbus/support/percentile.hpp):
 // the smallest sample with at least p % of all samples at or below it, i.e. the bucket where the
 // cumulative count first reaches ceil(p/100 · samples). Overflows rank above every bucket; a
 // percentile that falls among them is reported as max_us (the only overflow value known, an upper

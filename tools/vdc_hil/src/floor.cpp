@@ -16,7 +16,7 @@
 #include "vdcbus/drivers/netns.hpp"
 #include "vdcbus/drivers/wait_set.hpp"
 #include "vdcbus/master/limits.hpp"
-#include "vdcbus/master/statistics.hpp"
+#include "vdcbus/support/percentile.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/protocol/ethernet.hpp"
 #include "vdcbus/rt/realtime.hpp"
@@ -96,9 +96,9 @@ std::size_t collect(drv::Transport& t, std::span<std::uint8_t> rx, Kind kind, st
 FloorStats stats_of(std::vector<double>& samples, std::size_t count, std::uint64_t lost) {
     FloorStats s;
     const std::span<const double> v(samples.data(), count);
-    s.p50_us = master::percentile(v, 50);
-    s.p99_us = master::percentile(v, 99);
-    s.max_us = master::percentile(v, 100);
+    s.p50_us = support::percentile(v, 50);
+    s.p99_us = support::percentile(v, 99);
+    s.max_us = support::percentile(v, 100);
     s.cycles = count;
     s.lost_replies = lost;
     return s;

@@ -24,6 +24,9 @@
 #include "topology.hpp"
 #include "vdcbus/drivers/shared_segment.hpp"
 #include "vdcbus/robot/robot_file.hpp"
+#include "vdcbus/support/json_output.hpp"
+
+#include <spdlog/spdlog.h>
 
 namespace vdc::hil {
 namespace fs = std::filesystem;
@@ -73,7 +76,7 @@ private:
     json collect();
     void teardown(json& report);
     void log(const std::string& s) const {
-        if (!o_.quiet) std::cerr << "vdc-hil: " << s << "\n";
+        if (!o_.quiet) spdlog::info("{}", s);
     }
     std::string bin(const std::string& name) const { return (fs::path(o_.bin_dir) / name).string(); }
     std::string work(const std::string& name) const { return (fs::path(work_) / name).string(); }
@@ -656,7 +659,7 @@ int Run::execute() {
             report["exit_code"] = code;
         }
     }
-    if (!o_.json_file.empty()) write_json_file(o_.json_file, report);
+    if (!o_.json_file.empty()) support::write_json(report, o_.json_file);
     if (!o_.quiet) std::cout << human_summary(report) << std::flush;
     if (!temp_work_ && !o_.quiet) std::cout << "  logs in " << work_ << "\n";
     return code;
@@ -669,10 +672,10 @@ int run_hil(const HilOptions& options, const std::atomic<int>& stop_signal) {
     try {
         return run.execute();
     } catch (const BadInput& e) {
-        std::cerr << "vdc-hil: " << e.what() << "\n";
+        spdlog::error("{}", e.what());
         return 2;
     } catch (const std::exception& e) {
-        std::cerr << "vdc-hil: " << e.what() << "\n";
+        spdlog::error("{}", e.what());
         return 1;
     }
 }

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "fault_plan.hpp"
+#include "vdcbus/protocol/config.hpp"
 
 namespace vdc::hil {
 
@@ -17,7 +18,7 @@ struct HilOptions {
     std::string base_robot;   // the file replicated by --modules (default robots/demo6.yaml)
     double rate_hz = 1000.0;
     double duration_s = 10.0;
-    std::string profile = "compact16";
+    std::string profile{vdc::proto::to_string(vdc::proto::Profile::compact16)};
     std::string controller = "vdc";
     std::string trajectory = "standard";
     double perturb = 0.0;

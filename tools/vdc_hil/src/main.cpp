@@ -7,9 +7,12 @@
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <filesystem>
-#include <iostream>
+#include <string>
+#include <vector>
 
 #include "harness.hpp"
+#include "vdcbus/protocol/config.hpp"
+#include "vdcbus/support/program_log.hpp"
 
 namespace {
 
@@ -52,7 +55,7 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0.1, 3600.0))
         ->capture_default_str();
     app.add_option("--profile", o.profile, "Wire profile: compact16 (16-bit values, q-dot re-created) or full32")
-        ->check(CLI::IsMember({"compact16", "full32"}))
+        ->check(CLI::IsMember(std::vector<std::string>(vdc::proto::kProfileNames.begin(), vdc::proto::kProfileNames.end())))
         ->capture_default_str();
     app.add_option("--controller", o.controller,
                    "vdc (distributed VDC), ctc (centralised computed torque) or pid (independent joint PID); for ctc "
@@ -153,12 +156,13 @@ int main(int argc, char** argv) {
         ->check(CLI::NonNegativeNumber);
     app.add_flag("--quiet", o.quiet, "No progress messages and no human summary");
     CLI11_PARSE(app, argc, argv);
+    vdc::support::make_program_logger("vdc-hil");
 
     const int n = o.modules > 0 ? static_cast<int>(o.modules) : 64;
     try {
         for (const auto& k : kill_daemon) o.kill_modules.push_back(vdc::hil::parse_module_kill(k, n));
     } catch (const std::exception& e) {
-        std::cerr << "vdc-hil: " << e.what() << "\n";
+        spdlog::error("{}", e.what());
         return 2;
     }
     if (kill_master_at >= 0.0) o.kill_master_at_s = kill_master_at;

@@ -1,10 +1,7 @@
 #include "summary.hpp"
 
-#include <cerrno>
-#include <cstring>
 #include <fstream>
 #include <sstream>
-#include <stdexcept>
 
 namespace vdc::hil {
 namespace {
@@ -62,14 +59,6 @@ nlohmann::json read_json_file(const std::string& path, std::string* error) {
         if (error) *error = path + ": " + e.what();
         return nullptr;
     }
-}
-
-void write_json_file(const std::string& path, const nlohmann::json& j) {
-    std::ofstream f(path, std::ios::trunc);
-    if (!f) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
-    f << j.dump(2) << "\n";
-    f.close();
-    if (!f) throw std::runtime_error("writing " + path + " failed");
 }
 
 std::string human_summary(const nlohmann::json& r) {

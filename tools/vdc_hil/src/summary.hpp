@@ -10,7 +10,7 @@ const char* const* required_summary_keys();
 
 // Reads a JSON file; null if it is missing or unreadable (`error` says why).
 nlohmann::json read_json_file(const std::string& path, std::string* error = nullptr);
-void write_json_file(const std::string& path, const nlohmann::json& j);
+// Written with support::write_json.
 
 // Human summary (several lines) of the merged report.
 std::string human_summary(const nlohmann::json& report);

@@ -1,4 +1,5 @@
 // Statistics of a run, computed by the logger thread (never on the real-time thread).
+// Percentiles: support::percentile (rt/include/vdcbus/support/percentile.hpp).
 #pragma once
 #include <array>
 #include <cstdint>
@@ -8,10 +9,6 @@
 #include "vdcbus/master/limits.hpp"
 
 namespace vdc::master {
-
-// Nearest-rank percentile (p in [0, 100]) of unsorted samples; 0 for an empty set.
-// Sorts a copy: call it at the end of a run, not per cycle.
-double percentile(std::span<const double> samples, double p);
 
 // Tracking error accumulated per cycle; first/second half split by cycle index.
 class TrackingStats {

@@ -2,10 +2,18 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <optional>
+#include <string_view>
 
 namespace vdc::proto {
 
 enum class Profile : std::uint8_t { compact16 = 0, full32 = 1 };
+
+// The one spelling of each profile, as in robot files, command lines and JSON reports.
+inline constexpr std::array<std::string_view, 2> kProfileNames{"compact16", "full32"};
+std::string_view to_string(Profile p) noexcept;
+// Exact, case-sensitive match of one of kProfileNames; nullopt for anything else.
+std::optional<Profile> parse_profile(std::string_view name) noexcept;
 
 // Full-scale values of the compact16 fixed-point fields: a value v is sent as
 // round(v / full_scale · 32767) (16 bit) or, for q, round(v / position · 8388607) (24 bit).

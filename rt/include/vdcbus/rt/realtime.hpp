@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <string>
 
+#include "vdcbus/rt/clock.hpp"
+
 namespace vdc::rt {
 
 struct RealtimeSettings {
@@ -23,10 +25,5 @@ struct RealtimeReport {
 
 // Apply to the calling thread (and, for memory locking, the process). Never throws.
 RealtimeReport apply_realtime(const RealtimeSettings& s);
-
-// CLOCK_MONOTONIC in ns.
-std::int64_t now_ns() noexcept;
-// clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME) to an absolute time, EINTR retried.
-void sleep_until_ns(std::int64_t deadline_ns) noexcept;
 
 }  // namespace vdc::rt

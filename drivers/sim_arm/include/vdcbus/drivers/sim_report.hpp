@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "vdcbus/drivers/sim_server.hpp"
 
 namespace vdc::drv {
@@ -23,7 +25,8 @@ struct SimRunInfo {
 // Header: t,q1..qn,qd1..qdn,tau1..taun. std::runtime_error naming the file on failure.
 void write_truth_csv(const std::string& path, int joints, const std::vector<double>& rows);
 
-std::string summary_json(const SimRunInfo& info, const RobotDescription& truth, const SimRunSummary& summary);
+// The summary document; vdc-sim-arm writes it with support::write_json.
+nlohmann::ordered_json summary_json(const SimRunInfo& info, const RobotDescription& truth, const SimRunSummary& summary);
 void write_text_file(const std::string& path, const std::string& text);
 
 }  // namespace vdc::drv

@@ -10,14 +10,17 @@
 #include <string>
 #include <system_error>
 
+#include "vdcbus/rt/clock.hpp"
+
 namespace vdc::drv {
 
 // Absolute time on CLOCK_MONOTONIC in nanoseconds: deadlines are absolute so a loop that
 // retries after a filtered frame never stretches its cycle.
 using MonoNs = std::int64_t;
 
-// CLOCK_MONOTONIC now, in ns (vDSO, no syscall on x86-64).
-MonoNs monotonic_now() noexcept;
+// The project's one clock is rt::now_ns (rt/clock.hpp); this name forwards to it for the
+// drivers and daemons that still spell it so.
+inline MonoNs monotonic_now() noexcept { return rt::now_ns(); }
 
 using MacAddress = std::array<std::uint8_t, 6>;
 inline constexpr MacAddress kBroadcastMac{0xff, 0xff, 0xff, 0xff, 0xff, 0xff};
@@ -181,7 +184,7 @@ Status receive_until(int fd, WaitMode mode, MonoNs deadline, const Received& out
     for (;;) {
         if (const Status s = receive_queued(out, c, last_errno, recv_one); s != Status::timed_out) return s;
         if (mode == WaitMode::spin) {
-            if (monotonic_now() < deadline) {
+            if (rt::now_ns() < deadline) {
 #if defined(__x86_64__) || defined(__i386__)
                 __builtin_ia32_pause();  // spin-wait hint to the CPU (and to the hypervisor's PLE)
 #endif

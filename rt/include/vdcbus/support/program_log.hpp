@@ -1,0 +1,19 @@
+// The logger of a program's non-real-time messages (start-up, warnings, errors, statistics
+// lines), on stderr as "PROGRAM: message" for info and "PROGRAM: warning: message" /
+// "PROGRAM: error: message" above it. Real-time threads never call it: they push records into
+// an rt::SpscRing that a non-RT thread drains into this logger.
+#pragma once
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include <spdlog/spdlog.h>
+
+namespace vdc::support {
+
+// Make the logger named `program`, install it as spdlog's default (so spdlog::info(...) goes to
+// it) and return it. `log_file` non-empty: the same messages are appended there too, with a
+// time stamp; throws spdlog::spdlog_ex if it cannot be opened. Level: info.
+std::shared_ptr<spdlog::logger> make_program_logger(std::string_view program, const std::string& log_file = {});
+
+}  // namespace vdc::support
