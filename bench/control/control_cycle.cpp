@@ -37,6 +37,7 @@
 #include "vdcbus/core/master_law.hpp"
 #include "vdcbus/core/module_law.hpp"
 #include "vdcbus/core/signal_recreation.hpp"
+#include "vdcbus/protocol/config.hpp"
 #include "vdcbus/rt/allocation_guard.hpp"
 #include "vdcbus/support/json_output.hpp"
 #include "vdcbus/support/program_log.hpp"
@@ -53,15 +54,17 @@ constexpr int kRepetitions = 5;
 // What the programs run: the wire profile decides whether B carries the analytic
 // accelerations (full32) or the master and the modules re-create signals (compact16).
 struct Variant {
-    const char* name;
-    bool full32;
+    proto::Profile profile;
     bool adaptation;
+    bool full32() const { return profile == proto::Profile::full32; }
+    // The profile's name (protocol/config.hpp), "_adaptive" with adaptation on.
+    std::string name() const { return std::string(proto::to_string(profile)) + (adaptation ? "_adaptive" : ""); }
 };
 constexpr Variant kVariants[] = {
-    {"full32", true, false},
-    {"full32_adaptive", true, true},
-    {"compact16", false, false},
-    {"compact16_adaptive", false, true},
+    {proto::Profile::full32, false},
+    {proto::Profile::full32, true},
+    {proto::Profile::compact16, false},
+    {proto::Profile::compact16, true},
 };
 
 // The chain and the state sequence both solvers see.
@@ -131,7 +134,7 @@ struct VdcArm {
 
 VdcArm make_vdc_arm(const Scenario& s, const Variant& v) {
     VdcArm a;
-    a.full32 = v.full32;
+    a.full32 = v.full32();
     const ControlGains g = gains_for(v);
     std::vector<ModuleKinematics> kin;
     for (const ModuleDescriptor& m : s.chain.modules) {
@@ -238,9 +241,9 @@ bool check(const Scenario& s, Checks& out) {
             for (std::size_t i = 1; i < 100; ++i) vdc_cycle(arm, s, i);
             allocations = guard.allocations();
         }
-        out.allocations[std::string("vdc_") + v.name] = allocations / 99;
+        out.allocations["vdc_" + v.name()] = allocations / 99;
         if (allocations != 0) {
-            spdlog::error("n={} {} allocates {} times in 99 cycles", s.n, v.name, allocations);
+            spdlog::error("n={} {} allocates {} times in 99 cycles", s.n, v.name(), allocations);
             ok = false;
         }
     }
@@ -255,7 +258,7 @@ bool check(const Scenario& s, Checks& out) {
     return ok;
 }
 
-std::string vdc_name(const Variant& v, std::size_t n) { return std::string("vdc_") + v.name + "/n:" + std::to_string(n); }
+std::string vdc_name(const Variant& v, std::size_t n) { return "vdc_" + v.name() + "/n:" + std::to_string(n); }
 std::string kdl_name(std::size_t n) { return "kdl_rne/n:" + std::to_string(n); }
 
 void register_benchmarks() {
@@ -382,7 +385,7 @@ int main(int argc, char** argv) {
                           {"sizes", nlohmann::ordered_json::array()}};
     std::printf("\ncontrol cycle vs KDL ChainIdSolver_RNE: CPU time per cycle (median of repetitions), "
                 "ratio = vdc / kdl (target <= 1.0)\n%4s %12s", "n", "kdl_rne_us");
-    for (const Variant& v : kVariants) std::printf(" %26s", v.name);
+    for (const Variant& v : kVariants) std::printf(" %26s", v.name().c_str());
     std::printf("\n");
     bool all_within = true, any = false;
     for (std::size_t n : kSizes) {
@@ -400,7 +403,7 @@ int main(int argc, char** argv) {
             const double ratio = t->median / k->median;
             const double ratio_min = k->min > 0 ? t->min / k->min : 0.0;
             all_within = all_within && ratio <= 1.0;
-            row[v.name] = {{"us", t->median}, {"min_us", t->min}, {"ratio", ratio}, {"ratio_of_min", ratio_min}};
+            row[v.name()] = {{"us", t->median}, {"min_us", t->min}, {"ratio", ratio}, {"ratio_of_min", ratio_min}};
             char cell[64];
             std::snprintf(cell, sizeof cell, "%.3fx (%.3f us)", ratio, t->median);
             std::printf(" %26s", cell);

@@ -141,6 +141,9 @@ TEST(SimArmBinary, BadInputSaysWhatIsWrong) {
     const std::string out =
         run_capture(std::string(VDC_SIM_ARM_BIN) + " --robot " + robot + " --initial-q 1,2 --duration 0.01 2>&1");
     EXPECT_NE(out.find("--initial-q has 2 values, the arm has 6 joints"), std::string::npos) << out;
+    const std::string nan = run_capture(std::string(VDC_SIM_ARM_BIN) + " --robot " + robot +
+                                        " --initial-q 0,nan,0,0,0,0 --duration 0.01 2>&1");
+    EXPECT_NE(nan.find("'nan' is not a finite decimal number"), std::string::npos) << nan;
     const std::string q = run_capture(std::string(VDC_SIM_ARM_BIN) + " --query --shm vdc-test-none-" +
                                       std::to_string(::getpid()) + " 2>&1");
     EXPECT_NE(q.find("start vdc-sim-arm"), std::string::npos) << q;

@@ -15,6 +15,7 @@
 #include "vdcbus/drivers/sim_server.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 #include "vdcbus/support/json_output.hpp"
+#include "vdcbus/support/number_field.hpp"
 #include "vdcbus/support/program_log.hpp"
 
 namespace {
@@ -96,7 +97,14 @@ int main(int argc, char** argv) {
         ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
     app.add_option("--initial-q", initial_q, "Initial joint positions, rad, one per joint (default all 0)")
-        ->delimiter(',');
+        ->delimiter(',')
+        // CLI11 alone would take "nan" and "inf": the one number reader refuses them.
+        ->check(CLI::Validator(
+            [](std::string& v) {
+                return vdc::support::to_finite_double(v) ? std::string()
+                                                         : "'" + v + "' is not " + std::string(vdc::support::kFiniteNumberForm);
+            },
+            "FINITE"));
     app.add_option("--command-timeout", timeout_ms,
                    "ms: lockstep waits at most this long for an enabled module's torque; realtime treats older "
                    "commands as missing. Either way that module gets zero torque, counted")

@@ -166,7 +166,7 @@ ordered_json management_json(const DecodedFrame& f) {
     }
     if (f.configure) {
         j["address"] = f.configure->address;
-        j["profile"] = profile_name(f.configure->profile);
+        j["profile"] = proto::to_string(f.configure->profile);
         j["session"] = f.configure->session;
         j["cycle_rate_hz"] = f.configure->cycle_rate_hz;
         j["scales"] = scales_json(f.configure->scales);
@@ -213,7 +213,7 @@ ordered_json frame_json(const DecodedFrame& f) {
                                         {"fault", (h.status & proto::kStatusFault) != 0},
                                         {"saturated", (h.status & proto::kStatusSaturated) != 0}};
         j["payload_length"] = h.payload_length;
-        if (f.type_known && f.error != proto::Error::bad_profile) j["profile"] = profile_name(h.profile);
+        if (f.type_known && f.error != proto::Error::bad_profile) j["profile"] = proto::to_string(h.profile);
         j["tag_length"] = h.tag_length;
     }
     j["crc_ok"] = f.crc_checked ? ordered_json(f.crc_ok) : ordered_json(nullptr);
@@ -256,7 +256,7 @@ std::string frame_text(const DecodedFrame& f) {
     if (h.status & proto::kStatusSaturated) status += ",SATURATED";
     std::snprintf(b, sizeof b, " %s cycle %u addr 0x%02x session 0x%04x status 0x%04x [%s] %s P=%u T=%u",
                   f.type_known ? type_name(h.type) : "UNKNOWN_TYPE", h.cycle, h.address, h.session, h.status,
-                  status.c_str(), f.type_known && f.error != proto::Error::bad_profile ? profile_name(h.profile) : "?",
+                  status.c_str(), f.type_known && f.error != proto::Error::bad_profile ? proto::to_string(h.profile).data() : "?",
                   h.payload_length, h.tag_length);
     s += b;
     s += f.crc_checked ? (f.crc_ok ? " crc ok" : " CRC ERROR") : "";
