@@ -1,5 +1,5 @@
-// vdc-master's state: options, the assembled chain, and the working memory of one control
-// cycle (docs/master.md). Everything the cycle touches is sized here, at start-up.
+// vdc-master's options and the working memory of the control cycle (docs/master.md).
+// Everything the cycle touches is sized here, at start-up.
 #pragma once
 #include <array>
 #include <atomic>
@@ -16,9 +16,11 @@
 #include "vdcbus/master/baseline_laws.hpp"
 #include "vdcbus/master/cycle_record.hpp"
 #include "vdcbus/master/limits.hpp"
+#include "vdcbus/master/module_slot.hpp"
 #include "vdcbus/master/reply_tracker.hpp"
 #include "vdcbus/master/trajectory.hpp"
 #include "vdcbus/protocol/config.hpp"
+#include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/robot/robot_description.hpp"
 #include "vdcbus/rt/spsc_ring.hpp"
 
@@ -83,15 +85,6 @@ private:
     int exit_code_;
 };
 
-struct ModuleInfo {
-    std::string name;
-    std::string serial;
-    drv::MacAddress mac{};
-    std::uint8_t address = 0;  // chain position 1..n once configured
-    std::string descriptor_text;
-    ModuleDescriptor descriptor;
-};
-
 enum class StopKind { none, lost_a, lost_c, fault, interrupted };
 struct CycleOutcome {
     StopKind stop = StopKind::none;
@@ -102,10 +95,24 @@ struct CycleOutcome {
     bool missed = false;           // the cycle overran its period
 };
 
+// Counted on the master's side, so that a frame the master lost or refused is never blamed on
+// a module (the JSON summary's "master_side" and the run's final line).
+struct MasterCounters {
+    std::uint64_t frames = 0;             // messages handed to MasterNode::handle
+    std::uint64_t rejected_frames = 0;    // failed to decode, or from a sender that is not ours
+    std::uint64_t late_replies = 0;       // of an earlier cycle or phase (discarded)
+    std::uint64_t duplicate_replies = 0;  // a second reply of a module in one exchange
+    std::uint64_t encode_errors = 0;      // a message that could not be encoded (not sent)
+    std::uint64_t send_errors = 0;        // sends the transport refused (the edge reports them)
+};
+
+// Where the current cycle stands: waiting for its wake-up, collecting A, collecting C.
+enum class CyclePhase : std::uint8_t { idle, a, c };
+
 // Working memory of the control cycle. Allocate it once (it is large and Eigen-aligned).
 struct MasterRuntime {
-    drv::Transport* transport = nullptr;
     drv::Address group{};
+    std::size_t max_message_bytes = 1500;  // the transport's largest payload: B and D split by it
     proto::ProtocolConfig proto;
     std::uint16_t session = 1;
     Controller controller = Controller::vdc;
@@ -133,15 +140,20 @@ struct MasterRuntime {
     std::array<JointSetpoint, kMaxModules> desired{};
     std::array<CommB, kMaxModules> b{};
     std::array<CommC, kMaxModules> c{};
-    std::array<CommD, kMaxModules> d{};
+    std::array<CommD, kMaxModules> d{};                            // vdc: projection torques D_k
+    std::array<proto::JointTorqueCommand, kMaxModules> joint_torque{};  // ctc, pid: τ_k
     std::array<double, kMaxModules> tau{};
     std::array<FilteredDerivative, kMaxModules> qd_filter{};
     ReplyTracker a_replies;
     ReplyTracker c_replies;
     int fault_module = -1;
     std::uint32_t fault_bits = 0;
-    std::array<std::uint8_t, kFrameBytes> tx{};
-    std::array<std::uint8_t, kFrameBytes> rx{};
+    MasterCounters counters;
+    CyclePhase phase = CyclePhase::idle;
+    std::uint64_t max_cycles = 0;        // the run ends after this many cycles
+    std::int64_t wake_ns = 0;            // programmed wake-up of the current (or next) cycle
+    std::int64_t t_a_ns = 0, t_b_ns = 0;  // A request / first B handed to the edge
+    CycleRecord rec{};                   // the current cycle's record
 };
 
 }  // namespace vdc::master

@@ -1,0 +1,132 @@
+// MasterNode: the I/O-free core of vdc-master, symmetric with the modules' ModuleNode. It is
+// handed each received message with its source and the time, and the time whenever the
+// deadline it asked for passes; it returns the frames to send and the next deadline. It
+// never sleeps, reads no clock, opens no socket and starts no thread: vdc-master's loop
+// (master_run.cpp) is the edge that does those, and the tests step it in virtual time.
+//
+// The master's own phase:  discovering → describing → configuring → ready → enabling →
+//                          running → stopping → done   (failed: start-up could not finish)
+// and one small state machine per module (module_slot.hpp), stepped as its frames arrive
+// and every cycle. Start-up (discovery, descriptor read, assembly, configure, enable) is a
+// sequence of these states with per-module transactions, never a blocking wait.
+//
+// Start-up and shutdown may allocate (descriptors, messages); running allocates nothing.
+#pragma once
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "vdcbus/master/master.hpp"
+#include "vdcbus/master/module_slot.hpp"
+#include "vdcbus/master/tx_queue.hpp"
+#include "vdcbus/protocol/management.hpp"
+
+namespace vdc::master {
+
+enum class MasterPhase : std::uint8_t {
+    discovering,  // DISCOVERY broadcast, replies collected for a window, retried
+    describing,   // every module's descriptor read in chunks (all modules at once)
+    configuring,  // assembled; CONFIGURE to every module
+    ready,        // all configured: the edge may now go real-time, then call enable()
+    enabling,     // ENABLE to all, every acceptance awaited
+    running,      // the control cycle
+    stopping,     // DISABLE (planned end) or STOP (failure) to all, acceptances awaited
+    done,         // the run is over (outcome() says why)
+    failed,       // start-up could not finish (error(), exit_code())
+};
+const char* to_string(MasterPhase p);
+
+// What one call asks of the edge: send these frames (in order), call tick() at this time.
+struct NodeStep {
+    std::span<const TxFrame> send;
+    std::int64_t next_deadline_ns = std::numeric_limits<std::int64_t>::max();
+};
+
+class MasterNode {
+public:
+    // Checks the options (throws MasterError(2) naming the option). max_message_bytes: the
+    // largest message the transport carries (drv::Transport::max_payload()); B, D and
+    // descriptor chunks are sized by it.
+    MasterNode(const MasterOptions& o, const drv::Address& group, std::size_t max_message_bytes);
+    ~MasterNode();
+
+    // Begin start-up (the first DISCOVERY broadcast).
+    NodeStep start(std::int64_t now_ns);
+    // One received message (the bytes after the transport's header) from `source`. Only what
+    // the frame itself completes happens here (e.g. the last A reply closes A); expired
+    // deadlines are tick()'s, so the edge hands over every queued frame first.
+    NodeStep handle(std::span<const std::uint8_t> message, const drv::MacAddress& source, std::int64_t now_ns);
+    // The deadline passed (or the edge woke for another reason): time-driven steps.
+    NodeStep tick(std::int64_t now_ns);
+    // From ready: ENABLE every module; running follows once all accepted.
+    NodeStep enable(std::int64_t now_ns);
+    // Stop at the next cycle boundary (SIGINT/SIGTERM): the run ends as interrupted.
+    void request_stop(int signal) noexcept;
+    // The edge could not send `frame`: counted; during start-up it fails the start-up.
+    void send_failed(const TxFrame& frame, drv::Status status);
+
+    MasterPhase phase() const noexcept { return phase_; }
+    std::int64_t next_deadline_ns() const noexcept;
+    // failed: what went wrong and the exit code (1 runtime, 2 configuration).
+    const std::string& error() const noexcept { return error_; }
+    int exit_code() const noexcept { return exit_code_; }
+    // Start-up and shutdown messages for the edge to print (cleared by the call).
+    std::vector<std::string> take_messages();
+
+    const std::vector<ModuleSlot>& slots() const noexcept { return slots_; }
+    // The assembled chain (valid from configuring on).
+    MasterRuntime& runtime() noexcept { return *rt_; }
+    const MasterRuntime& runtime() const noexcept { return *rt_; }
+    bool has_runtime() const noexcept { return rt_ != nullptr; }
+    // Why the run ended (stop = none: the planned number of cycles ran).
+    const CycleOutcome& outcome() const noexcept { return outcome_; }
+    // "module m3 (address 3) lost: no A reply for 4 cycles"
+    std::string describe(const CycleOutcome& o) const;
+    // Modules that did not accept the final DISABLE/STOP ("m2 (no answer)").
+    std::vector<std::string> unacknowledged() const;
+    const MasterCounters& counters() const noexcept;
+    // Where each cycle's record goes (the logger's ring); set before enable().
+    void set_cycle_ring(rt::SpscRing<CycleRecord>* ring) noexcept { ring_ = ring; }
+
+private:
+    NodeStep step_result();
+    void advance(std::int64_t now_ns);
+    void fail(int code, const std::string& what);
+    void on_management(const proto::MessageView& v, const drv::MacAddress& source, std::int64_t now_ns);
+    void send_discovery(std::int64_t now_ns);
+    void finish_discovery(std::int64_t now_ns);
+    void request_chunk(ModuleSlot& s, std::int64_t now_ns);
+    void finish_descriptor(ModuleSlot& s, std::int64_t now_ns);
+    void assemble_chain(std::int64_t now_ns);
+    void send_configure(ModuleSlot& s, std::int64_t now_ns);
+    void send_state_command(proto::StateCommandCode cmd, std::int64_t now_ns);
+    void begin_stopping(const CycleOutcome& why, std::int64_t now_ns);
+    void end_exchange(bool a, std::int64_t now_ns);
+    void after_cycle(const CycleOutcome& out, std::int64_t now_ns);
+    ModuleSlot* slot_of(const drv::MacAddress& mac);
+
+    MasterOptions o_;
+    drv::Address group_;
+    std::size_t max_message_bytes_;
+    std::size_t expected_ = 0;
+    MasterPhase phase_ = MasterPhase::discovering;
+    std::vector<ModuleSlot> slots_;
+    std::unique_ptr<MasterRuntime> rt_;
+    rt::SpscRing<CycleRecord>* ring_ = nullptr;
+    TxQueue tx_;
+    std::vector<std::string> messages_;
+    std::string error_;
+    int exit_code_ = 0;
+    CycleOutcome outcome_;
+    MasterCounters startup_counters_;  // before the runtime exists
+    int attempt_ = 0;
+    std::int64_t phase_deadline_ns_ = std::numeric_limits<std::int64_t>::max();
+    std::uint16_t descriptor_chunk_ = 0;
+    proto::StateCommandCode command_ = proto::StateCommandCode::enable;
+    int stop_signal_ = 0;
+};
+
+}  // namespace vdc::master

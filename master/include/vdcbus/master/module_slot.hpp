@@ -1,0 +1,59 @@
+// What the master knows of one module, and that module's small state machine, stepped by
+// MasterNode every time something happens to it (as an EtherCAT master steps each slave's):
+//
+//   absent → discovered → described → configured → enabled ⇄ held → lost
+//                                                     └──────────→ faulted
+//
+// discovered: it answered DISCOVERY; described: its descriptor was read and parsed;
+// configured: it accepted CONFIGURE (address, session, rate); enabled: it accepted ENABLE
+// and answers every cycle; held: it missed its last reply (its last value is held, at most
+// hold_cycles in a row); lost: it missed more than that; faulted: it reported a fault.
+#pragma once
+#include <cstdint>
+#include <limits>
+#include <string>
+
+#include "vdcbus/core/module_descriptor.hpp"
+#include "vdcbus/drivers/transport.hpp"
+
+namespace vdc::master {
+
+enum class SlotState : std::uint8_t { absent, discovered, described, configured, enabled, held, lost, faulted };
+const char* to_string(SlotState s);
+
+struct ModuleInfo {
+    std::string name;
+    std::string serial;
+    drv::MacAddress mac{};
+    std::uint8_t address = 0;  // chain position 1..n once assembled
+    std::string descriptor_text;
+    ModuleDescriptor descriptor;
+};
+
+// One management transaction in flight to one module (descriptor chunk, CONFIGURE, a state
+// command): when its answer is due and how many times it was sent.
+struct Transaction {
+    std::int64_t deadline_ns = std::numeric_limits<std::int64_t>::max();
+    int tries = 0;
+    bool open() const { return deadline_ns != std::numeric_limits<std::int64_t>::max(); }
+    void close() { deadline_ns = std::numeric_limits<std::int64_t>::max(); }
+};
+
+struct ModuleSlot {
+    ModuleInfo info;
+    SlotState state = SlotState::absent;
+    Transaction pending;
+    std::uint32_t descriptor_total = 0;  // total_length of the descriptor, once a reply said it
+    bool have_total = false;
+    int command_result = -1;  // last state command: -1 no answer, 0 rejected, 1 accepted
+};
+
+// The cyclic step of one module's machine, after an exchange closed: `consecutive` replies in
+// a row missing. Returns the new state (enabled, held or lost; a fault is sticky).
+constexpr SlotState step_cyclic(SlotState s, std::uint32_t consecutive, std::uint32_t hold_cycles) {
+    if (s == SlotState::faulted || s == SlotState::lost) return s;
+    if (consecutive == 0) return SlotState::enabled;
+    return consecutive > hold_cycles ? SlotState::lost : SlotState::held;
+}
+
+}  // namespace vdc::master

@@ -1,0 +1,501 @@
+// MasterNode: start-up as states, the control cycle as events, the stop (docs/master.md).
+#include "vdcbus/master/master_node.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <utility>
+
+#include "vdcbus/master/control_cycle.hpp"
+#include "vdcbus/master/startup.hpp"
+#include "vdcbus/protocol/cyclic.hpp"
+#include "vdcbus/protocol/management.hpp"
+#include "vdcbus/robot/robot_file.hpp"
+
+namespace vdc::master {
+namespace {
+using proto::MsgType;
+
+constexpr std::uint16_t kMasterIdle = 1;  // header status bits 0-2 of the master
+constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
+
+std::int64_t after(std::int64_t now_ns, double seconds) { return now_ns + static_cast<std::int64_t>(seconds * 1e9); }
+
+std::string label(const ModuleInfo& m) { return m.name + " (" + drv::to_string(m.mac) + ")"; }
+
+const char* command_name(proto::StateCommandCode c) {
+    switch (c) {
+        case proto::StateCommandCode::enable: return "ENABLE";
+        case proto::StateCommandCode::disable: return "DISABLE";
+        case proto::StateCommandCode::stop: return "STOP";
+        case proto::StateCommandCode::reset: return "RESET";
+    }
+    return "?";
+}
+}  // namespace
+
+const char* to_string(SlotState s) {
+    switch (s) {
+        case SlotState::absent: return "absent";
+        case SlotState::discovered: return "discovered";
+        case SlotState::described: return "described";
+        case SlotState::configured: return "configured";
+        case SlotState::enabled: return "enabled";
+        case SlotState::held: return "held";
+        case SlotState::lost: return "lost";
+        case SlotState::faulted: return "faulted";
+    }
+    return "?";
+}
+
+const char* to_string(MasterPhase p) {
+    switch (p) {
+        case MasterPhase::discovering: return "discovering";
+        case MasterPhase::describing: return "describing";
+        case MasterPhase::configuring: return "configuring";
+        case MasterPhase::ready: return "ready";
+        case MasterPhase::enabling: return "enabling";
+        case MasterPhase::running: return "running";
+        case MasterPhase::stopping: return "stopping";
+        case MasterPhase::done: return "done";
+        case MasterPhase::failed: return "failed";
+    }
+    return "?";
+}
+
+MasterNode::MasterNode(const MasterOptions& o, const drv::Address& group, std::size_t max_message_bytes)
+    : o_(o), group_(group), max_message_bytes_(std::min(max_message_bytes, kFrameBytes)) {
+    if (!(o_.rate_hz >= 1.0 && o_.rate_hz <= proto::kMaxCycleRateHz))
+        throw MasterError(2, "--rate must be in [1, 100000] Hz");
+    if (!(o_.a_deadline_fraction > 0.0 && o_.a_deadline_fraction < o_.c_deadline_fraction && o_.c_deadline_fraction < 1.0))
+        throw MasterError(2, "reply deadlines must satisfy 0 < --a-deadline < --c-deadline < 1 (fractions of the period)");
+    expected_ = o_.expected_modules;
+    if (o_.robot) {
+        if (expected_ != 0 && expected_ != o_.robot->modules.size())
+            throw MasterError(2, "--modules " + std::to_string(expected_) + " but " + o_.robot->source_file + " has " +
+                                     std::to_string(o_.robot->modules.size()) + " modules");
+        expected_ = o_.robot->modules.size();
+    }
+    if (expected_ > kMaxModules)
+        throw MasterError(2, std::to_string(expected_) + " modules: vdc-master drives at most " + std::to_string(kMaxModules));
+    // A descriptor chunk must fit one reply message (10 bytes of offset and total before it).
+    const std::size_t room = max_message_bytes_ > proto::message_length(10) ? max_message_bytes_ - proto::message_length(10) : 0;
+    descriptor_chunk_ = static_cast<std::uint16_t>(std::min<std::size_t>({o_.descriptor_chunk, room, proto::kMaxDescriptorChunk}));
+    if (descriptor_chunk_ == 0 ||
+        proto::max_packages_per_message(proto::Exchange::B, o_.profile, 0, max_message_bytes_) == 0)
+        throw MasterError(2, "the transport's frames (" + std::to_string(max_message_bytes) +
+                                 " bytes) cannot carry a descriptor chunk or one B package of profile " +
+                                 std::string(o_.profile == proto::Profile::compact16 ? "compact16" : "full32"));
+}
+
+MasterNode::~MasterNode() = default;
+
+std::vector<std::string> MasterNode::take_messages() { return std::exchange(messages_, {}); }
+
+const MasterCounters& MasterNode::counters() const noexcept { return rt_ ? rt_->counters : startup_counters_; }
+
+std::int64_t MasterNode::next_deadline_ns() const noexcept {
+    switch (phase_) {
+        case MasterPhase::describing:
+        case MasterPhase::configuring: {
+            std::int64_t d = kNever;
+            for (const auto& s : slots_) d = std::min(d, s.pending.deadline_ns);
+            return d;
+        }
+        case MasterPhase::running: return cycle_deadline(*rt_);
+        case MasterPhase::discovering:
+        case MasterPhase::enabling:
+        case MasterPhase::stopping: return phase_deadline_ns_;
+        case MasterPhase::ready:
+        case MasterPhase::done:
+        case MasterPhase::failed: break;
+    }
+    return kNever;
+}
+
+NodeStep MasterNode::step_result() { return NodeStep{tx_.frames(), next_deadline_ns()}; }
+
+void MasterNode::fail(int code, const std::string& what) {
+    phase_ = MasterPhase::failed;
+    exit_code_ = code;
+    error_ = what;
+}
+
+ModuleSlot* MasterNode::slot_of(const drv::MacAddress& mac) {
+    for (auto& s : slots_)
+        if (s.info.mac == mac) return &s;
+    return nullptr;
+}
+
+// ---------------------------------------------------------------- start-up
+
+NodeStep MasterNode::start(std::int64_t now_ns) {
+    tx_.clear();
+    phase_ = MasterPhase::discovering;
+    attempt_ = 0;
+    send_discovery(now_ns);
+    return step_result();
+}
+
+void MasterNode::send_discovery(std::int64_t now_ns) {
+    ++attempt_;
+    TxFrame* f = tx_.next();
+    const auto e = proto::encode_discovery_request(f->bytes, {0, 0, kMasterIdle}, o_.profile);
+    if (!e.ok()) return fail(1, "cannot encode DISCOVERY_REQUEST");
+    tx_.commit(group_, e.length);
+    phase_deadline_ns_ = after(now_ns, o_.discovery_window_s);
+}
+
+void MasterNode::finish_discovery(std::int64_t now_ns) {
+    if (o_.verbose)
+        messages_.push_back("discovery attempt " + std::to_string(attempt_) + ": " + std::to_string(slots_.size()) +
+                            " module(s) answered");
+    const bool enough = expected_ == 0 ? !slots_.empty() : slots_.size() >= expected_;
+    if (!enough && attempt_ < std::max(1, o_.discovery_attempts)) return send_discovery(now_ns);
+    if (expected_ != 0 && slots_.size() != expected_)
+        return fail(1, "discovery: " + std::to_string(slots_.size()) + " module(s) answered, expected " +
+                           std::to_string(expected_) + " (check the daemons, the interface and --modules)");
+    if (slots_.empty()) return fail(1, "discovery: no module answered on the bus");
+    if (slots_.size() > kMaxModules)
+        return fail(1, std::to_string(slots_.size()) + " modules answered; vdc-master drives at most " +
+                           std::to_string(kMaxModules));
+    // Every module's descriptor is read at once: one transaction in flight per module.
+    phase_ = MasterPhase::describing;
+    phase_deadline_ns_ = kNever;
+    for (auto& s : slots_) request_chunk(s, now_ns);
+}
+
+void MasterNode::request_chunk(ModuleSlot& s, std::int64_t now_ns) {
+    TxFrame* f = tx_.next();
+    if (f == nullptr) return fail(1, "too many frames at once");
+    const auto offset = static_cast<std::uint32_t>(s.info.descriptor_text.size());
+    const auto e = proto::encode_descriptor_read_request(f->bytes, {0, 0, kMasterIdle}, o_.profile, s.info.address,
+                                                         {offset, descriptor_chunk_});
+    if (!e.ok()) return fail(1, "cannot encode DESCRIPTOR_READ_REQUEST");
+    tx_.commit({s.info.mac, 0}, e.length);
+    ++s.pending.tries;
+    s.pending.deadline_ns = after(now_ns, o_.management_timeout_s);
+}
+
+void MasterNode::finish_descriptor(ModuleSlot& s, std::int64_t now_ns) {
+    try {
+        s.info.descriptor = parse_module_yaml(s.info.descriptor_text, "descriptor of module " + label(s.info));
+    } catch (const std::exception& e) {
+        return fail(1, e.what());
+    }
+    if (s.info.descriptor.name != s.info.name)
+        return fail(1, "module " + label(s.info) + ": descriptor names it '" + s.info.descriptor.name + "'");
+    s.state = SlotState::described;
+    if (std::all_of(slots_.begin(), slots_.end(), [](const ModuleSlot& x) { return x.state == SlotState::described; }))
+        assemble_chain(now_ns);
+}
+
+void MasterNode::assemble_chain(std::int64_t now_ns) {
+    std::vector<ModuleInfo> modules;
+    for (auto& s : slots_) modules.push_back(std::move(s.info));
+    try {
+        assemble(modules, o_.robot);
+    } catch (const MasterError& e) {
+        return fail(e.exit_code(), e.what());
+    }
+    std::vector<ModuleSlot> ordered(modules.size());
+    for (std::size_t k = 0; k < modules.size(); ++k) {
+        ordered[k].info = std::move(modules[k]);
+        ordered[k].state = SlotState::described;
+        if (o_.verbose)
+            messages_.push_back("address " + std::to_string(ordered[k].info.address) + " = " + ordered[k].info.name + " (" +
+                                drv::to_string(ordered[k].info.mac) + ", serial '" + ordered[k].info.serial + "')");
+    }
+    slots_ = std::move(ordered);
+    // A session id that differs from the last run's, so stale frames of that run are rejected.
+    const auto session = static_cast<std::uint16_t>((static_cast<std::uint64_t>(now_ns) >> 10) % 65535 + 1);
+    std::vector<ModuleInfo> infos;
+    for (const auto& s : slots_) infos.push_back(s.info);
+    try {
+        rt_ = make_runtime(o_, infos, session, group_, max_message_bytes_);
+    } catch (const MasterError& e) {
+        return fail(e.exit_code(), e.what());
+    }
+    rt_->counters = startup_counters_;
+    phase_ = MasterPhase::configuring;
+    for (auto& s : slots_) {
+        s.pending = {};
+        send_configure(s, now_ns);
+    }
+}
+
+void MasterNode::send_configure(ModuleSlot& s, std::int64_t now_ns) {
+    TxFrame* f = tx_.next();
+    if (f == nullptr) return fail(1, "too many frames at once");
+    const auto rate = static_cast<std::uint32_t>(std::llround(o_.rate_hz));
+    const proto::Configure cfg{s.info.address, rt_->proto.profile, rt_->session, rate, rt_->proto.scales};
+    const auto e = proto::encode_configure(f->bytes, {0, 0, kMasterIdle}, o_.profile, proto::kUnconfigured, cfg);
+    if (!e.ok()) return fail(1, "cannot encode CONFIGURE");
+    tx_.commit({s.info.mac, 0}, e.length);
+    ++s.pending.tries;
+    s.pending.deadline_ns = after(now_ns, o_.management_timeout_s);
+}
+
+NodeStep MasterNode::enable(std::int64_t now_ns) {
+    tx_.clear();
+    if (phase_ != MasterPhase::ready) {
+        fail(1, std::string("enable() in phase ") + to_string(phase_));
+        return step_result();
+    }
+    rt_->ring = ring_;
+    rt_->max_cycles = static_cast<std::uint64_t>(std::llround(o_.duration_s * o_.rate_hz));
+    phase_ = MasterPhase::enabling;
+    send_state_command(proto::StateCommandCode::enable, now_ns);
+    return step_result();
+}
+
+// One broadcast, then one STATUS_REPORT per module is awaited (fast: the modules' watchdogs
+// start with enable, so the first cycle follows right after).
+void MasterNode::send_state_command(proto::StateCommandCode cmd, std::int64_t now_ns) {
+    command_ = cmd;
+    for (auto& s : slots_) s.command_result = -1;
+    phase_deadline_ns_ = after(now_ns, o_.management_timeout_s);
+    TxFrame* f = tx_.next();
+    if (f == nullptr) {
+        ++rt_->counters.encode_errors;
+        return;
+    }
+    const auto e = proto::encode_state_command(f->bytes, {rt_->cycle, rt_->session, kMasterIdle}, o_.profile,
+                                               proto::kBroadcast, cmd);
+    if (!e.ok()) {
+        ++rt_->counters.encode_errors;
+        return;
+    }
+    tx_.commit(group_, e.length);
+}
+
+std::vector<std::string> MasterNode::unacknowledged() const {
+    std::vector<std::string> bad;
+    for (const auto& s : slots_)
+        if (s.command_result != 1) bad.push_back(s.info.name + (s.command_result < 0 ? " (no answer)" : " (rejected)"));
+    return bad;
+}
+
+// Management replies: discovery, descriptor chunks, configure and state-command answers.
+void MasterNode::on_management(const proto::MessageView& v, const drv::MacAddress& source, std::int64_t now_ns) {
+    MasterCounters& c = rt_ ? rt_->counters : startup_counters_;
+    switch (v.header.type) {
+        case MsgType::discovery_reply: {
+            if (phase_ != MasterPhase::discovering) return;
+            const auto d = proto::decode_discovery_reply(v);
+            if (!d.ok()) { ++c.rejected_frames; return; }
+            if (slot_of(source) != nullptr) return;  // answered an earlier attempt too
+            ModuleSlot s;
+            s.info.name.assign(d.value.body.name.data(), proto::fixed_text_length(d.value.body.name));
+            s.info.serial.assign(d.value.body.serial.data(), proto::fixed_text_length(d.value.body.serial));
+            s.info.mac = source;
+            s.state = SlotState::discovered;
+            slots_.push_back(std::move(s));
+            return;
+        }
+        case MsgType::descriptor_read_reply: {
+            ModuleSlot* s = slot_of(source);
+            if (phase_ != MasterPhase::describing || s == nullptr || s->state != SlotState::discovered) return;
+            const auto d = proto::decode_descriptor_read_reply(v);
+            if (!d.ok()) { ++c.rejected_frames; return; }
+            const auto offset = static_cast<std::uint32_t>(s->info.descriptor_text.size());
+            if (d.value.body.offset != offset) { ++c.late_replies; return; }  // a retry's twin
+            s->descriptor_total = d.value.body.total_length;
+            s->have_total = true;
+            s->info.descriptor_text.append(reinterpret_cast<const char*>(d.value.body.chunk.data()), d.value.body.chunk.size());
+            s->pending = {};
+            if (s->info.descriptor_text.size() >= s->descriptor_total) return finish_descriptor(*s, now_ns);
+            if (d.value.body.chunk.empty())
+                return fail(1, "module " + label(s->info) + ": empty descriptor chunk at offset " + std::to_string(offset));
+            return request_chunk(*s, now_ns);
+        }
+        case MsgType::status_report: {
+            ModuleSlot* s = slot_of(source);
+            const auto d = proto::decode_status_report(v);
+            if (!d.ok()) { ++c.rejected_frames; return; }
+            if (s == nullptr) return;
+            const auto& body = d.value.body;
+            if (phase_ == MasterPhase::configuring && body.reason == proto::ReportReason::configure_reply &&
+                s->state == SlotState::described && s->pending.open()) {
+                if (body.result != proto::ReportResult::accepted)
+                    return fail(1, "module " + label(s->info) + ": rejected CONFIGURE (address " +
+                                       std::to_string(s->info.address) + ", " +
+                                       std::to_string(std::llround(o_.rate_hz)) + " Hz)");
+                s->state = SlotState::configured;
+                s->pending = {};
+                if (std::all_of(slots_.begin(), slots_.end(),
+                                [](const ModuleSlot& x) { return x.state == SlotState::configured; }))
+                    phase_ = MasterPhase::ready;
+                return;
+            }
+            if ((phase_ == MasterPhase::enabling || phase_ == MasterPhase::stopping) &&
+                body.reason == proto::ReportReason::state_command_reply && s->command_result < 0) {
+                s->command_result = body.result == proto::ReportResult::accepted ? 1 : 0;
+                if (s->command_result == 1 && command_ == proto::StateCommandCode::enable) s->state = SlotState::enabled;
+                if (s->command_result == 1 && command_ == proto::StateCommandCode::disable) s->state = SlotState::configured;
+                if (std::all_of(slots_.begin(), slots_.end(), [](const ModuleSlot& x) { return x.command_result >= 0; }))
+                    phase_deadline_ns_ = now_ns;  // everyone answered: close the transaction now
+            }
+            return;
+        }
+        default: return;
+    }
+}
+
+// ---------------------------------------------------------------- events
+
+NodeStep MasterNode::handle(std::span<const std::uint8_t> message, const drv::MacAddress& source, std::int64_t now_ns) {
+    tx_.clear();
+    MasterCounters& c = rt_ ? rt_->counters : startup_counters_;
+    ++c.frames;
+    // The CRC and the header are checked once here; the typed decoders take the checked view.
+    const auto v = proto::decode_message(message);
+    if (!v.ok()) {
+        ++c.rejected_frames;
+        if (phase_ == MasterPhase::running) ++rt_->rec.rejected_frames;
+    } else if (phase_ == MasterPhase::running) {
+        if (accept_reply(*rt_, v.value, source)) end_exchange(rt_->phase == CyclePhase::a, now_ns);
+    } else if (phase_ != MasterPhase::done && phase_ != MasterPhase::failed) {
+        on_management(v.value, source, now_ns);
+    }
+    // No time-driven step here: a frame that was queued before a deadline the edge woke late
+    // for still counts (the edge reads what is queued first, then calls tick).
+    return step_result();
+}
+
+NodeStep MasterNode::tick(std::int64_t now_ns) {
+    tx_.clear();
+    advance(now_ns);
+    return step_result();
+}
+
+void MasterNode::request_stop(int signal) noexcept {
+    if (stop_signal_ == 0) stop_signal_ = signal;
+}
+
+void MasterNode::send_failed(const TxFrame& frame, drv::Status status) {
+    MasterCounters& c = rt_ ? rt_->counters : startup_counters_;
+    ++c.send_errors;
+    if (phase_ == MasterPhase::running || phase_ == MasterPhase::stopping || phase_ == MasterPhase::done) return;
+    const auto v = proto::decode_message(frame.message());
+    const char* what = "a frame";
+    if (v.ok()) switch (v.value.header.type) {
+            case MsgType::discovery_request: what = "DISCOVERY_REQUEST"; break;
+            case MsgType::descriptor_read_request: what = "DESCRIPTOR_READ_REQUEST"; break;
+            case MsgType::configure: what = "CONFIGURE"; break;
+            case MsgType::state_command: what = "STATE_COMMAND"; break;
+            default: break;
+        }
+    fail(1, std::string("sending ") + what + " failed: " + drv::to_string(status));
+}
+
+void MasterNode::end_exchange(bool a, std::int64_t now_ns) {
+    const CycleOutcome out = a ? close_a(*rt_, now_ns, tx_) : close_c(*rt_, now_ns, tx_);
+    if (rt_->phase == CyclePhase::idle) after_cycle(out, now_ns);
+}
+
+// Every module's cyclic step, then the next wake-up or the stop.
+void MasterNode::after_cycle(const CycleOutcome& out, std::int64_t now_ns) {
+    MasterRuntime& m = *rt_;
+    for (std::size_t k = 0; k < m.n; ++k) {
+        const std::uint32_t missed = std::max(m.a_replies.consecutive(k), m.c_replies.consecutive(k));
+        slots_[k].state = step_cyclic(slots_[k].state, missed, m.hold_cycles);
+    }
+    if (out.stop == StopKind::fault && out.module >= 0) slots_[static_cast<std::size_t>(out.module)].state = SlotState::faulted;
+    outcome_.missed = out.missed;
+    if (out.stop != StopKind::none) return begin_stopping(out, now_ns);
+    if (m.cycles_run >= m.max_cycles) return begin_stopping(out, now_ns);
+    m.wake_ns += m.period_ns;
+    // An overrun skips the periods already past instead of running cycles back to back.
+    if (m.wake_ns <= now_ns) m.wake_ns += ((now_ns - m.wake_ns) / m.period_ns + 1) * m.period_ns;
+}
+
+void MasterNode::begin_stopping(const CycleOutcome& why, std::int64_t now_ns) {
+    outcome_ = why;
+    phase_ = MasterPhase::stopping;
+    // Failure: STOP (zero torque, brakes); planned end: DISABLE (back to configured).
+    send_state_command(why.stop == StopKind::none ? proto::StateCommandCode::disable : proto::StateCommandCode::stop, now_ns);
+}
+
+// Time-driven steps of the current phase; loops so that several expiries at once are all taken.
+void MasterNode::advance(std::int64_t now_ns) {
+    for (int guard = 0; guard < 4 * static_cast<int>(kMaxModules) + 8; ++guard) {
+        if (next_deadline_ns() > now_ns) return;
+        switch (phase_) {
+            case MasterPhase::discovering: finish_discovery(now_ns); break;
+            case MasterPhase::describing:
+            case MasterPhase::configuring:
+                for (auto& s : slots_) {
+                    if (s.pending.deadline_ns > now_ns || phase_ == MasterPhase::failed) continue;
+                    const bool describing = phase_ == MasterPhase::describing;
+                    if (s.pending.tries >= std::max(1, o_.management_retries)) {
+                        if (describing)
+                            return fail(1, "module " + label(s.info) + ": no DESCRIPTOR_READ_REPLY for offset " +
+                                               std::to_string(s.info.descriptor_text.size()) + " after " +
+                                               std::to_string(o_.management_retries) + " tries");
+                        return fail(1, "module " + label(s.info) + ": no reply to CONFIGURE");
+                    }
+                    describing ? request_chunk(s, now_ns) : send_configure(s, now_ns);
+                }
+                break;
+            case MasterPhase::enabling: {
+                const auto bad = unacknowledged();
+                if (bad.empty()) {
+                    phase_ = MasterPhase::running;
+                    rt_->wake_ns = now_ns + rt_->period_ns;
+                    break;
+                }
+                std::string names;
+                for (const auto& b : bad) names += (names.empty() ? "" : ", ") + b;
+                send_state_command(proto::StateCommandCode::stop, now_ns);
+                fail(1, "ENABLE not accepted by: " + names);
+                return;
+            }
+            case MasterPhase::running: {
+                MasterRuntime& m = *rt_;
+                if (m.phase == CyclePhase::idle) {
+                    if (stop_signal_ != 0) {
+                        CycleOutcome o;
+                        o.stop = StopKind::interrupted;
+                        o.signal = stop_signal_;
+                        begin_stopping(o, now_ns);
+                        break;
+                    }
+                    begin_cycle(m, now_ns, tx_);
+                } else {
+                    end_exchange(m.phase == CyclePhase::a, now_ns);
+                }
+                break;
+            }
+            case MasterPhase::stopping: {
+                const auto bad = unacknowledged();
+                if (!bad.empty() && o_.verbose) {
+                    std::string names;
+                    for (const auto& b : bad) names += (names.empty() ? "" : ", ") + b;
+                    messages_.push_back(std::string(command_name(command_)) + " not acknowledged by: " + names);
+                }
+                phase_ = MasterPhase::done;
+                return;
+            }
+            case MasterPhase::ready:
+            case MasterPhase::done:
+            case MasterPhase::failed: return;
+        }
+    }
+}
+
+std::string MasterNode::describe(const CycleOutcome& o) const {
+    if (o.stop == StopKind::interrupted) return "interrupted by signal " + std::to_string(o.signal);
+    if (o.stop == StopKind::none || o.module < 0) return {};
+    const auto& mod = slots_[static_cast<std::size_t>(o.module)].info;
+    const std::string who = "module " + mod.name + " (address " + std::to_string(mod.address) + ")";
+    if (o.stop == StopKind::fault) {
+        char bits[16];
+        std::snprintf(bits, sizeof bits, "0x%08x", o.fault_bits);
+        return who + " reported a fault (fault bits " + bits + ": " + proto::fault_text(o.fault_bits) + ")";
+    }
+    return who + " lost: no " + (o.stop == StopKind::lost_a ? "A" : "C") + " reply for " + std::to_string(o.count) +
+           " cycles";
+}
+
+}  // namespace vdc::master

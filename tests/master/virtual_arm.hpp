@@ -1,0 +1,291 @@
+// The master's test arm: one MasterNode and N real ModuleNodes (vdc-moduled's core) joined by
+// a virtual bus in virtual time, over a rigid-body plant (KDL forward dynamics of the same
+// descriptors plus the drive terms) that integrates one period each time the master starts a
+// cycle. No threads, no clock, no sockets: the same inputs give the same bytes.
+//
+// Each hop takes `latency_ns`; a module's replies can be dropped, delayed, duplicated or sent
+// from another MAC (ModuleFaults), and any frame can be injected.
+#pragma once
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <kdl/chaindynparam.hpp>
+
+#include "vdcbus/drivers/joint_hardware.hpp"
+#include "vdcbus/master/baseline_laws.hpp"
+#include "vdcbus/master/master_node.hpp"
+#include "vdcbus/module_daemon/descriptor_identity.hpp"
+#include "vdcbus/module_daemon/module_node.hpp"
+#include "vdcbus/protocol/message.hpp"
+#include "vdcbus/robot/robot_file.hpp"
+#include "vdcbus/rt/allocation_guard.hpp"
+
+namespace vdc::test {
+
+class Plant {
+public:
+    Plant(const RobotDescription& r)
+        : desc_(r.modules), chain_(master::kdl_chain_of(r.modules, r.base_mount)),
+          dyn_(chain_, KDL::Vector(r.gravity.x(), r.gravity.y(), r.gravity.z())), n_(r.modules.size()),
+          q(n_, 0.0), qd(n_, 0.0), tau(n_, 0.0) {}
+
+    // Semi-implicit Euler over dt with the torques last commanded.
+    void step(double dt) {
+        const unsigned n = static_cast<unsigned>(n_);
+        KDL::JntArray jq(n), jqd(n), c(n), g(n);
+        KDL::JntSpaceInertiaMatrix M(n);
+        for (unsigned i = 0; i < n; ++i) {
+            jq(i) = q[i];
+            jqd(i) = qd[i];
+        }
+        dyn_.JntToMass(jq, M);
+        dyn_.JntToCoriolis(jq, jqd, c);
+        dyn_.JntToGravity(jq, g);
+        Eigen::MatrixXd A = M.data;
+        Eigen::VectorXd rhs(n);
+        for (unsigned i = 0; i < n; ++i) {
+            const Drive& d = desc_[i].drive;
+            A(i, i) += d.rotor_inertia;
+            const double sgn = (qd[i] > 0) - (qd[i] < 0);
+            rhs(i) = tau[i] - c(i) - g(i) - d.coulomb * sgn - d.viscous * qd[i] - d.offset;
+        }
+        const Eigen::VectorXd qdd = A.ldlt().solve(rhs);
+        for (unsigned i = 0; i < n; ++i) {
+            qd[i] += qdd(i) * dt;
+            q[i] += qd[i] * dt;
+        }
+        ++steps;
+    }
+
+private:
+    std::vector<ModuleDescriptor> desc_;
+    KDL::Chain chain_;
+    KDL::ChainDynParam dyn_;
+    std::size_t n_;
+
+public:
+    std::vector<double> q, qd, tau;
+    std::uint64_t steps = 0;
+};
+
+// One joint of the plant behind the JointHardware interface the daemon drives.
+class PlantJoint final : public drv::JointHardware {
+public:
+    PlantJoint(Plant& p, std::size_t k) : p_(p), k_(k) {}
+    bool read(drv::JointReading& out) noexcept override {
+        out = {p_.q[k_], p_.qd[k_], true, ++sample_};
+        return true;
+    }
+    bool command_torque(double t) noexcept override {
+        if (!enabled || brake || faults() != 0) return false;
+        p_.tau[k_] = t;
+        last_command = t;
+        ++commands;
+        return true;
+    }
+    bool enable() noexcept override {
+        if (faults() != 0) return false;
+        enabled = true;
+        return true;
+    }
+    void disable() noexcept override {
+        enabled = false;
+        p_.tau[k_] = 0.0;
+    }
+    void set_brake(bool engaged) noexcept override {
+        brake = engaged;
+        if (engaged) p_.tau[k_] = 0.0;
+    }
+    drv::FaultBits faults() const noexcept override { return fault_bits; }
+    void clear_faults() noexcept override { fault_bits = 0; }
+
+    bool enabled = false, brake = true;
+    drv::FaultBits fault_bits = 0;
+    double last_command = 0.0;
+    std::uint64_t commands = 0;
+
+private:
+    Plant& p_;
+    std::size_t k_;
+    std::uint64_t sample_ = 0;
+};
+
+// What a module's replies suffer on the way to the master.
+struct ModuleFaults {
+    bool silent = false;           // it answers nothing (unplugged)
+    std::int64_t extra_delay_ns = 0;
+    bool duplicate = false;        // every reply arrives twice
+    bool wrong_source = false;     // its replies come from another MAC (a masquerading node)
+};
+
+inline drv::MacAddress module_mac(std::size_t k) { return {0x02, 0x00, 0x00, 0x00, 0x01, static_cast<std::uint8_t>(k + 1)}; }
+inline constexpr drv::MacAddress kMasterMac{0x02, 0x00, 0x00, 0x00, 0x00, 0xfe};
+
+class VirtualArm {
+public:
+    // `robot`: the modules that exist on the bus (their descriptors are what they report).
+    VirtualArm(const RobotDescription& robot, const master::MasterOptions& o,
+               moduled::ControllerMode mode = moduled::ControllerMode::vdc)
+        : plant(robot), robot_(robot), options_(o), group_{proto::ProtocolConfig{}.group_mac, 0} {
+        const std::size_t n = robot.modules.size();
+        faults.resize(n);
+        identities_.reserve(n);  // the nodes keep views of their identity
+        for (std::size_t k = 0; k < n; ++k) {
+            texts_.push_back(std::make_unique<std::string>(moduled::descriptor_text(robot.modules[k])));
+            moduled::NodeIdentity id;
+            id.name = proto::fixed_text<32>(robot.modules[k].name.c_str());
+            id.serial = proto::fixed_text<16>(("SN" + std::to_string(k + 1)).c_str());
+            id.descriptor_text = std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(texts_[k]->data()),
+                                                               texts_[k]->size());
+            id.descriptor_hash = moduled::descriptor_hash(*texts_[k]);
+            identities_.push_back(id);
+            joints.push_back(std::make_unique<PlantJoint>(plant, k));
+            moduled::NodeOptions no;
+            no.controller = mode;
+            modules.push_back(std::make_unique<moduled::ModuleNode>(robot.modules[k], robot.control, identities_.back(), no,
+                                                                    *joints[k]));
+        }
+        node = std::make_unique<master::MasterNode>(o, group_, 1500);
+        dt_ = 1.0 / o.rate_hz;
+    }
+
+    // Start-up to running (or failure): returns the phase reached.
+    master::MasterPhase start_up() {
+        deliver_from_master(node->start(now));
+        run_until([&] { return node->phase() == master::MasterPhase::ready || finished(); }, 30'000'000'000);
+        if (node->phase() != master::MasterPhase::ready) return node->phase();
+        deliver_from_master(node->enable(now));
+        run_until([&] { return node->phase() != master::MasterPhase::enabling; }, 1'000'000'000);
+        return node->phase();
+    }
+    bool finished() const {
+        return node->phase() == master::MasterPhase::done || node->phase() == master::MasterPhase::failed;
+    }
+    // Runs until `stop()` or `limit_ns` of virtual time passed. Returns stop()'s last value.
+    bool run_until(const std::function<bool()>& stop, std::int64_t limit_ns) {
+        const std::int64_t end = now + limit_ns;
+        while (!stop()) {
+            std::int64_t t = node->next_deadline_ns();
+            for (auto& m : modules) t = std::min(t, m->next_deadline_ns());
+            if (!queue_.empty()) t = std::min(t, queue_.begin()->first.first);
+            if (t > end) {
+                now = end;
+                return stop();
+            }
+            now = std::max(now, t);
+            step();
+        }
+        return true;
+    }
+    // Runs `cycles` more control cycles (or until the run ends).
+    bool run_cycles(std::uint64_t cycles) {
+        const std::uint64_t target = node->runtime().cycles_run + cycles;
+        return run_until([&] { return finished() || node->runtime().cycles_run >= target; },
+                         static_cast<std::int64_t>((static_cast<double>(cycles) + 10) * dt_ * 1e9 * 4));
+    }
+    // Put a message on the bus as if `source` had sent it to the master at now + latency.
+    void inject_to_master(std::span<const std::uint8_t> bytes, const drv::MacAddress& source, std::int64_t delay_ns = 0) {
+        push(now + latency_ns + delay_ns, {-1, std::vector<std::uint8_t>(bytes.begin(), bytes.end()), source, true});
+    }
+
+    Plant plant;
+    std::vector<std::unique_ptr<PlantJoint>> joints;
+    std::vector<std::unique_ptr<moduled::ModuleNode>> modules;
+    std::vector<ModuleFaults> faults;
+    std::unique_ptr<master::MasterNode> node;
+    std::int64_t now = 1'000'000'000;
+    std::int64_t latency_ns = 20'000;
+    // Called with each frame the master sends (before it is delivered) and with each cycle's
+    // start; tests record what crossed the wire.
+    std::function<void(const master::TxFrame&)> on_master_frame;
+    // Allocations made inside MasterNode calls once it is running.
+    std::uint64_t running_allocations = 0;
+    std::uint64_t running_calls = 0;
+
+private:
+    struct Delivery {
+        int to;  // -1: the master; k: module k
+        std::vector<std::uint8_t> bytes;
+        drv::MacAddress source;
+        bool unicast;
+    };
+
+    void push(std::int64_t at, Delivery d) { queue_.emplace(std::make_pair(at, seq_++), std::move(d)); }
+
+    void deliver_from_master(const master::NodeStep& s) {
+        for (const auto& f : s.send) {
+            if (on_master_frame) on_master_frame(f);
+            const auto v = proto::decode_message(f.message());
+            // The plant moves one period between two A requests (lock step with the master).
+            if (v.ok() && v.value.header.type == proto::MsgType::a_request && started_cycles_++ > 0) plant.step(dt_);
+            const std::vector<std::uint8_t> bytes(f.bytes.begin(), f.bytes.begin() + static_cast<std::ptrdiff_t>(f.length));
+            for (std::size_t k = 0; k < modules.size(); ++k) {
+                const bool unicast = f.to.mac == module_mac(k);
+                if (unicast || f.to.mac == group_.mac) push(now + latency_ns, {static_cast<int>(k), bytes, kMasterMac, unicast});
+            }
+        }
+    }
+
+    void deliver_from_module(std::size_t k, std::span<const moduled::ReplyFrame> out, std::size_t n) {
+        const ModuleFaults& f = faults[k];
+        if (f.silent) return;
+        for (std::size_t i = 0; i < n; ++i) {
+            const std::vector<std::uint8_t> bytes(out[i].bytes.begin(),
+                                                  out[i].bytes.begin() + static_cast<std::ptrdiff_t>(out[i].length));
+            const drv::MacAddress src = f.wrong_source ? drv::MacAddress{0x02, 0, 0, 0, 0x0e, 0x0e} : module_mac(k);
+            push(now + latency_ns + f.extra_delay_ns, {-1, bytes, src, true});
+            if (f.duplicate) push(now + latency_ns + f.extra_delay_ns + 1'000, {-1, bytes, src, true});
+        }
+    }
+
+    master::NodeStep call_master(const std::function<master::NodeStep()>& call) {
+        if (node->phase() != master::MasterPhase::running) return call();
+        rt::AllocationGuard guard;
+        const master::NodeStep s = call();
+        running_allocations += guard.allocations();
+        ++running_calls;
+        return s;
+    }
+
+    // Everything due at `now`: queued frames first (in send order), then the deadlines.
+    void step() {
+        while (!queue_.empty() && queue_.begin()->first.first <= now) {
+            auto it = queue_.begin();
+            Delivery d = std::move(it->second);
+            queue_.erase(it);
+            if (d.to < 0) {
+                if (finished()) continue;
+                deliver_from_master(call_master([&] { return node->handle(d.bytes, d.source, now); }));
+            } else {
+                const auto k = static_cast<std::size_t>(d.to);
+                const auto r = modules[k]->handle(d.bytes, now, d.unicast, replies_);
+                deliver_from_module(k, replies_, r.replies);
+                const std::size_t t = modules[k]->tick(now, replies_);
+                deliver_from_module(k, replies_, t);
+            }
+        }
+        for (std::size_t k = 0; k < modules.size(); ++k)
+            if (modules[k]->next_deadline_ns() <= now) deliver_from_module(k, replies_, modules[k]->tick(now, replies_));
+        if (!finished() && node->next_deadline_ns() <= now) deliver_from_master(call_master([&] { return node->tick(now); }));
+    }
+
+    RobotDescription robot_;
+    master::MasterOptions options_;
+    drv::Address group_;
+    double dt_ = 1e-3;
+    std::vector<std::unique_ptr<std::string>> texts_;
+    std::vector<moduled::NodeIdentity> identities_;
+    std::multimap<std::pair<std::int64_t, std::uint64_t>, Delivery> queue_;
+    std::uint64_t seq_ = 0;
+    std::uint64_t started_cycles_ = 0;
+    std::array<moduled::ReplyFrame, moduled::kMaxRepliesPerCall> replies_{};
+};
+
+}  // namespace vdc::test
