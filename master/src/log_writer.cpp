@@ -18,7 +18,8 @@ LogWriter::LogWriter(rt::SpscRing<CycleRecord>& ring, std::size_t n, const std::
         csv_ = std::fopen(csv_path.c_str(), "w");
         if (!csv_) throw std::runtime_error(csv_path + ": cannot create the --log file");
         std::fprintf(csv_, "cycle,t_s");
-        for (const char* p : {"q", "qd", "tau"})
+        // q_des: the desired position (qd would read as q̇, as the code names the velocity).
+        for (const char* p : {"q", "q_des", "tau"})
             for (std::size_t k = 1; k <= n_; ++k) std::fprintf(csv_, ",%s_%zu", p, k);
         std::fprintf(csv_, ",comm_us,phase_a_us,phase_bc_us,wakeup_latency_us,missed,lost_replies\n");
     }

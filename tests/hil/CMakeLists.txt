@@ -24,3 +24,8 @@ target_link_libraries(test_cyclictest PRIVATE vdc_hil_lib GTest::gtest_main)
 gtest_discover_tests(test_cyclictest TEST_PREFIX "unit." TEST_FILTER "CyclictestHistogram.*" PROPERTIES LABELS unit)
 gtest_discover_tests(test_cyclictest TEST_PREFIX "hil." TEST_FILTER "CyclictestRun.*"
                      PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 60)
+
+# --plot's gnuplot script from the master's CSV header (label unit: no root, no gnuplot run).
+add_executable(test_hil_plot plot_test.cpp)
+target_link_libraries(test_hil_plot PRIVATE vdc_hil_lib GTest::gtest_main)
+gtest_discover_tests(test_hil_plot TEST_PREFIX "unit." PROPERTIES LABELS unit)

@@ -44,10 +44,10 @@ std::string quoted(const std::string& s) {
 std::string plot_script(const std::string& csv, const std::string& png, const std::string& title) {
     const auto cols = header_columns(csv);
     const int t = need(cols, "t_s", csv), comm = need(cols, "comm_us", csv);
-    std::vector<int> q, qd;
+    std::vector<int> q, q_des;
     for (int k = 1; cols.count("q_" + std::to_string(k)); ++k) {
         q.push_back(need(cols, "q_" + std::to_string(k), csv));
-        qd.push_back(need(cols, "qd_" + std::to_string(k), csv));
+        q_des.push_back(need(cols, "q_des_" + std::to_string(k), csv));
     }
     if (q.empty()) throw std::runtime_error("--plot: " + csv + " has no column q_1");
     std::ostringstream s;
@@ -63,11 +63,11 @@ std::string plot_script(const std::string& csv, const std::string& png, const st
     for (std::size_t k = 0; k < q.size(); ++k) {
         s << (k ? ", \\\n     " : "") << quoted(csv) << " every ::1 using " << t << ":" << q[k]
           << " with lines lw 1.5 lc " << k + 1 << " title 'q" << k + 1 << "', " << quoted(csv) << " every ::1 using "
-          << t << ":" << qd[k] << " with lines dt 2 lc " << k + 1 << " title 'qd" << k + 1 << "'";
+          << t << ":" << q_des[k] << " with lines dt 2 lc " << k + 1 << " title 'q_des" << k + 1 << "'";
     }
     s << "\nset title 'tracking error q_d - q'\nset ylabel 'mrad'\nplot ";
     for (std::size_t k = 0; k < q.size(); ++k)
-        s << (k ? ", \\\n     " : "") << quoted(csv) << " every ::1 using " << t << ":(1000*($" << qd[k] << "-$"
+        s << (k ? ", \\\n     " : "") << quoted(csv) << " every ::1 using " << t << ":(1000*($" << q_des[k] << "-$"
           << q[k] << ")) with lines lc " << k + 1 << " title 'e" << k + 1 << "'";
     // Bins of 5 us; log scale so the rare scheduling tails stay visible next to the bulk.
     s << "\nset title 'communication time per cycle (A request sent -> D sent), 5 us bins'\n"
