@@ -6,6 +6,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include <spdlog/spdlog.h>
+
 #include "vdcbus/rt/clock.hpp"
 #include "vdcbus/support/json_output.hpp"
 #include "vdcbus/support/percentile.hpp"
@@ -73,9 +75,8 @@ void LogWriter::consume(const CycleRecord& r) {
     const std::int64_t now = rt::now_ns();
     if (console_ && now - last_console_ns_ >= 1'000'000'000) {
         last_console_ns_ = now;
-        std::fprintf(stderr, "vdc-master: cycle %llu t=%.1fs comm=%.0fus wake=%.0fus missed=%llu (+%llu)\n",
-                     static_cast<unsigned long long>(r.cycle), r.t_s, r.comm_us, r.wakeup_latency_us,
-                     static_cast<unsigned long long>(missed_), static_cast<unsigned long long>(missed_ - console_missed_));
+        spdlog::info("cycle {} t={:.1f}s comm={:.0f}us wake={:.0f}us missed={} (+{})", r.cycle, r.t_s, r.comm_us,
+                     r.wakeup_latency_us, missed_, missed_ - console_missed_);
         console_missed_ = missed_;
     }
 }

@@ -2,11 +2,12 @@
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <csignal>
-#include <cstdio>
+#include <spdlog/spdlog.h>
 
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/master/master_run.hpp"
 #include "vdcbus/robot/robot_file.hpp"
+#include "vdcbus/support/program_log.hpp"
 
 using namespace vdc;
 using namespace vdc::master;
@@ -30,7 +31,9 @@ int main(int argc, char** argv) {
     app.add_option("--modules", o.expected_modules, "number of modules to wait for in discovery (default: the robot file's)");
     app.add_option("--rate", o.rate_hz, "control rate, Hz")->required()->check(CLI::Range(1.0, 100000.0));
     app.add_option("--duration", o.duration_s, "run time, s")->required()->check(CLI::NonNegativeNumber);
-    app.add_option("--profile", profile, "wire profile")->check(CLI::IsMember({"compact16", "full32"}))->capture_default_str();
+    app.add_option("--profile", profile, "wire profile")
+        ->check(CLI::IsMember(std::vector<std::string>(proto::kProfileNames.begin(), proto::kProfileNames.end())))
+        ->capture_default_str();
     app.add_option("--controller", controller,
                    "vdc: distributed law (modules run Steps 4, 8); ctc: centralised computed torque; pid: independent "
                    "joint PID (ctc and pid need modules in --controller torque)")
@@ -88,9 +91,10 @@ int main(int argc, char** argv) {
     } catch (const CLI::ParseError& e) {
         return app.exit(e) == 0 ? 0 : 2;
     }
+    support::make_program_logger("vdc-master");
     try {
         o.wait_mode = wait == "spin" ? drv::WaitMode::spin : drv::WaitMode::sleep;
-        o.profile = profile == "full32" ? proto::Profile::full32 : proto::Profile::compact16;
+        o.profile = *proto::parse_profile(profile);  // checked by CLI11 above
         o.controller = controller == "ctc" ? Controller::ctc : controller == "pid" ? Controller::pid : Controller::vdc;
         o.trajectory.interpolation = interpolation == "linear" ? Interpolation::linear : Interpolation::cubic;
         if (trajectory == "standard") o.trajectory.kind = TrajectoryKind::standard;
@@ -101,13 +105,12 @@ int main(int argc, char** argv) {
             o.trajectory.kind = TrajectoryKind::csv;
             o.trajectory.table = load_trajectory_csv(trajectory.substr(4));
         } else {
-            std::fprintf(stderr, "vdc-master: --trajectory '%s': allowed standard, hold, sine, quintic, csv:FILE\n",
-                         trajectory.c_str());
+            spdlog::error("--trajectory '{}': allowed standard, hold, sine, quintic, csv:FILE", trajectory);
             return 2;
         }
         if (!robot_file.empty()) o.robot = load_robot_file(robot_file);
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "vdc-master: %s\n", e.what());
+        spdlog::error("{}", e.what());
         return 2;
     }
     // SIGINT/SIGTERM: finish the current cycle, STOP every module, write the summary, exit 1.
@@ -127,7 +130,7 @@ int main(int argc, char** argv) {
         drv::EthTransport eth(ec);
         return run_master(o, eth, drv::Address{pc.group_mac, 0});
     } catch (const drv::TransportError& e) {
-        std::fprintf(stderr, "vdc-master: %s\n", e.what());
+        spdlog::error("{}", e.what());
         return 1;
     }
 }

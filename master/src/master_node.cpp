@@ -85,7 +85,7 @@ MasterNode::MasterNode(const MasterOptions& o, const drv::Address& group, std::s
         proto::max_packages_per_message(proto::Exchange::B, o_.profile, 0, max_message_bytes_) == 0)
         throw MasterError(2, "the transport's frames (" + std::to_string(max_message_bytes) +
                                  " bytes) cannot carry a descriptor chunk or one B package of profile " +
-                                 std::string(o_.profile == proto::Profile::compact16 ? "compact16" : "full32"));
+                                 std::string(proto::to_string(o_.profile)));
 }
 
 MasterNode::~MasterNode() = default;

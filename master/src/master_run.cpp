@@ -2,17 +2,18 @@
 // send what it returns. One control cycle through it: docs/master.md, "One cycle".
 #include "vdcbus/master/master_run.hpp"
 
-#include <cstdio>
-#include <fstream>
 #include <memory>
 
+#include <spdlog/spdlog.h>
+
 #include "vdcbus/rt/realtime.hpp"
+#include "vdcbus/support/json_output.hpp"
 
 namespace vdc::master {
 namespace {
 
 void print_messages(MasterNode& node) {
-    for (const auto& m : node.take_messages()) std::fprintf(stderr, "vdc-master: %s\n", m.c_str());
+    for (const auto& m : node.take_messages()) spdlog::info("{}", m);
 }
 
 // mlockall, SCHED_FIFO, affinity for the calling thread; each refusal is printed and the
@@ -27,9 +28,7 @@ void apply_realtime(const MasterOptions& o) {
     while (from < r.warnings.size()) {
         std::size_t to = r.warnings.find('\n', from);
         if (to == std::string::npos) to = r.warnings.size();
-        if (to > from)
-            std::fprintf(stderr, "vdc-master: warning: %.*s (running on without it)\n", static_cast<int>(to - from),
-                         r.warnings.c_str() + from);
+        if (to > from) spdlog::warn("{} (running on without it)", std::string_view(r.warnings).substr(from, to - from));
         from = to + 1;
     }
 }
@@ -41,7 +40,7 @@ RunSummary summarize(const MasterNode& node, const MasterOptions& o, LogWriter* 
     s.modules = node.slots().size();
     s.rate_hz = o.rate_hz;
     s.controller = to_string(o.controller);
-    s.profile = o.profile == proto::Profile::compact16 ? "compact16" : "full32";
+    s.profile = std::string(proto::to_string(o.profile));
     for (const auto& m : node.slots()) s.module_names.push_back(m.info.name);
     if (log) log->finish(s);
     s.duration_s = static_cast<double>(s.cycles) / o.rate_hz;
@@ -65,7 +64,7 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
     try {
         node = std::make_unique<MasterNode>(o, group, transport.max_payload());
     } catch (const MasterError& e) {
-        std::fprintf(stderr, "vdc-master: %s\n", e.what());
+        spdlog::error("{}", e.what());
         return e.exit_code();
     }
     // Every send is checked: a refused frame is counted (and fails a start-up).
@@ -96,7 +95,7 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
                 ring = std::make_unique<rt::SpscRing<CycleRecord>>(4096);  // 4 s at 1 kHz of slack for the logger
                 log = std::make_unique<LogWriter>(*ring, node->slots().size(), o.log_csv, o.console_statistics);
             } catch (const std::exception& e) {
-                std::fprintf(stderr, "vdc-master: %s\n", e.what());
+                spdlog::error("{}", e.what());
                 return 2;
             }
             log->start();
@@ -138,27 +137,25 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
             RunSummary unused;
             log->finish(unused);
         }
-        std::fprintf(stderr, "vdc-master: %s\n", node->error().c_str());
+        spdlog::error("{}", node->error());
         return node->exit_code();
     }
 
     const RunSummary s = summarize(*node, o, log.get(), transport.counters());
     if (!o.json.empty()) {
-        std::ofstream f(o.json);
-        f << summary_json(s);
-        if (!f) std::fprintf(stderr, "vdc-master: cannot write %s\n", o.json.c_str());
+        try {
+            support::write_json(summary_object(s), o.json);
+        } catch (const std::exception& e) {
+            spdlog::error("{}", e.what());
+        }
     }
     const bool failed = node->outcome().stop != StopKind::none;
-    if (failed) std::fprintf(stderr, "vdc-master: arm stopped: %s\n", s.stopped_reason->c_str());
-    std::fprintf(stderr,
-                 "vdc-master: %llu cycles, missed %llu, comm p50/p99/max %.0f/%.0f/%.0f us, wake p99 %.0f us, "
-                 "lost replies %llu, tracking rms %.3g rad (max %.3g); master side: send errors %llu, "
-                 "kernel drops %llu, rejected frames %llu\n",
-                 static_cast<unsigned long long>(s.cycles), static_cast<unsigned long long>(s.missed_deadlines), s.comm_p50,
-                 s.comm_p99, s.comm_max, s.wake_p99, static_cast<unsigned long long>(s.lost_replies), s.tracking_rms,
-                 s.tracking_max, static_cast<unsigned long long>(s.master_side.send_errors),
-                 static_cast<unsigned long long>(s.master_side.kernel_drops),
-                 static_cast<unsigned long long>(s.master_side.rejected_frames));
+    if (failed) spdlog::error("arm stopped: {}", *s.stopped_reason);
+    spdlog::info(
+        "{} cycles, missed {}, comm p50/p99/max {:.0f}/{:.0f}/{:.0f} us, wake p99 {:.0f} us, lost replies {}, "
+        "tracking rms {:.3g} rad (max {:.3g}); master side: send errors {}, kernel drops {}, rejected frames {}",
+        s.cycles, s.missed_deadlines, s.comm_p50, s.comm_p99, s.comm_max, s.wake_p99, s.lost_replies, s.tracking_rms,
+        s.tracking_max, s.master_side.send_errors, s.master_side.kernel_drops, s.master_side.rejected_frames);
     return failed ? 1 : 0;
 }
 

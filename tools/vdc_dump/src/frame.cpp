@@ -188,8 +188,6 @@ const char* type_name(MsgType t) {
     return "UNKNOWN";
 }
 
-const char* profile_name(proto::Profile p) { return p == proto::Profile::compact16 ? "compact16" : "full32"; }
-
 const char* state_name(unsigned state, bool master_frame) {
     if (master_frame) {
         switch (state) {

@@ -64,7 +64,6 @@ DecodedFrame decode_frame(std::span<const std::uint8_t> bytes, std::size_t wire_
                           std::uint16_t ethertype, const proto::WireScales& scales);
 
 const char* type_name(proto::MsgType t);
-const char* profile_name(proto::Profile p);
 const char* state_name(unsigned state, bool master_frame);
 // Master → module(s) types (their header status carries the master's state).
 bool from_master(proto::MsgType t);
