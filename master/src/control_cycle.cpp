@@ -5,6 +5,7 @@
 #include "vdcbus/master/control_cycle.hpp"
 
 #include <algorithm>
+#include <optional>
 
 #include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/protocol/management.hpp"
@@ -87,13 +88,19 @@ CycleOutcome end_cycle(MasterRuntime& m, std::int64_t now_ns, CycleOutcome out) 
     return out;
 }
 
-CycleOutcome stop_for(MasterRuntime& m, StopKind lost_kind, const ReplyTracker& replies, int lost) {
+// Close one exchange: count who missed it into `lost_mask` (their last values are held). A
+// module past hold_cycles, or one that reported a fault, ends the cycle: the outcome says who.
+std::optional<CycleOutcome> close_exchange(MasterRuntime& m, ReplyTracker& replies, StopKind lost_kind,
+                                           std::uint64_t& lost_mask, std::int64_t now_ns) {
+    lost_mask = replies.end_cycle();
+    const int lost = replies.lost(m.hold_cycles);
+    if (lost < 0 && m.fault_module < 0) return std::nullopt;
     CycleOutcome out;
     out.stop = lost >= 0 ? lost_kind : StopKind::fault;
     out.module = lost >= 0 ? lost : m.fault_module;
     out.count = lost >= 0 ? replies.consecutive(static_cast<std::size_t>(lost)) : 0;
     out.fault_bits = m.fault_bits;
-    return out;
+    return end_cycle(m, now_ns, out);
 }
 
 }  // namespace
@@ -162,9 +169,7 @@ CycleOutcome close_a(MasterRuntime& m, std::int64_t now_ns, TxQueue& tx) noexcep
     const std::size_t n = m.n;
     m.rec.phase_a_us = us(now_ns - m.t_a_ns);
     // A module that did not answer keeps its last q (held); past hold_cycles it is lost.
-    m.rec.lost_a_mask = m.a_replies.end_cycle();
-    const int lost_a = m.a_replies.lost(m.hold_cycles);
-    if (lost_a >= 0 || m.fault_module >= 0) return end_cycle(m, now_ns, stop_for(m, StopKind::lost_a, m.a_replies, lost_a));
+    if (auto stop = close_exchange(m, m.a_replies, StopKind::lost_a, m.rec.lost_a_mask, now_ns)) return *stop;
 
     // Smooth start: the trajectory begins at the position measured in the first cycle in
     // which every module answered; until then no B or D is sent (the modules' watchdogs allow it).
@@ -212,9 +217,7 @@ CycleOutcome close_c(MasterRuntime& m, std::int64_t now_ns, TxQueue& tx) noexcep
     const std::size_t n = m.n;
     // ---- Step 5: Communication C closed (missing F_kr held; past hold_cycles: lost). ----
     m.rec.phase_bc_us = us(now_ns - m.t_b_ns);
-    m.rec.lost_c_mask = m.c_replies.end_cycle();
-    const int lost_c = m.c_replies.lost(m.hold_cycles);
-    if (lost_c >= 0 || m.fault_module >= 0) return end_cycle(m, now_ns, stop_for(m, StopKind::lost_c, m.c_replies, lost_c));
+    if (auto stop = close_exchange(m, m.c_replies, StopKind::lost_c, m.rec.lost_c_mask, now_ns)) return *stop;
 
     // ---- Step 6: force propagation tip → base, projection torques D_k (seed eq. 18). ----
     projection_torques(m.chain, m.chain_data, std::span<const CommC>(m.c.data(), n), std::span<CommD>(m.d.data(), n));

@@ -33,6 +33,12 @@ MasterOptions options(const RobotDescription& r, double rate = 1000.0, Controlle
     return o;  // vdc-master's defaults otherwise (hold 50 cycles, deadlines 0.35/0.8 T, ...)
 }
 
+// The same with a short hold budget, for the tests that make a module go missing.
+MasterOptions with_hold(MasterOptions o, std::uint32_t hold_cycles) {
+    o.hold_cycles = hold_cycles;
+    return o;
+}
+
 int state_of(const test::VirtualArm& arm, std::size_t k) { return static_cast<int>(arm.modules[k]->state()); }
 }  // namespace
 
@@ -116,9 +122,7 @@ TEST(MasterNode, DuplicateReplyIsCountedAndChangesNothing) {
 
 TEST(MasterNode, ReplyFromWrongMacOrSessionIsRejectedAndTheModuleHeldThenLost) {
     const RobotDescription r = demo(3);
-    MasterOptions o = options(r);
-    o.hold_cycles = 5;
-    test::VirtualArm arm(r, o);
+    test::VirtualArm arm(r, with_hold(options(r), 5));
     ASSERT_EQ(arm.start_up(), MasterPhase::running);
     ASSERT_TRUE(arm.run_cycles(5));
     // A forged A reply with the right MAC but another session: rejected, no effect.
@@ -146,9 +150,7 @@ TEST(MasterNode, ReplyFromWrongMacOrSessionIsRejectedAndTheModuleHeldThenLost) {
 
 TEST(MasterNode, HoldThenStopNamesTheModuleAndStopsEveryOther) {
     const RobotDescription r = demo(3);
-    MasterOptions o = options(r);
-    o.hold_cycles = 3;
-    test::VirtualArm arm(r, o);
+    test::VirtualArm arm(r, with_hold(options(r), 3));
     ASSERT_EQ(arm.start_up(), MasterPhase::running);
     ASSERT_TRUE(arm.run_cycles(20));
     arm.faults[1].silent = true;
@@ -209,11 +211,11 @@ TEST(MasterNode, TrajectoryStartsOnlyFromACycleWithEveryAReply) {
     ASSERT_EQ(arm.start_up(), MasterPhase::running);
     ASSERT_TRUE(arm.run_cycles(5));
     EXPECT_FALSE(arm.node->runtime().started);
-    for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(arm.joints[k]->commands, 0u) << "no D before the start";
+    for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(arm.joints[k]->commands, 0) << "no D before the start";
     arm.faults[1].extra_delay_ns = 0;
     ASSERT_TRUE(arm.run_cycles(5));
     EXPECT_TRUE(arm.node->runtime().started);
-    for (std::size_t k = 0; k < 3; ++k) EXPECT_GE(arm.joints[k]->commands, 3u) << k;
+    for (std::size_t k = 0; k < 3; ++k) EXPECT_GE(arm.joints[k]->commands, 3) << k;
 }
 
 TEST(MasterNode, SameInputsGiveTheSameBytes) {
@@ -264,7 +266,7 @@ TEST_P(ExactLoop, ModuleTorquesEqualTheInProcessLawOnTheWireValues) {
         const MasterRuntime& m = arm.node->runtime();
         if (v.value.header.type == proto::MsgType::a_request && pending) {
             // The previous cycle's torques were applied: compare them with the reference.
-            for (std::size_t k = 0; k < n; ++k) worst_tau = std::max(worst_tau, std::abs(arm.joints[k]->last_command - tau_ref[k]));
+            for (std::size_t k = 0; k < n; ++k) worst_tau = std::max(worst_tau, std::abs(arm.joints[k]->torque - tau_ref[k]));
             ++checked;
             pending = false;
         }
@@ -344,7 +346,7 @@ TEST(MasterNode, BaselinesDriveTorqueModeModulesAndTrack) {
             worst = std::max(worst, std::abs(arm.plant.q[k] - m.desired[k].position));
             // τ_k reached the joint as the master computed it (full32 torque quantum ≪ 1e-3).
             const auto& mc = arm.modules[k]->counters();
-            EXPECT_NEAR(arm.joints[k]->last_command, m.tau[k], 1e-3)
+            EXPECT_NEAR(arm.joints[k]->torque, m.tau[k], 1e-3)
                 << to_string(c) << " " << k << " d " << mc.d_received << " cmds " << mc.torque_commands << " refused "
                 << mc.hardware_refusals << " ignored " << mc.ignored_in_state << " stale " << mc.stale_cycle << " dec "
                 << mc.decode_errors;

@@ -18,7 +18,7 @@
 #include <Eigen/Dense>
 #include <kdl/chaindynparam.hpp>
 
-#include "vdcbus/drivers/joint_hardware.hpp"
+#include "fake_joint.hpp"
 #include "vdcbus/master/baseline_laws.hpp"
 #include "vdcbus/master/master_node.hpp"
 #include "vdcbus/module_daemon/descriptor_identity.hpp"
@@ -75,48 +75,6 @@ public:
     std::uint64_t steps = 0;
 };
 
-// One joint of the plant behind the JointHardware interface the daemon drives.
-class PlantJoint final : public drv::JointHardware {
-public:
-    PlantJoint(Plant& p, std::size_t k) : p_(p), k_(k) {}
-    bool read(drv::JointReading& out) noexcept override {
-        out = {p_.q[k_], p_.qd[k_], true, ++sample_};
-        return true;
-    }
-    bool command_torque(double t) noexcept override {
-        if (!enabled || brake || faults() != 0) return false;
-        p_.tau[k_] = t;
-        last_command = t;
-        ++commands;
-        return true;
-    }
-    bool enable() noexcept override {
-        if (faults() != 0) return false;
-        enabled = true;
-        return true;
-    }
-    void disable() noexcept override {
-        enabled = false;
-        p_.tau[k_] = 0.0;
-    }
-    void set_brake(bool engaged) noexcept override {
-        brake = engaged;
-        if (engaged) p_.tau[k_] = 0.0;
-    }
-    drv::FaultBits faults() const noexcept override { return fault_bits; }
-    void clear_faults() noexcept override { fault_bits = 0; }
-
-    bool enabled = false, brake = true;
-    drv::FaultBits fault_bits = 0;
-    double last_command = 0.0;
-    std::uint64_t commands = 0;
-
-private:
-    Plant& p_;
-    std::size_t k_;
-    std::uint64_t sample_ = 0;
-};
-
 // What a module's replies suffer on the way to the master.
 struct ModuleFaults {
     bool silent = false;           // it answers nothing (unplugged)
@@ -146,7 +104,7 @@ public:
                                                                texts_[k]->size());
             id.descriptor_hash = moduled::descriptor_hash(*texts_[k]);
             identities_.push_back(id);
-            joints.push_back(std::make_unique<PlantJoint>(plant, k));
+            joints.push_back(std::make_unique<FakeJoint>());
             moduled::NodeOptions no;
             no.controller = mode;
             modules.push_back(std::make_unique<moduled::ModuleNode>(robot.modules[k], robot.control, identities_.back(), no,
@@ -196,7 +154,8 @@ public:
     }
 
     Plant plant;
-    std::vector<std::unique_ptr<PlantJoint>> joints;
+    // Each module's joint: it reads the plant and drives it (sync_joint), through the interface.
+    std::vector<std::unique_ptr<FakeJoint>> joints;
     std::vector<std::unique_ptr<moduled::ModuleNode>> modules;
     std::vector<ModuleFaults> faults;
     std::unique_ptr<master::MasterNode> node;
@@ -254,6 +213,16 @@ private:
         return s;
     }
 
+    // The joint reads the plant's state; the torque it applies (enabled, brake released)
+    // drives the plant until it changes.
+    template <class F>
+    void sync_joint(std::size_t k, F&& call) {
+        FakeJoint& j = *joints[k];
+        j.reading = {plant.q[k], plant.qd[k], true, plant.steps};
+        call();
+        plant.tau[k] = j.enabled && !j.brake ? j.torque : 0.0;
+    }
+
     // Everything due at `now`: queued frames first (in send order), then the deadlines.
     void step() {
         while (!queue_.empty() && queue_.begin()->first.first <= now) {
@@ -265,14 +234,17 @@ private:
                 deliver_from_master(call_master([&] { return node->handle(d.bytes, d.source, now); }));
             } else {
                 const auto k = static_cast<std::size_t>(d.to);
-                const auto r = modules[k]->handle(d.bytes, now, d.unicast, replies_);
-                deliver_from_module(k, replies_, r.replies);
-                const std::size_t t = modules[k]->tick(now, replies_);
-                deliver_from_module(k, replies_, t);
+                sync_joint(k, [&] {
+                    const auto r = modules[k]->handle(d.bytes, now, d.unicast, replies_);
+                    deliver_from_module(k, replies_, r.replies);
+                    const std::size_t t = modules[k]->tick(now, replies_);
+                    deliver_from_module(k, replies_, t);
+                });
             }
         }
         for (std::size_t k = 0; k < modules.size(); ++k)
-            if (modules[k]->next_deadline_ns() <= now) deliver_from_module(k, replies_, modules[k]->tick(now, replies_));
+            if (modules[k]->next_deadline_ns() <= now)
+                sync_joint(k, [&] { deliver_from_module(k, replies_, modules[k]->tick(now, replies_)); });
         if (!finished() && node->next_deadline_ns() <= now) deliver_from_master(call_master([&] { return node->tick(now); }));
     }
 

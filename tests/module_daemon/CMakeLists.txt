@@ -3,6 +3,7 @@ pkg_check_modules(SODIUM_T REQUIRED IMPORTED_TARGET libsodium)
 add_executable(test_module_daemon module_node_test.cpp state_machine_test.cpp)
 target_link_libraries(test_module_daemon PRIVATE vdc_module_node vdc_robot vdc_rt_allocation_counter
                       PkgConfig::SODIUM_T GTest::gtest_main)
+target_include_directories(test_module_daemon PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)
 target_compile_definitions(test_module_daemon PRIVATE VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(test_module_daemon PROPERTIES LABELS unit)
 

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "fake_joint.hpp"
 #include "vdcbus/core/in_process_arm.hpp"
 #include "vdcbus/module_daemon/descriptor_identity.hpp"
 #include "vdcbus/module_daemon/module_node.hpp"
@@ -23,39 +24,7 @@ namespace p = vdc::proto;
 
 namespace {
 
-class FakeJoint final : public drv::JointHardware {
-public:
-    drv::JointReading reading{0.3, 0.5, true, 1};
-    bool read_ok = true, enabled = false, brake = true;
-    double torque = 0.0;
-    int commands = 0;  // accepted torque commands
-    drv::FaultBits fault_bits = 0;   // latched: clear_faults() acknowledges them
-    drv::FaultBits persistent = 0;   // the cause is still there: clear_faults() cannot clear
-
-    bool read(drv::JointReading& out) noexcept override {
-        if (!read_ok) return false;
-        out = reading;
-        return true;
-    }
-    bool command_torque(double t) noexcept override {
-        if (!enabled) return false;
-        torque = t;
-        ++commands;
-        return true;
-    }
-    bool enable() noexcept override {
-        if (faults() != 0) return false;
-        enabled = true;
-        return true;
-    }
-    void disable() noexcept override {
-        enabled = false;
-        torque = 0.0;
-    }
-    void set_brake(bool engaged) noexcept override { brake = engaged; }
-    drv::FaultBits faults() const noexcept override { return fault_bits | persistent; }
-    void clear_faults() noexcept override { fault_bits = 0; }
-};
+using test::FakeJoint;
 
 using Frame = std::vector<std::uint8_t>;
 Frame take(const std::array<std::uint8_t, 1600>& buf, const p::Encoded& e) {
