@@ -220,8 +220,29 @@ void MasterNode::assemble_chain(std::int64_t now_ns) {
     phase_ = MasterPhase::configuring;
     for (auto& s : slots_) {
         s.pending = {};
-        send_configure(s, now_ns);
+        // Left in fault by a master that is gone (its watchdog tripped): RESET, then CONFIGURE.
+        if (s.info.state_at_discovery == proto::ModuleState::fault)
+            send_reset(s, now_ns);
+        else
+            send_configure(s, now_ns);
     }
+}
+
+void MasterNode::send_reset(ModuleSlot& s, std::int64_t now_ns) {
+    TxFrame* f = tx_.next();
+    if (f == nullptr) return fail(1, "too many frames at once");
+    const auto e = proto::encode_state_command(f->bytes, {0, rt_->session, kMasterIdle}, o_.profile, s.info.address,
+                                               proto::StateCommandCode::reset);
+    if (!e.ok()) return fail(1, "cannot encode RESET");
+    tx_.commit({s.info.mac, 0}, e.length);
+    s.resetting = true;
+    ++s.pending.tries;
+    s.pending.deadline_ns = after(now_ns, o_.management_timeout_s);
+    if (o_.verbose && s.pending.tries == 1)
+        messages_.push_back("module " + label(s.info) + " is in fault (" +
+                            (s.info.state_at_discovery == proto::ModuleState::fault ? "left by an earlier master"
+                                                                                     : "still enabled by an earlier master") +
+                            "): RESET before CONFIGURE");
 }
 
 void MasterNode::send_configure(ModuleSlot& s, std::int64_t now_ns) {
@@ -289,6 +310,7 @@ void MasterNode::on_management(const proto::MessageView& v, const drv::MacAddres
             s.info.name.assign(d.value.body.name.data(), proto::fixed_text_length(d.value.body.name));
             s.info.serial.assign(d.value.body.serial.data(), proto::fixed_text_length(d.value.body.serial));
             s.info.mac = source;
+            s.info.state_at_discovery = d.value.body.state;
             s.state = SlotState::discovered;
             slots_.push_back(std::move(s));
             return;
@@ -315,8 +337,25 @@ void MasterNode::on_management(const proto::MessageView& v, const drv::MacAddres
             if (!d.ok()) { ++c.rejected_frames; return; }
             if (s == nullptr) return;
             const auto& body = d.value.body;
+            if (phase_ == MasterPhase::configuring && s->resetting && s->pending.open() &&
+                body.reason == proto::ReportReason::state_command_reply) {
+                if (body.result != proto::ReportResult::accepted)
+                    return fail(1, "module " + label(s->info) + ": refused RESET (fault bits " +
+                                       proto::fault_text(body.fault_bits) + " persist)");
+                s->resetting = false;
+                s->pending = {};
+                return send_configure(*s, now_ns);
+            }
             if (phase_ == MasterPhase::configuring && body.reason == proto::ReportReason::configure_reply &&
-                s->state == SlotState::described && s->pending.open()) {
+                s->state == SlotState::described && s->pending.open() && !s->resetting) {
+                // Still enabled for a master that just died: its watchdog puts it in fault
+                // within its watchdog time; RESET it then (the retries give it that time).
+                if (body.result == proto::ReportResult::rejected_state &&
+                    (body.state == proto::ModuleState::enabled || body.state == proto::ModuleState::fault) &&
+                    s->pending.tries < std::max(1, o_.management_retries)) {
+                    s->info.state_at_discovery = body.state;
+                    return send_reset(*s, now_ns);
+                }
                 if (body.result != proto::ReportResult::accepted)
                     return fail(1, "module " + label(s->info) + ": rejected CONFIGURE (address " +
                                        std::to_string(s->info.address) + ", " +
@@ -433,9 +472,12 @@ void MasterNode::advance(std::int64_t now_ns) {
                             return fail(1, "module " + label(s.info) + ": no DESCRIPTOR_READ_REPLY for offset " +
                                                std::to_string(s.info.descriptor_text.size()) + " after " +
                                                std::to_string(o_.management_retries) + " tries");
-                        return fail(1, "module " + label(s.info) + ": no reply to CONFIGURE");
+                        return fail(1, "module " + label(s.info) + ": no reply to " + (s.resetting ? "RESET" : "CONFIGURE"));
                     }
-                    describing ? request_chunk(s, now_ns) : send_configure(s, now_ns);
+                    if (describing)
+                        request_chunk(s, now_ns);
+                    else
+                        s.resetting ? send_reset(s, now_ns) : send_configure(s, now_ns);
                 }
                 break;
             case MasterPhase::enabling: {

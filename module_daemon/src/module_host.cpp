@@ -66,7 +66,8 @@ void ModuleHost::serve(std::size_t i, std::int64_t& last_frame_ns) noexcept {
         last_frame_ns = now;
         ++c_.frames;
         const bool unicast = r.destination.mac == own;
-        const HandleResult res = h.node->handle({rx_.data(), r.length}, now, unicast, out_);
+        const bool from_master = h.node->session() != 0 && r.source.mac == h.master.mac;
+        const HandleResult res = h.node->handle({rx_.data(), r.length}, now, unicast, out_, from_master);
         if (res.accepted_configure) h.master = r.source;
         send(i, res.replies, r.source);
     }

@@ -53,7 +53,7 @@ ModuleNode::ModuleNode(const ModuleDescriptor& descriptor, const ControlGains& g
 // ---------------------------------------------------------------- dispatch
 
 HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int64_t now_ns, bool unicast,
-                                std::span<ReplyFrame> frames) noexcept {
+                                std::span<ReplyFrame> frames, bool from_master) noexcept {
     HandleResult r;
     Out out{frames, 0};
     ++c_.frames;
@@ -69,7 +69,7 @@ HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int6
             case proto::MsgType::discovery_request: on_discovery(v, out); break;
             case proto::MsgType::descriptor_read_request: on_descriptor_read(v, unicast, out); break;
             case proto::MsgType::configure: on_configure(v, unicast, now_ns, r, out); break;
-            case proto::MsgType::state_command: on_state_command(v, now_ns, out); break;
+            case proto::MsgType::state_command: on_state_command(v, unicast && from_master, now_ns, out); break;
             case proto::MsgType::a_request: on_a_request(v, now_ns, out); break;
             case proto::MsgType::b: on_b(v, out); break;
             case proto::MsgType::d: on_d(v, now_ns, out); break;
@@ -207,7 +207,7 @@ void ModuleNode::on_configure(const proto::MessageView& msg, bool unicast, std::
     status_report(proto::ReportReason::configure_reply, proto::ReportResult::accepted, true, out);
 }
 
-void ModuleNode::on_state_command(const proto::MessageView& msg, std::int64_t now, Out& out) {
+void ModuleNode::on_state_command(const proto::MessageView& msg, bool takeover_allowed, std::int64_t now, Out& out) {
     const auto d = proto::decode_state_command(msg);
     if (!d.ok()) {
         count_decode_error(d.error);
@@ -220,8 +220,11 @@ void ModuleNode::on_state_command(const proto::MessageView& msg, std::int64_t no
         return;
     }
     // Stop is obeyed whatever its session (the safe direction); everything else must come
-    // from the master that configured us.
-    if (cmd != proto::StateCommandCode::stop && h.session != session_) {
+    // from the master that configured us. The one exception is a takeover: RESET in fault,
+    // unicast from that master's MAC, of a new session (the master was restarted; its old
+    // session died with it). Faults only clear; the new master must still CONFIGURE.
+    const bool takeover = cmd == proto::StateCommandCode::reset && takeover_allowed && sm_.state() == State::fault;
+    if (cmd != proto::StateCommandCode::stop && h.session != session_ && !takeover) {
         ++c_.wrong_session;
         return;
     }

@@ -204,6 +204,39 @@ TEST(MasterNode, InterruptEndsAtTheCycleBoundaryAndStopsTheArm) {
     for (std::size_t k = 0; k < 2; ++k) EXPECT_TRUE(arm.joints[k]->brake) << k;
 }
 
+// Takeover: the master dies, every module's watchdog puts it in fault (torque off, brake on);
+// a new master on the same interface RESETs them, configures a new session and runs the arm,
+// with no module node restarted.
+TEST(MasterNode, RestartedMasterResetsFaultedModulesAndRunsTheArm) {
+    const RobotDescription r = demo(3);
+    test::VirtualArm arm(r, options(r));
+    ASSERT_EQ(arm.start_up(), MasterPhase::running);
+    ASSERT_TRUE(arm.run_cycles(50));
+    const std::uint16_t old_session = arm.node->runtime().session;
+    arm.restart_master(options(r));
+    arm.now += 1'000'000;  // a new session id (it is derived from the start time)
+    arm.run_until([] { return false; }, 100'000'000);  // 100 ms: past the 50-period watchdog
+    for (std::size_t k = 0; k < 3; ++k) {
+        EXPECT_EQ(state_of(arm, k), static_cast<int>(moduled::State::fault)) << k;
+        EXPECT_FALSE(arm.joints[k]->enabled) << k;
+        EXPECT_TRUE(arm.joints[k]->brake) << k;
+    }
+    ASSERT_EQ(arm.start_up(), MasterPhase::running) << arm.node->error();
+    const std::uint16_t new_session = arm.node->runtime().session;
+    EXPECT_NE(new_session, old_session);
+    for (std::size_t k = 0; k < 3; ++k) {
+        EXPECT_EQ(state_of(arm, k), static_cast<int>(moduled::State::enabled)) << k;
+        EXPECT_EQ(arm.modules[k]->session(), new_session) << k;
+    }
+    const auto messages = arm.node->take_messages();
+    EXPECT_EQ(std::count_if(messages.begin(), messages.end(),
+                            [](const std::string& m) { return m.find("RESET before CONFIGURE") != std::string::npos; }),
+              3);
+    ASSERT_TRUE(arm.run_cycles(500));
+    EXPECT_EQ(arm.node->phase(), MasterPhase::running);
+    for (std::size_t k = 0; k < 3; ++k) EXPECT_GE(arm.joints[k]->commands, 400) << k;
+}
+
 TEST(MasterNode, TrajectoryStartsOnlyFromACycleWithEveryAReply) {
     const RobotDescription r = demo(3);
     test::VirtualArm arm(r, options(r));

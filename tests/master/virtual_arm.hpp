@@ -148,6 +148,12 @@ public:
         return run_until([&] { return finished() || node->runtime().cycles_run >= target; },
                          static_cast<std::int64_t>((static_cast<double>(cycles) + 10) * dt_ * 1e9 * 4));
     }
+    // The master process dies and a new one is started on the same interface (same MAC): the
+    // new node exists but has not started; start_up() runs it.
+    void restart_master(const master::MasterOptions& o) {
+        node = std::make_unique<master::MasterNode>(o, group_, 1500);
+        started_cycles_ = 0;
+    }
     // Put a message on the bus as if `source` had sent it to the master at now + latency.
     void inject_to_master(std::span<const std::uint8_t> bytes, const drv::MacAddress& source, std::int64_t delay_ns = 0) {
         push(now + latency_ns + delay_ns, {-1, std::vector<std::uint8_t>(bytes.begin(), bytes.end()), source, true});
@@ -235,7 +241,9 @@ private:
             } else {
                 const auto k = static_cast<std::size_t>(d.to);
                 sync_joint(k, [&] {
-                    const auto r = modules[k]->handle(d.bytes, now, d.unicast, replies_);
+                    // The module's edge knows its master's MAC from the CONFIGURE it accepted.
+                    const bool from_master = d.source == kMasterMac && modules[k]->session() != 0;
+                    const auto r = modules[k]->handle(d.bytes, now, d.unicast, replies_, from_master);
                     deliver_from_module(k, replies_, r.replies);
                     const std::size_t t = modules[k]->tick(now, replies_);
                     deliver_from_module(k, replies_, t);

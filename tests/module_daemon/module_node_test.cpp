@@ -431,6 +431,35 @@ TEST(ModuleNode, FaultResetConfigured) {
     EXPECT_EQ(r.node->state(), State::enabled);
 }
 
+// Takeover by a restarted master: a RESET of a new session is accepted only in fault, only
+// unicast and only from the MAC of the master that configured the node.
+TEST(ModuleNode, TakeoverResetNeedsFaultUnicastAndTheMastersMac) {
+    Rig r(ControllerMode::torque);
+    r.bring_up();
+    r.master.session ^= 0x0F0F;  // the new master's session
+    // Enabled: refused whatever the source (the old master may still be alive).
+    EXPECT_EQ(r.node->handle(r.master.command(p::StateCommandCode::reset), r.now, true, r.out, true).replies, 0u);
+    EXPECT_EQ(r.node->state(), State::enabled);
+    ASSERT_EQ(r.node->tick(r.now + 10'000'000, r.out), 1u);  // the watchdog: fault
+    ASSERT_EQ(r.node->state(), State::fault);
+    const auto wrong_before = r.node->counters().wrong_session;
+    // From another MAC, or to the group: ignored.
+    EXPECT_EQ(r.node->handle(r.master.command(p::StateCommandCode::reset), r.now, true, r.out, false).replies, 0u);
+    EXPECT_EQ(r.node->handle(r.master.command(p::StateCommandCode::reset), r.now, false, r.out, true).replies, 0u);
+    EXPECT_EQ(r.node->counters().wrong_session, wrong_before + 2);
+    EXPECT_EQ(r.node->state(), State::fault);
+    // Unicast from the master's MAC: accepted; the new master then configures its session.
+    ASSERT_EQ(r.node->handle(r.master.command(p::StateCommandCode::reset), r.now, true, r.out, true).replies, 1u);
+    EXPECT_EQ(status_of(r.reply(0)).result, p::ReportResult::accepted);
+    EXPECT_EQ(r.node->state(), State::configured);
+    // Still the old session until CONFIGURE: an ENABLE of the new one is ignored.
+    EXPECT_EQ(r.send(r.master.command(p::StateCommandCode::enable)), 0u);
+    ASSERT_EQ(r.send(r.master.configure(1), true), 1u);
+    EXPECT_EQ(r.node->session(), r.master.session);
+    ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::enable)), 1u);
+    EXPECT_EQ(r.node->state(), State::enabled);
+}
+
 TEST(ModuleNode, PositionLimitAndJointFaultRaiseFault) {
     Rig r(ControllerMode::torque);
     r.bring_up();

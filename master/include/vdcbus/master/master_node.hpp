@@ -102,6 +102,7 @@ private:
     void finish_descriptor(ModuleSlot& s, std::int64_t now_ns);
     void assemble_chain(std::int64_t now_ns);
     void send_configure(ModuleSlot& s, std::int64_t now_ns);
+    void send_reset(ModuleSlot& s, std::int64_t now_ns);
     void send_state_command(proto::StateCommandCode cmd, std::int64_t now_ns);
     void begin_stopping(const CycleOutcome& why, std::int64_t now_ns);
     void end_exchange(bool a, std::int64_t now_ns);

@@ -15,6 +15,7 @@
 
 #include "vdcbus/core/module_descriptor.hpp"
 #include "vdcbus/drivers/transport.hpp"
+#include "vdcbus/protocol/management.hpp"
 
 namespace vdc::master {
 
@@ -28,6 +29,9 @@ struct ModuleInfo {
     std::uint8_t address = 0;  // chain position 1..n once assembled
     std::string descriptor_text;
     ModuleDescriptor descriptor;
+    // What it said it was in its DISCOVERY_REPLY: a module left in fault by a master that died
+    // is RESET before CONFIGURE (the takeover, docs/master.md "Start-up").
+    proto::ModuleState state_at_discovery = proto::ModuleState::unconfigured;
 };
 
 // One management transaction in flight to one module (descriptor chunk, CONFIGURE, a state
@@ -46,6 +50,7 @@ struct ModuleSlot {
     std::uint32_t descriptor_total = 0;  // total_length of the descriptor, once a reply said it
     bool have_total = false;
     int command_result = -1;  // last state command: -1 no answer, 0 rejected, 1 accepted
+    bool resetting = false;   // configuring: a RESET is in flight before CONFIGURE
 };
 
 // The cyclic step of one module's machine, after an exchange closed: `consecutive` replies in

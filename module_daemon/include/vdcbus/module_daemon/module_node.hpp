@@ -129,9 +129,11 @@ public:
 
     // One received message. `unicast`: it was sent to this module's own MAC (CONFIGURE and
     // DESCRIPTOR_READ are only accepted that way, so a group frame cannot reconfigure every
-    // module at once).
+    // module at once). `from_master`: its source is the MAC of the master whose CONFIGURE this
+    // node accepted (the edge remembers it); a RESET of another session is accepted only then,
+    // unicast, in fault: a master restarted on the same interface takes over (docs/protocol.md).
     HandleResult handle(std::span<const std::uint8_t> message, std::int64_t now_ns, bool unicast,
-                        std::span<ReplyFrame> out) noexcept;
+                        std::span<ReplyFrame> out, bool from_master = false) noexcept;
 
     // Time-driven checks (watchdog, joint faults). Call whenever a receive deadline passes
     // and after each handled frame. Replies are spontaneous (to_sender = false).
@@ -164,7 +166,7 @@ private:
     void on_discovery(const proto::MessageView& msg, Out& out);
     void on_descriptor_read(const proto::MessageView& msg, bool unicast, Out& out);
     void on_configure(const proto::MessageView& msg, bool unicast, std::int64_t now, HandleResult& r, Out& out);
-    void on_state_command(const proto::MessageView& msg, std::int64_t now, Out& out);
+    void on_state_command(const proto::MessageView& msg, bool takeover_allowed, std::int64_t now, Out& out);
     void on_a_request(const proto::MessageView& msg, std::int64_t now, Out& out);
     void on_b(const proto::MessageView& msg, Out& out);
     void on_d(const proto::MessageView& msg, std::int64_t now, Out& out);
