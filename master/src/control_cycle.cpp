@@ -36,6 +36,28 @@ void reject(MasterRuntime& m) {
     ++m.counters.rejected_frames;
 }
 
+// One A or C reply: kept only if it comes from one of our modules, belongs to this cycle and
+// to the exchange being collected, and is its sender's first. True: the exchange is complete.
+template <class Reply, class Store>
+bool take_reply(MasterRuntime& m, const proto::Decoded<Reply>& r, const drv::MacAddress& source, CyclePhase exchange,
+                ReplyTracker& replies, Store store) {
+    const int k = r.ok() ? sender_index(m, r.value.address, r.value.header.session, source) : -1;
+    if (k < 0) {
+        reject(m);
+        return false;
+    }
+    if (r.value.header.cycle != m.cycle || m.phase != exchange) {
+        count_late(m, k);
+        return false;
+    }
+    if (!replies.mark(static_cast<std::size_t>(k))) {
+        ++m.counters.duplicate_replies;
+        return false;
+    }
+    store(k, r.value.value);
+    return replies.outstanding() == 0;
+}
+
 // Encode one message into the next frame of `tx` for `to`; an encode failure is counted.
 template <class Encode>
 void emit(MasterRuntime& m, TxQueue& tx, const drv::Address& to, Encode encode) {
@@ -130,25 +152,15 @@ void begin_cycle(MasterRuntime& m, std::int64_t now_ns, TxQueue& tx) noexcept {
 
 bool accept_reply(MasterRuntime& m, const proto::MessageView& v, const drv::MacAddress& source) noexcept {
     switch (v.header.type) {
-        case proto::MsgType::a_reply: {
-            const auto r = proto::decode_a_reply(v, m.proto);
-            const int k = r.ok() ? sender_index(m, r.value.address, r.value.header.session, source) : -1;
-            if (k < 0) { reject(m); return false; }
-            if (r.value.header.cycle != m.cycle || m.phase != CyclePhase::a) { count_late(m, k); return false; }
-            if (!m.a_replies.mark(static_cast<std::size_t>(k))) { ++m.counters.duplicate_replies; return false; }
-            m.q[k] = r.value.value.joint_position;
-            if (r.value.value.has_joint_velocity) m.qd[k] = r.value.value.joint_velocity;
-            return m.a_replies.outstanding() == 0;
-        }
-        case proto::MsgType::c_reply: {
-            const auto r = proto::decode_c_reply(v, m.proto);
-            const int k = r.ok() ? sender_index(m, r.value.address, r.value.header.session, source) : -1;
-            if (k < 0) { reject(m); return false; }
-            if (r.value.header.cycle != m.cycle || m.phase != CyclePhase::c) { count_late(m, k); return false; }
-            if (!m.c_replies.mark(static_cast<std::size_t>(k))) { ++m.counters.duplicate_replies; return false; }
-            m.c[k] = r.value.value;
-            return m.c_replies.outstanding() == 0;
-        }
+        case proto::MsgType::a_reply:
+            return take_reply(m, proto::decode_a_reply(v, m.proto), source, CyclePhase::a, m.a_replies,
+                              [&](int k, const CommA& a) {
+                                  m.q[k] = a.joint_position;
+                                  if (a.has_joint_velocity) m.qd[k] = a.joint_velocity;
+                              });
+        case proto::MsgType::c_reply:
+            return take_reply(m, proto::decode_c_reply(v, m.proto), source, CyclePhase::c, m.c_replies,
+                              [&](int k, const CommC& c) { m.c[k] = c; });
         case proto::MsgType::status_report: {
             const auto r = proto::decode_status_report(v);
             if (!r.ok()) { reject(m); return false; }

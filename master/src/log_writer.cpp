@@ -118,7 +118,7 @@ nlohmann::ordered_json summary_object(const RunSummary& s) {
         return o;
     };
     auto text_or_null = [](const std::optional<std::string>& t) { return t ? ordered_json(*t) : ordered_json(); };
-    const MasterSideCounters& m = s.master_side;
+    const MasterCounters& m = s.master_side;
     // NaN or inf (a run with no samples) is written as null by nlohmann::json.
     return {
         {"modules", s.modules},

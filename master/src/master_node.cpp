@@ -21,8 +21,6 @@ constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
 
 std::int64_t after(std::int64_t now_ns, double seconds) { return now_ns + static_cast<std::int64_t>(seconds * 1e9); }
 
-std::string label(const ModuleInfo& m) { return m.name + " (" + drv::to_string(m.mac) + ")"; }
-
 const char* command_name(proto::StateCommandCode c) {
     switch (c) {
         case proto::StateCommandCode::enable: return "ENABLE";
@@ -441,7 +439,6 @@ void MasterNode::after_cycle(const CycleOutcome& out, std::int64_t now_ns) {
         slots_[k].state = step_cyclic(slots_[k].state, missed, m.hold_cycles);
     }
     if (out.stop == StopKind::fault && out.module >= 0) slots_[static_cast<std::size_t>(out.module)].state = SlotState::faulted;
-    outcome_.missed = out.missed;
     if (out.stop != StopKind::none) return begin_stopping(out, now_ns);
     if (m.cycles_run >= m.max_cycles) return begin_stopping(out, now_ns);
     m.wake_ns += m.period_ns;

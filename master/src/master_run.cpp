@@ -49,12 +49,7 @@ RunSummary summarize(const MasterNode& node, const MasterOptions& o, LogWriter* 
         s.stopped_reason = node.describe(last);
         if (last.module >= 0) s.lost_module = node.slots()[static_cast<std::size_t>(last.module)].info.name;
     }
-    const MasterCounters& c = node.counters();
-    s.master_side.send_errors = c.send_errors;
-    s.master_side.encode_errors = c.encode_errors;
-    s.master_side.rejected_frames = c.rejected_frames;
-    s.master_side.late_replies = c.late_replies;
-    s.master_side.duplicate_replies = c.duplicate_replies;
+    s.master_side = node.counters();
     s.master_side.kernel_drops = transport.rx_queue_overflows;
     return s;
 }

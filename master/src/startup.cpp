@@ -4,16 +4,13 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
-#include <cstdio>
-#include <map>
 
 #include "vdcbus/master/descriptor_compare.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 
 namespace vdc::master {
-namespace {
 std::string label(const ModuleInfo& m) { return m.name + " (" + drv::to_string(m.mac) + ")"; }
-}  // namespace
+
 
 const char* to_string(Controller c) {
     switch (c) {

@@ -12,21 +12,11 @@
 #include <nlohmann/json.hpp>
 
 #include "vdcbus/master/cycle_record.hpp"
+#include "vdcbus/master/master_counters.hpp"
 #include "vdcbus/master/statistics.hpp"
 #include "vdcbus/rt/spsc_ring.hpp"
 
 namespace vdc::master {
-
-// What the master's own side of the bus lost or refused, filled by the control loop; zero
-// unless counted. JSON: "master_side" (docs/master.md).
-struct MasterSideCounters {
-    std::uint64_t send_errors = 0;        // transport send calls that failed
-    std::uint64_t encode_errors = 0;      // messages that could not be encoded
-    std::uint64_t kernel_drops = 0;       // frames the kernel dropped on the master's socket
-    std::uint64_t rejected_frames = 0;    // received frames refused (bad CRC, decode error, wrong sender)
-    std::uint64_t late_replies = 0;       // replies of an earlier cycle or phase
-    std::uint64_t duplicate_replies = 0;  // a second reply of one module in one phase
-};
 
 struct RunSummary {
     std::size_t modules = 0;
@@ -47,7 +37,7 @@ struct RunSummary {
     std::vector<std::uint64_t> late_per_module;
     std::uint64_t rejected_frames = 0;
     std::uint64_t records_dropped = 0;
-    MasterSideCounters master_side;
+    MasterCounters master_side;  // JSON "master_side" (docs/master.md)
 };
 // The JSON summary (keys in docs/master.md's order) and its text as support::write_json
 // writes it (2-space indent, final newline).

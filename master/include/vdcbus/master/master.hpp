@@ -16,6 +16,7 @@
 #include "vdcbus/master/baseline_laws.hpp"
 #include "vdcbus/master/cycle_record.hpp"
 #include "vdcbus/master/limits.hpp"
+#include "vdcbus/master/master_counters.hpp"
 #include "vdcbus/master/module_slot.hpp"
 #include "vdcbus/master/reply_tracker.hpp"
 #include "vdcbus/master/trajectory.hpp"
@@ -93,17 +94,6 @@ struct CycleOutcome {
     std::uint32_t fault_bits = 0;  // fault
     int signal = 0;                // interrupted
     bool missed = false;           // the cycle overran its period
-};
-
-// Counted on the master's side, so that a frame the master lost or refused is never blamed on
-// a module (the JSON summary's "master_side" and the run's final line).
-struct MasterCounters {
-    std::uint64_t frames = 0;             // messages handed to MasterNode::handle
-    std::uint64_t rejected_frames = 0;    // failed to decode, or from a sender that is not ours
-    std::uint64_t late_replies = 0;       // of an earlier cycle or phase (discarded)
-    std::uint64_t duplicate_replies = 0;  // a second reply of a module in one exchange
-    std::uint64_t encode_errors = 0;      // a message that could not be encoded (not sent)
-    std::uint64_t send_errors = 0;        // sends the transport refused (the edge reports them)
 };
 
 // Where the current cycle stands: waiting for its wake-up, collecting A, collecting C.

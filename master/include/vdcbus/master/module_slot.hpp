@@ -34,6 +34,9 @@ struct ModuleInfo {
     proto::ModuleState state_at_discovery = proto::ModuleState::unconfigured;
 };
 
+// "m2 (02:76:64:63:00:02)": how messages name a module.
+std::string label(const ModuleInfo& m);
+
 // One management transaction in flight to one module (descriptor chunk, CONFIGURE, a state
 // command): when its answer is due and how many times it was sent.
 struct Transaction {
