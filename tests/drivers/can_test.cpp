@@ -64,7 +64,7 @@ TEST(CanTransport, FdFramesRoundTripWithPaddingToValidLengths) {
         for (std::size_t i = 0; i < n; ++i) p[i] = static_cast<std::uint8_t>(0xA0 + i);
         ASSERT_EQ(tx.send(Address{{}, 0x123}, std::span(p.data(), n)), Status::ok);
         buf.fill(0xEE);
-        ASSERT_EQ(rx.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok) << "length " << n;
+        ASSERT_EQ(rx.receive(buf, vdc::rt::now_ns() + 500 * kMs, r), Status::ok) << "length " << n;
         EXPECT_EQ(r.length, wire);
         EXPECT_EQ(r.source.can_id, 0x123u);
         EXPECT_EQ(std::memcmp(buf.data(), p.data(), n), 0);
@@ -74,7 +74,7 @@ TEST(CanTransport, FdFramesRoundTripWithPaddingToValidLengths) {
     // 29-bit identifier.
     const std::uint8_t d[3] = {1, 2, 3};
     ASSERT_EQ(tx.send(Address{{}, 0x1234567 | CAN_EFF_FLAG}, d), Status::ok);
-    ASSERT_EQ(rx.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok);
+    ASSERT_EQ(rx.receive(buf, vdc::rt::now_ns() + 500 * kMs, r), Status::ok);
     EXPECT_EQ(r.source.can_id, 0x1234567u | CAN_EFF_FLAG);
     std::array<std::uint8_t, 65> too_big{};
     EXPECT_EQ(tx.send(Address{{}, 0x123}, too_big), Status::too_large);
@@ -83,7 +83,7 @@ TEST(CanTransport, FdFramesRoundTripWithPaddingToValidLengths) {
     EXPECT_EQ(tx.counters().send_errors, 1u);
     EXPECT_EQ(rx.counters().received, n_cases);
     // The sender does not hear itself (CAN_RAW_RECV_OWN_MSGS stays off).
-    EXPECT_EQ(tx.receive(buf, monotonic_now() + kSilence, r), Status::timed_out);
+    EXPECT_EQ(tx.receive(buf, vdc::rt::now_ns() + kSilence, r), Status::timed_out);
 }
 
 TEST(CanTransport, ClassicFramesRoundTrip) {
@@ -96,7 +96,7 @@ TEST(CanTransport, ClassicFramesRoundTrip) {
         std::array<std::uint8_t, 8> p{};
         for (std::size_t i = 0; i < n; ++i) p[i] = static_cast<std::uint8_t>(n * 16 + i);
         ASSERT_EQ(tx.send(Address{{}, static_cast<std::uint32_t>(0x700 + n)}, std::span(p.data(), n)), Status::ok);
-        ASSERT_EQ(rx.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok);
+        ASSERT_EQ(rx.receive(buf, vdc::rt::now_ns() + 500 * kMs, r), Status::ok);
         EXPECT_EQ(r.length, n);
         EXPECT_EQ(r.source.can_id, 0x700 + n);
         EXPECT_EQ(std::memcmp(buf.data(), p.data(), n), 0);
@@ -114,7 +114,7 @@ TEST(CanTransport, ClassicSocketOnFdBusDoesNotSeeFdFrames) {
     Received r;
     std::array<std::uint8_t, 20> big{};
     ASSERT_EQ(fd_tx.send(Address{{}, 0x10}, big), Status::ok);
-    EXPECT_EQ(classic_rx.receive(buf, monotonic_now() + kSilence, r), Status::timed_out);
+    EXPECT_EQ(classic_rx.receive(buf, vdc::rt::now_ns() + kSilence, r), Status::timed_out);
 }
 
 TEST(CanTransport, FiltersPassOnlyTheRequestedIdentifiers) {
@@ -127,10 +127,10 @@ TEST(CanTransport, FiltersPassOnlyTheRequestedIdentifiers) {
     std::array<std::uint8_t, 64> buf{};
     Received r;
     for (std::uint32_t want : {0x105u, 0x10Fu, 0x321u}) {
-        ASSERT_EQ(rx.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok);
+        ASSERT_EQ(rx.receive(buf, vdc::rt::now_ns() + 500 * kMs, r), Status::ok);
         EXPECT_EQ(r.source.can_id, want);
     }
-    EXPECT_EQ(rx.receive(buf, monotonic_now() + kSilence, r), Status::timed_out);
+    EXPECT_EQ(rx.receive(buf, vdc::rt::now_ns() + kSilence, r), Status::timed_out);
     EXPECT_EQ(rx.counters().received, 3u);
 }
 
@@ -139,9 +139,9 @@ TEST(CanTransport, DeadlineNeverEarly) {
     std::array<std::uint8_t, 8> buf{};
     Received r;
     for (MonoNs wait : {1 * kMs, 5 * kMs, 10 * kMs}) {
-        const MonoNs deadline = monotonic_now() + wait;
+        const MonoNs deadline = vdc::rt::now_ns() + wait;
         ASSERT_EQ(rx.receive(buf, deadline, r), Status::timed_out);
-        EXPECT_GE(monotonic_now(), deadline);
+        EXPECT_GE(vdc::rt::now_ns(), deadline);
     }
     EXPECT_EQ(rx.counters().timed_out, 3u);
 }
@@ -169,7 +169,7 @@ TEST(CanTransport, ErrorFramesAreCountedAndClassified) {
     std::array<std::uint8_t, 8> buf{};
     Received r;
     // The error frame is not returned as data; the data frame after it is.
-    ASSERT_EQ(rx.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok);
+    ASSERT_EQ(rx.receive(buf, vdc::rt::now_ns() + 500 * kMs, r), Status::ok);
     EXPECT_EQ(r.source.can_id, 0x42u);
     const CanBusErrors& e = rx.bus_errors();
     EXPECT_EQ(e.error_frames, 1u);
@@ -188,12 +188,12 @@ TEST(CanTransport, KernelQueueDropsAreCountedFromSoRxqOvfl) {
     for (int i = 0; i < n; ++i) ASSERT_EQ(tx.send(Address{{}, 0x200}, d), Status::ok);
     std::array<std::uint8_t, 8> buf{};
     Received r;
-    while (rx.receive(buf, monotonic_now() + kSilence, r) == Status::ok) {
+    while (rx.receive(buf, vdc::rt::now_ns() + kSilence, r) == Status::ok) {
     }
     // SO_RXQ_OVFL reports the socket's drop count with each queued frame, so drops after the
     // last queued frame show up with the next one: send one more.
     ASSERT_EQ(tx.send(Address{{}, 0x200}, d), Status::ok);
-    ASSERT_EQ(rx.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok);
+    ASSERT_EQ(rx.receive(buf, vdc::rt::now_ns() + 500 * kMs, r), Status::ok);
     const Counters c = rx.counters();
     EXPECT_GT(c.rx_queue_overflows, 0u);
     EXPECT_EQ(c.received + c.rx_queue_overflows, static_cast<std::uint64_t>(n + 1));
@@ -206,7 +206,7 @@ TEST(CanTransport, DrainDiscardsQueuedFrames) {
     EXPECT_EQ(rx.drain(), 5u);
     std::array<std::uint8_t, 8> buf{};
     Received r;
-    EXPECT_EQ(rx.receive(buf, monotonic_now() + kSilence, r), Status::timed_out);
+    EXPECT_EQ(rx.receive(buf, vdc::rt::now_ns() + kSilence, r), Status::timed_out);
 }
 
 TEST(CanTransportErrors, FdOnClassicInterfaceSaysSetMtu72) {
@@ -300,7 +300,7 @@ void interleaved_reassembly(bool fd) {
     Received r;
     bool done[std::size(nodes)] = {};
     for (std::size_t i = 0; i < sent; ++i) {
-        ASSERT_EQ(master.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok) << "frame " << i;
+        ASSERT_EQ(master.receive(buf, vdc::rt::now_ns() + 500 * kMs, r), Status::ok) << "frame " << i;
         proto::CanFrame f;
         f.id = r.source.can_id;
         f.flags = fd ? proto::kCanFlagFd : 0;
@@ -326,7 +326,7 @@ void interleaved_reassembly(bool fd) {
     for (bool d : done) EXPECT_TRUE(d);
     EXPECT_EQ(reasm.messages_completed(), std::size(nodes));
     EXPECT_EQ(reasm.messages_lost(), 0u);
-    EXPECT_EQ(master.receive(buf, monotonic_now() + kSilence, r), Status::timed_out);
+    EXPECT_EQ(master.receive(buf, vdc::rt::now_ns() + kSilence, r), Status::timed_out);
 }
 }  // namespace
 
@@ -350,12 +350,12 @@ TEST(CanWithProtocol, ModuleFiltersPassOnlyItsOwnAndBroadcastIdentifiers) {
     std::array<std::uint8_t, 64> buf{};
     Received r;
     for (auto id : want) {
-        ASSERT_EQ(module1.receive(buf, monotonic_now() + 500 * kMs, r), Status::ok);
+        ASSERT_EQ(module1.receive(buf, vdc::rt::now_ns() + 500 * kMs, r), Status::ok);
         EXPECT_EQ(r.source.can_id, id);
         // Every filter of node 1 accepts it, per the codec's own predicate too.
         bool match = false;
         for (const auto& f : f1) match = match || proto::can_filter_match(f, id);
         EXPECT_TRUE(match);
     }
-    EXPECT_EQ(module1.receive(buf, monotonic_now() + kSilence, r), Status::timed_out);
+    EXPECT_EQ(module1.receive(buf, vdc::rt::now_ns() + kSilence, r), Status::timed_out);
 }

@@ -140,9 +140,9 @@ TEST_F(VethPair, RoundTripReportsMacMtuSourceAndTimestamps) {
     constexpr int rounds = 50;
     for (int r = 0; r < rounds; ++r) {
         const auto req = payload(static_cast<std::uint8_t>(r));
-        const MonoNs t_send = monotonic_now();
+        const MonoNs t_send = vdc::rt::now_ns();
         ASSERT_EQ(ta->send(Address{kGroup, 0}, req), Status::ok);
-        ASSERT_EQ(tb->receive(buf, monotonic_now() + 500 * kMs, rx), Status::ok);
+        ASSERT_EQ(tb->receive(buf, vdc::rt::now_ns() + 500 * kMs, rx), Status::ok);
         ASSERT_EQ(rx.length, req.size());
         EXPECT_EQ(std::memcmp(buf.data(), req.data(), req.size()), 0);
         EXPECT_EQ(rx.source.mac, mac(1));
@@ -150,11 +150,11 @@ TEST_F(VethPair, RoundTripReportsMacMtuSourceAndTimestamps) {
         // The kernel stamps arrival after our send and before we read it (1 ms slack for the
         // realtime->monotonic mapping, two clock reads apart).
         EXPECT_GE(rx.kernel_monotonic_ns, t_send - kMs);
-        EXPECT_LE(rx.kernel_monotonic_ns, monotonic_now() + kMs);
+        EXPECT_LE(rx.kernel_monotonic_ns, vdc::rt::now_ns() + kMs);
         EXPECT_GT(rx.kernel_realtime_ns, 0);
         const auto rep = payload(static_cast<std::uint8_t>(200 - r));
         ASSERT_EQ(tb->send(Address{ta->mac(), 0}, rep), Status::ok);
-        ASSERT_EQ(ta->receive(buf, monotonic_now() + 500 * kMs, rx), Status::ok);
+        ASSERT_EQ(ta->receive(buf, vdc::rt::now_ns() + 500 * kMs, rx), Status::ok);
         EXPECT_EQ(std::memcmp(buf.data(), rep.data(), rep.size()), 0);
         EXPECT_EQ(rx.source.mac, mac(2));
         EXPECT_EQ(rx.destination.mac, mac(1));
@@ -175,9 +175,9 @@ TEST_F(VethPair, DeadlinesFireOnTimeNeverEarly) {
     int n = 0;
     for (MonoNs wait : {0 * kMs, 1 * kMs, 2 * kMs, 5 * kMs, 10 * kMs, 20 * kMs}) {
         for (int rep = 0; rep < 3; ++rep, ++n) {
-            const MonoNs deadline = monotonic_now() + wait;
+            const MonoNs deadline = vdc::rt::now_ns() + wait;
             ASSERT_EQ(tb->receive(buf, deadline, rx), Status::timed_out);
-            const MonoNs now = monotonic_now();
+            const MonoNs now = vdc::rt::now_ns();
             EXPECT_GE(now, deadline) << "receive returned " << (deadline - now) << " ns early";
             EXPECT_LE(now - deadline, kLateTolerance) << "wait " << wait << " ns";
         }
@@ -226,10 +226,10 @@ TEST_F(VethPair, ForeignTrafficNeverReachesTheProtocol) {
 
     std::array<std::uint8_t, 1500> buf{};
     Received rx;
-    ASSERT_EQ(tb->receive(buf, monotonic_now() + 500 * kMs, rx), Status::ok);
+    ASSERT_EQ(tb->receive(buf, vdc::rt::now_ns() + 500 * kMs, rx), Status::ok);
     EXPECT_EQ(std::memcmp(buf.data(), ours.data(), ours.size()), 0);
     EXPECT_EQ(rx.source.mac, mac(1));
-    EXPECT_EQ(tb->receive(buf, monotonic_now() + kSilence, rx), Status::timed_out);
+    EXPECT_EQ(tb->receive(buf, vdc::rt::now_ns() + kSilence, rx), Status::timed_out);
     const Counters c = tb->counters();
     EXPECT_EQ(c.received, 1u);
     EXPECT_EQ(c.filtered, 2u) << "the other-group and other-host 0x88B5 frames";
@@ -269,7 +269,7 @@ TEST_F(VethPair, KernelDropsAreCountedAndEverySentFrameIsAccounted) {
     for (int i = 0; i < n; ++i) ASSERT_EQ(ta->send(Address{kGroup, 0}, big), Status::ok);
     std::array<std::uint8_t, 1500> buf{};
     Received rx;
-    while (tb->receive(buf, monotonic_now() + kSilence, rx) == Status::ok) {
+    while (tb->receive(buf, vdc::rt::now_ns() + kSilence, rx) == Status::ok) {
     }
     const Counters c = tb->counters();
     EXPECT_GT(c.rx_queue_overflows, 0u);
@@ -288,7 +288,7 @@ TEST_F(VethPair, TruncationTooLargeAndDrain) {
     ASSERT_EQ(ta->send(Address{kGroup, 0}, big), Status::ok);
     std::array<std::uint8_t, 8> small{};
     Received rx;
-    ASSERT_EQ(tb->receive(small, monotonic_now() + 500 * kMs, rx), Status::truncated);
+    ASSERT_EQ(tb->receive(small, vdc::rt::now_ns() + 500 * kMs, rx), Status::truncated);
     EXPECT_EQ(rx.length, 8u);
     EXPECT_EQ(rx.wire_length, 300u);
     EXPECT_EQ(small[7], 77);
@@ -296,7 +296,7 @@ TEST_F(VethPair, TruncationTooLargeAndDrain) {
     // Veth delivers through the backlog softirq; give it a moment so all five are queued.
     usleep(20000);
     EXPECT_EQ(tb->drain(), 5u);
-    EXPECT_EQ(tb->receive(small, monotonic_now() + kSilence, rx), Status::timed_out);
+    EXPECT_EQ(tb->receive(small, vdc::rt::now_ns() + kSilence, rx), Status::timed_out);
 }
 
 TEST_F(Bridge, MasterBroadcastReachesEveryModuleRepliesReachOnlyTheMaster) {
@@ -308,7 +308,7 @@ TEST_F(Bridge, MasterBroadcastReachesEveryModuleRepliesReachOnlyTheMaster) {
         const auto req = payload(static_cast<std::uint8_t>(r));
         ASSERT_EQ(master.send(Address{kGroup, 0}, req), Status::ok);
         for (int m = 1; m <= kModules; ++m) {
-            ASSERT_EQ(t_[m]->receive(buf, monotonic_now() + 500 * kMs, rx), Status::ok) << "module " << m;
+            ASSERT_EQ(t_[m]->receive(buf, vdc::rt::now_ns() + 500 * kMs, rx), Status::ok) << "module " << m;
             EXPECT_EQ(std::memcmp(buf.data(), req.data(), req.size()), 0);
             EXPECT_EQ(rx.source.mac, master.mac());
             const auto rep = payload(static_cast<std::uint8_t>(100 + m));
@@ -316,7 +316,7 @@ TEST_F(Bridge, MasterBroadcastReachesEveryModuleRepliesReachOnlyTheMaster) {
         }
         bool seen[kModules + 1] = {};
         for (int k = 0; k < kModules; ++k) {
-            ASSERT_EQ(master.receive(buf, monotonic_now() + 500 * kMs, rx), Status::ok);
+            ASSERT_EQ(master.receive(buf, vdc::rt::now_ns() + 500 * kMs, rx), Status::ok);
             const int m = buf[0] - 100;
             ASSERT_GE(m, 1);
             ASSERT_LE(m, kModules);
@@ -328,13 +328,13 @@ TEST_F(Bridge, MasterBroadcastReachesEveryModuleRepliesReachOnlyTheMaster) {
     }
     // No module ever saw another module's reply (the master saw each exactly once above).
     for (int m = 1; m <= kModules; ++m) {
-        EXPECT_EQ(t_[m]->receive(buf, monotonic_now() + kSilence, rx), Status::timed_out) << "module " << m;
+        EXPECT_EQ(t_[m]->receive(buf, vdc::rt::now_ns() + kSilence, rx), Status::timed_out) << "module " << m;
         const Counters c = t_[m]->counters();
         EXPECT_EQ(c.received, static_cast<std::uint64_t>(rounds)) << "module " << m;
         EXPECT_EQ(c.sent, static_cast<std::uint64_t>(rounds));
         EXPECT_EQ(c.rx_queue_overflows, 0u);
     }
-    EXPECT_EQ(master.receive(buf, monotonic_now() + kSilence, rx), Status::timed_out);
+    EXPECT_EQ(master.receive(buf, vdc::rt::now_ns() + kSilence, rx), Status::timed_out);
     const Counters cm = master.counters();
     EXPECT_EQ(cm.sent, static_cast<std::uint64_t>(rounds));
     EXPECT_EQ(cm.received, static_cast<std::uint64_t>(rounds * kModules));
@@ -352,7 +352,7 @@ TEST_F(Bridge, ForeignTrafficOnTheBridgeIsFilteredOrNeverArrives) {
     std::array<std::uint8_t, 1500> buf{};
     Received rx;
     for (int m = 1; m <= kModules; ++m) {
-        EXPECT_EQ(t_[m]->receive(buf, monotonic_now() + kSilence, rx), Status::timed_out);
+        EXPECT_EQ(t_[m]->receive(buf, vdc::rt::now_ns() + kSilence, rx), Status::timed_out);
         EXPECT_EQ(t_[m]->counters().received, 0u);
         EXPECT_EQ(t_[m]->counters().filtered, 1u) << "module " << m;
     }
@@ -429,9 +429,9 @@ private:
 // n-th dropped one: wait for that (bounded: 2 s is far past any softirq delay) instead of a
 // fixed sleep. Returns false on timeout; the caller's exact assertions then say what was seen.
 bool wait_for_overflows(EthTransport& t, std::uint64_t n) {
-    const MonoNs until = monotonic_now() + 2000 * kMs;
+    const MonoNs until = vdc::rt::now_ns() + 2000 * kMs;
     while (t.counters().rx_queue_overflows < n) {
-        if (monotonic_now() > until) return false;
+        if (vdc::rt::now_ns() > until) return false;
         usleep(1000);
     }
     return true;
@@ -478,23 +478,23 @@ TEST_P(VethRx, FramesArriveByteExactInOrderFarPastTheRingSize) {
     constexpr std::uint32_t kRounds = 100;
     for (std::uint32_t r = 0; r < kRounds; ++r) {
         const auto req = frame(r, length_of(r));
-        const MonoNs t_send = monotonic_now();
+        const MonoNs t_send = vdc::rt::now_ns();
         ASSERT_EQ(ta->send(Address{kGroup, 0}, req), Status::ok);
         buf.fill(0xee);
-        ASSERT_EQ(tb->receive(buf, monotonic_now() + 500 * kMs, rx), Status::ok) << "frame " << r;
+        ASSERT_EQ(tb->receive(buf, vdc::rt::now_ns() + 500 * kMs, rx), Status::ok) << "frame " << r;
         ASSERT_TRUE(same_frame(req, buf, rx)) << "frame " << r;
         EXPECT_EQ(rx.source.mac, mac(1));
         EXPECT_EQ(rx.destination.mac, kGroup);
         // Kernel arrival time: after our send, before we read it (1 ms slack for the
         // realtime->monotonic mapping, as in RoundTripReportsMacMtuSourceAndTimestamps).
         EXPECT_GE(rx.kernel_monotonic_ns, t_send - kMs);
-        EXPECT_LE(rx.kernel_monotonic_ns, monotonic_now() + kMs);
+        EXPECT_LE(rx.kernel_monotonic_ns, vdc::rt::now_ns() + kMs);
         // Both stamps are the same instant (same slack).
         EXPECT_NEAR(realtime_to_monotonic(rx.kernel_realtime_ns), rx.kernel_monotonic_ns, kMs);
         const auto rep = frame(1000 + r, length_of(r + 1));
         ASSERT_EQ(tb->send(Address{ta->mac(), 0}, rep), Status::ok);
         buf.fill(0xee);
-        ASSERT_EQ(ta->receive(buf, monotonic_now() + 500 * kMs, rx), Status::ok) << "reply " << r;
+        ASSERT_EQ(ta->receive(buf, vdc::rt::now_ns() + 500 * kMs, rx), Status::ok) << "reply " << r;
         ASSERT_TRUE(same_frame(rep, buf, rx)) << "reply " << r;
         EXPECT_EQ(rx.source.mac, mac(2));
         EXPECT_EQ(rx.destination.mac, mac(1));
@@ -513,13 +513,13 @@ TEST_P(VethRx, FramesArriveByteExactInOrderFarPastTheRingSize) {
         }
         for (const auto& want : sent) {
             buf.fill(0xee);
-            ASSERT_EQ(tb->receive(buf, monotonic_now() + 500 * kMs, rx), Status::ok) << "batch " << batch;
+            ASSERT_EQ(tb->receive(buf, vdc::rt::now_ns() + 500 * kMs, rx), Status::ok) << "batch " << batch;
             ASSERT_TRUE(same_frame(want, buf, rx)) << "batch " << batch;
             EXPECT_EQ(rx.source.mac, mac(1));
             EXPECT_EQ(rx.destination.mac, mac(2));
         }
     }
-    EXPECT_EQ(tb->receive(buf, monotonic_now() + kSilence, rx), Status::timed_out) << "a frame came twice";
+    EXPECT_EQ(tb->receive(buf, vdc::rt::now_ns() + kSilence, rx), Status::timed_out) << "a frame came twice";
     const Counters ca = ta->counters(), cb = tb->counters();
     EXPECT_EQ(cb.received, 200u);
     EXPECT_EQ(ca.received, 100u);
@@ -547,13 +547,13 @@ TEST_P(VethRx, ForeignTrafficIsFilteredAsWithRecvmsg) {
         const auto ours = frame(r, 46 + r);
         const MacAddress to = r % 2 ? tb->mac() : kGroup;
         ASSERT_EQ(ta->send(Address{to, 0}, ours), Status::ok);
-        ASSERT_EQ(tb->receive(buf, monotonic_now() + 500 * kMs, rx), Status::ok) << "round " << r;
+        ASSERT_EQ(tb->receive(buf, vdc::rt::now_ns() + 500 * kMs, rx), Status::ok) << "round " << r;
         ASSERT_TRUE(same_frame(ours, buf, rx)) << "round " << r;
         EXPECT_EQ(rx.source.mac, mac(1));
         EXPECT_EQ(rx.destination.mac, to);
     }
     // Also takes any filtered frame still queued behind the last one of ours.
-    EXPECT_EQ(tb->receive(buf, monotonic_now() + kSilence, rx), Status::timed_out);
+    EXPECT_EQ(tb->receive(buf, vdc::rt::now_ns() + kSilence, rx), Status::timed_out);
     const Counters c = tb->counters();
     EXPECT_EQ(c.received, kRounds);
     EXPECT_EQ(c.filtered, 2 * kRounds) << "the other-group and other-host 0x88B5 frames";
@@ -568,7 +568,7 @@ TEST_P(VethRx, TruncationKeepsTheFirstBytesAsWithRecvmsg) {
     // Into 8 bytes: truncated, the first 8 bytes kept, the length on the wire reported.
     ASSERT_EQ(ta->send(Address{kGroup, 0}, big), Status::ok);
     std::array<std::uint8_t, 8> small{};
-    ASSERT_EQ(tb->receive(small, monotonic_now() + 500 * kMs, rx), Status::truncated);
+    ASSERT_EQ(tb->receive(small, vdc::rt::now_ns() + 500 * kMs, rx), Status::truncated);
     EXPECT_EQ(rx.length, 8u);
     EXPECT_EQ(rx.wire_length, 300u);
     EXPECT_EQ(std::memcmp(small.data(), big.data(), 8), 0);
@@ -578,18 +578,18 @@ TEST_P(VethRx, TruncationKeepsTheFirstBytesAsWithRecvmsg) {
     // exactly the frame's size is not truncated.
     std::vector<std::uint8_t> buf(400, 0xee);
     ASSERT_EQ(ta->send(Address{kGroup, 0}, big), Status::ok);
-    ASSERT_EQ(tb->receive(std::span(buf.data(), 299), monotonic_now() + 500 * kMs, rx), Status::truncated);
+    ASSERT_EQ(tb->receive(std::span(buf.data(), 299), vdc::rt::now_ns() + 500 * kMs, rx), Status::truncated);
     EXPECT_EQ(rx.length, 299u);
     EXPECT_EQ(rx.wire_length, 300u);
     EXPECT_EQ(std::memcmp(buf.data(), big.data(), 299), 0);
     EXPECT_EQ(buf[299], 0xee) << "wrote past the caller's buffer";
     ASSERT_EQ(ta->send(Address{kGroup, 0}, big), Status::ok);
-    ASSERT_EQ(tb->receive(std::span(buf.data(), 300), monotonic_now() + 500 * kMs, rx), Status::ok);
+    ASSERT_EQ(tb->receive(std::span(buf.data(), 300), vdc::rt::now_ns() + 500 * kMs, rx), Status::ok);
     EXPECT_TRUE(same_frame(big, buf, rx));
     // A truncated frame is consumed: the next receive gets the next frame.
     const auto next = frame(8, 46);
     ASSERT_EQ(ta->send(Address{kGroup, 0}, next), Status::ok);
-    ASSERT_EQ(tb->receive(buf, monotonic_now() + 500 * kMs, rx), Status::ok);
+    ASSERT_EQ(tb->receive(buf, vdc::rt::now_ns() + 500 * kMs, rx), Status::ok);
     EXPECT_TRUE(same_frame(next, buf, rx));
     const Counters c = tb->counters();
     EXPECT_EQ(c.truncated, 2u);
@@ -607,7 +607,7 @@ TEST_P(VethRx, DrainEmptiesTheQueueAndReceivingContinues) {
     usleep(20000);
     EXPECT_EQ(tb->drain(), 5u);
     EXPECT_EQ(tb->drain(), 0u);
-    EXPECT_EQ(tb->receive(buf, monotonic_now() + kSilence, rx), Status::timed_out);
+    EXPECT_EQ(tb->receive(buf, vdc::rt::now_ns() + kSilence, rx), Status::timed_out);
     // Still in step after the drain: the next frames arrive, in order.
     std::vector<std::vector<std::uint8_t>> sent;
     {
@@ -618,7 +618,7 @@ TEST_P(VethRx, DrainEmptiesTheQueueAndReceivingContinues) {
         }
     }
     for (const auto& want : sent) {
-        ASSERT_EQ(tb->receive(buf, monotonic_now() + 500 * kMs, rx), Status::ok);
+        ASSERT_EQ(tb->receive(buf, vdc::rt::now_ns() + 500 * kMs, rx), Status::ok);
         EXPECT_TRUE(same_frame(want, buf, rx));
     }
     const Counters c = tb->counters();
@@ -638,9 +638,9 @@ TEST_P(VethRx, DeadlinesNeverEarlyInBothWaitModesAndSpinNeverSleeps) {
         for (MonoNs wait : {0 * kMs, 1 * kMs, 2 * kMs, 5 * kMs, 10 * kMs, 20 * kMs}) {
             for (int rep = 0; rep < 3; ++rep, ++n) {
                 const long v0 = voluntary_switches();
-                const MonoNs deadline = monotonic_now() + wait;
+                const MonoNs deadline = vdc::rt::now_ns() + wait;
                 ASSERT_EQ(tb->receive(buf, deadline, rx), Status::timed_out) << name;
-                const MonoNs now = monotonic_now();
+                const MonoNs now = vdc::rt::now_ns();
                 const long slept = voluntary_switches() - v0;
                 // Same tolerance as DeadlinesFireOnTimeNeverEarly (kLateTolerance): a spinning
                 // thread is late only when preempted, which the same scheduling noise bounds.
@@ -669,17 +669,17 @@ TEST_P(VethRx, SpinReturnsAFrameThatArrivesDuringTheSpin) {
     for (std::uint32_t r = 0; r < kRounds; ++r) {
         const auto f = frame(r, length_of(r));
         std::atomic<MonoNs> t_sent{0};
-        const MonoNs t_call = monotonic_now();
+        const MonoNs t_call = vdc::rt::now_ns();
         // Only this thread uses `ta` until the join. 10 ms: the frame leaves well after the
         // spin has begun (the spin itself starts within microseconds of t_call).
         std::thread sender([&] {
             usleep(10000);
-            t_sent.store(monotonic_now());
+            t_sent.store(vdc::rt::now_ns());
             if (ta->send(Address{kGroup, 0}, f) != Status::ok) t_sent.store(-1);
         });
         const long v0 = voluntary_switches();
         const Status st = tb->receive(buf, t_call + 500 * kMs, rx);
-        const MonoNs t_ret = monotonic_now();
+        const MonoNs t_ret = vdc::rt::now_ns();
         const long slept = voluntary_switches() - v0;
         sender.join();
         ASSERT_GT(t_sent.load(), 0) << "send failed";
@@ -696,7 +696,7 @@ TEST_P(VethRx, SpinReturnsAFrameThatArrivesDuringTheSpin) {
     const auto late = frame(99, 46);
     ASSERT_EQ(ta->send(Address{kGroup, 0}, late), Status::ok);
     usleep(20000);
-    ASSERT_EQ(tb->receive(buf, monotonic_now() - 1, rx), Status::ok);
+    ASSERT_EQ(tb->receive(buf, vdc::rt::now_ns() - 1, rx), Status::ok);
     EXPECT_TRUE(same_frame(late, buf, rx));
     const Counters c = tb->counters();
     EXPECT_EQ(c.received, kRounds + 1);
@@ -715,7 +715,7 @@ TEST_F(VethRing, BurstPastTheRingIsDroppedCountedAndTheRingStaysInStep) {
     };
     auto expect_seqs = [&](std::uint32_t first, std::uint32_t count) {
         for (std::uint32_t s = first; s < first + count; ++s) {
-            ASSERT_EQ(tb->receive(buf, monotonic_now() + 500 * kMs, rx), Status::ok) << "want seq " << s;
+            ASSERT_EQ(tb->receive(buf, vdc::rt::now_ns() + 500 * kMs, rx), Status::ok) << "want seq " << s;
             ASSERT_TRUE(same_frame(frame(s, 46), buf, rx));
         }
     };
@@ -723,7 +723,7 @@ TEST_F(VethRing, BurstPastTheRingIsDroppedCountedAndTheRingStaysInStep) {
     ASSERT_NO_FATAL_FAILURE(send_n(32));
     EXPECT_TRUE(wait_for_overflows(*tb, 24)) << "drops counted: " << tb->counters().rx_queue_overflows;
     ASSERT_NO_FATAL_FAILURE(expect_seqs(0, kRing));
-    EXPECT_EQ(tb->receive(buf, monotonic_now() + kSilence, rx), Status::timed_out);
+    EXPECT_EQ(tb->receive(buf, vdc::rt::now_ns() + kSilence, rx), Status::timed_out);
     Counters c = tb->counters();
     EXPECT_EQ(c.received, 8u);
     EXPECT_EQ(c.rx_queue_overflows, 24u);
@@ -738,12 +738,12 @@ TEST_F(VethRing, BurstPastTheRingIsDroppedCountedAndTheRingStaysInStep) {
     EXPECT_TRUE(wait_for_overflows(*tb, 30));
     ASSERT_NO_FATAL_FAILURE(expect_seqs(35, 5));
     ASSERT_NO_FATAL_FAILURE(expect_seqs(41, 3));
-    EXPECT_EQ(tb->receive(buf, monotonic_now() + kSilence, rx), Status::timed_out);
+    EXPECT_EQ(tb->receive(buf, vdc::rt::now_ns() + kSilence, rx), Status::timed_out);
     // 3. drain() of a full ring (49..56 kept, 57..60 dropped) empties it.
     ASSERT_NO_FATAL_FAILURE(send_n(12));
     EXPECT_TRUE(wait_for_overflows(*tb, 34));
     EXPECT_EQ(tb->drain(), 8u);
-    EXPECT_EQ(tb->receive(buf, monotonic_now() + kSilence, rx), Status::timed_out);
+    EXPECT_EQ(tb->receive(buf, vdc::rt::now_ns() + kSilence, rx), Status::timed_out);
     // 4. Then steady traffic, one at a time past two wraps, arrives whole.
     for (int i = 0; i < 20; ++i) {
         const std::uint32_t s = seq;

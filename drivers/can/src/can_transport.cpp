@@ -192,7 +192,7 @@ CanTransport::Rx CanTransport::recv_one(std::span<std::uint8_t> buffer, Received
     out.source = Address{{}, f.can_id};
     out.destination = out.source;
     out.kernel_realtime_ns = rt;
-    out.kernel_monotonic_ns = rt ? realtime_to_monotonic(rt) : monotonic_now();
+    out.kernel_monotonic_ns = rt ? realtime_to_monotonic(rt) : rt::now_ns();
     return Rx::frame;
 }
 

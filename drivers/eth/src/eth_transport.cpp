@@ -184,7 +184,7 @@ EthTransport::Rx EthTransport::recv_one(std::span<std::uint8_t> buffer, Received
             out.kernel_realtime_ns = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
         }
     }
-    out.kernel_monotonic_ns = out.kernel_realtime_ns ? realtime_to_monotonic(out.kernel_realtime_ns) : monotonic_now();
+    out.kernel_monotonic_ns = out.kernel_realtime_ns ? realtime_to_monotonic(out.kernel_realtime_ns) : rt::now_ns();
     return Rx::frame;
 }
 

@@ -18,9 +18,7 @@ namespace vdc::drv {
 // retries after a filtered frame never stretches its cycle.
 using MonoNs = std::int64_t;
 
-// The project's one clock is rt::now_ns (rt/clock.hpp); this name forwards to it for the
-// drivers and daemons that still spell it so.
-inline MonoNs monotonic_now() noexcept { return rt::now_ns(); }
+// The clock of every deadline is the project's one clock, rt::now_ns (rt/clock.hpp).
 
 using MacAddress = std::array<std::uint8_t, 6>;
 inline constexpr MacAddress kBroadcastMac{0xff, 0xff, 0xff, 0xff, 0xff, 0xff};
