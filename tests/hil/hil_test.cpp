@@ -125,13 +125,18 @@ TEST_F(Hil, ShortRunTracksAndTearsDown) {
     // cycle (each module's torque while the master enables the arm; 0-4 seen), the last
     // cycles, whose torques reach the arm after vdc-hil has stopped it, and one master cycle
     // without a step each time a module that got a step ahead falls back in step
-    // (SimulatedJoint's quarter-period read wait; 0-7 per 2000 cycles seen). [cycles − 20,
-    // cycles + 10] allows for those; a stalled arm or one stepping on its timeout is far out.
+    // (SimulatedJoint's quarter-period read wait; 0-7 per 2000 cycles seen): 20 cycles.
+    // Beyond those, a step on the arm's command timeout (a cycle whose D the master gave up
+    // on) lasts at most the 2-period timeout, so it costs at most 2 master cycles; there are
+    // at most Σ missed_commands such steps. A stalled arm, or one stepping on its timeout
+    // every cycle, is far out of [cycles − 20 − 2·Σ missed, cycles + 10].
     const double arm_cycles = r.report["arm"]["cycles"].get<double>();
-    EXPECT_GE(arm_cycles, cycles - 20.0);
+    double missed_total = 0.0;
+    for (const auto& missed : r.report["arm"]["missed_commands"]) missed_total += missed.get<double>();
+    EXPECT_GE(arm_cycles, cycles - 20.0 - 2.0 * missed_total) << r.report["arm"].dump();
     EXPECT_LE(arm_cycles, cycles + 10.0);
     // A step without a module's torque happens only for a cycle whose D the master gave up on
-    // (seen: 5-10 per module in 2000 cycles on this VM); 2 % of the cycles bounds that well
+    // (seen: 0-16 per module in 2000 cycles on this VM); 2 % of the cycles bounds that well
     // below what a desynchronised chain gives (every step after the desync, i.e. most of them).
     for (const auto& missed : r.report["arm"]["missed_commands"])
         EXPECT_LE(missed.get<double>(), 0.02 * cycles) << r.report["arm"].dump();
