@@ -29,3 +29,9 @@ gtest_discover_tests(test_cyclictest TEST_PREFIX "hil." TEST_FILTER "CyclictestR
 add_executable(test_hil_plot plot_test.cpp)
 target_link_libraries(test_hil_plot PRIVATE vdc_hil_lib GTest::gtest_main)
 gtest_discover_tests(test_hil_plot TEST_PREFIX "unit." PROPERTIES LABELS unit)
+
+# vdc-hil's fault-injection parsing and recovery records (tools/vdc_hil/src/fault_plan.hpp,
+# recovery.hpp) from recorded logs and events with known numbers (label unit: no root).
+add_executable(test_hil_recovery fault_plan_test.cpp recovery_test.cpp)
+target_link_libraries(test_hil_recovery PRIVATE vdc_hil_lib GTest::gtest_main)
+gtest_discover_tests(test_hil_recovery TEST_PREFIX "unit." PROPERTIES LABELS unit)

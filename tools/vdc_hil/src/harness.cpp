@@ -20,10 +20,12 @@
 #include "naming.hpp"
 #include "plot.hpp"
 #include "process.hpp"
+#include "recovery.hpp"
 #include "summary.hpp"
 #include "topology.hpp"
 #include "vdcbus/drivers/shared_segment.hpp"
 #include "vdcbus/robot/robot_file.hpp"
+#include "vdcbus/rt/clock.hpp"
 #include "vdcbus/support/json_output.hpp"
 
 #include <spdlog/spdlog.h>
@@ -36,12 +38,9 @@ std::string default_base_robot() { return std::string(VDCBUS_SOURCE_DIR) + "/rob
 
 namespace {
 
-// CLOCK_MONOTONIC, the clock of the simulator's last_command_ns / disabled_ns stamps.
-std::int64_t mono_ns() {
-    timespec ts{};
-    ::clock_gettime(CLOCK_MONOTONIC, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+// The project's one clock (CLOCK_MONOTONIC): the simulator's last_command_ns / disabled_ns
+// stamps and the master's event t_ns are read from it too.
+std::int64_t mono_ns() { return rt::now_ns(); }
 
 std::string fmt(double v) {
     std::ostringstream s;
@@ -92,6 +91,14 @@ private:
         }
     }
     std::string module_name(int k) const { return names_[static_cast<std::size_t>(k - 1)]; }
+    std::vector<std::string> master_command(double duration_s, const std::string& json, const std::string& csv) const;
+    std::vector<std::string> daemon_common(const std::string& robot) const;
+    std::unique_ptr<Child> per_module_daemon(int k, const std::string& robot, const std::string& serial,
+                                             const std::string& tag) const;
+    void inject_faults(double t);
+    void watch_recovery(std::int64_t now);
+    bool swapped_out(std::size_t daemon_index) const;
+    json recovery_records(const json& master_report);
 
     const HilOptions& o_;
     const std::atomic<int>& stop_;
@@ -122,6 +129,26 @@ private:
     std::vector<std::optional<double>> zero_after_kill_s_;
     std::vector<std::optional<double>> zero_after_last_command_s_;
     std::vector<std::string> removed_debris_;
+    // Hot swaps (--swap-module), one entry per swap, in the order given.
+    struct SwapState {
+        std::optional<std::int64_t> killed_ns, spare_ns, braked_ns;
+        std::string serial_before, serial_after;
+    };
+    std::vector<SwapState> swaps_;
+    std::vector<std::string> serials_;  // each module's serial now (module name, then <old>-r1, ...)
+    struct SwappedDaemon {
+        int module = 0;
+        std::unique_ptr<Child> child;
+    };
+    std::vector<SwappedDaemon> swapped_daemons_;  // per-module daemons killed by a swap
+    std::string spare_robot_path_;
+    // --restart-master-at: the first master, and what vdc-hil saw of the restart.
+    std::unique_ptr<Child> first_master_;
+    std::optional<std::int64_t> restart_killed_ns_, restart_started_ns_, restart_running_ns_;
+    std::vector<bool> disabled_since_restart_;
+    std::vector<int> daemon_pids_at_restart_;
+    std::string master_json_ = "master.json", master_csv_ = "master.csv";
+    std::chrono::steady_clock::time_point deadline_;
 };
 
 void Run::prepare() {
@@ -147,6 +174,37 @@ void Run::prepare() {
             throw BadInput("--kill-module: module " + std::to_string(k.module) + " is not in 1.." + std::to_string(n_));
     if (o_.daemons != "shared" && o_.daemons != "per-module")
         throw BadInput("--daemons " + o_.daemons + ": allowed: shared, per-module");
+    for (const auto& w : o_.swap_modules) {
+        if (w.module < 1 || w.module > n_)
+            throw BadInput("--swap-module: module " + std::to_string(w.module) + " is not in 1.." + std::to_string(n_));
+        if (w.at_s >= o_.duration_s)
+            throw BadInput("--swap-module " + std::to_string(w.module) + "@" + fmt(w.at_s) + ": T is not in [0, " +
+                           fmt(o_.duration_s) + ") (--duration)");
+    }
+    if (!o_.spare_robot.empty()) {
+        if (o_.swap_modules.empty()) throw BadInput("--spare-robot " + o_.spare_robot + " needs --swap-module");
+        RobotDescription spare;
+        try {
+            spare = load_robot_file(o_.spare_robot);
+        } catch (const std::exception& e) {
+            throw BadInput("--spare-robot: " + std::string(e.what()));
+        }
+        for (const auto& w : o_.swap_modules)
+            if (static_cast<std::size_t>(w.module) > spare.modules.size())
+                throw BadInput("--spare-robot " + o_.spare_robot + " has " + std::to_string(spare.modules.size()) +
+                               " modules: no module " + std::to_string(w.module) + " for --swap-module " +
+                               std::to_string(w.module) + "@" + fmt(w.at_s));
+        spare_robot_path_ = fs::absolute(o_.spare_robot).string();
+    }
+    if (o_.restart_master_at_s) {
+        if (o_.kill_master_at_s) throw BadInput("give at most one of --kill-master-at and --restart-master-at");
+        // The new master runs the rest of --duration; vdc-master needs some of it to start.
+        if (*o_.restart_master_at_s < 0.0 || *o_.restart_master_at_s > o_.duration_s - 0.1)
+            throw BadInput("--restart-master-at " + fmt(*o_.restart_master_at_s) + ": T is not in [0, " +
+                           fmt(o_.duration_s - 0.1) + "] (--duration - 0.1 s, the new master's shortest run)");
+    }
+    if (!o_.on_loss.empty() && o_.on_loss != "hold" && o_.on_loss != "stop")
+        throw BadInput("--on-loss " + o_.on_loss + ": allowed: hold, stop");
 
     removed_debris_ = remove_stale_debris();
     for (const auto& r : removed_debris_) log("removed stale debris of an earlier run: " + r);
@@ -175,6 +233,9 @@ void Run::prepare() {
         robot_path_ = fs::absolute(o_.robot_file).string();
     }
     daemon_killed_at_.assign(o_.kill_modules.size(), std::nullopt);
+    swaps_.assign(o_.swap_modules.size(), SwapState{});
+    serials_ = names_;  // vdc-moduled's default serial is the module name
+    disabled_since_restart_.assign(static_cast<std::size_t>(n_), false);
     zero_after_kill_s_.assign(static_cast<std::size_t>(n_), std::nullopt);
     zero_after_last_command_s_.assign(static_cast<std::size_t>(n_), std::nullopt);
 }
@@ -280,38 +341,25 @@ void Run::start_processes() {
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
 
-    const std::string joint_controller = o_.controller == "vdc" ? "vdc" : "torque";
-    const std::vector<std::string> common{"--robot", robot_path_, "--joint", "sim:" + shm, "--controller",
-                                          joint_controller, "--watchdog-periods", std::to_string(o_.watchdog_periods),
-                                          "--priority", std::to_string(o_.daemon_priority), "--rx-ring",
-                                          std::to_string(o_.rx_ring ? 64 : 0)};
-    auto with = [](std::vector<std::string> a, const std::vector<std::string>& b) {
-        a.insert(a.end(), b.begin(), b.end());
-        return a;
-    };
     if (o_.daemons == "shared") {
         // One process in the root namespace; it opens node K's socket inside vdcP-kK itself.
-        auto d = std::make_unique<Child>(
-            "vdc-moduled host of modules 1.." + std::to_string(n_),
-            with({bin("vdc-moduled"), "--module", "1-" + std::to_string(n_), "--interface", bus_interface, "--netns",
-                  run_prefix(self_) + "-k{K}", "--cpu", std::to_string(o_.host_cpu), "--spin-us",
-                  std::to_string(o_.host_spin_us), "--log", work("modules.log"), "--json", work("module-{K}.json")},
-                 common),
-            work("modules.out"));
+        std::vector<std::string> argv{bin("vdc-moduled"), "--module", "1-" + std::to_string(n_), "--interface",
+                                      bus_interface, "--netns", run_prefix(self_) + "-k{K}", "--cpu",
+                                      std::to_string(o_.host_cpu), "--spin-us", std::to_string(o_.host_spin_us),
+                                      "--log", work("modules.log"), "--json", work("module-{K}.json")};
+        if (!spare_robot_path_.empty()) {
+            argv.push_back("--spare-robot");
+            argv.push_back(spare_robot_path_);
+        }
+        for (auto& a : daemon_common(robot_path_)) argv.push_back(std::move(a));
+        auto d = std::make_unique<Child>("vdc-moduled host of modules 1.." + std::to_string(n_), argv,
+                                         work("modules.out"));
         d->start();
         daemons_.push_back(std::move(d));
     } else {
         for (int k = 1; k <= n_; ++k) {
-            const std::string kk = std::to_string(k);
-            auto d = std::make_unique<Child>(
-                "vdc-moduled module " + kk + " (" + module_name(k) + ")",
-                in_namespace(topo_->module_ns(k),
-                             with({bin("vdc-moduled"), "--interface", bus_interface, "--module", kk, "--log",
-                                   work("module-" + kk + ".log"), "--json", work("module-" + kk + ".json")},
-                                  common)),
-                work("module-" + kk + ".out"));
-            d->start();
-            daemons_.push_back(std::move(d));
+            daemons_.push_back(per_module_daemon(k, robot_path_, "", ""));
+            daemons_.back()->start();
         }
     }
     // The daemons open their sockets in a few ms; the master's discovery must find them all.
@@ -324,17 +372,8 @@ void Run::start_processes() {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
 
-    master_ = std::make_unique<Child>(
-        "vdc-master",
-        in_namespace(topo_->master_ns(),
-                     {bin("vdc-master"), "--interface", bus_interface, "--robot", robot_path_, "--rate",
-                      fmt(o_.rate_hz), "--duration", fmt(o_.duration_s), "--profile", o_.profile, "--controller",
-                      o_.controller, "--trajectory", o_.trajectory, "--priority", std::to_string(o_.master_priority),
-                      "--cpu", std::to_string(o_.master_cpu), "--wait", o_.master_wait, "--rx-ring",
-                      std::to_string(o_.rx_ring && o_.master_wait == "spin" ? 256 : 0), "--hold-cycles",
-                      std::to_string(o_.hold_cycles),
-                      "--json", work("master.json"), "--log", work("master.csv")}),
-        work("master.out"));
+    master_ = std::make_unique<Child>("vdc-master", master_command(o_.duration_s, work(master_json_), work(master_csv_)),
+                                      work("master.out"));
     master_->start();
     if (o_.cyclictest) {
         CyclictestOptions c;
@@ -359,9 +398,61 @@ void Run::start_processes() {
         ", vdc-master (pid " + std::to_string(master_->pid()) + ")");
 }
 
+std::vector<std::string> Run::master_command(double duration_s, const std::string& json_path,
+                                             const std::string& csv_path) const {
+    std::vector<std::string> argv{bin("vdc-master"), "--interface", bus_interface, "--robot", robot_path_, "--rate",
+                                  fmt(o_.rate_hz), "--duration", fmt(duration_s), "--profile", o_.profile,
+                                  "--controller", o_.controller, "--trajectory", o_.trajectory, "--priority",
+                                  std::to_string(o_.master_priority), "--cpu", std::to_string(o_.master_cpu), "--wait",
+                                  o_.master_wait, "--rx-ring",
+                                  std::to_string(o_.rx_ring && o_.master_wait == "spin" ? 256 : 0), "--hold-cycles",
+                                  std::to_string(o_.hold_cycles)};
+    if (!o_.on_loss.empty()) {
+        argv.push_back("--on-loss");
+        argv.push_back(o_.on_loss);
+    }
+    if (o_.auto_resume) argv.push_back("--auto-resume");
+    for (const std::string& a : {std::string("--json"), json_path, std::string("--log"), csv_path}) argv.push_back(a);
+    return in_namespace(topo_->master_ns(), argv);
+}
+
+std::vector<std::string> Run::daemon_common(const std::string& robot) const {
+    const std::string joint_controller = o_.controller == "vdc" ? "vdc" : "torque";
+    return {"--robot", robot, "--joint", "sim:" + shm_name(self_), "--controller", joint_controller,
+            "--watchdog-periods", std::to_string(o_.watchdog_periods), "--priority",
+            std::to_string(o_.daemon_priority), "--rx-ring", std::to_string(o_.rx_ring ? 64 : 0)};
+}
+
+// Module K's own daemon in its namespace. `tag` (e.g. "-r1") names the log and output files of
+// a spare's daemon; its --json is the module's, so module_diagnostics holds the spare's.
+std::unique_ptr<Child> Run::per_module_daemon(int k, const std::string& robot, const std::string& serial,
+                                              const std::string& tag) const {
+    const std::string kk = std::to_string(k);
+    std::vector<std::string> argv{bin("vdc-moduled"), "--interface", bus_interface, "--module", kk, "--log",
+                                  work("module-" + kk + tag + ".log"), "--json", work("module-" + kk + ".json")};
+    for (auto& a : daemon_common(robot)) argv.push_back(std::move(a));
+    if (!serial.empty()) {
+        argv.push_back("--serial");
+        argv.push_back(serial);
+    }
+    return std::make_unique<Child>("vdc-moduled module " + kk + " (" + module_name(k) + ")" +
+                                       (tag.empty() ? std::string() : ", spare " + serial),
+                                   in_namespace(topo_->module_ns(k), argv), work("module-" + kk + tag + ".out"));
+}
+
+// A per-module daemon that a swap SIGKILLed and whose spare is not started yet.
+bool Run::swapped_out(std::size_t i) const {
+    if (o_.daemons != "per-module") return false;
+    for (std::size_t j = 0; j < o_.swap_modules.size(); ++j)
+        if (o_.swap_modules[j].module == static_cast<int>(i + 1) && swaps_[j].killed_ns && !swaps_[j].spare_ns)
+            return true;
+    return false;
+}
+
 void Run::supervise() {
-    const auto started = std::chrono::steady_clock::now();
-    const auto budget = std::chrono::duration<double>(o_.duration_s + o_.startup_timeout_s);
+    deadline_ = std::chrono::steady_clock::now() +
+                std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                    std::chrono::duration<double>(o_.duration_s + o_.startup_timeout_s));
     const double period = 1.0 / o_.rate_hz;
     // After the master is killed, watch the arm this long: the watchdog needs a few periods;
     // the rest is margin for a loaded machine.
@@ -394,13 +485,13 @@ void Run::supervise() {
             }
             if (all_zero || 1e-9 * static_cast<double>(now - master_kill_ns_) > observe_s) return;
         } else if (auto s = master_->poll()) {
-            log("vdc-master exited (" + s->text() + ")");
+            log(master_->name() + " exited (" + s->text() + ")");
             return;
         }
         for (std::size_t i = 0; i < daemons_.size(); ++i) {
             auto s = daemons_[i]->poll();
             if (!s) continue;
-            bool injected = false;  // a per-module daemon we killed ourselves
+            bool injected = swapped_out(i);  // a per-module daemon we killed ourselves
             for (std::size_t j = 0; j < o_.kill_modules.size(); ++j)
                 if (o_.daemons == "per-module" && o_.kill_modules[j].module == static_cast<int>(i + 1) &&
                     daemon_killed_at_[j])
@@ -423,44 +514,160 @@ void Run::supervise() {
                     break;
                 }
         } else {
-            const double t = 1e-9 * static_cast<double>(now - *enabled_ns_);
-            for (std::size_t j = 0; j < o_.kill_modules.size(); ++j) {
-                if (daemon_killed_at_[j] || t < o_.kill_modules[j].at_s) continue;
-                const int k = o_.kill_modules[j].module;
-                if (o_.daemons == "shared") {
-                    // Close node K inside the host: it stops answering, torque off, brake on.
-                    auto& h = daemons_.front();
-                    h->queue_signal(SIGUSR2, k);
-                    log("fault injection: close module " + std::to_string(k) + " (" + module_name(k) +
-                        ") in " + h->name() + " (pid " + std::to_string(h->pid()) + ") at " + fmt(t) + " s");
-                } else {
-                    auto& d = daemons_[static_cast<std::size_t>(k - 1)];
-                    d->signal(SIGKILL);
-                    log("fault injection: SIGKILL " + d->name() + " (pid " + std::to_string(d->pid()) + ") at " +
-                        fmt(t) + " s");
-                }
-                daemon_killed_at_[j] = t;
-            }
-            if (o_.kill_master_at_s && t >= *o_.kill_master_at_s) {
-                master_->signal(SIGKILL);
-                master_kill_ns_ = mono_ns();
-                master_killed_at_ = t;
-                log("fault injection: SIGKILL vdc-master (pid " + std::to_string(master_->pid()) + ") at " + fmt(t) +
-                    " s");
-            }
+            inject_faults(1e-9 * static_cast<double>(now - *enabled_ns_));
+            watch_recovery(mono_ns());
         }
-        if (std::chrono::steady_clock::now() - started > budget) {
-            fail("vdc-master did not finish within --duration + --startup-timeout (" +
-                 fmt(o_.duration_s + o_.startup_timeout_s) + " s); last output: " + master_->log_tail(5));
+        if (std::chrono::steady_clock::now() > deadline_) {
+            fail(master_->name() + " did not finish within --duration + --startup-timeout (" +
+                 fmt(o_.duration_s + o_.startup_timeout_s) + " s" +
+                 (restart_killed_ns_ ? std::string(", the restarted master's from its start") : std::string()) +
+                 "); last output: " + master_->log_tail(5));
             return;
         }
         std::this_thread::sleep_for(std::chrono::microseconds(500));
     }
 }
 
+// Every injection whose time has come (t: s after the arm was first enabled).
+void Run::inject_faults(double t) {
+    for (std::size_t j = 0; j < o_.kill_modules.size(); ++j) {
+        if (daemon_killed_at_[j] || t < o_.kill_modules[j].at_s) continue;
+        const int k = o_.kill_modules[j].module;
+        if (o_.daemons == "shared") {
+            // Close node K inside the host: it stops answering, torque off, brake on.
+            auto& h = daemons_.front();
+            h->queue_signal(SIGUSR2, k);
+            log("fault injection: close module " + std::to_string(k) + " (" + module_name(k) + ") in " + h->name() +
+                " (pid " + std::to_string(h->pid()) + ") at " + fmt(t) + " s");
+        } else {
+            auto& d = daemons_[static_cast<std::size_t>(k - 1)];
+            d->signal(SIGKILL);
+            log("fault injection: SIGKILL " + d->name() + " (pid " + std::to_string(d->pid()) + ") at " + fmt(t) +
+                " s");
+        }
+        daemon_killed_at_[j] = t;
+    }
+    for (std::size_t j = 0; j < o_.swap_modules.size(); ++j) {
+        const ModuleSwap& w = o_.swap_modules[j];
+        SwapState& st = swaps_[j];
+        const int k = w.module;
+        const auto ki = static_cast<std::size_t>(k - 1);
+        if (!st.killed_ns && t >= w.at_s) {
+            st.serial_before = serials_[ki];
+            if (o_.daemons == "shared") {
+                auto& h = daemons_.front();
+                h->queue_signal(SIGUSR2, k);
+                st.killed_ns = mono_ns();
+                log("fault injection: swap module " + std::to_string(k) + " (" + module_name(k) + "): closed in " +
+                    h->name() + " (pid " + std::to_string(h->pid()) + ") at " + fmt(t) + " s; spare in " +
+                    fmt(w.delay_s) + " s");
+            } else {
+                auto& d = daemons_[ki];
+                d->signal(SIGKILL);
+                st.killed_ns = mono_ns();
+                log("fault injection: swap module " + std::to_string(k) + ": SIGKILL " + d->name() + " (pid " +
+                    std::to_string(d->pid()) + ") at " + fmt(t) + " s; spare in " + fmt(w.delay_s) + " s");
+            }
+        }
+        if (st.killed_ns && !st.spare_ns && t >= w.at_s + w.delay_s) {
+            st.serial_after = serials_[ki] + "-r1";
+            if (o_.daemons == "shared") {
+                // A fresh node for position K: serial <old>-r1, unconfigured, the same MAC, the
+                // descriptor of --spare-robot's module K if the host was given one.
+                auto& h = daemons_.front();
+                h->queue_signal(SIGRTMIN, k);
+                st.spare_ns = mono_ns();
+                log("fault injection: spare for module " + std::to_string(k) + " (serial " + st.serial_after +
+                    ") in " + h->name() + " at " + fmt(t) + " s");
+            } else {
+                swapped_daemons_.push_back({k, std::move(daemons_[ki])});
+                const std::string robot = spare_robot_path_.empty() ? robot_path_ : spare_robot_path_;
+                daemons_[ki] = per_module_daemon(k, robot, st.serial_after, "-r" + std::to_string(j + 1));
+                daemons_[ki]->start();
+                st.spare_ns = mono_ns();
+                log("fault injection: spare for module " + std::to_string(k) + ": started " + daemons_[ki]->name() +
+                    " (pid " + std::to_string(daemons_[ki]->pid()) + ") at " + fmt(t) + " s");
+            }
+            serials_[ki] = st.serial_after;
+        }
+    }
+    if (o_.kill_master_at_s && !master_killed_at_ && t >= *o_.kill_master_at_s) {
+        master_->signal(SIGKILL);
+        master_kill_ns_ = mono_ns();
+        master_killed_at_ = t;
+        log("fault injection: SIGKILL vdc-master (pid " + std::to_string(master_->pid()) + ") at " + fmt(t) + " s");
+    }
+    if (o_.restart_master_at_s && !restart_killed_ns_ && t >= *o_.restart_master_at_s) {
+        master_->signal(SIGKILL);
+        restart_killed_ns_ = mono_ns();
+        for (const auto& d : daemons_) daemon_pids_at_restart_.push_back(d->pid());
+        log("fault injection: SIGKILL vdc-master (pid " + std::to_string(master_->pid()) + ") at " + fmt(t) +
+            " s; starting a new one");
+        first_master_ = std::move(master_);
+        // The rest of the run, so it ends where it would have; its own report and log.
+        const double remaining = std::max(0.1, o_.duration_s - *o_.restart_master_at_s);
+        master_json_ = "master-2.json";
+        master_csv_ = "master-2.csv";
+        master_ = std::make_unique<Child>("vdc-master (restarted)",
+                                          master_command(remaining, work(master_json_), work(master_csv_)),
+                                          work("master-2.out"));
+        master_->start();
+        restart_started_ns_ = mono_ns();
+        deadline_ = std::max(deadline_, std::chrono::steady_clock::now() +
+                                            std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                std::chrono::duration<double>(remaining + o_.startup_timeout_s)));
+        log("started " + master_->name() + " (pid " + std::to_string(master_->pid()) + ") with --duration " +
+            fmt(remaining));
+    }
+}
+
+// The arm's shared memory after an injection: when every module was braked after a swap's
+// kill, and when every module was enabled again after a master restart.
+void Run::watch_recovery(std::int64_t now) {
+    auto& seg = seg_->segment();
+    for (std::size_t j = 0; j < swaps_.size(); ++j) {
+        SwapState& st = swaps_[j];
+        if (!st.killed_ns || st.braked_ns) continue;
+        const int swapped = o_.swap_modules[j].module - 1;
+        bool all = true;
+        for (int k = 0; k < n_ && all; ++k) {
+            drv::sim::StateSample s;
+            const auto& slot = seg.slots[k];
+            if (!drv::sim::read_state(slot, s) || s.applied_torque != 0.0) {
+                all = false;
+                continue;
+            }
+            // A SIGKILLed daemon cannot engage its brake; its torque is zero once the arm's
+            // command timeout passed (the amplifier's own watchdog).
+            const bool dead_daemon = o_.daemons == "per-module" && k == swapped && !st.spare_ns;
+            if (!dead_daemon && slot.brake.load(std::memory_order_acquire) == 0) all = false;
+        }
+        if (all) {
+            st.braked_ns = now;
+            log("every module braked " + fmt(1e-9 * static_cast<double>(now - *st.killed_ns)) +
+                " s after the swap of module " + std::to_string(swapped + 1));
+        }
+    }
+    if (restart_killed_ns_ && !restart_running_ns_) {
+        bool all = true;
+        for (int k = 0; k < n_; ++k) {
+            const auto ki = static_cast<std::size_t>(k);
+            const bool enabled = seg.slots[k].enabled.load(std::memory_order_acquire) != 0;
+            if (!enabled) disabled_since_restart_[ki] = true;
+            if (!enabled || !disabled_since_restart_[ki]) all = false;
+        }
+        if (all) {
+            restart_running_ns_ = now;
+            log("every module enabled again " + fmt(1e-9 * static_cast<double>(now - *restart_killed_ns_)) +
+                " s after the master was killed");
+        }
+    }
+}
+
 void Run::stop_processes() {
     using std::chrono::milliseconds;
     if (master_) master_->stop(milliseconds(3000));
+    if (first_master_) first_master_->stop(milliseconds(1000));
     if (cyclictest_) {
         try {
             cyclictest_result_ = cyclictest_->stop();
@@ -471,6 +678,7 @@ void Run::stop_processes() {
     }
     for (auto& d : daemons_) d->signal(SIGTERM);
     for (auto& d : daemons_) d->stop(milliseconds(3000));
+    for (auto& d : swapped_daemons_) d.child->stop(milliseconds(1000));
     seg_.reset();
     // The arm writes its per-cycle truth log when it stops: give it time.
     if (sim_) sim_->stop(milliseconds(20000));
@@ -479,7 +687,8 @@ void Run::stop_processes() {
 
 json Run::collect() {
     std::string err;
-    json master = read_json_file(work("master.json"), &err);
+    // The run's figures are the final master's (after --restart-master-at, the new one's).
+    json master = read_json_file(work(master_json_), &err);
     json report = json::object();
     if (master.is_object()) {
         report = master;
@@ -507,6 +716,8 @@ json Run::collect() {
     report["keep_cpus_awake"] = o_.keep_cpus_awake;
     report["hold_cycles"] = o_.hold_cycles;
     report["watchdog_periods"] = o_.watchdog_periods;
+    report["on_loss"] = o_.on_loss.empty() ? json("master default") : json(o_.on_loss);
+    report["auto_resume"] = o_.auto_resume;
 
     json procs = json::array();
     auto proc = [&](const std::string& role, const std::unique_ptr<Child>& c, json extra) {
@@ -523,14 +734,22 @@ json Run::collect() {
         if (!daemons_.empty()) proc("module-host", daemons_.front(), json{{"modules", names_}});
     } else {
         for (std::size_t i = 0; i < daemons_.size(); ++i)
-            proc("daemon", daemons_[i], json{{"module", i + 1}, {"module_name", names_[i]}});
+            proc("daemon", daemons_[i],
+                 json{{"module", i + 1}, {"module_name", names_[i]}, {"serial", serials_[i]}, {"swapped_out", false}});
+        // Daemons that a swap killed (their spares are in the list above).
+        for (const auto& d : swapped_daemons_)
+            proc("daemon", d.child,
+                 json{{"module", d.module}, {"module_name", module_name(d.module)}, {"swapped_out", true}});
     }
-    proc("master", master_, json::object());
+    proc("master", first_master_, json{{"instance", 1}, {"restarted", true}});
+    proc("master", master_, json{{"instance", first_master_ ? 2 : 1}, {"restarted", false}});
     report["processes"] = procs;
     if (master_) {
+        // The final master's: vdc-hil's exit code is its.
         report["master_exit"] = status_json(master_->poll());
         report["master_output_tail"] = master_->log_tail(8);
     }
+    report["recovery"] = recovery_records(report);
 
     json fi = json::object();
     json kills = json::array();
@@ -554,6 +773,30 @@ json Run::collect() {
                              {"torque_zero_after_kill_s", zk},
                              {"torque_zero_after_last_command_s", zl}};
     }
+    json swaps = json::array();
+    for (std::size_t j = 0; j < o_.swap_modules.size(); ++j) {
+        const ModuleSwap& w = o_.swap_modules[j];
+        const SwapState& st = swaps_[j];
+        auto at = [&](const std::optional<std::int64_t>& ns) {
+            return ns && enabled_ns_ ? json(1e-9 * static_cast<double>(*ns - *enabled_ns_)) : json(nullptr);
+        };
+        swaps.push_back({{"module", w.module},
+                         {"module_name", module_name(w.module)},
+                         {"how", o_.daemons == "shared" ? "closed in the host, then a fresh node (SIGRTMIN)"
+                                                        : "SIGKILL of its daemon, then a fresh daemon"},
+                         {"planned_s", w.at_s},
+                         {"delay_s", w.delay_s},
+                         {"killed_at_s", at(st.killed_ns)},
+                         {"spare_started_at_s", at(st.spare_ns)},
+                         {"spare_serial", st.spare_ns ? json(st.serial_after) : json(nullptr)},
+                         {"spare_robot", spare_robot_path_.empty() ? json(nullptr) : json(spare_robot_path_)}});
+    }
+    if (!swaps.empty()) fi["module_swaps"] = swaps;
+    if (o_.restart_master_at_s)
+        fi["master_restart"] = {{"planned_s", *o_.restart_master_at_s},
+                                {"killed_at_s", restart_killed_ns_ && enabled_ns_
+                                                    ? json(1e-9 * static_cast<double>(*restart_killed_ns_ - *enabled_ns_))
+                                                    : json(nullptr)}};
     report["fault_injection"] = fi;
 
     auto stats = [](const FloorStats& f) {
@@ -602,6 +845,61 @@ json Run::collect() {
     return report;
 }
 
+// One record per swap and per master restart (recovery.hpp), from what vdc-hil saw, the final
+// master's events and its per-cycle log.
+json Run::recovery_records(const json& master_report) {
+    json out = json::array();
+    if (!enabled_ns_) return out;
+    const std::vector<MasterEvent> events = master_events(master_report);
+    std::optional<TrackingLog> log;
+    std::string log_error;
+    if (!o_.swap_modules.empty()) {
+        try {
+            log = read_tracking_log(work(master_csv_));
+        } catch (const std::exception& e) {
+            log_error = e.what();
+        }
+    }
+    for (std::size_t j = 0; j < o_.swap_modules.size(); ++j) {
+        const SwapState& st = swaps_[j];
+        if (!st.killed_ns) continue;
+        SwapObservation w;
+        w.module = o_.swap_modules[j].module;
+        w.module_name = module_name(w.module);
+        w.serial_before = st.serial_before;
+        w.enabled_ns = *enabled_ns_;
+        w.killed_ns = *st.killed_ns;
+        w.spare_started_ns = st.spare_ns;
+        w.braked_ns = st.braked_ns;
+        w.period_s = 1.0 / o_.rate_hz;
+        for (std::size_t i = 0; i < swaps_.size(); ++i)  // the next swap's kill ends this one's events
+            if (swaps_[i].killed_ns && *swaps_[i].killed_ns > w.killed_ns &&
+                (!w.until_ns || *swaps_[i].killed_ns < *w.until_ns))
+                w.until_ns = *swaps_[i].killed_ns;
+        json r = recovery_record(w, events, log ? &*log : nullptr);
+        r["kind"] = "swap";
+        if (!log_error.empty()) r["log_error"] = log_error;
+        out.push_back(r);
+    }
+    if (restart_killed_ns_) {
+        RestartObservation r;
+        r.enabled_ns = *enabled_ns_;
+        r.killed_ns = *restart_killed_ns_;
+        r.new_master_started_ns = restart_started_ns_;
+        r.running_ns = restart_running_ns_;
+        if (first_master_) {
+            r.first_master_pid = first_master_->pid();
+            r.first_master_exit = status_json(first_master_->poll());
+        }
+        if (master_) r.new_master_pid = master_->pid();
+        r.daemon_pids = daemon_pids_at_restart_;
+        json j = master_restart_record(r);
+        j["kind"] = "master_restart";
+        out.push_back(j);
+    }
+    return out;
+}
+
 void Run::teardown(json& report) {
     std::vector<std::string> problems;
     stop_processes();
@@ -646,7 +944,7 @@ int Run::execute() {
 
     if (!o_.plot_file.empty()) {
         try {
-            write_plot(work("master.csv"), fs::absolute(o_.plot_file).string(),
+            write_plot(work(master_csv_), fs::absolute(o_.plot_file).string(),
                        "vdc-hil: " + std::to_string(n_) + " modules, " + fmt(o_.rate_hz) + " Hz, " + o_.controller +
                            ", " + o_.profile + ", clock " + o_.clock + ", perturb " + fmt(o_.perturb),
                        work("plot.gp"));

@@ -73,6 +73,16 @@ struct HilOptions {
     int sim_priority = 60;  // SCHED_FIFO of the virtual arm via chrt; 0 = SCHED_OTHER
     std::vector<ModuleKill> kill_modules;  // --kill-module (and its older name --kill-daemon)
     std::optional<double> kill_master_at_s;
+    // Hot swaps: module K dies at T and a spare (serial <old>-r1, unconfigured, same MAC) takes
+    // its place DELAY later; the master holds the arm and re-admits it (docs/hil.md, "Recovery").
+    std::vector<ModuleSwap> swap_modules;
+    std::string spare_robot;  // the spare's descriptor file (default: the run's robot file)
+    // SIGKILL the master at T and start a new one at once for the rest of --duration; the
+    // daemons are not restarted.
+    std::optional<double> restart_master_at_s;
+    // vdc-master --on-loss (empty: not passed, the master's default) and --auto-resume.
+    std::string on_loss;
+    bool auto_resume = false;
     bool quiet = false;
 };
 

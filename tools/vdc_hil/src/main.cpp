@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,8 +32,9 @@ int main(int argc, char** argv) {
     vdc::hil::HilOptions o;
     o.base_robot = vdc::hil::default_base_robot();
     o.bin_dir = own_bin_dir();
-    std::vector<std::string> kill_daemon;
+    std::vector<std::string> kill_daemon, swap_module;
     double kill_master_at = -1.0;
+    std::optional<double> restart_master_at;
 
     CLI::App app{
         "vdc-hil: hardware in the loop on one machine. Builds a bus of network namespaces (one per module, one\n"
@@ -154,18 +156,48 @@ int main(int argc, char** argv) {
                    "Fault injection: SIGKILL the master T s after the arm is first enabled; vdc-hil then watches the "
                    "arm until every module's torque is zero")
         ->check(CLI::NonNegativeNumber);
+    app.add_option("--swap-module", swap_module,
+                   "Fault injection, hot swap: K@T[:DELAY] (repeatable; DELAY default 1 s). Module K dies T s after "
+                   "the arm is first enabled and a spare (serial <old>-r1, unconfigured, the same MAC) appears for "
+                   "its chain position DELAY s later: with --daemons shared node K is closed in the host (SIGUSR2 K) "
+                   "and replaced (SIGRTMIN K), with per-module its daemon is SIGKILLed and a fresh vdc-moduled "
+                   "started with --serial <old>-r1. The summary's recovery[] times hold, brake, resume and tracking");
+    app.add_option("--spare-robot", o.spare_robot,
+                   "The spares' descriptors: module K of this robot file (it must load and have module K); default "
+                   "the run's robot. A spare whose kinematics or limits differ is refused by the master");
+    app.add_option("--restart-master-at", restart_master_at,
+                   "Fault injection: SIGKILL the master T s after the arm is first enabled and start a new vdc-master "
+                   "at once for the rest of --duration (its own JSON and log); the daemons run on and the new master "
+                   "takes the arm over (RESET of modules in fault). T in [0, --duration - 0.1]");
+    app.add_option("--on-loss", o.on_loss,
+                   "vdc-master --on-loss: hold (stop every module, keep cycling, re-admit a replacement) or stop "
+                   "(end the run, exit 1); default: not passed, the master's own default (hold)");
+    app.add_flag("--auto-resume", o.auto_resume,
+                 "vdc-master --auto-resume: re-enable the arm as soon as a replacement is accepted (otherwise the "
+                 "master waits for SIGUSR1)");
     app.add_flag("--quiet", o.quiet, "No progress messages and no human summary");
-    CLI11_PARSE(app, argc, argv);
+    // Bad command line: exit 2, as every other check of vdc-hil's input (docs/hil.md).
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return app.exit(e) == 0 ? 0 : 2;
+    }
     vdc::support::make_program_logger("vdc-hil");
 
     const int n = o.modules > 0 ? static_cast<int>(o.modules) : 64;
     try {
         for (const auto& k : kill_daemon) o.kill_modules.push_back(vdc::hil::parse_module_kill(k, n));
+        for (const auto& w : swap_module) o.swap_modules.push_back(vdc::hil::parse_module_swap(w, n));
     } catch (const std::exception& e) {
         spdlog::error("{}", e.what());
         return 2;
     }
     if (kill_master_at >= 0.0) o.kill_master_at_s = kill_master_at;
+    if (!o.on_loss.empty() && o.on_loss != "hold" && o.on_loss != "stop") {
+        spdlog::error("--on-loss {}: allowed: hold, stop", o.on_loss);
+        return 2;
+    }
+    o.restart_master_at_s = restart_master_at;
 
     struct sigaction sa {};
     sa.sa_handler = on_signal;

@@ -92,6 +92,21 @@ std::string human_summary(const nlohmann::json& r) {
     if (mk.is_object())
         s << "  master killed at " << num(at(mk, "at_s")) << " s; arm torque zero after (s, per module): "
           << at(mk, "torque_zero_after_kill_s").dump() << "\n";
+    const auto& rec = at(r, "recovery");
+    if (rec.is_array())
+        for (const auto& e : rec) {
+            if (at(e, "kind").is_string() && at(e, "kind").get<std::string>() == "master_restart") {
+                s << "  master restarted: killed at " << num(at(e, "killed_at_s")) << " s, every module enabled again "
+                  << num(at(e, "time_to_running_s")) << " s later (daemons not restarted)\n";
+                continue;
+            }
+            s << "  swap of module " << num(at(e, "module")) << " at " << num(at(e, "killed_at_s")) << " s: hold after "
+              << num(at(e, "time_to_hold_s")) << " s, braked " << num(at(e, "time_to_brake_s")) << " s, replacement "
+              << str(at(e, "replacement")) << " (serial " << str(at(e, "serial_after")) << "), resumed "
+              << num(at(e, "time_to_resume_s")) << " s, tracking again " << num(at(e, "time_to_tracking_s"))
+              << " s; rms before " << num(at(e, "tracking_rms_before_rad")) << ", after "
+              << num(at(e, "tracking_rms_after_rad")) << " rad\n";
+        }
     s << "  teardown: " << (at(r, "teardown", "clean").is_boolean() && at(r, "teardown", "clean").get<bool>()
                                  ? "clean"
                                  : "LEFT " + at(r, "teardown", "left").dump())
