@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <optional>
 
+#include "vdcbus/master/resume_ramp.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/protocol/management.hpp"
 
@@ -180,11 +181,24 @@ bool accept_reply(MasterRuntime& m, const proto::MessageView& v, const drv::MacA
 CycleOutcome close_a(MasterRuntime& m, std::int64_t now_ns, TxQueue& tx) noexcept {
     const std::size_t n = m.n;
     m.rec.phase_a_us = us(now_ns - m.t_a_ns);
+    if (m.held) {
+        // Held (every module stopped): A only keeps the bus alive and measures the pose the arm
+        // will resume from. Who answers is the node's business (after_cycle), not a stop.
+        m.rec.lost_a_mask = m.a_replies.end_cycle();
+        m.rec.held = 1;
+        for (std::size_t k = 0; k < n; ++k) {
+            m.desired[k] = {m.q[k], 0.0, 0.0};
+            m.tau[k] = 0.0;
+        }
+        m.rec.comm_us = m.rec.phase_a_us;
+        return end_cycle(m, now_ns, {});
+    }
     // A module that did not answer keeps its last q (held); past hold_cycles it is lost.
     if (auto stop = close_exchange(m, m.a_replies, StopKind::lost_a, m.rec.lost_a_mask, now_ns)) return *stop;
 
     // Smooth start: the trajectory begins at the position measured in the first cycle in
-    // which every module answered; until then no B or D is sent (the modules' watchdogs allow it).
+    // which every module answered; until then no B or D is sent (the modules' watchdogs allow
+    // it). After a resume it begins the same way, at the pose the brakes held.
     if (!m.started) {
         if (m.rec.lost_a_mask != 0) return end_cycle(m, now_ns, {});
         m.trajectory->start(std::span<const double>(m.q.data(), n));
@@ -198,7 +212,13 @@ CycleOutcome close_a(MasterRuntime& m, std::int64_t now_ns, TxQueue& tx) noexcep
     const double t = static_cast<double>(m.wake_ns - m.t_start_ns) * 1e-9;
     m.rec.t_s = t;
     const std::span<JointSetpoint> desired(m.desired.data(), n);
-    m.trajectory->evaluate(t, desired);
+    if (m.ramp_s > 0.0) {  // after a resume: start at rest (resume_ramp.hpp)
+        const TimeWarp w = resume_warp(t, m.ramp_s);
+        m.trajectory->evaluate(w.s, desired);
+        apply_warp(w, desired);
+    } else {
+        m.trajectory->evaluate(t, desired);
+    }
     const std::span<const double> q(m.q.data(), n), qd(m.qd.data(), n);
 
     if (m.controller == Controller::vdc) {

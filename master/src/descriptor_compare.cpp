@@ -1,17 +1,22 @@
 #include "vdcbus/master/descriptor_compare.hpp"
 
-#include <cstdio>
+#include <charconv>
 
 namespace vdc::master {
 namespace {
 
+// The shortest text that reads back as the same double: exact, and 0.1 stays "0.1".
+std::string number(double v) {
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    return std::string(buf, r.ptr);
+}
+
 struct Cmp {
-    std::optional<std::string> diff;
+    std::vector<FieldDifference> out;
+    FieldGroup group = FieldGroup::kinematics;
     void value(const std::string& key, double a, double b) {
-        if (diff || a == b) return;
-        char buf[96];
-        std::snprintf(buf, sizeof buf, " (module %.17g, file %.17g)", a, b);
-        diff = key + buf;
+        if (a != b) out.push_back({key, group, number(a), number(b)});
     }
     void vec(const std::string& key, const Vec3& a, const Vec3& b) {
         for (int i = 0; i < 3; ++i) value(key + "[" + std::to_string(i) + "]", a(i), b(i));
@@ -31,9 +36,20 @@ struct Cmp {
 
 }  // namespace
 
-std::optional<std::string> first_difference(const ModuleDescriptor& m, const ModuleDescriptor& f) {
-    if (m.name != f.name) return "name (module '" + m.name + "', file '" + f.name + "')";
+const char* to_string(FieldGroup g) {
+    switch (g) {
+        case FieldGroup::name: return "name";
+        case FieldGroup::kinematics: return "kinematics";
+        case FieldGroup::dynamics: return "dynamics";
+        case FieldGroup::limits: return "limits";
+    }
+    return "?";
+}
+
+std::vector<FieldDifference> differences(const ModuleDescriptor& m, const ModuleDescriptor& f) {
     Cmp c;
+    if (m.name != f.name) c.out.push_back({"name", FieldGroup::name, m.name, f.name});
+    c.group = FieldGroup::kinematics;
     c.vec("mount_rpy", m.mount_rpy, f.mount_rpy);
     c.mat("mount_rpy (rotation)", m.mount_R, f.mount_R);
     c.vec("joint_frame.xyz", m.joint_frame.p, f.joint_frame.p);
@@ -42,17 +58,27 @@ std::optional<std::string> first_difference(const ModuleDescriptor& m, const Mod
     c.vec("tip_frame.xyz", m.tip_frame.p, f.tip_frame.p);
     c.vec("tip_frame.rpy", m.tip_rpy, f.tip_rpy);
     c.mat("tip_frame.rpy (rotation)", m.tip_frame.R, f.tip_frame.R);
+    c.group = FieldGroup::dynamics;
     c.body("proximal_link", m.proximal_link, f.proximal_link);
     c.body("distal_link", m.distal_link, f.distal_link);
     c.value("drive.rotor_inertia", m.drive.rotor_inertia, f.drive.rotor_inertia);
     c.value("drive.coulomb", m.drive.coulomb, f.drive.coulomb);
     c.value("drive.viscous", m.drive.viscous, f.drive.viscous);
     c.value("drive.offset", m.drive.offset, f.drive.offset);
+    c.group = FieldGroup::limits;
     c.value("limits.position[0]", m.limits.position_min, f.limits.position_min);
     c.value("limits.position[1]", m.limits.position_max, f.limits.position_max);
     c.value("limits.velocity", m.limits.velocity, f.limits.velocity);
     c.value("limits.torque", m.limits.torque, f.limits.torque);
-    return c.diff;
+    return std::move(c.out);
+}
+
+std::optional<std::string> first_difference(const ModuleDescriptor& m, const ModuleDescriptor& f) {
+    const auto d = differences(m, f);
+    if (d.empty()) return std::nullopt;
+    const auto& x = d.front();
+    if (x.group == FieldGroup::name) return "name (module '" + x.a + "', file '" + x.b + "')";
+    return x.key + " (module " + x.a + ", file " + x.b + ")";
 }
 
 }  // namespace vdc::master

@@ -23,7 +23,7 @@ LogWriter::LogWriter(rt::SpscRing<CycleRecord>& ring, std::size_t n, const std::
         // q_des: the desired position (qd would read as q̇, as the code names the velocity).
         for (const char* p : {"q", "q_des", "tau"})
             for (std::size_t k = 1; k <= n_; ++k) std::fprintf(csv_, ",%s_%zu", p, k);
-        std::fprintf(csv_, ",comm_us,phase_a_us,phase_bc_us,wakeup_latency_us,missed,lost_replies\n");
+        std::fprintf(csv_, ",comm_us,phase_a_us,phase_bc_us,wakeup_latency_us,missed,lost_replies,held\n");
     }
     comm_us_.reserve(1 << 16);
     wake_us_.reserve(1 << 16);
@@ -52,8 +52,14 @@ void LogWriter::run() {
 
 void LogWriter::consume(const CycleRecord& r) {
     ++cycles_;
-    comm_us_.push_back(r.comm_us);
-    wake_us_.push_back(r.wakeup_latency_us);
+    held_ += r.held;
+    // A held cycle is the A exchange alone and has no desired motion: it is logged, but kept
+    // out of the communication and tracking figures (the arm's control is not running).
+    if (!r.held) {
+        comm_us_.push_back(r.comm_us);
+        wake_us_.push_back(r.wakeup_latency_us);
+        tracking_.add(std::span<const double>(r.q.data(), n_), std::span<const double>(r.q_d.data(), n_));
+    }
     missed_ += r.missed;
     late_ += r.late_replies;
     rejected_ += r.rejected_frames;
@@ -62,14 +68,13 @@ void LogWriter::consume(const CycleRecord& r) {
         lost_[k] += (r.lost_c_mask >> k) & 1u;
         late_per_[k] += r.late[k];
     }
-    tracking_.add(std::span<const double>(r.q.data(), n_), std::span<const double>(r.q_d.data(), n_));
     if (csv_) {
         std::fprintf(csv_, "%llu,%.6f", static_cast<unsigned long long>(r.cycle), r.t_s);
         for (const auto* a : {&r.q, &r.q_d, &r.tau})
             for (std::size_t k = 0; k < n_; ++k) std::fprintf(csv_, ",%.9g", (*a)[k]);
-        std::fprintf(csv_, ",%.3f,%.3f,%.3f,%.3f,%u,%d\n", r.comm_us, r.phase_a_us, r.phase_bc_us, r.wakeup_latency_us,
-                     static_cast<unsigned>(r.missed),
-                     std::popcount(r.lost_a_mask) + std::popcount(r.lost_c_mask));
+        std::fprintf(csv_, ",%.3f,%.3f,%.3f,%.3f,%u,%d,%u\n", r.comm_us, r.phase_a_us, r.phase_bc_us, r.wakeup_latency_us,
+                     static_cast<unsigned>(r.missed), std::popcount(r.lost_a_mask) + std::popcount(r.lost_c_mask),
+                     static_cast<unsigned>(r.held));
     }
     // IgH style: at most one line a second.
     const std::int64_t now = rt::now_ns();
@@ -107,6 +112,7 @@ void LogWriter::finish(RunSummary& s) {
     s.late_per_module = late_per_;
     s.rejected_frames = rejected_;
     s.records_dropped = ring_.dropped();
+    s.held_cycles = held_;
 }
 
 nlohmann::ordered_json summary_object(const RunSummary& s) {
@@ -119,6 +125,26 @@ nlohmann::ordered_json summary_object(const RunSummary& s) {
     };
     auto text_or_null = [](const std::optional<std::string>& t) { return t ? ordered_json(*t) : ordered_json(); };
     const MasterCounters& m = s.master_side;
+    ordered_json events = ordered_json::array();
+    for (const RecoveryEvent& e : s.events) {
+        ordered_json j = {{"event", to_string(e.kind)},
+                          {"t_ns", e.t_ns},
+                          {"cycle", e.cycle},
+                          {"module", e.module >= 0 ? ordered_json(e.module_name) : ordered_json()},
+                          {"address", e.module >= 0 ? ordered_json(e.module + 1) : ordered_json()},
+                          {"reason", e.reason}};
+        if (e.kind == RecoveryKind::replacement_accepted) {
+            j["serial_before"] = e.serial_before;
+            j["serial_after"] = e.serial_after;
+        }
+        if (e.kind == RecoveryKind::replacement_refused) {
+            j["serial_offered"] = e.serial_after;
+            j["field"] = e.field.empty() ? ordered_json() : ordered_json(e.field);
+            j["expected"] = e.field.empty() ? ordered_json() : ordered_json(e.expected);
+            j["got"] = e.field.empty() ? ordered_json() : ordered_json(e.got);
+        }
+        events.push_back(std::move(j));
+    }
     // NaN or inf (a run with no samples) is written as null by nlohmann::json.
     return {
         {"modules", s.modules},
@@ -148,6 +174,10 @@ nlohmann::ordered_json summary_object(const RunSummary& s) {
           {"rejected_frames", m.rejected_frames},
           {"late_replies", m.late_replies},
           {"duplicate_replies", m.duplicate_replies}}},
+        {"on_loss", s.on_loss},
+        {"held_cycles", s.held_cycles},
+        {"ended_held", s.ended_held},
+        {"events", events},
     };
 }
 

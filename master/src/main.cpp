@@ -14,13 +14,18 @@ using namespace vdc::master;
 
 namespace {
 std::atomic<int> g_interrupt{0};
+std::atomic<int> g_resume{0};
 extern "C" void on_signal(int sig) { g_interrupt.store(sig); }
+extern "C" void on_resume(int) { g_resume.fetch_add(1); }
 }  // namespace
 
 int main(int argc, char** argv) {
     CLI::App app{"vdc-master: discovers the modules on a raw-Ethernet bus, configures them and runs the VDC "
-                 "control loop (SCHED_FIFO, absolute deadlines). Exit codes: 0 ok, 1 runtime failure (arm "
-                 "stopped, module lost), 2 bad command line or config. See docs/master.md."};
+                 "control loop (SCHED_FIFO, absolute deadlines). A lost or faulted module holds the arm (every module "
+                 "stopped, brakes on, the bus kept alive) until it or a fitting spare answers again; then the arm "
+                 "resumes with --auto-resume or on SIGUSR1 (--on-loss stop ends the run instead). Exit codes: 0 ok "
+                 "(the run ended with the arm running), 1 runtime failure (arm stopped, or still held at the end), "
+                 "2 bad command line or config. See docs/master.md."};
     MasterOptions o;
     std::string wait = "sleep";
     std::string interface, robot_file, profile = "compact16", controller = "vdc", trajectory = "standard",
@@ -86,6 +91,19 @@ int main(int argc, char** argv) {
     app.add_option("--ctc-kp", o.ctc.kp, "ctc: Kp, 1/s²")->capture_default_str();
     app.add_option("--ctc-kd", o.ctc.kd, "ctc: Kd, 1/s")->capture_default_str();
     app.add_flag("!--no-console-statistics", o.console_statistics, "no once-a-second statistics line");
+    std::string on_loss = "hold";
+    app.add_option("--on-loss", on_loss,
+                   "a lost or faulted module: hold = hold the arm and wait for it or a spare (docs/master.md "
+                   "\"Recovery\"); stop = stop the arm and exit 1")
+        ->check(CLI::IsMember({"hold", "stop"}))
+        ->capture_default_str();
+    app.add_flag("--auto-resume", o.auto_resume,
+                 "resume a held arm as soon as every position has an accepted module (default: wait for SIGUSR1)");
+    app.add_option("--resume-ramp", o.resume_ramp_s,
+                   "after a resume, the trajectory restarts at the measured pose, time-warped over this long so "
+                   "that it starts at rest, s")
+        ->check(CLI::Range(0.0, 60.0))
+        ->capture_default_str();
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -94,6 +112,7 @@ int main(int argc, char** argv) {
     support::make_program_logger("vdc-master");
     try {
         o.wait_mode = wait == "spin" ? drv::WaitMode::spin : drv::WaitMode::sleep;
+        o.on_loss = on_loss == "stop" ? OnLoss::stop : OnLoss::hold;
         o.profile = *proto::parse_profile(profile);  // checked by CLI11 above
         o.controller = controller == "ctc" ? Controller::ctc : controller == "pid" ? Controller::pid : Controller::vdc;
         o.trajectory.interpolation = interpolation == "linear" ? Interpolation::linear : Interpolation::cubic;
@@ -120,6 +139,13 @@ int main(int argc, char** argv) {
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, nullptr);
     sigaction(SIGTERM, &sa, nullptr);
+    // SIGUSR1: the operator resumes a held arm (acted on once every position is filled).
+    o.resume = &g_resume;
+    struct sigaction su {};
+    su.sa_handler = on_resume;
+    sigemptyset(&su.sa_mask);
+    su.sa_flags = SA_RESTART;
+    sigaction(SIGUSR1, &su, nullptr);
     try {
         const proto::ProtocolConfig pc = o.robot ? o.robot->protocol : proto::ProtocolConfig{};
         drv::EthConfig ec;

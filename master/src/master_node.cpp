@@ -54,6 +54,8 @@ const char* to_string(MasterPhase p) {
         case MasterPhase::ready: return "ready";
         case MasterPhase::enabling: return "enabling";
         case MasterPhase::running: return "running";
+        case MasterPhase::held: return "held";
+        case MasterPhase::resuming: return "resuming";
         case MasterPhase::stopping: return "stopping";
         case MasterPhase::done: return "done";
         case MasterPhase::failed: return "failed";
@@ -101,6 +103,8 @@ std::int64_t MasterNode::next_deadline_ns() const noexcept {
             return d;
         }
         case MasterPhase::running: return cycle_deadline(*rt_);
+        case MasterPhase::held:
+        case MasterPhase::resuming: return std::min(cycle_deadline(*rt_), recovery_deadline_ns());
         case MasterPhase::discovering:
         case MasterPhase::enabling:
         case MasterPhase::stopping: return phase_deadline_ns_;
@@ -160,17 +164,18 @@ void MasterNode::finish_discovery(std::int64_t now_ns) {
     // Every module's descriptor is read at once: one transaction in flight per module.
     phase_ = MasterPhase::describing;
     phase_deadline_ns_ = kNever;
-    for (auto& s : slots_) request_chunk(s, now_ns);
+    for (auto& s : slots_) request_chunk(s, s.info, now_ns);
 }
 
-void MasterNode::request_chunk(ModuleSlot& s, std::int64_t now_ns) {
+// One chunk of `who`'s descriptor (the slot's module at start-up, a candidate in recovery).
+void MasterNode::request_chunk(ModuleSlot& s, ModuleInfo& who, std::int64_t now_ns) {
     TxFrame* f = tx_.next();
     if (f == nullptr) return fail(1, "too many frames at once");
-    const auto offset = static_cast<std::uint32_t>(s.info.descriptor_text.size());
-    const auto e = proto::encode_descriptor_read_request(f->bytes, {0, 0, kMasterIdle}, o_.profile, s.info.address,
+    const auto offset = static_cast<std::uint32_t>(who.descriptor_text.size());
+    const auto e = proto::encode_descriptor_read_request(f->bytes, {0, 0, kMasterIdle}, o_.profile, who.address,
                                                          {offset, descriptor_chunk_});
     if (!e.ok()) return fail(1, "cannot encode DESCRIPTOR_READ_REQUEST");
-    tx_.commit({s.info.mac, 0}, e.length);
+    tx_.commit({who.mac, 0}, e.length);
     ++s.pending.tries;
     s.pending.deadline_ns = after(now_ns, o_.management_timeout_s);
 }
@@ -220,37 +225,37 @@ void MasterNode::assemble_chain(std::int64_t now_ns) {
         s.pending = {};
         // Left in fault by a master that is gone (its watchdog tripped): RESET, then CONFIGURE.
         if (s.info.state_at_discovery == proto::ModuleState::fault)
-            send_reset(s, now_ns);
+            send_reset(s, s.info, now_ns);
         else
-            send_configure(s, now_ns);
+            send_configure(s, s.info, now_ns);
     }
 }
 
-void MasterNode::send_reset(ModuleSlot& s, std::int64_t now_ns) {
+void MasterNode::send_reset(ModuleSlot& s, const ModuleInfo& who, std::int64_t now_ns) {
     TxFrame* f = tx_.next();
     if (f == nullptr) return fail(1, "too many frames at once");
-    const auto e = proto::encode_state_command(f->bytes, {0, rt_->session, kMasterIdle}, o_.profile, s.info.address,
+    const auto e = proto::encode_state_command(f->bytes, {0, rt_->session, kMasterIdle}, o_.profile, who.address,
                                                proto::StateCommandCode::reset);
     if (!e.ok()) return fail(1, "cannot encode RESET");
-    tx_.commit({s.info.mac, 0}, e.length);
+    tx_.commit({who.mac, 0}, e.length);
     s.resetting = true;
     ++s.pending.tries;
     s.pending.deadline_ns = after(now_ns, o_.management_timeout_s);
     if (o_.verbose && s.pending.tries == 1)
-        messages_.push_back("module " + label(s.info) + " is in fault (" +
-                            (s.info.state_at_discovery == proto::ModuleState::fault ? "left by an earlier master"
-                                                                                     : "still enabled by an earlier master") +
+        messages_.push_back("module " + label(who) + " is in fault (" +
+                            (who.state_at_discovery == proto::ModuleState::fault ? "left by an earlier master"
+                                                                                  : "still enabled by an earlier master") +
                             "): RESET before CONFIGURE");
 }
 
-void MasterNode::send_configure(ModuleSlot& s, std::int64_t now_ns) {
+void MasterNode::send_configure(ModuleSlot& s, const ModuleInfo& who, std::int64_t now_ns) {
     TxFrame* f = tx_.next();
     if (f == nullptr) return fail(1, "too many frames at once");
     const auto rate = static_cast<std::uint32_t>(std::llround(o_.rate_hz));
-    const proto::Configure cfg{s.info.address, rt_->proto.profile, rt_->session, rate, rt_->proto.scales};
+    const proto::Configure cfg{who.address, rt_->proto.profile, rt_->session, rate, rt_->proto.scales};
     const auto e = proto::encode_configure(f->bytes, {0, 0, kMasterIdle}, o_.profile, proto::kUnconfigured, cfg);
     if (!e.ok()) return fail(1, "cannot encode CONFIGURE");
-    tx_.commit({s.info.mac, 0}, e.length);
+    tx_.commit({who.mac, 0}, e.length);
     ++s.pending.tries;
     s.pending.deadline_ns = after(now_ns, o_.management_timeout_s);
 }
@@ -327,7 +332,7 @@ void MasterNode::on_management(const proto::MessageView& v, const drv::MacAddres
             if (s->info.descriptor_text.size() >= s->descriptor_total) return finish_descriptor(*s, now_ns);
             if (d.value.body.chunk.empty())
                 return fail(1, "module " + label(s->info) + ": empty descriptor chunk at offset " + std::to_string(offset));
-            return request_chunk(*s, now_ns);
+            return request_chunk(*s, s->info, now_ns);
         }
         case MsgType::status_report: {
             ModuleSlot* s = slot_of(source);
@@ -342,7 +347,7 @@ void MasterNode::on_management(const proto::MessageView& v, const drv::MacAddres
                                        proto::fault_text(body.fault_bits) + " persist)");
                 s->resetting = false;
                 s->pending = {};
-                return send_configure(*s, now_ns);
+                return send_configure(*s, s->info, now_ns);
             }
             if (phase_ == MasterPhase::configuring && body.reason == proto::ReportReason::configure_reply &&
                 s->state == SlotState::described && s->pending.open() && !s->resetting) {
@@ -352,7 +357,7 @@ void MasterNode::on_management(const proto::MessageView& v, const drv::MacAddres
                     (body.state == proto::ModuleState::enabled || body.state == proto::ModuleState::fault) &&
                     s->pending.tries < std::max(1, o_.management_retries)) {
                     s->info.state_at_discovery = body.state;
-                    return send_reset(*s, now_ns);
+                    return send_reset(*s, s->info, now_ns);
                 }
                 if (body.result != proto::ReportResult::accepted)
                     return fail(1, "module " + label(s->info) + ": rejected CONFIGURE (address " +
@@ -392,6 +397,14 @@ NodeStep MasterNode::handle(std::span<const std::uint8_t> message, const drv::Ma
         if (phase_ == MasterPhase::running) ++rt_->rec.rejected_frames;
     } else if (phase_ == MasterPhase::running) {
         if (accept_reply(*rt_, v.value, source)) end_exchange(rt_->phase == CyclePhase::a, now_ns);
+    } else if (phase_ == MasterPhase::held || phase_ == MasterPhase::resuming) {
+        // Held: the cycle's A replies as always; everything else is recovery's.
+        const auto t = v.value.header.type;
+        if (t == MsgType::a_reply || t == MsgType::c_reply) {
+            if (accept_reply(*rt_, v.value, source)) end_exchange(rt_->phase == CyclePhase::a, now_ns);
+        } else {
+            on_recovery(v.value, source, now_ns);
+        }
     } else if (phase_ != MasterPhase::done && phase_ != MasterPhase::failed) {
         on_management(v.value, source, now_ns);
     }
@@ -413,7 +426,7 @@ void MasterNode::request_stop(int signal) noexcept {
 void MasterNode::send_failed(const TxFrame& frame, drv::Status status) {
     MasterCounters& c = rt_ ? rt_->counters : startup_counters_;
     ++c.send_errors;
-    if (phase_ == MasterPhase::running || phase_ == MasterPhase::stopping || phase_ == MasterPhase::done) return;
+    if (cycling() || phase_ == MasterPhase::stopping || phase_ == MasterPhase::done) return;
     const auto v = proto::decode_message(frame.message());
     const char* what = "a frame";
     if (v.ok()) switch (v.value.header.type) {
@@ -431,16 +444,32 @@ void MasterNode::end_exchange(bool a, std::int64_t now_ns) {
     if (rt_->phase == CyclePhase::idle) after_cycle(out, now_ns);
 }
 
-// Every module's cyclic step, then the next wake-up or the stop.
+// Every module's cyclic step, then the next wake-up, a hold or the stop.
 void MasterNode::after_cycle(const CycleOutcome& out, std::int64_t now_ns) {
     MasterRuntime& m = *rt_;
-    for (std::size_t k = 0; k < m.n; ++k) {
-        const std::uint32_t missed = std::max(m.a_replies.consecutive(k), m.c_replies.consecutive(k));
-        slots_[k].state = step_cyclic(slots_[k].state, missed, m.hold_cycles);
+    if (m.held) {
+        // A module that goes silent while the arm is held is vacant too (it will be rediscovered).
+        for (std::size_t k = 0; k < m.n; ++k)
+            if (!slots_[k].vacant() && m.a_replies.consecutive(k) > m.hold_cycles)
+                vacate(k, SlotState::lost,
+                       "no A reply for " + std::to_string(m.a_replies.consecutive(k)) + " cycles while the arm was held",
+                       now_ns);
+    } else {
+        for (std::size_t k = 0; k < m.n; ++k) {
+            const std::uint32_t missed = std::max(m.a_replies.consecutive(k), m.c_replies.consecutive(k));
+            slots_[k].state = step_cyclic(slots_[k].state, missed, m.hold_cycles);
+        }
+        if (out.stop == StopKind::fault && out.module >= 0)
+            slots_[static_cast<std::size_t>(out.module)].state = SlotState::faulted;
+        if (out.stop != StopKind::none) {
+            if (o_.on_loss == OnLoss::stop) return begin_stopping(out, now_ns);
+            begin_hold(out, now_ns);  // and the cycles go on
+        }
     }
-    if (out.stop == StopKind::fault && out.module >= 0) slots_[static_cast<std::size_t>(out.module)].state = SlotState::faulted;
-    if (out.stop != StopKind::none) return begin_stopping(out, now_ns);
-    if (m.cycles_run >= m.max_cycles) return begin_stopping(out, now_ns);
+    if (m.cycles_run >= m.max_cycles) {
+        ended_held_ = m.held;
+        return begin_stopping(m.held ? hold_reason_ : out, now_ns);
+    }
     m.wake_ns += m.period_ns;
     // An overrun skips the periods already past instead of running cycles back to back.
     if (m.wake_ns <= now_ns) m.wake_ns += ((now_ns - m.wake_ns) / m.period_ns + 1) * m.period_ns;
@@ -472,9 +501,9 @@ void MasterNode::advance(std::int64_t now_ns) {
                         return fail(1, "module " + label(s.info) + ": no reply to " + (s.resetting ? "RESET" : "CONFIGURE"));
                     }
                     if (describing)
-                        request_chunk(s, now_ns);
+                        request_chunk(s, s.info, now_ns);
                     else
-                        s.resetting ? send_reset(s, now_ns) : send_configure(s, now_ns);
+                        s.resetting ? send_reset(s, s.info, now_ns) : send_configure(s, s.info, now_ns);
                 }
                 break;
             case MasterPhase::enabling: {
@@ -490,6 +519,13 @@ void MasterNode::advance(std::int64_t now_ns) {
                 fail(1, "ENABLE not accepted by: " + names);
                 return;
             }
+            case MasterPhase::held:
+            case MasterPhase::resuming:
+                if (cycle_deadline(*rt_) > now_ns) {
+                    advance_recovery(now_ns);  // transactions, rediscovery, the resume's ENABLE
+                    break;
+                }
+                [[fallthrough]];
             case MasterPhase::running: {
                 MasterRuntime& m = *rt_;
                 if (m.phase == CyclePhase::idle) {

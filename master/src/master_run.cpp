@@ -51,6 +51,9 @@ RunSummary summarize(const MasterNode& node, const MasterOptions& o, LogWriter* 
     }
     s.master_side = node.counters();
     s.master_side.kernel_drops = transport.rx_queue_overflows;
+    s.on_loss = to_string(o.on_loss);
+    s.ended_held = node.ended_held();
+    s.events = node.events();
     return s;
 }
 
@@ -76,12 +79,19 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
     // Frames handled after the deadline before the tick is forced: a full cycle's replies.
     constexpr int kMaxQueuedPastDeadline = 2 * static_cast<int>(kMaxModules) + 8;
     int past_deadline = 0;
+    int resumes_seen = o.resume ? o.resume->load(std::memory_order_relaxed) : 0;
 
     send(node->start(rt::now_ns()));
     while (node->phase() != MasterPhase::done && node->phase() != MasterPhase::failed) {
         print_messages(*node);
         if (o.interrupt) {
             if (const int sig = o.interrupt->load(std::memory_order_relaxed); sig != 0) node->request_stop(sig);
+        }
+        if (o.resume) {  // the operator's resume (SIGUSR1)
+            if (const int r = o.resume->load(std::memory_order_relaxed); r != resumes_seen) {
+                resumes_seen = r;
+                send(node->request_resume(rt::now_ns()));
+            }
         }
         if (node->phase() == MasterPhase::ready) {
             // All configured: start the logger, go real-time (mlockall can take a while, the
@@ -99,7 +109,7 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
             send(node->enable(rt::now_ns()));
             continue;
         }
-        const bool running = node->phase() == MasterPhase::running;
+        const bool running = node->cycling();
         if (running != cyclic_wait) {  // spin (if asked) only while replies are awaited in the cycle
             cyclic_wait = running;
             transport.set_wait_mode(running ? o.wait_mode : drv::WaitMode::sleep);
@@ -145,7 +155,10 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
         }
     }
     const bool failed = node->outcome().stop != StopKind::none;
-    if (failed) spdlog::error("arm stopped: {}", *s.stopped_reason);
+    if (failed && node->ended_held())
+        spdlog::error("the run ended with the arm held: {}", *s.stopped_reason);
+    else if (failed)
+        spdlog::error("arm stopped: {}", *s.stopped_reason);
     spdlog::info(
         "{} cycles, missed {}, comm p50/p99/max {:.0f}/{:.0f}/{:.0f} us, wake p99 {:.0f} us, lost replies {}, "
         "tracking rms {:.3g} rad (max {:.3g}); master side: send errors {}, kernel drops {}, rejected frames {}",

@@ -33,9 +33,11 @@ MasterOptions options(const RobotDescription& r, double rate = 1000.0, Controlle
     return o;  // vdc-master's defaults otherwise (hold 50 cycles, deadlines 0.35/0.8 T, ...)
 }
 
-// The same with a short hold budget, for the tests that make a module go missing.
+// The same with a short hold budget and `--on-loss stop`, for the tests of a run that ends
+// when a module goes missing (recovery_test.cpp has --on-loss hold).
 MasterOptions with_hold(MasterOptions o, std::uint32_t hold_cycles) {
     o.hold_cycles = hold_cycles;
+    o.on_loss = OnLoss::stop;
     return o;
 }
 
@@ -175,7 +177,9 @@ TEST(MasterNode, HoldThenStopNamesTheModuleAndStopsEveryOther) {
 
 TEST(MasterNode, ModuleFaultStopsTheArmWithItsFaultBits) {
     const RobotDescription r = demo(3);
-    test::VirtualArm arm(r, options(r));
+    MasterOptions o = options(r);
+    o.on_loss = OnLoss::stop;
+    test::VirtualArm arm(r, o);
     ASSERT_EQ(arm.start_up(), MasterPhase::running);
     ASSERT_TRUE(arm.run_cycles(10));
     arm.joints[2]->fault_bits = drv::fault::over_current;  // the drive trips
@@ -412,6 +416,7 @@ TEST(MasterNode, SummaryAndLogOfAStoppedRun) {
     const RobotDescription r = demo(3);
     MasterOptions o = options(r);
     o.hold_cycles = 3;
+    o.on_loss = OnLoss::stop;
     o.robot.reset();  // no robot file: natural-sort order, default gravity
     o.expected_modules = 3;
     const std::string csv = "/tmp/vdc_master_node_test_" + std::to_string(::getpid()) + ".csv";

@@ -36,7 +36,8 @@ public:
           dyn_(chain_, KDL::Vector(r.gravity.x(), r.gravity.y(), r.gravity.z())), n_(r.modules.size()),
           q(n_, 0.0), qd(n_, 0.0), tau(n_, 0.0) {}
 
-    // Semi-implicit Euler over dt with the torques last commanded.
+    // Semi-implicit Euler over dt with the torques last commanded. A braked joint stands still
+    // (its acceleration is 0; the others move with it locked).
     void step(double dt) {
         const unsigned n = static_cast<unsigned>(n_);
         KDL::JntArray jq(n), jqd(n), c(n), g(n);
@@ -56,12 +57,32 @@ public:
             const double sgn = (qd[i] > 0) - (qd[i] < 0);
             rhs(i) = tau[i] - c(i) - g(i) - d.coulomb * sgn - d.viscous * qd[i] - d.offset;
         }
-        const Eigen::VectorXd qdd = A.ldlt().solve(rhs);
-        for (unsigned i = 0; i < n; ++i) {
-            qd[i] += qdd(i) * dt;
-            q[i] += qd[i] * dt;
+        std::vector<unsigned> free;
+        for (unsigned i = 0; i < n; ++i)
+            if (!braked[i]) free.push_back(i);
+        Eigen::MatrixXd Af(free.size(), free.size());
+        Eigen::VectorXd rf(free.size());
+        for (std::size_t a = 0; a < free.size(); ++a) {
+            rf(static_cast<Eigen::Index>(a)) = rhs(free[a]);
+            for (std::size_t b = 0; b < free.size(); ++b)
+                Af(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b)) = A(free[a], free[b]);
         }
+        const Eigen::VectorXd qdd = Af.ldlt().solve(rf);
+        for (unsigned i = 0; i < n; ++i)
+            if (braked[i]) qd[i] = 0.0;
+        for (std::size_t a = 0; a < free.size(); ++a) qd[free[a]] += qdd(static_cast<Eigen::Index>(a)) * dt;
+        for (unsigned i = 0; i < n; ++i) q[i] += qd[i] * dt;
         ++steps;
+    }
+    // What holds the arm still at q: gravity plus each drive's constant offset.
+    std::vector<double> holding_torque(const std::vector<double>& at) {
+        const unsigned n = static_cast<unsigned>(n_);
+        KDL::JntArray jq(n), g(n);
+        for (unsigned i = 0; i < n; ++i) jq(i) = at[i];
+        dyn_.JntToGravity(jq, g);
+        std::vector<double> out(n_);
+        for (unsigned i = 0; i < n; ++i) out[i] = g(i) + desc_[i].drive.offset;
+        return out;
     }
 
 private:
@@ -72,12 +93,14 @@ private:
 
 public:
     std::vector<double> q, qd, tau;
+    std::vector<bool> braked = std::vector<bool>(n_, false);
     std::uint64_t steps = 0;
 };
 
 // What a module's replies suffer on the way to the master.
 struct ModuleFaults {
-    bool silent = false;           // it answers nothing (unplugged)
+    bool silent = false;           // it answers nothing (its replies are lost)
+    bool unplugged = false;        // nothing reaches it and nothing comes from it (cable out)
     std::int64_t extra_delay_ns = 0;
     bool duplicate = false;        // every reply arrives twice
     bool wrong_source = false;     // its replies come from another MAC (a masquerading node)
@@ -154,6 +177,31 @@ public:
         node = std::make_unique<master::MasterNode>(o, group_, 1500);
         started_cycles_ = 0;
     }
+    // Module k is swapped for a spare (a new node on the same joint and MAC, booting): with
+    // `descriptor` and `serial`. The old node is gone without a word, like a pulled module.
+    void replace_module(std::size_t k, const ModuleDescriptor& descriptor, const std::string& serial,
+                        moduled::ControllerMode mode = moduled::ControllerMode::vdc) {
+        texts_.push_back(std::make_unique<std::string>(moduled::descriptor_text(descriptor)));
+        moduled::NodeIdentity id;
+        id.name = proto::fixed_text<32>(descriptor.name.c_str());
+        id.serial = proto::fixed_text<16>(serial.c_str());
+        id.descriptor_text = std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(texts_.back()->data()),
+                                                           texts_.back()->size());
+        id.descriptor_hash = moduled::descriptor_hash(*texts_.back());
+        spare_identities_.push_back(std::make_unique<moduled::NodeIdentity>(id));
+        moduled::NodeOptions no;
+        no.controller = mode;
+        *joints[k] = FakeJoint{};
+        modules[k] = std::make_unique<moduled::ModuleNode>(descriptor, robot_.control, *spare_identities_.back(), no,
+                                                           *joints[k]);
+        plant.braked[k] = joints[k]->brake;
+    }
+    // The operator's resume (vdc-master: SIGUSR1): returns how many frames the master sent.
+    std::size_t request_resume() {
+        const master::NodeStep s = node->request_resume(now);
+        deliver_from_master(s);
+        return s.send.size();
+    }
     // Put a message on the bus as if `source` had sent it to the master at now + latency.
     void inject_to_master(std::span<const std::uint8_t> bytes, const drv::MacAddress& source, std::int64_t delay_ns = 0) {
         push(now + latency_ns + delay_ns, {-1, std::vector<std::uint8_t>(bytes.begin(), bytes.end()), source, true});
@@ -192,6 +240,7 @@ private:
             if (v.ok() && v.value.header.type == proto::MsgType::a_request && started_cycles_++ > 0) plant.step(dt_);
             const std::vector<std::uint8_t> bytes(f.bytes.begin(), f.bytes.begin() + static_cast<std::ptrdiff_t>(f.length));
             for (std::size_t k = 0; k < modules.size(); ++k) {
+                if (faults[k].unplugged) continue;
                 const bool unicast = f.to.mac == module_mac(k);
                 if (unicast || f.to.mac == group_.mac) push(now + latency_ns, {static_cast<int>(k), bytes, kMasterMac, unicast});
             }
@@ -200,7 +249,7 @@ private:
 
     void deliver_from_module(std::size_t k, std::span<const moduled::ReplyFrame> out, std::size_t n) {
         const ModuleFaults& f = faults[k];
-        if (f.silent) return;
+        if (f.silent || f.unplugged) return;
         for (std::size_t i = 0; i < n; ++i) {
             const std::vector<std::uint8_t> bytes(out[i].bytes.begin(),
                                                   out[i].bytes.begin() + static_cast<std::ptrdiff_t>(out[i].length));
@@ -227,6 +276,7 @@ private:
         j.reading = {plant.q[k], plant.qd[k], true, plant.steps};
         call();
         plant.tau[k] = j.enabled && !j.brake ? j.torque : 0.0;
+        plant.braked[k] = j.brake;
     }
 
     // Everything due at `now`: queued frames first (in send order), then the deadlines.
@@ -262,6 +312,7 @@ private:
     double dt_ = 1e-3;
     std::vector<std::unique_ptr<std::string>> texts_;
     std::vector<moduled::NodeIdentity> identities_;
+    std::vector<std::unique_ptr<moduled::NodeIdentity>> spare_identities_;
     std::multimap<std::pair<std::int64_t, std::uint64_t>, Delivery> queue_;
     std::uint64_t seq_ = 0;
     std::uint64_t started_cycles_ = 0;

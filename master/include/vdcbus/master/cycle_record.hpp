@@ -21,6 +21,7 @@ struct CycleRecord {
     double phase_bc_us = 0.0;        // first B sent → C replies complete or deadline (vdc only)
     double wakeup_latency_us = 0.0;  // actual wake-up − programmed wake-up
     std::uint8_t missed = 0;         // 1: the cycle ended after the next programmed wake-up
+    std::uint8_t held = 0;           // 1: the arm was held (A only; q_d = q, no torque)
     std::uint64_t lost_a_mask = 0;   // bit k: module k+1 gave no A reply in time this cycle
     std::uint64_t lost_c_mask = 0;   // bit k: module k+1 gave no C reply in time this cycle
     std::uint32_t late_replies = 0;  // replies of an earlier cycle (or phase) that arrived in this one (discarded)

@@ -13,6 +13,7 @@
 
 #include "vdcbus/master/cycle_record.hpp"
 #include "vdcbus/master/master_counters.hpp"
+#include "vdcbus/master/recovery_event.hpp"
 #include "vdcbus/master/statistics.hpp"
 #include "vdcbus/rt/spsc_ring.hpp"
 
@@ -38,6 +39,12 @@ struct RunSummary {
     std::uint64_t rejected_frames = 0;
     std::uint64_t records_dropped = 0;
     MasterCounters master_side;  // JSON "master_side" (docs/master.md)
+    // Recovery: cycles the arm was held (excluded from the timing and tracking figures above),
+    // whether the run ended held, and the events in order.
+    std::uint64_t held_cycles = 0;
+    bool ended_held = false;
+    std::string on_loss;
+    std::vector<RecoveryEvent> events;
 };
 // The JSON summary (keys in docs/master.md's order) and its text as support::write_json
 // writes it (2-space indent, final newline).
@@ -65,7 +72,7 @@ private:
     std::thread thread_;
     std::vector<double> comm_us_, wake_us_;
     TrackingStats tracking_;
-    std::uint64_t cycles_ = 0, missed_ = 0, late_ = 0, rejected_ = 0;
+    std::uint64_t cycles_ = 0, missed_ = 0, late_ = 0, rejected_ = 0, held_ = 0;
     std::vector<std::uint64_t> lost_, late_per_;
     std::int64_t last_console_ns_ = 0;
     std::uint64_t console_missed_ = 0;

@@ -30,6 +30,11 @@ namespace vdc::master {
 enum class Controller { vdc, ctc, pid };
 const char* to_string(Controller c);
 
+// What a lost or faulted module does to the run: hold the arm and wait for the module (or a
+// spare) to come back, or stop the arm and end the run (exit 1).
+enum class OnLoss { hold, stop };
+const char* to_string(OnLoss l);
+
 struct MasterOptions {
     double rate_hz = 1000.0;
     double duration_s = 10.0;
@@ -39,6 +44,17 @@ struct MasterOptions {
     // A missing reply is held this many cycles in a row before the arm is stopped: 50, for the
     // same measured stalls as the modules' watchdog (module_node.hpp, docs/results.md).
     std::uint32_t hold_cycles = 50;
+    // Recovery (docs/master.md, "Recovery"). hold: the arm is held (every module stopped, torque
+    // off, brakes on), the bus kept alive and the vacant position rediscovered every
+    // discovery_window_s; a module that fits it is configured into the session, and the arm
+    // resumes automatically (auto_resume) or when the operator asks (SIGUSR1: `resume`).
+    OnLoss on_loss = OnLoss::hold;
+    bool auto_resume = false;
+    // After a resume the trajectory restarts at the measured pose, time-warped over this long
+    // so that it starts at rest (resume_ramp.hpp). 0.5 s is an eighth of the standard
+    // trajectory's slowest period (4 s at 0.25 Hz): short, yet the warp's own term q'(s)·s̈
+    // stays small, since q'(s) is still near 0 while s̈ (≤ 1.5/T) is large.
+    double resume_ramp_s = 0.5;
     // Reply deadlines as fractions of the period after the programmed wake-up.
     double a_deadline_fraction = 0.35;
     double c_deadline_fraction = 0.8;
@@ -74,6 +90,8 @@ struct MasterOptions {
     // Set (to the signal number) by a SIGINT/SIGTERM handler: the loop ends after the current
     // cycle and the arm is stopped. Read once per cycle (lock-free atomic).
     const std::atomic<int>* interrupt = nullptr;
+    // Incremented by a SIGUSR1 handler: the operator asks a held arm to resume. Read once per cycle.
+    const std::atomic<int>* resume = nullptr;
 };
 
 // exit_code 1: runtime failure (arm stopped, module lost); 2: bad command line or config.
@@ -124,6 +142,10 @@ struct MasterRuntime {
     std::uint32_t cycle = 0;  // wire counter of the current period
     std::uint64_t cycles_run = 0;
     bool started = false;
+    // Held: every module stopped; each cycle is the A exchange only (the bus stays alive and the
+    // pose is measured), no B, no D (docs/master.md, "Recovery").
+    bool held = false;
+    double ramp_s = 0.0;  // > 0 after a resume: the trajectory's time warp (resume_ramp.hpp)
     std::int64_t t_start_ns = 0;  // programmed wake-up of the first cycle (trajectory t = 0)
     std::array<double, kMaxModules> q{};
     std::array<double, kMaxModules> qd{};

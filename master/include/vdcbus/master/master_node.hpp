@@ -6,6 +6,7 @@
 //
 // The master's own phase:  discovering → describing → configuring → ready → enabling →
 //                          running → stopping → done   (failed: start-up could not finish)
+//                          running ⇄ held → resuming → running   (recovery, --on-loss hold)
 // and one small state machine per module (module_slot.hpp), stepped as its frames arrive
 // and every cycle. Start-up (discovery, descriptor read, assembly, configure, enable) is a
 // sequence of these states with per-module transactions, never a blocking wait.
@@ -20,7 +21,9 @@
 #include <vector>
 
 #include "vdcbus/master/master.hpp"
+#include "vdcbus/master/descriptor_compare.hpp"
 #include "vdcbus/master/module_slot.hpp"
+#include "vdcbus/master/recovery_event.hpp"
 #include "vdcbus/master/tx_queue.hpp"
 #include "vdcbus/protocol/management.hpp"
 
@@ -33,6 +36,8 @@ enum class MasterPhase : std::uint8_t {
     ready,        // all configured: the edge may now go real-time, then call enable()
     enabling,     // ENABLE to all, every acceptance awaited
     running,      // the control cycle
+    held,         // a module lost or faulted: all stopped, A only, vacant positions rediscovered
+    resuming,     // every position filled: ENABLE to all, acceptances awaited (A goes on)
     stopping,     // DISABLE (planned end) or STOP (failure) to all, acceptances awaited
     done,         // the run is over (outcome() says why)
     failed,       // start-up could not finish (error(), exit_code())
@@ -65,10 +70,17 @@ public:
     NodeStep enable(std::int64_t now_ns);
     // Stop at the next cycle boundary (SIGINT/SIGTERM): the run ends as interrupted.
     void request_stop(int signal) noexcept;
+    // The operator asks a held arm to resume (vdc-master: SIGUSR1). Acted on when every
+    // position is filled; a request while one is vacant is refused with a message.
+    NodeStep request_resume(std::int64_t now_ns);
     // The edge could not send `frame`: counted; during start-up it fails the start-up.
     void send_failed(const TxFrame& frame, drv::Status status);
 
     MasterPhase phase() const noexcept { return phase_; }
+    // The control cycle runs (running, held, resuming): the edge sleeps between cycles.
+    bool cycling() const noexcept {
+        return phase_ == MasterPhase::running || phase_ == MasterPhase::held || phase_ == MasterPhase::resuming;
+    }
     std::int64_t next_deadline_ns() const noexcept;
     // failed: what went wrong and the exit code (1 runtime, 2 configuration).
     const std::string& error() const noexcept { return error_; }
@@ -88,6 +100,10 @@ public:
     // Modules that did not accept the final DISABLE/STOP ("m2 (no answer)").
     std::vector<std::string> unacknowledged() const;
     const MasterCounters& counters() const noexcept;
+    // Holds, replacements and resumes, in order (the JSON summary's "events").
+    const std::vector<RecoveryEvent>& events() const noexcept { return events_; }
+    // The run ended while the arm was held (what held it: outcome()).
+    bool ended_held() const noexcept { return ended_held_; }
     // Where each cycle's record goes (the logger's ring); set before enable().
     void set_cycle_ring(rt::SpscRing<CycleRecord>* ring) noexcept { ring_ = ring; }
 
@@ -98,13 +114,26 @@ private:
     void on_management(const proto::MessageView& v, const drv::MacAddress& source, std::int64_t now_ns);
     void send_discovery(std::int64_t now_ns);
     void finish_discovery(std::int64_t now_ns);
-    void request_chunk(ModuleSlot& s, std::int64_t now_ns);
+    void request_chunk(ModuleSlot& s, ModuleInfo& who, std::int64_t now_ns);
     void finish_descriptor(ModuleSlot& s, std::int64_t now_ns);
     void assemble_chain(std::int64_t now_ns);
-    void send_configure(ModuleSlot& s, std::int64_t now_ns);
-    void send_reset(ModuleSlot& s, std::int64_t now_ns);
+    void send_configure(ModuleSlot& s, const ModuleInfo& who, std::int64_t now_ns);
+    void send_reset(ModuleSlot& s, const ModuleInfo& who, std::int64_t now_ns);
     void send_state_command(proto::StateCommandCode cmd, std::int64_t now_ns);
     void begin_stopping(const CycleOutcome& why, std::int64_t now_ns);
+    // Recovery (master_recovery.cpp).
+    void begin_hold(const CycleOutcome& why, std::int64_t now_ns);
+    void vacate(std::size_t k, SlotState why, const std::string& reason, std::int64_t now_ns);
+    void on_recovery(const proto::MessageView& v, const drv::MacAddress& source, std::int64_t now_ns);
+    void offer(const proto::DiscoveryReply& d, const drv::MacAddress& source, std::int64_t now_ns);
+    void spare_described(ModuleSlot& s, std::int64_t now_ns);
+    void spare_configured(ModuleSlot& s, std::int64_t now_ns);
+    void refuse(ModuleSlot& s, const std::string& why, std::int64_t now_ns, const FieldDifference* field = nullptr);
+    void advance_recovery(std::int64_t now_ns);
+    void maybe_resume(std::int64_t now_ns);
+    void finish_resume(std::int64_t now_ns);
+    void record(RecoveryKind kind, int module, const std::string& reason, std::int64_t now_ns);
+    std::int64_t recovery_deadline_ns() const noexcept;
     void end_exchange(bool a, std::int64_t now_ns);
     void after_cycle(const CycleOutcome& out, std::int64_t now_ns);
     ModuleSlot* slot_of(const drv::MacAddress& mac);
@@ -128,6 +157,13 @@ private:
     std::uint16_t descriptor_chunk_ = 0;
     proto::StateCommandCode command_ = proto::StateCommandCode::enable;
     int stop_signal_ = 0;
+    // Recovery.
+    CycleOutcome hold_reason_;  // what put the arm in the current (or last) hold
+    bool resume_requested_ = false;
+    bool ended_held_ = false;
+    std::int64_t rediscover_ns_ = std::numeric_limits<std::int64_t>::max();
+    std::vector<RecoveryEvent> events_;
+    std::vector<std::pair<drv::MacAddress, std::string>> refused_;  // (MAC, serial) offers refused
 };
 
 }  // namespace vdc::master

@@ -2,12 +2,16 @@
 // MasterNode every time something happens to it (as an EtherCAT master steps each slave's):
 //
 //   absent → discovered → described → configured → enabled ⇄ held → lost
-//                                                     └──────────→ faulted
+//                                      ↑              └──────────→ faulted
+//                                      └── (recovery: a spare fits) ──┘
 //
 // discovered: it answered DISCOVERY; described: its descriptor was read and parsed;
 // configured: it accepted CONFIGURE (address, session, rate); enabled: it accepted ENABLE
 // and answers every cycle; held: it missed its last reply (its last value is held, at most
 // hold_cycles in a row); lost: it missed more than that; faulted: it reported a fault.
+// A lost or faulted position is vacant: while the arm is held, a module that answers
+// rediscovery for it (a spare, or the same module back) is read, checked and configured
+// (Recovery stages below), and the position is configured again.
 #pragma once
 #include <cstdint>
 #include <limits>
@@ -46,6 +50,14 @@ struct Transaction {
     void close() { deadline_ns = std::numeric_limits<std::int64_t>::max(); }
 };
 
+// Where a vacant position's recovery stands (docs/master.md, "Recovery").
+enum class Recovery : std::uint8_t {
+    none,         // nothing offered yet (or the last offer was refused)
+    reading,      // a candidate answered DISCOVERY: its descriptor is being read
+    resetting,    // it fits but is in fault: RESET first
+    configuring,  // CONFIGURE into the running session
+};
+
 struct ModuleSlot {
     ModuleInfo info;
     SlotState state = SlotState::absent;
@@ -54,6 +66,10 @@ struct ModuleSlot {
     bool have_total = false;
     int command_result = -1;  // last state command: -1 no answer, 0 rejected, 1 accepted
     bool resetting = false;   // configuring: a RESET is in flight before CONFIGURE
+    // Recovery of a vacant position: the candidate (same address) and its stage.
+    ModuleInfo spare;
+    Recovery recovery = Recovery::none;
+    bool vacant() const { return state == SlotState::lost || state == SlotState::faulted; }
 };
 
 // The cyclic step of one module's machine, after an exchange closed: `consecutive` replies in

@@ -58,6 +58,8 @@ public:
             if (consecutive_[k] > hold_cycles) return static_cast<int>(k);
         return -1;
     }
+    // After a resume: misses before the hold do not count against the hold budget.
+    void forget_misses() noexcept { consecutive_.fill(0); }
     std::uint32_t consecutive(std::size_t k) const noexcept { return consecutive_[k]; }
     std::uint64_t total(std::size_t k) const noexcept { return total_[k]; }
 

@@ -1,0 +1,429 @@
+// MasterNode's recovery (docs/master.md, "Recovery"), as an EtherCAT master brings a slave that
+// dropped out back to OP without being restarted:
+//
+//   running ──(a module lost or faulted, --on-loss hold)──→ held
+//     every module STOPped (torque off, brakes on); each cycle is the A exchange only, so the
+//     bus stays alive and the pose is measured; DISCOVERY every discovery window
+//   held: a module answers for a vacant position (a spare, or the same module back)
+//     → its descriptor is read → check_replacement (kinematics and limits must match)
+//     → RESET if it is in fault → CONFIGURE into the running session → position configured
+//   held, every position configured, and --auto-resume or the operator's resume
+//     → resuming: ENABLE to all → running, the trajectory restarted at the measured pose
+//       with a time warp that starts it at rest (resume_ramp.hpp)
+//
+// Everything here is the management path: it may allocate (descriptors, messages, events);
+// the steady cycle, held or running, does not.
+#include <algorithm>
+#include <cmath>
+
+#include "vdcbus/master/control_cycle.hpp"
+#include "vdcbus/master/master_node.hpp"
+#include "vdcbus/master/replacement.hpp"
+#include "vdcbus/master/startup.hpp"
+#include "vdcbus/protocol/management.hpp"
+#include "vdcbus/robot/robot_file.hpp"
+
+namespace vdc::master {
+namespace {
+using proto::MsgType;
+
+constexpr std::uint16_t kMasterIdle = 1;
+constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
+constexpr std::size_t kMaxEvents = 1024;  // a run that holds more often than this is broken anyway
+
+std::int64_t after(std::int64_t now_ns, double seconds) { return now_ns + static_cast<std::int64_t>(seconds * 1e9); }
+
+std::string position(const ModuleSlot& s) {
+    return s.info.name + " (address " + std::to_string(s.info.address) + ")";
+}
+
+}  // namespace
+
+const char* to_string(RecoveryKind k) {
+    switch (k) {
+        case RecoveryKind::hold: return "hold";
+        case RecoveryKind::replacement_refused: return "replacement_refused";
+        case RecoveryKind::replacement_accepted: return "replacement_accepted";
+        case RecoveryKind::resumed: return "resumed";
+    }
+    return "?";
+}
+
+const char* to_string(OnLoss l) { return l == OnLoss::hold ? "hold" : "stop"; }
+
+void MasterNode::record(RecoveryKind kind, int module, const std::string& reason, std::int64_t now_ns) {
+    if (events_.size() >= kMaxEvents) return;
+    RecoveryEvent e;
+    e.kind = kind;
+    e.t_ns = now_ns;
+    e.cycle = rt_ ? rt_->cycles_run : 0;
+    e.module = module;
+    if (module >= 0) e.module_name = slots_[static_cast<std::size_t>(module)].info.name;
+    e.reason = reason;
+    events_.push_back(std::move(e));
+}
+
+std::int64_t MasterNode::recovery_deadline_ns() const noexcept {
+    std::int64_t d = rediscover_ns_;
+    for (const auto& s : slots_)
+        if (s.recovery != Recovery::none) d = std::min(d, s.pending.deadline_ns);
+    if (phase_ == MasterPhase::resuming) d = std::min(d, phase_deadline_ns_);
+    return d;
+}
+
+// ---------------------------------------------------------------- into the hold
+
+void MasterNode::begin_hold(const CycleOutcome& why, std::int64_t now_ns) {
+    MasterRuntime& m = *rt_;
+    hold_reason_ = why;
+    m.held = true;
+    m.started = false;
+    for (auto& s : slots_)
+        if (!s.vacant()) s.state = SlotState::configured;  // what the STOP below makes of them
+    const std::string what = describe(why);
+    record(RecoveryKind::hold, why.module, what, now_ns);
+    std::string wait_for = "the module back or a spare";
+    if (why.module >= 0) wait_for = slots_[static_cast<std::size_t>(why.module)].info.name + " back or a spare at address " +
+                                    std::to_string(slots_[static_cast<std::size_t>(why.module)].info.address);
+    messages_.push_back("holding the arm: " + what +
+                        "; every module stopped (torque off, brakes on), the bus kept alive; waiting for " + wait_for +
+                        (o_.auto_resume ? ", then resuming" : "; then resume with SIGUSR1"));
+    send_state_command(proto::StateCommandCode::stop, now_ns);
+    phase_ = MasterPhase::held;
+    rediscover_ns_ = after(now_ns, o_.discovery_window_s);  // the STOP first
+}
+
+void MasterNode::vacate(std::size_t k, SlotState why, const std::string& reason, std::int64_t now_ns) {
+    ModuleSlot& s = slots_[k];
+    if (s.vacant()) return;
+    s.state = why;
+    s.recovery = Recovery::none;
+    s.pending = {};
+    const std::string what = "module " + position(s) + ": " + reason;
+    record(RecoveryKind::hold, static_cast<int>(k), what, now_ns);
+    messages_.push_back("held arm: " + what + "; the position is vacant");
+    if (rediscover_ns_ == kNever) rediscover_ns_ = after(now_ns, o_.discovery_window_s);
+}
+
+// ---------------------------------------------------------------- offers
+
+void MasterNode::on_recovery(const proto::MessageView& v, const drv::MacAddress& source, std::int64_t now_ns) {
+    MasterCounters& c = rt_->counters;
+    switch (v.header.type) {
+        case MsgType::discovery_reply: {
+            const auto d = proto::decode_discovery_reply(v);
+            if (!d.ok()) { ++c.rejected_frames; return; }
+            return offer(d.value.body, source, now_ns);
+        }
+        case MsgType::descriptor_read_reply: {
+            auto it = std::find_if(slots_.begin(), slots_.end(), [&](const ModuleSlot& s) {
+                return s.recovery == Recovery::reading && s.spare.mac == source;
+            });
+            if (it == slots_.end()) return;
+            const auto d = proto::decode_descriptor_read_reply(v);
+            if (!d.ok()) { ++c.rejected_frames; return; }
+            ModuleSlot& s = *it;
+            if (d.value.body.offset != s.spare.descriptor_text.size()) { ++c.late_replies; return; }
+            s.descriptor_total = d.value.body.total_length;
+            s.spare.descriptor_text.append(reinterpret_cast<const char*>(d.value.body.chunk.data()), d.value.body.chunk.size());
+            s.pending = {};
+            if (s.spare.descriptor_text.size() >= s.descriptor_total) return spare_described(s, now_ns);
+            if (d.value.body.chunk.empty()) return refuse(s, "empty descriptor chunk", now_ns);
+            return request_chunk(s, s.spare, now_ns);
+        }
+        case MsgType::status_report: {
+            const auto d = proto::decode_status_report(v);
+            if (!d.ok()) { ++c.rejected_frames; return; }
+            const auto& body = d.value.body;
+            for (std::size_t k = 0; k < slots_.size(); ++k) {
+                ModuleSlot& s = slots_[k];
+                // The candidate's answers to RESET and CONFIGURE.
+                if (s.recovery != Recovery::none && s.spare.mac == source && s.pending.open()) {
+                    if (s.recovery == Recovery::resetting && body.reason == proto::ReportReason::state_command_reply) {
+                        if (body.result != proto::ReportResult::accepted)
+                            return refuse(s, "it refused RESET (fault bits " + proto::fault_text(body.fault_bits) + ")",
+                                          now_ns);
+                        s.recovery = Recovery::configuring;
+                        s.resetting = false;
+                        s.pending = {};
+                        return send_configure(s, s.spare, now_ns);
+                    }
+                    if (s.recovery == Recovery::configuring && body.reason == proto::ReportReason::configure_reply) {
+                        if (body.result == proto::ReportResult::accepted) return spare_configured(s, now_ns);
+                        // Still enabled or in fault for someone: RESET, then CONFIGURE again.
+                        if (body.result == proto::ReportResult::rejected_state &&
+                            (body.state == proto::ModuleState::enabled || body.state == proto::ModuleState::fault) &&
+                            s.pending.tries < std::max(1, o_.management_retries)) {
+                            s.recovery = Recovery::resetting;
+                            s.spare.state_at_discovery = body.state;
+                            return send_reset(s, s.spare, now_ns);
+                        }
+                        return refuse(s, "it rejected CONFIGURE (address " + std::to_string(s.info.address) + ")", now_ns);
+                    }
+                }
+                if (s.vacant() || s.info.mac != source) continue;
+                // A module in place: its answer to the resume's ENABLE, or a fault.
+                if (body.state == proto::ModuleState::fault || body.reason == proto::ReportReason::fault_raised) {
+                    vacate(k, SlotState::faulted, "reported a fault (fault bits " + proto::fault_text(body.fault_bits) + ")",
+                           now_ns);
+                    if (phase_ == MasterPhase::resuming) phase_deadline_ns_ = now_ns;  // the resume fails now
+                    return;
+                }
+                if (phase_ == MasterPhase::resuming && body.reason == proto::ReportReason::state_command_reply &&
+                    s.command_result < 0) {
+                    s.command_result = body.result == proto::ReportResult::accepted ? 1 : 0;
+                    if (std::all_of(slots_.begin(), slots_.end(), [](const ModuleSlot& x) { return x.command_result >= 0; }))
+                        phase_deadline_ns_ = now_ns;
+                }
+                return;
+            }
+            return;
+        }
+        default: return;
+    }
+}
+
+// A DISCOVERY_REPLY while held: present modules answer too; a module that is not one of them
+// is offered for a vacant position, the one of its name, else the only one vacant.
+void MasterNode::offer(const proto::DiscoveryReply& d, const drv::MacAddress& source, std::int64_t now_ns) {
+    if (phase_ != MasterPhase::held) return;
+    for (const auto& s : slots_)
+        if (!s.vacant() && s.info.mac == source) return;
+    const std::string name(d.name.data(), proto::fixed_text_length(d.name));
+    const std::string serial(d.serial.data(), proto::fixed_text_length(d.serial));
+    for (const auto& r : refused_)
+        if (r.first == source && r.second == serial) return;  // refused once: not read again
+    ModuleSlot* target = nullptr;
+    std::size_t vacant = 0;
+    for (auto& s : slots_) {
+        if (!s.vacant()) continue;
+        ++vacant;
+        if (s.info.name == name) target = &s;
+    }
+    if (target == nullptr && vacant == 1)
+        target = &*std::find_if(slots_.begin(), slots_.end(), [](const ModuleSlot& s) { return s.vacant(); });
+    if (target == nullptr) {
+        if (vacant > 0) {
+            messages_.push_back("module '" + name + "' (" + drv::to_string(source) + ", serial '" + serial +
+                                "') answered, but no vacant position is named so and " + std::to_string(vacant) +
+                                " are vacant: not taken");
+            refused_.emplace_back(source, serial);
+        }
+        return;
+    }
+    ModuleSlot& s = *target;
+    if (s.recovery != Recovery::none) return;  // one offer at a time per position
+    s.spare = ModuleInfo{};
+    s.spare.name = name;
+    s.spare.serial = serial;
+    s.spare.mac = source;
+    s.spare.address = s.info.address;
+    s.spare.state_at_discovery = d.state;
+    s.descriptor_total = 0;
+    s.pending = {};
+    s.recovery = Recovery::reading;
+    messages_.push_back("position " + position(s) + ": module '" + name + "' (" + drv::to_string(source) + ", serial '" +
+                        serial + "') answered; reading its descriptor");
+    request_chunk(s, s.spare, now_ns);
+}
+
+void MasterNode::spare_described(ModuleSlot& s, std::int64_t now_ns) {
+    try {
+        s.spare.descriptor = parse_module_yaml(s.spare.descriptor_text, "descriptor of module " + label(s.spare));
+    } catch (const std::exception& e) {
+        return refuse(s, e.what(), now_ns);
+    }
+    const ReplacementVerdict v = check_replacement(s.info.descriptor, s.spare.descriptor);
+    if (!v.accepted()) {
+        const FieldDifference& f = *v.refused_by;
+        return refuse(s,
+                      std::string(to_string(f.group)) + " differ at " + f.key + ": " + s.info.name + " had " + f.a +
+                          ", the offered module has " + f.b,
+                      now_ns, &f);
+    }
+    std::string note = s.spare.serial == s.info.serial ? "same serial '" + s.info.serial + "'"
+                                                       : "serial '" + s.info.serial + "' → '" + s.spare.serial + "'";
+    if (s.spare.name != s.info.name) note += ", named '" + s.spare.name + "'";
+    if (!v.dynamics_changed.empty())
+        note += "; its dynamics differ (" + v.dynamics_changed.front() +
+                (v.dynamics_changed.size() > 1 ? " and " + std::to_string(v.dynamics_changed.size() - 1) + " more" : "") +
+                "): they are its own nominal parameters";
+    messages_.push_back("position " + position(s) + ": the offered module fits (" + note + ")");
+    if (s.spare.state_at_discovery == proto::ModuleState::fault) {
+        s.recovery = Recovery::resetting;
+        return send_reset(s, s.spare, now_ns);
+    }
+    s.recovery = Recovery::configuring;
+    send_configure(s, s.spare, now_ns);
+}
+
+void MasterNode::spare_configured(ModuleSlot& s, std::int64_t now_ns) {
+    MasterRuntime& m = *rt_;
+    const auto k = static_cast<std::size_t>(&s - slots_.data());
+    const std::string before = s.info.serial;
+    const bool itself = s.spare.mac == s.info.mac && s.spare.serial == s.info.serial;
+    const bool dynamics = !differences(s.info.descriptor, s.spare.descriptor).empty();
+    const std::string name = s.info.name;  // the position keeps its name
+    s.info = std::move(s.spare);
+    s.info.name = name;
+    s.spare = ModuleInfo{};
+    s.state = SlotState::configured;
+    s.recovery = Recovery::none;
+    s.resetting = false;
+    s.pending = {};
+    m.mac[k] = s.info.mac;
+    // The baselines compute with every module's dynamics: rebuild them with the new one.
+    if (dynamics && m.controller != Controller::vdc) {
+        std::vector<ModuleDescriptor> desc;
+        for (const auto& x : slots_) desc.push_back(x.info.descriptor);
+        const Vec3 gravity = o_.robot ? o_.robot->gravity : Vec3(0.0, 0.0, -9.81);
+        const Pose base = o_.robot ? o_.robot->base_mount : Pose{};
+        if (m.controller == Controller::pid) m.pid.emplace(o_.pid, desc);
+        if (m.controller == Controller::ctc) m.ctc.emplace(o_.ctc, desc, base, gravity);
+    }
+    const std::string what = itself ? "module " + position(s) + " is back (serial '" + before + "')"
+                                    : "module " + position(s) + " replaced: serial '" + before + "' → '" + s.info.serial + "'";
+    record(RecoveryKind::replacement_accepted, static_cast<int>(k), what + "; configured into the session", now_ns);
+    events_.back().serial_before = before;
+    events_.back().serial_after = s.info.serial;
+    messages_.push_back(what + "; configured into the session");
+    if (std::none_of(slots_.begin(), slots_.end(), [](const ModuleSlot& x) { return x.vacant(); })) {
+        rediscover_ns_ = kNever;
+        if (!o_.auto_resume) messages_.push_back("every position is filled: resume the arm with SIGUSR1");
+    }
+    maybe_resume(now_ns);
+}
+
+void MasterNode::refuse(ModuleSlot& s, const std::string& why, std::int64_t now_ns, const FieldDifference* field) {
+    const auto k = static_cast<int>(&s - slots_.data());
+    const std::string what = "module '" + s.spare.name + "' (" + drv::to_string(s.spare.mac) + ", serial '" +
+                             s.spare.serial + "') refused for position " + position(s) + ": " + why;
+    record(RecoveryKind::replacement_refused, k, what, now_ns);
+    if (field) {
+        events_.back().field = field->key;
+        events_.back().expected = field->a;
+        events_.back().got = field->b;
+    }
+    events_.back().serial_after = s.spare.serial;
+    messages_.push_back(what + "; the arm stays held");
+    refused_.emplace_back(s.spare.mac, s.spare.serial);
+    s.spare = ModuleInfo{};
+    s.recovery = Recovery::none;
+    s.resetting = false;
+    s.pending = {};
+}
+
+// ---------------------------------------------------------------- time-driven steps while held
+
+void MasterNode::advance_recovery(std::int64_t now_ns) {
+    for (auto& s : slots_) {
+        if (s.recovery == Recovery::none || s.pending.deadline_ns > now_ns) continue;
+        if (s.pending.tries >= std::max(1, o_.management_retries)) {
+            // The candidate went quiet: drop the offer; the next rediscovery may offer it again.
+            messages_.push_back("position " + position(s) + ": module '" + s.spare.name + "' stopped answering; offer dropped");
+            s.spare = ModuleInfo{};
+            s.recovery = Recovery::none;
+            s.resetting = false;
+            s.pending = {};
+            continue;
+        }
+        switch (s.recovery) {
+            case Recovery::reading: request_chunk(s, s.spare, now_ns); break;
+            case Recovery::resetting: send_reset(s, s.spare, now_ns); break;
+            case Recovery::configuring: send_configure(s, s.spare, now_ns); break;
+            case Recovery::none: break;
+        }
+    }
+    if (rediscover_ns_ <= now_ns) {
+        const bool any_vacant = std::any_of(slots_.begin(), slots_.end(), [](const ModuleSlot& s) { return s.vacant(); });
+        rediscover_ns_ = any_vacant ? after(now_ns, o_.discovery_window_s) : kNever;
+        if (any_vacant && phase_ == MasterPhase::held) {
+            TxFrame* f = tx_.next();
+            const auto e = f ? proto::encode_discovery_request(f->bytes, {0, 0, kMasterIdle}, o_.profile)
+                             : proto::Encoded{};
+            if (f && e.ok())
+                tx_.commit(group_, e.length);
+            else
+                ++rt_->counters.encode_errors;
+        }
+    }
+    if (phase_ == MasterPhase::resuming && phase_deadline_ns_ <= now_ns) finish_resume(now_ns);
+}
+
+// ---------------------------------------------------------------- resume
+
+NodeStep MasterNode::request_resume(std::int64_t now_ns) {
+    tx_.clear();
+    if (phase_ != MasterPhase::held) {
+        messages_.push_back(std::string("resume asked while ") + to_string(phase_) + ": nothing to resume");
+        return step_result();
+    }
+    for (const auto& s : slots_)
+        if (s.vacant() || s.recovery != Recovery::none) {
+            messages_.push_back("resume refused: position " + position(s) + " is " +
+                                (s.vacant() ? "vacant" : "being configured"));
+            return step_result();
+        }
+    resume_requested_ = true;
+    maybe_resume(now_ns);
+    return step_result();
+}
+
+void MasterNode::maybe_resume(std::int64_t now_ns) {
+    if (phase_ != MasterPhase::held) return;
+    for (const auto& s : slots_)
+        if (s.vacant() || s.recovery != Recovery::none) return;
+    if (!o_.auto_resume && !resume_requested_) return;
+    resume_requested_ = false;
+    messages_.push_back("resuming: ENABLE to every module");
+    send_state_command(proto::StateCommandCode::enable, now_ns);
+    phase_ = MasterPhase::resuming;
+}
+
+void MasterNode::finish_resume(std::int64_t now_ns) {
+    MasterRuntime& m = *rt_;
+    std::vector<std::size_t> bad;
+    for (std::size_t k = 0; k < slots_.size(); ++k)
+        if (slots_[k].vacant() || slots_[k].command_result != 1) bad.push_back(k);
+    if (!bad.empty()) {
+        std::string names;
+        for (const std::size_t k : bad) {
+            names += (names.empty() ? "" : ", ") + slots_[k].info.name;
+            if (!slots_[k].vacant())
+                vacate(k, SlotState::faulted,
+                       slots_[k].command_result < 0 ? "no answer to ENABLE" : "did not accept ENABLE", now_ns);
+        }
+        send_state_command(proto::StateCommandCode::stop, now_ns);
+        phase_ = MasterPhase::held;
+        messages_.push_back("resume failed (" + names + "): the arm stays held");
+        return;
+    }
+    // Running again. The trajectory restarts at the next cycle in which every module answers
+    // A, at the measured pose, time-warped to start at rest; nothing of before the hold is
+    // carried over (misses, the fault, the filters, the baselines' integrators).
+    phase_ = MasterPhase::running;
+    m.held = false;
+    m.started = false;
+    m.ramp_s = o_.resume_ramp_s;
+    m.a_replies.forget_misses();
+    m.c_replies.forget_misses();
+    m.fault_module = -1;
+    m.fault_bits = 0;
+    for (std::size_t k = 0; k < m.n; ++k) m.qd_filter[k].reset();
+    if (m.controller == Controller::pid) {
+        std::vector<ModuleDescriptor> desc;
+        for (const auto& x : slots_) desc.push_back(x.info.descriptor);
+        m.pid.emplace(o_.pid, desc);
+    }
+    for (auto& s : slots_) s.state = SlotState::enabled;
+    rediscover_ns_ = kNever;
+    record(RecoveryKind::resumed, -1, "every module enabled again; the trajectory restarts at the measured pose", now_ns);
+    std::uint64_t held_since = m.cycles_run;
+    for (auto it = events_.rbegin(); it != events_.rend(); ++it)
+        if (it->kind == RecoveryKind::hold) held_since = it->cycle;
+        else if (it->kind == RecoveryKind::resumed && it != events_.rbegin()) break;
+    messages_.push_back("arm resumed after " + std::to_string(m.cycles_run - held_since) +
+                        " cycles held; the trajectory restarts at the measured pose");
+}
+
+}  // namespace vdc::master

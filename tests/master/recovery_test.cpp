@@ -1,0 +1,287 @@
+// Recovery (--on-loss hold) of MasterNode against the real module nodes, in virtual time: a
+// module that drops out holds the arm, the same module back or a fitting spare is configured
+// into the session and the arm resumes without a torque step; a spare that does not fit is
+// refused naming the field and both values (docs/master.md, "Recovery").
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "virtual_arm.hpp"
+
+using namespace vdc;
+using namespace vdc::master;
+
+namespace {
+
+RobotDescription demo(std::size_t n) {
+    return replicate_module(load_robot_file(std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml"), n);
+}
+
+MasterOptions options(const RobotDescription& r, double duration_s, bool auto_resume) {
+    MasterOptions o;
+    o.robot = r;
+    o.duration_s = duration_s;
+    o.auto_resume = auto_resume;
+    return o;  // vdc-master's defaults otherwise: --on-loss hold, 50 hold cycles, 0.5 s ramp
+}
+
+std::vector<RecoveryKind> kinds(const MasterNode& node) {
+    std::vector<RecoveryKind> k;
+    for (const auto& e : node.events()) k.push_back(e.kind);
+    return k;
+}
+
+// Steps one control cycle at a time, keeping what the tests judge: the tracking error of the
+// master's running cycles, and how much the torque that holds the arm (gravity + drive offset)
+// changes from one period to the next along the way.
+struct Observer {
+    test::VirtualArm& arm;
+    double sum_sq = 0.0;
+    std::size_t samples = 0;
+    std::vector<double> max_holding_change;
+    std::vector<double> last_holding;
+
+    explicit Observer(test::VirtualArm& a) : arm(a), max_holding_change(a.modules.size(), 0.0) {}
+    void cycles(std::size_t count) {
+        for (std::size_t i = 0; i < count && !arm.finished(); ++i) {
+            ASSERT_TRUE(arm.run_cycles(1));
+            const MasterRuntime& m = arm.node->runtime();
+            if (arm.node->phase() != MasterPhase::running || !m.started) continue;
+            for (std::size_t k = 0; k < m.n; ++k) {
+                const double e = m.q[k] - m.desired[k].position;
+                sum_sq += e * e;
+                ++samples;
+            }
+            const std::vector<double> h = arm.plant.holding_torque(arm.plant.q);
+            if (!last_holding.empty())
+                for (std::size_t k = 0; k < h.size(); ++k)
+                    max_holding_change[k] = std::max(max_holding_change[k], std::abs(h[k] - last_holding[k]));
+            last_holding = h;
+        }
+    }
+    double rms() const { return samples ? std::sqrt(sum_sq / static_cast<double>(samples)) : 0.0; }
+    void reset_tracking() {
+        sum_sq = 0.0;
+        samples = 0;
+    }
+};
+
+// Runs until the node is in `phase`, one cycle at a time; false if `max_cycles` pass first.
+bool until_phase(test::VirtualArm& arm, MasterPhase phase, std::size_t max_cycles) {
+    for (std::size_t i = 0; i < max_cycles; ++i) {
+        if (arm.node->phase() == phase) return true;
+        if (arm.finished() || !arm.run_cycles(1)) return arm.node->phase() == phase;
+    }
+    return arm.node->phase() == phase;
+}
+
+}  // namespace
+
+// The cable of module m2 is pulled mid-trajectory and plugged back 1 s later; --auto-resume.
+TEST(Recovery, UnpluggedModuleHoldsTheArmAndResumesWhenItIsBackWithoutATorqueStep) {
+    const RobotDescription r = demo(3);
+    MasterOptions o = options(r, 6.0, true);
+    // full32: the values on the wire are floats (2⁻²⁴ relative), so what is judged below is the
+    // resume itself, not compact16's 3 mN·m torque quantum.
+    o.profile = proto::Profile::full32;
+    test::VirtualArm arm(r, o);
+    ASSERT_EQ(arm.start_up(), MasterPhase::running);
+    Observer obs(arm);
+    obs.cycles(1500);
+    const double rms_before = obs.rms();
+    ASSERT_GT(rms_before, 0.0);
+
+    arm.faults[1].unplugged = true;
+    const std::uint64_t pulled_at = arm.node->runtime().cycles_run;
+    // Lost after hold_cycles + 1 missed replies; the STOP reaches the others in the same cycle.
+    ASSERT_TRUE(until_phase(arm, MasterPhase::held, o.hold_cycles + 3));
+    EXPECT_LE(arm.node->runtime().cycles_run - pulled_at, o.hold_cycles + 2);
+    ASSERT_TRUE(arm.run_cycles(2));
+    for (std::size_t k : {0u, 2u}) {
+        EXPECT_FALSE(arm.joints[k]->enabled) << k;
+        EXPECT_TRUE(arm.joints[k]->brake) << k;
+    }
+    // m2 itself: its own watchdog (no D for 50 periods) switched it off.
+    ASSERT_TRUE(arm.run_cycles(o.hold_cycles));
+    EXPECT_EQ(arm.modules[1]->state(), moduled::State::fault);
+    EXPECT_TRUE(arm.joints[1]->brake);
+    ASSERT_EQ(arm.node->events().size(), 1u);
+    EXPECT_EQ(arm.node->events()[0].kind, RecoveryKind::hold);
+    EXPECT_EQ(arm.node->events()[0].module_name, "m2");
+
+    // Held: the bus stays alive (A every cycle), the brakes hold the pose, no torque goes out.
+    int a_requests = 0, torque_messages = 0;
+    arm.on_master_frame = [&](const TxFrame& f) {
+        const auto v = proto::decode_message(f.message());
+        if (!v.ok()) return;
+        a_requests += v.value.header.type == proto::MsgType::a_request;
+        torque_messages += v.value.header.type == proto::MsgType::b || v.value.header.type == proto::MsgType::d;
+    };
+    const std::vector<double> q_held = arm.plant.q;
+    ASSERT_TRUE(arm.run_cycles(900));
+    EXPECT_EQ(arm.node->phase(), MasterPhase::held);
+    EXPECT_EQ(a_requests, 900);
+    EXPECT_EQ(torque_messages, 0);
+    for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(arm.plant.q[k], q_held[k]) << k;
+
+    // Plugged back: found by the rediscovery, RESET (it is in fault), configured, resumed.
+    arm.on_master_frame = nullptr;
+    std::vector<int> commands_before;
+    for (const auto& j : arm.joints) commands_before.push_back(j->commands);
+    arm.faults[1].unplugged = false;
+    ASSERT_TRUE(until_phase(arm, MasterPhase::running, 1000)) << to_string(arm.node->phase());
+    EXPECT_EQ(kinds(*arm.node), (std::vector<RecoveryKind>{RecoveryKind::hold, RecoveryKind::replacement_accepted,
+                                                          RecoveryKind::resumed}));
+    EXPECT_EQ(arm.node->events()[1].serial_before, "SN2");
+    EXPECT_EQ(arm.node->events()[1].serial_after, "SN2");
+    EXPECT_EQ(arm.modules[1]->state(), moduled::State::enabled);
+
+    // The first torque of each joint after the resume is the one that holds the pose the brakes
+    // held (the time warp starts the trajectory at rest): it differs from it by no more than
+    // that holding torque changed in one period of the motion before the fault.
+    std::vector<double> first(3, NAN);
+    std::vector<double> q_first;
+    for (int i = 0; i < 20 && std::any_of(first.begin(), first.end(), [](double v) { return std::isnan(v); }); ++i) {
+        ASSERT_TRUE(arm.run_cycles(1));
+        for (std::size_t k = 0; k < 3; ++k)
+            if (std::isnan(first[k]) && arm.joints[k]->commands > commands_before[k]) {
+                first[k] = arm.joints[k]->torque;
+                if (q_first.empty()) q_first = arm.plant.q;
+            }
+    }
+    ASSERT_FALSE(q_first.empty());
+    const std::vector<double> hold = arm.plant.holding_torque(q_held);
+    for (std::size_t k = 0; k < 3; ++k) {
+        ASSERT_FALSE(std::isnan(first[k])) << k;
+        EXPECT_LE(std::abs(first[k] - hold[k]), obs.max_holding_change[k])
+            << "joint " << k + 1 << ": first torque " << first[k] << ", holding torque " << hold[k];
+    }
+    // And it tracks again: over the next 3 s the error is within twice that before the fault.
+    obs.reset_tracking();
+    obs.cycles(3000);
+    EXPECT_EQ(arm.node->phase(), MasterPhase::running);
+    EXPECT_LE(obs.rms(), 2.0 * rms_before) << "before " << rms_before;
+}
+
+// A spare whose tip is 1 cm further out cannot take m3's place: every B the master computes
+// would be wrong. It is refused naming the field and both values, and the arm stays held.
+TEST(Recovery, SpareWithOtherKinematicsIsRefusedNamingTheFieldAndBothValues) {
+    const RobotDescription r = demo(3);
+    MasterOptions o = options(r, 3.0, true);
+    test::VirtualArm arm(r, o);
+    ASSERT_EQ(arm.start_up(), MasterPhase::running);
+    ASSERT_TRUE(arm.run_cycles(500));
+    arm.faults[2].unplugged = true;
+    ASSERT_TRUE(until_phase(arm, MasterPhase::held, o.hold_cycles + 3));
+    ModuleDescriptor spare = r.modules[2];
+    spare.tip_frame.p.z() += 0.01;
+    arm.replace_module(2, spare, "SPARE-1");
+    arm.faults[2].unplugged = false;
+    ASSERT_TRUE(arm.run_until([&] { return arm.node->events().size() >= 2 || arm.finished(); }, 2'000'000'000));
+    ASSERT_EQ(arm.node->events().size(), 2u);
+    const RecoveryEvent& e = arm.node->events()[1];
+    EXPECT_EQ(e.kind, RecoveryKind::replacement_refused);
+    EXPECT_EQ(e.module_name, "m3");
+    EXPECT_EQ(e.field, "tip_frame.xyz[2]");
+    EXPECT_EQ(e.expected, "0.09");
+    EXPECT_EQ(std::stod(e.got), 0.09 + 0.01);
+    EXPECT_NE(e.reason.find("m3"), std::string::npos) << e.reason;
+    EXPECT_NE(e.reason.find("tip_frame.xyz[2]"), std::string::npos) << e.reason;
+    EXPECT_NE(e.reason.find("SPARE-1"), std::string::npos) << e.reason;
+    // Refused once, not read again at every rediscovery; the arm stays held to the end.
+    arm.run_until([&] { return arm.finished(); }, 5'000'000'000);
+    EXPECT_EQ(arm.node->phase(), MasterPhase::done);
+    EXPECT_EQ(arm.node->events().size(), 2u);
+    EXPECT_TRUE(arm.node->ended_held());
+    EXPECT_EQ(arm.node->outcome().stop, StopKind::lost_a);
+    EXPECT_EQ(arm.node->outcome().module, 2);
+    EXPECT_EQ(arm.modules[2]->state(), moduled::State::discovered);  // never configured
+    for (std::size_t k = 0; k < 3; ++k) EXPECT_TRUE(arm.joints[k]->brake) << k;
+}
+
+// A spare with another serial and other dynamics fits (its dynamics are its own nominal
+// parameters); without --auto-resume the arm waits for the operator, who cannot resume while
+// a position is vacant.
+TEST(Recovery, SpareWithOtherDynamicsIsAcceptedAndTheOperatorResumes) {
+    const RobotDescription r = demo(3);
+    test::VirtualArm arm(r, options(r, 5.0, false));
+    ASSERT_EQ(arm.start_up(), MasterPhase::running);
+    ASSERT_TRUE(arm.run_cycles(500));
+    arm.faults[1].unplugged = true;
+    ASSERT_TRUE(until_phase(arm, MasterPhase::held, 60));
+    (void)arm.node->take_messages();
+    EXPECT_EQ(arm.request_resume(), 0u);  // m2 is still vacant
+    const auto refused = arm.node->take_messages();
+    ASSERT_EQ(refused.size(), 1u);
+    EXPECT_EQ(refused[0], "resume refused: position m2 (address 2) is vacant");
+    EXPECT_EQ(arm.node->phase(), MasterPhase::held);
+
+    ModuleDescriptor spare = r.modules[1];
+    spare.distal_link.mass *= 1.05;
+    arm.replace_module(1, spare, "SPARE-7");
+    arm.faults[1].unplugged = false;
+    ASSERT_TRUE(arm.run_until([&] { return arm.node->events().size() >= 2; }, 2'000'000'000));
+    const RecoveryEvent& e = arm.node->events()[1];
+    EXPECT_EQ(e.kind, RecoveryKind::replacement_accepted);
+    EXPECT_EQ(e.serial_before, "SN2");
+    EXPECT_EQ(e.serial_after, "SPARE-7");
+    EXPECT_EQ(arm.node->slots()[1].info.serial, "SPARE-7");
+    EXPECT_EQ(arm.node->slots()[1].state, SlotState::configured);
+    const auto messages = arm.node->take_messages();
+    EXPECT_TRUE(std::any_of(messages.begin(), messages.end(), [](const std::string& m) {
+        return m.find("its dynamics differ (distal_link.mass)") != std::string::npos;
+    }));
+    // Filled, but held until the operator says so.
+    ASSERT_TRUE(arm.run_cycles(300));
+    EXPECT_EQ(arm.node->phase(), MasterPhase::held);
+    EXPECT_EQ(arm.modules[1]->state(), moduled::State::configured);
+    EXPECT_EQ(arm.request_resume(), 1u);  // ENABLE, broadcast
+    ASSERT_TRUE(until_phase(arm, MasterPhase::running, 20));
+    ASSERT_TRUE(arm.run_cycles(1000));
+    EXPECT_EQ(arm.node->phase(), MasterPhase::running);
+    for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(arm.modules[k]->state(), moduled::State::enabled) << k;
+    EXPECT_GT(arm.joints[1]->commands, 900);
+    // It tracks: 10 % of the 0.1 rad amplitude bounds a controller that does not.
+    const MasterRuntime& m = arm.node->runtime();
+    for (std::size_t k = 0; k < 3; ++k) EXPECT_LT(std::abs(m.q[k] - m.desired[k].position), 0.01) << k;
+    arm.run_until([&] { return arm.finished(); }, 10'000'000'000);
+    EXPECT_EQ(arm.node->outcome().stop, StopKind::none);
+    EXPECT_FALSE(arm.node->ended_held());
+}
+
+// A drive fault stops its module; the module itself is the replacement of itself: RESET clears
+// the latched fault, and the arm resumes.
+TEST(Recovery, FaultedModuleIsResetAndTheArmResumes) {
+    const RobotDescription r = demo(3);
+    test::VirtualArm arm(r, options(r, 3.0, true));
+    ASSERT_EQ(arm.start_up(), MasterPhase::running);
+    ASSERT_TRUE(arm.run_cycles(300));
+    arm.joints[2]->fault_bits = drv::fault::over_current;  // latched until RESET clears it
+    ASSERT_TRUE(until_phase(arm, MasterPhase::held, 5));
+    ASSERT_EQ(arm.node->events().size(), 1u);
+    EXPECT_NE(arm.node->events()[0].reason.find("reported a fault"), std::string::npos) << arm.node->events()[0].reason;
+    EXPECT_EQ(arm.node->slots()[2].state, SlotState::faulted);
+    ASSERT_TRUE(until_phase(arm, MasterPhase::running, 1000));
+    EXPECT_EQ(kinds(*arm.node), (std::vector<RecoveryKind>{RecoveryKind::hold, RecoveryKind::replacement_accepted,
+                                                          RecoveryKind::resumed}));
+    EXPECT_EQ(arm.joints[2]->fault_bits, 0u);
+    ASSERT_TRUE(arm.run_cycles(500));
+    EXPECT_EQ(arm.node->phase(), MasterPhase::running);
+}
+
+// --on-loss stop keeps the behaviour scripts rely on: the run ends, nothing is rediscovered.
+TEST(Recovery, OnLossStopEndsTheRun) {
+    const RobotDescription r = demo(2);
+    MasterOptions o = options(r, 3.0, true);
+    o.on_loss = OnLoss::stop;
+    test::VirtualArm arm(r, o);
+    ASSERT_EQ(arm.start_up(), MasterPhase::running);
+    ASSERT_TRUE(arm.run_cycles(100));
+    arm.faults[0].unplugged = true;
+    arm.run_until([&] { return arm.finished(); }, 1'000'000'000);
+    EXPECT_EQ(arm.node->phase(), MasterPhase::done);
+    EXPECT_EQ(arm.node->outcome().stop, StopKind::lost_a);
+    EXPECT_TRUE(arm.node->events().empty());
+    EXPECT_FALSE(arm.node->ended_held());
+}
