@@ -1,12 +1,14 @@
 # vdc-moduled: the module side of VDC (seed Steps 4 and 8) for one module, or several hosted in
 # one process. vdc_module_node is the I/O-free core (ModuleNode, state machine, descriptor
-# identity, the module list); vdc_module_host serves nodes from one real-time thread over their
-# transports; src/main.cpp is the edge (options, EthTransport per node, SimulatedJoint, logging).
+# identity, the module list, the node recipe shared by start-up and spares); vdc_module_host
+# serves nodes from one real-time thread over their transports; src/main.cpp is the edge
+# (options, EthTransport per node, SimulatedJoint, logging).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 find_package(nlohmann_json 3 REQUIRED)
 
-add_library(vdc_module_node STATIC src/module_node.cpp src/descriptor_identity.cpp src/module_list.cpp)
+add_library(vdc_module_node STATIC src/module_node.cpp src/descriptor_identity.cpp src/module_list.cpp
+            src/node_recipe.cpp)
 target_include_directories(vdc_module_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # vdc_joint for the JointHardware interface header; vdc_rt for SpscRing.
 target_link_libraries(vdc_module_node PUBLIC vdc_core vdc_protocol vdc_joint vdc_rt PRIVATE vdc_robot PkgConfig::SODIUM)

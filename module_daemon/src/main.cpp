@@ -2,8 +2,9 @@
 // the raw-Ethernet transport (the bus group and EtherType of docs/protocol.md §2; in the
 // interface's network namespace when --netns is given) and the joint hardware, then runs ONE
 // real-time thread (ModuleHost: one wait over every socket → ModuleNode → replies), while the
-// main thread drains the nodes' transition rings into spdlog and waits for signals. At exit
-// it writes each node's diagnostics (--json).
+// main thread drains the nodes' transition rings into spdlog and waits for signals (and builds
+// the spare a SIGRTMIN asks for, which the RT thread swaps in). At exit it writes each node's
+// diagnostics (--json).
 // Exit codes: 0 ok (also after SIGINT/SIGTERM), 1 runtime failure, 2 bad command line/config.
 #include <pthread.h>
 #include <signal.h>
@@ -20,7 +21,6 @@
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/drivers/netns.hpp"
 #include "vdcbus/drivers/simulated_joint.hpp"
-#include "vdcbus/module_daemon/descriptor_identity.hpp"
 #include "vdcbus/module_daemon/module_host.hpp"
 #include "vdcbus/module_daemon/module_list.hpp"
 #include "vdcbus/protocol/ethernet.hpp"
@@ -37,7 +37,7 @@ using json = nlohmann::ordered_json;
 
 struct Options {
     std::vector<std::string> modules, interfaces, netns;
-    std::string robot, joint, controller = "vdc", serial, log, json;
+    std::string robot, spare_robot, joint, controller = "vdc", serial, log, json;
     unsigned watchdog_periods = NodeOptions{}.watchdog_periods;
     int priority = 80;
     int cpu = -1;
@@ -52,7 +52,10 @@ struct BadUsage : std::runtime_error {
 };
 
 void log_transition(const std::string& name, const TransitionRecord& r) {
-    if (r.result == proto::ReportResult::accepted)
+    if (r.kind == RecordKind::replaced)
+        spdlog::info("{}: replaced by a spare (serial '{}'); the module taken out was {}, now off and braked", name,
+                     std::string(r.serial.data(), proto::fixed_text_length(r.serial)), to_string(r.from));
+    else if (r.result == proto::ReportResult::accepted)
         spdlog::info("{}: state {} -> {} on {} (cycle {}, faults {})", name, to_string(r.from), to_string(r.to),
                      to_string(r.event), r.cycle, fault_text(r.fault_bits));
     else
@@ -76,9 +79,12 @@ void log_diagnostics(const std::string& name, const NodeDiagnostics& d) {
                  d.proximal_estimate[0], d.distal_estimate[0]);
 }
 
-json node_json(const HostedNode& h, bool open, const Options& o, const NodeDiagnostics& d, const drv::Counters& t,
-               const rt::RealtimeReport& rep, std::uint64_t log_dropped, const HostCounters& hc, std::size_t hosted) {
+json node_json(const HostedNode& h, bool open, std::uint32_t replacements, const Options& o, const NodeDiagnostics& d,
+               const drv::Counters& t, const rt::RealtimeReport& rep, std::uint64_t log_dropped, const HostCounters& hc,
+               std::size_t hosted) {
     const auto& c = d.counters;
+    const auto& id = h.node->identity();
+    const std::string serial(id.serial.data(), proto::fixed_text_length(id.serial));
     return json{
         {"module", h.name},
         {"module_index", h.module},
@@ -93,6 +99,8 @@ json node_json(const HostedNode& h, bool open, const Options& o, const NodeDiagn
         {"rate_hz", d.rate_hz},
         {"watchdog_periods", o.watchdog_periods},
         {"closed_in_host", !open},
+        {"replacements", replacements},
+        {"serial", serial},
         {"joint", {{"position", d.joint_position}, {"velocity", d.joint_velocity}, {"last_torque", d.last_torque}}},
         {"counters",
          {{"frames", c.frames},
@@ -137,9 +145,18 @@ json node_json(const HostedNode& h, bool open, const Options& o, const NodeDiagn
           {"spin_hits", hc.spin_hits},
           {"send_errors", hc.send_errors},
           {"wait_errors", hc.wait_errors},
+          {"replaced_nodes", hc.replaced_nodes},
+          {"swap_discarded", hc.swap_discarded},
           {"rt_allocations", hc.rt_allocations}}},
         {"log_records_dropped", log_dropped},
     };
+}
+
+// A descriptor a node can be built from: its name fits DISCOVERY_REPLY.
+void check_descriptor(const RobotDescription& robot, const std::string& file, unsigned k) {
+    if (robot.modules[k - 1].name.size() > kMaxName)
+        throw BadUsage(file + ": modules[" + std::to_string(k - 1) + "].name: longer than the " +
+                       std::to_string(kMaxName) + " bytes DISCOVERY_REPLY carries");
 }
 
 // One node: descriptor, identity, joint, transport (inside its namespace), ModuleNode.
@@ -149,17 +166,11 @@ HostedNode open_node(const RobotDescription& robot, const Options& o, unsigned k
     h.name = descriptor.name;
     h.module = k;
     const std::string serial = o.serial.empty() ? descriptor.name : per_module(o.serial, k);
-    if (serial.size() > 16)
-        throw BadUsage("--serial " + serial + ": too long (allowed: 1..16 ASCII characters)");
-    if (descriptor.name.size() > 32)
-        throw BadUsage(o.robot + ": modules[" + std::to_string(k - 1) +
-                       "].name: longer than the 32 bytes DISCOVERY_REPLY carries");
-    h.descriptor_text = std::make_unique<const std::string>(descriptor_text(descriptor));
-    NodeIdentity id;
-    id.name = proto::fixed_text<32>(descriptor.name.c_str());
-    id.serial = proto::fixed_text<16>(serial.c_str());
-    id.descriptor_text = {reinterpret_cast<const std::uint8_t*>(h.descriptor_text->data()), h.descriptor_text->size()};
-    id.descriptor_hash = descriptor_hash(*h.descriptor_text);
+    if (serial.empty() || serial.size() > kMaxSerial ||
+        !std::all_of(serial.begin(), serial.end(), [](char c) { return c >= 0x20 && c <= 0x7E; }))
+        throw BadUsage("--serial " + serial + ": allowed: 1.." + std::to_string(kMaxSerial) +
+                       " printable ASCII characters (without --serial the module name is the serial)");
+    check_descriptor(robot, o.robot, k);
 
     try {
         h.joint = std::make_unique<drv::SimulatedJoint>(o.joint.substr(4), k - 1);
@@ -184,11 +195,14 @@ HostedNode open_node(const RobotDescription& robot, const Options& o, unsigned k
     } catch (const std::exception& e) {
         throw std::runtime_error("module " + descriptor.name + ": " + e.what());
     }
-    NodeOptions nopt;
-    nopt.controller = o.controller == "torque" ? ControllerMode::torque : ControllerMode::vdc;
-    nopt.watchdog_periods = o.watchdog_periods;
+    h.recipe.gains = robot.control;
+    h.recipe.options.controller = o.controller == "torque" ? ControllerMode::torque : ControllerMode::vdc;
+    h.recipe.options.watchdog_periods = o.watchdog_periods;
+    h.recipe.serial = serial;
     h.transitions = std::make_unique<rt::SpscRing<TransitionRecord>>(1024);
-    h.node = std::make_unique<ModuleNode>(descriptor, robot.control, id, nopt, *h.joint, h.transitions.get());
+    NodeParts parts = build_node(descriptor, h.recipe, serial, *h.joint, h.transitions.get());
+    h.descriptor_text = std::move(parts.descriptor_text);
+    h.node = std::move(parts.node);
     h.master = drv::Address{robot.protocol.group_mac, 0};  // until a CONFIGURE names the master
     return h;
 }
@@ -202,8 +216,13 @@ int main(int argc, char** argv) {
         "process. Each module answers discovery, descriptor reads, CONFIGURE and state commands; each cycle it\n"
         "answers A, runs Step 4 on B and answers C, runs Step 8 on D and commands its joint torque. Safety per\n"
         "module: watchdog, limits from its descriptor, no torque before enabled. One real-time thread serves\n"
-        "every hosted module. SIGUSR1 logs the diagnostics; SIGUSR2 with a value K (sigqueue) closes module K\n"
-        "(torque off, brake on, no more answers); SIGINT/SIGTERM: torque off, brake on, exit 0.\n"
+        "every hosted module. Signals (K: the module's 1-based index, sent as the value with sigqueue):\n"
+        "  SIGUSR1         log the diagnostics of every module\n"
+        "  SIGUSR2 K       close module K: torque off, brake on, no more answers (a module that died)\n"
+        "  SIGRTMIN K      replace module K with a spare: a fresh node (state boot, counters zero, serial\n"
+        "                  SERIAL-r1, -r2, ...) on the same joint and socket, with module K of --spare-robot\n"
+        "                  as its descriptor (else module K of --robot); the other modules run on\n"
+        "  SIGINT/SIGTERM  torque off, brake on, exit 0\n"
         "See docs/module-daemon.md."};
     app.set_version_flag("--version", std::string("vdc-moduled ") + VDCBUS_VERSION);
     app.add_option("--module", o.modules,
@@ -221,6 +240,11 @@ int main(int argc, char** argv) {
     app.add_option("--robot", o.robot, "robot file (YAML, docs/robot-file.md): the modules' descriptors, the "
                                        "control: gains and the protocol: EtherType/group")
         ->required()
+        ->check(CLI::ExistingFile);
+    app.add_option("--spare-robot", o.spare_robot,
+                   "robot file whose module K is the descriptor of the spare that SIGRTMIN K puts in (e.g. an "
+                   "incompatible link length); it must describe every hosted module. Default: module K of --robot. "
+                   "Only the descriptors are used; gains stay those of --robot")
         ->check(CLI::ExistingFile);
     app.add_option("--joint", o.joint, "joint hardware: sim:SHM_NAME = vdc-sim-arm's segment, slot K-1 for module K")
         ->required();
@@ -268,11 +292,21 @@ int main(int argc, char** argv) {
         return 2;
     }
 
-    RobotDescription robot;
+    RobotDescription robot, spare;
     std::vector<unsigned> ks;
     try {
         robot = load_robot_file(o.robot);
         ks = parse_module_list(o.modules, static_cast<unsigned>(robot.modules.size()), o.robot);
+        if (!o.spare_robot.empty()) {
+            spare = load_robot_file(o.spare_robot);
+            for (const unsigned k : ks) {
+                if (k > spare.modules.size())
+                    throw BadUsage("--spare-robot " + o.spare_robot + ": has " + std::to_string(spare.modules.size()) +
+                                   " modules, but module " + std::to_string(k) +
+                                   " is hosted (it must describe every hosted module)");
+                check_descriptor(spare, o.spare_robot, k);
+            }
+        }
         check_per_module("--interface", o.interfaces, ks.size());
         check_per_module("--netns", o.netns, ks.size());
         if (ks.size() > 1 && !o.json.empty() && o.json.find("{K}") == std::string::npos)
@@ -317,7 +351,7 @@ int main(int argc, char** argv) {
     // Signals go to the main thread only (sigtimedwait below); the RT thread never sees them.
     sigset_t sigs;
     sigemptyset(&sigs);
-    for (int s : {SIGINT, SIGTERM, SIGUSR1, SIGUSR2}) sigaddset(&sigs, s);
+    for (int s : {SIGINT, SIGTERM, SIGUSR1, SIGUSR2, SIGRTMIN}) sigaddset(&sigs, s);
     pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
 
     std::atomic<bool> stop{false}, rt_ready{false};
@@ -361,6 +395,24 @@ int main(int argc, char** argv) {
                 host->request_close(static_cast<std::size_t>(it - ks.begin()));
             }
         }
+        if (sig == SIGRTMIN) {
+            const int k = info.si_code == SI_QUEUE ? info.si_value.sival_int : 0;
+            const auto it = std::find(ks.begin(), ks.end(), static_cast<unsigned>(k));
+            if (it == ks.end()) {
+                spdlog::warn("SIGRTMIN with value {}: not a hosted module (send it with sigqueue and the index K)", k);
+            } else {
+                const auto i = static_cast<std::size_t>(it - ks.begin());
+                const ModuleDescriptor& d = o.spare_robot.empty() ? robot.modules[k - 1] : spare.modules[k - 1];
+                try {
+                    const std::string serial = host->request_replace(i, d);
+                    spdlog::info("{}: replacing with a spare (SIGRTMIN): serial '{}', descriptor {} of {}",
+                                 host->node(i).name, serial, d.name, o.spare_robot.empty() ? o.robot : o.spare_robot);
+                } catch (const std::exception& e) {
+                    spdlog::warn("{}: SIGRTMIN ignored: {}", host->node(i).name, e.what());
+                }
+            }
+        }
+        host->collect_replaced();
         if (sig == SIGINT || sig == SIGTERM) {
             spdlog::info("signal {}: torque off, brake on, detaching", sig == SIGINT ? "SIGINT" : "SIGTERM");
             break;
@@ -376,8 +428,8 @@ int main(int argc, char** argv) {
         log_diagnostics(h.name, d);
         if (o.json.empty()) continue;
         try {
-            support::write_json(node_json(h, host->is_open(i), o, d, h.transport->counters(), rep,
-                                          h.transitions->dropped(), host->counters(), host->size()),
+            support::write_json(node_json(h, host->is_open(i), host->replacements(i), o, d, h.transport->counters(),
+                                          rep, h.transitions->dropped(), host->counters(), host->size()),
                                 per_module(o.json, h.module));
         } catch (const std::exception& e) {
             spdlog::error("{}", e.what());

@@ -2,11 +2,16 @@
 
 #include <algorithm>
 #include <limits>
+#include <stdexcept>
 
 #include "vdcbus/rt/allocation_guard.hpp"
 #include "vdcbus/rt/realtime.hpp"
 
 namespace vdc::moduled {
+
+// The RT thread's side of a replacement is an exchange of these: it must never fall back to a lock.
+static_assert(std::atomic<NodeParts*>::is_always_lock_free);
+static_assert(std::atomic<std::uint32_t>::is_always_lock_free);
 
 ModuleHost::ModuleHost(std::vector<HostedNode> nodes, const HostOptions& options)
     : nodes_(std::move(nodes)),
@@ -14,6 +19,10 @@ ModuleHost::ModuleHost(std::vector<HostedNode> nodes, const HostOptions& options
       waits_(nodes_.size()),
       open_(std::make_unique<std::atomic<std::uint8_t>[]>(nodes_.size())),
       close_requested_(std::make_unique<std::atomic<std::uint8_t>[]>(nodes_.size())),
+      pending_(std::make_unique<std::atomic<NodeParts*>[]>(nodes_.size())),
+      retired_(std::make_unique<std::atomic<NodeParts*>[]>(nodes_.size())),
+      swapped_(std::make_unique<std::atomic<std::uint32_t>[]>(nodes_.size())),
+      requested_(nodes_.size(), 0),
       snapshots_(std::max<std::size_t>(4 * nodes_.size(), 4)),
       ready_(std::max<std::size_t>(nodes_.size(), 1)) {
     std::size_t largest = 0;
@@ -27,12 +36,49 @@ ModuleHost::ModuleHost(std::vector<HostedNode> nodes, const HostOptions& options
         waits_.add(fd, static_cast<std::uint32_t>(i));
         open_[i].store(1, std::memory_order_relaxed);
         close_requested_[i].store(0, std::memory_order_relaxed);
+        pending_[i].store(nullptr, std::memory_order_relaxed);
+        retired_[i].store(nullptr, std::memory_order_relaxed);
+        swapped_[i].store(0, std::memory_order_relaxed);
+        first_master_.push_back(h.master);
         largest = std::max(largest, h.transport->max_payload());
     }
     rx_.assign(largest, 0);
 }
 
-ModuleHost::~ModuleHost() = default;
+ModuleHost::~ModuleHost() {
+    for (std::size_t i = 0; i < nodes_.size(); ++i) {
+        delete pending_[i].exchange(nullptr, std::memory_order_acq_rel);
+        delete retired_[i].exchange(nullptr, std::memory_order_acq_rel);
+    }
+}
+
+std::string ModuleHost::request_replace(std::size_t i, const ModuleDescriptor& descriptor) {
+    if (i >= nodes_.size())
+        throw std::out_of_range("request_replace: node " + std::to_string(i) + " of " +
+                                std::to_string(nodes_.size()));
+    collect_replaced();
+    HostedNode& h = nodes_[i];
+    if (pending_[i].load(std::memory_order_acquire) != nullptr)
+        throw std::runtime_error(h.name + ": the previous spare has not been swapped in yet");
+    const std::string serial = spare_serial(h.recipe.serial, requested_[i] + 1);
+    // Built here, where allocating is fine; the joint stays as the RT thread drives it.
+    auto spare = std::make_unique<NodeParts>(
+        build_node(descriptor, h.recipe, serial, *h.joint, h.transitions.get(), JointAtStart::untouched));
+    ++requested_[i];
+    pending_[i].store(spare.release(), std::memory_order_release);
+    any_pending_.store(true, std::memory_order_release);
+    return serial;
+}
+
+std::size_t ModuleHost::collect_replaced() noexcept {
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < nodes_.size(); ++i)
+        if (NodeParts* old = retired_[i].exchange(nullptr, std::memory_order_acq_rel)) {
+            delete old;  // ModuleNode's destructor does not touch the joint
+            ++n;
+        }
+    return n;
+}
 
 void ModuleHost::request_close(std::size_t i) noexcept {
     if (i >= nodes_.size()) return;
@@ -79,6 +125,48 @@ void ModuleHost::close_now(std::size_t i) noexcept {
     nodes_[i].node->safe_stop();
     open_[i].store(0, std::memory_order_release);
     ++c_.closed_nodes;
+}
+
+// RT thread. No allocation, no free: unique_ptr swaps and atomic stores only.
+void ModuleHost::swap_in(std::size_t i, NodeParts* spare) noexcept {
+    HostedNode& h = nodes_[i];
+    const State was = h.node->state();
+    const bool was_open = open_[i].load(std::memory_order_relaxed) != 0;
+    if (!was_open) {
+        try {
+            waits_.add(h.transport->wait_fd(), static_cast<std::uint32_t>(i));  // a closed node left the set
+        } catch (...) {
+            // Not expected for a descriptor that was watched before (the set has room for it).
+            // The slot stays as it was, closed; the spare goes back to the main thread unused.
+            retired_[i].store(spare, std::memory_order_release);
+            return;
+        }
+    }
+    if (was_open) h.node->safe_stop();  // the module taken out: torque off, brake on
+    std::swap(h.node, spare->node);
+    std::swap(h.descriptor_text, spare->descriptor_text);  // the old text lives on with the old node
+    h.node->safe_stop();  // the spare's power-on state, set by the thread that owns the joint
+    h.master = first_master_[i];
+    // Whatever is queued was sent to the module taken out (or to the empty slot), not to the spare.
+    for (int k = 0; k < 4096; ++k) {
+        drv::Received r;
+        const drv::Status st = h.transport->try_receive(rx_, r);
+        if (st != drv::Status::ok && st != drv::Status::truncated) break;
+        ++c_.swap_discarded;
+    }
+    open_[i].store(1, std::memory_order_release);
+    if (h.transitions) {
+        TransitionRecord r;
+        r.t_ns = rt::now_ns();
+        r.from = was;
+        r.to = h.node->state();
+        r.kind = RecordKind::replaced;
+        r.serial = h.node->identity().serial;
+        h.transitions->push(r);
+    }
+    retired_[i].store(spare, std::memory_order_release);
+    swapped_[i].fetch_add(1, std::memory_order_acq_rel);
+    ++c_.replaced_nodes;
 }
 
 std::int64_t ModuleHost::spin_cap_ns() const noexcept {
@@ -134,6 +222,17 @@ void ModuleHost::run(const std::atomic<bool>& stop) noexcept {
         if (any_close_requested_.exchange(false, std::memory_order_acq_rel))
             for (std::size_t i = 0; i < n; ++i)
                 if (close_requested_[i].exchange(0, std::memory_order_acq_rel)) close_now(i);
+        if (any_pending_.exchange(false, std::memory_order_acq_rel))
+            for (std::size_t i = 0; i < n; ++i) {
+                if (pending_[i].load(std::memory_order_acquire) == nullptr) continue;
+                // The last old node of this slot is not collected yet: the slot for it is
+                // taken, and the RT thread frees nothing. Try again at the next wake-up.
+                if (retired_[i].load(std::memory_order_acquire) != nullptr) {
+                    any_pending_.store(true, std::memory_order_release);
+                    continue;
+                }
+                if (NodeParts* spare = pending_[i].exchange(nullptr, std::memory_order_acq_rel)) swap_in(i, spare);
+            }
         if (want_diagnostics_.exchange(false, std::memory_order_acq_rel))
             for (std::size_t i = 0; i < n; ++i)
                 if (open_[i].load(std::memory_order_relaxed))

@@ -37,7 +37,7 @@ ReplyFrame* ModuleNode::Out::next(bool to_sender) {
 
 ModuleNode::ModuleNode(const ModuleDescriptor& descriptor, const ControlGains& gains, const NodeIdentity& identity,
                        const NodeOptions& options, drv::JointHardware& joint,
-                       rt::SpscRing<TransitionRecord>* transitions)
+                       rt::SpscRing<TransitionRecord>* transitions, JointAtStart at_start)
     : descriptor_(descriptor),
       identity_(identity),
       options_(options),
@@ -47,7 +47,7 @@ ModuleNode::ModuleNode(const ModuleDescriptor& descriptor, const ControlGains& g
       data_(make_module_data(model_, 1e-3, 100.0)) {
     if (options_.watchdog_periods == 0) options_.watchdog_periods = 1;
     // Safe power-on state whatever the hardware was left in.
-    torque_off();
+    if (at_start == JointAtStart::make_safe) torque_off();
 }
 
 // ---------------------------------------------------------------- dispatch
@@ -241,7 +241,8 @@ void ModuleNode::on_state_command(const proto::MessageView& msg, bool takeover_a
             ++c_.hardware_refusals;
             result = proto::ReportResult::rejected_state;
         } else {
-            joint_.set_brake(false);
+            // The brake stays on until the first torque (on_d): released now, the joint would
+            // move under gravity with no torque until the next D.
             // Fresh re-creation history: the last samples are from before the pause.
             for (auto& f : data_.required_acceleration_filter) f.reset();
             velocity_filter_.reset();
@@ -429,6 +430,10 @@ void ModuleNode::on_d(const proto::MessageView& msg, std::int64_t now, Out& out)
     last_torque_ = tau;
     if (joint_.command_torque(tau)) {
         ++c_.torque_commands;
+        if (!brake_released_) {  // the first torque since ENABLE is applied: now the brake may let go
+            joint_.set_brake(false);
+            brake_released_ = true;
+        }
     } else {
         ++c_.hardware_refusals;
         raise_fault(fault::joint_link, now, out);
@@ -462,6 +467,7 @@ void ModuleNode::torque_off() noexcept {
     joint_.command_torque(0.0);  // refused when not enabled: nothing is applied then anyway
     joint_.disable();
     joint_.set_brake(true);
+    brake_released_ = false;
     last_torque_ = 0.0;
 }
 

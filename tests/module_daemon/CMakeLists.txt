@@ -8,8 +8,10 @@ target_compile_definitions(test_module_daemon PRIVATE VDCBUS_SOURCE_DIR="${PROJE
 gtest_discover_tests(test_module_daemon PROPERTIES LABELS unit)
 
 # The daemon as a process on a veth pair (root).
+find_package(nlohmann_json 3 REQUIRED)
 add_executable(test_module_daemon_veth daemon_veth_test.cpp)
-target_link_libraries(test_module_daemon_veth PRIVATE vdc_eth vdc_joint vdc_protocol GTest::gtest_main)
+target_link_libraries(test_module_daemon_veth PRIVATE vdc_eth vdc_joint vdc_protocol vdc_robot
+                      nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(test_module_daemon_veth PRIVATE VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            VDC_MODULED_BIN="$<TARGET_FILE:vdc-moduled>")
 add_dependencies(test_module_daemon_veth vdc-moduled)

@@ -2,6 +2,7 @@
 // EthTransport and the protocol library's master encoders talks to it; the joint is a
 // SimulatedJoint on a segment this test owns, so the torque the daemon commands and the
 // watchdog's torque-off are read straight from shared memory.
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
@@ -13,8 +14,14 @@
 #include <array>
 #include <chrono>
 #include <cstdlib>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "sim_heartbeat.hpp"
@@ -23,6 +30,7 @@
 #include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/protocol/ethernet.hpp"
 #include "vdcbus/protocol/management.hpp"
+#include "vdcbus/robot/robot_file.hpp"
 
 extern char** environ;
 using namespace vdc;
@@ -32,8 +40,8 @@ namespace {
 
 struct VethPair {
     std::string a, b;
-    VethPair() {
-        const std::string id = std::to_string(::getpid() % 100000);
+    explicit VethPair(const std::string& tag = "") {
+        const std::string id = std::to_string(::getpid() % 100000) + tag;
         a = "vdcmd" + id + "a";
         b = "vdcmd" + id + "b";
         std::system(("ip link del " + a + " 2>/dev/null").c_str());  // debris of an earlier run
@@ -46,11 +54,29 @@ struct VethPair {
 
 struct Daemon {
     pid_t pid = -1;
-    explicit Daemon(const std::vector<std::string>& args) {
+    // stderr_file: where the daemon's stderr goes (empty: this test's stderr).
+    explicit Daemon(const std::vector<std::string>& args, const std::string& stderr_file = "") {
         std::vector<char*> argv;
         for (const auto& s : args) argv.push_back(const_cast<char*>(s.c_str()));
         argv.push_back(nullptr);
-        if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) pid = -1;
+        posix_spawn_file_actions_t fa;
+        posix_spawn_file_actions_init(&fa);
+        if (!stderr_file.empty())
+            posix_spawn_file_actions_addopen(&fa, 2, stderr_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        if (posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ) != 0) pid = -1;
+        posix_spawn_file_actions_destroy(&fa);
+    }
+    // The exit status once it ends by itself (-1 if it is still running after `ms`).
+    int wait_exit(int ms) {
+        for (int i = 0; i < ms && pid > 0; ++i) {
+            int st = 0;
+            if (::waitpid(pid, &st, WNOHANG) == pid) {
+                pid = -1;
+                return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        }
+        return -1;
     }
     int stop() {
         if (pid <= 0) return -1;
@@ -168,4 +194,191 @@ TEST(ModuleDaemonVeth, DiscoverConfigureDriveWatchdogShutdown) {
 
     EXPECT_EQ(d.stop(), 0);
     EXPECT_EQ(slot.client_pid.load(), 0u);  // detached
+}
+
+namespace {
+
+std::string read_text(const std::string& path) {
+    std::ifstream f(path);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+}
+
+void write_text(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+
+std::string text_of(const std::array<char, 16>& a) { return std::string(a.data(), p::fixed_text_length(a)); }
+
+RobotDescription demo6() { return load_robot_file(std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml"); }
+
+}  // namespace
+
+// --spare-robot is checked before anything is opened, as --robot is: exit 2, naming the file.
+TEST(ModuleDaemonVeth, SpareRobotValidatedAtStartUp) {
+    const std::string dir = "/tmp/vdcmdspare" + std::to_string(::getpid());
+    std::system(("mkdir -p " + dir).c_str());
+    RobotDescription one = demo6();
+    one.modules.resize(1);
+    write_text(dir + "/one.yaml", robot_to_yaml(one));
+    std::string bad = read_text(std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml");
+    const std::size_t at = bad.find("torque: 11.0");
+    ASSERT_NE(at, std::string::npos);
+    bad.replace(at, 12, "torque: -1.0");
+    write_text(dir + "/bad.yaml", bad);
+    const auto run = [&](const std::string& spare) {
+        Daemon d({VDC_MODULED_BIN, "--interface", "lo", "--robot",
+                  std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml", "--module", "1-2", "--joint", "sim:none", "--spare-robot", spare},
+                 dir + "/stderr.txt");
+        const int rc = d.wait_exit(5000);
+        return std::pair{rc, read_text(dir + "/stderr.txt")};
+    };
+    auto [rc, err] = run(dir + "/one.yaml");
+    EXPECT_EQ(rc, 2);
+    EXPECT_NE(err.find("--spare-robot " + dir + "/one.yaml: has 1 modules, but module 2 is hosted"), std::string::npos)
+        << err;
+    std::tie(rc, err) = run(dir + "/bad.yaml");
+    EXPECT_EQ(rc, 2);
+    EXPECT_NE(err.find(dir + "/bad.yaml:35: modules[0].limits.torque"), std::string::npos) << err;
+    std::tie(rc, err) = run(dir + "/missing.yaml");
+    EXPECT_EQ(rc, 2);
+    EXPECT_NE(err.find("--spare-robot"), std::string::npos) << err;
+    std::system(("rm -rf " + dir).c_str());
+}
+
+// The real signal: SIGRTMIN with value 2 (sigqueue) puts the spare of --spare-robot in for
+// module 2 of a running two-module vdc-moduled, while module 1 runs on.
+TEST(ModuleDaemonVeth, SigrtminReplacesModuleTwoWithTheSpare) {
+    if (::geteuid() != 0) GTEST_SKIP() << "needs root (veth pairs, AF_PACKET)";
+    VethPair v1("x"), v2("y");
+    ASSERT_TRUE(v1.ok && v2.ok) << "cannot create veth pairs";
+    const std::string dir = "/tmp/vdcmdswap" + std::to_string(::getpid());
+    std::system(("rm -rf " + dir + " && mkdir -p " + dir).c_str());
+    RobotDescription spare = demo6();
+    spare.modules[1].tip_frame.p.z() += 0.05;  // a longer distal link: an incompatible spare
+    write_text(dir + "/spare.yaml", robot_to_yaml(spare));
+    const std::string spare_text = module_to_yaml(spare.modules[1]);
+    ASSERT_NE(spare_text, module_to_yaml(demo6().modules[1]));
+
+    const std::string shm = "vdcmdswap" + std::to_string(::getpid());
+    auto seg = drv::sim::SharedSegment::create(shm, 6, 1e-3, drv::sim::ClockMode::realtime);
+    seg.segment().header.running.store(1);
+    auto& slots = seg.segment().slots;
+    const vdc::test::SimHeartbeat heartbeat(seg);
+    // A watchdog of 1 s: the polls below for the spare leave gaps of tens of ms in module 1's cycles.
+    Daemon d({VDC_MODULED_BIN, "--module", "1-2", "--interface", v1.a, "--interface", v2.a, "--robot",
+              std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml", "--spare-robot", dir + "/spare.yaml", "--joint",
+              "sim:" + shm, "--controller", "torque", "--priority", "0", "--watchdog-periods", "1000", "--log",
+              dir + "/log.txt", "--json", dir + "/m{K}.json"});
+    ASSERT_GT(d.pid, 0);
+    std::array<std::unique_ptr<Bus>, 2> bus;
+    for (int k = 0; k < 2; ++k) {
+        drv::EthConfig ec;
+        ec.interface = k == 0 ? v1.b : v2.b;
+        ec.group = p::ProtocolConfig{}.group_mac;
+        bus[static_cast<std::size_t>(k)] = std::make_unique<Bus>(ec);
+    }
+    const drv::MacAddress group = p::ProtocolConfig{}.group_mac;
+    const auto discover = [&](Bus& b, int ms, drv::Address* from) {
+        b.send(group, p::encode_discovery_request(b.tx, {0, 0, 1, {}}, p::Profile::full32));
+        const auto r = b.wait_for(p::MsgType::discovery_reply, ms, from);
+        return r.empty() ? std::optional<p::Management<p::DiscoveryReply>>{} : p::decode_discovery_reply(r).value;
+    };
+
+    // Both modules up: discovered, configured (addresses 1, 2), enabled, driven.
+    const std::uint16_t session = 0x2323;
+    std::array<drv::Address, 2> mac{};
+    for (std::size_t k = 0; k < 2; ++k) {
+        std::optional<p::Management<p::DiscoveryReply>> r;
+        for (int i = 0; i < 50 && !r; ++i) r = discover(*bus[k], 100, &mac[k]);
+        ASSERT_TRUE(r) << "no DISCOVERY_REPLY from module " << k + 1;
+        EXPECT_EQ(text_of(r->body.serial), k == 0 ? "m1" : "m2");
+        p::Configure c;
+        c.address = static_cast<std::uint8_t>(k + 1);
+        c.profile = p::Profile::full32;
+        c.session = session;
+        c.cycle_rate_hz = 1000;
+        bus[k]->send(mac[k].mac, p::encode_configure(bus[k]->tx, {0, 0, 1, {}}, p::Profile::full32, 0, c));
+        auto st = bus[k]->wait_for(p::MsgType::status_report, 1000);
+        ASSERT_FALSE(st.empty());
+        EXPECT_EQ(p::decode_status_report(st).value.body.state, p::ModuleState::configured);
+        bus[k]->send(group, p::encode_state_command(bus[k]->tx, {0, session, 1, {}}, p::Profile::full32,
+                                                    c.address, p::StateCommandCode::enable));
+        st = bus[k]->wait_for(p::MsgType::status_report, 1000);
+        ASSERT_FALSE(st.empty());
+        EXPECT_EQ(p::decode_status_report(st).value.body.state, p::ModuleState::enabled);
+    }
+    std::uint32_t cyc = 1;
+    const std::array<CommD, 2> dv{CommD{1.25}, CommD{2.25}};
+    const auto cycle = [&](std::size_t k) {  // one torque-mode cycle on module k+1's bus; true if A was answered
+        Bus& b = *bus[k];
+        b.send(group, p::encode_a_request(b.tx, b.cfg, {cyc, session, 2, {}}, 1, 2));
+        const bool answered = !b.wait_for(p::MsgType::a_reply, 20).empty();
+        b.send(group, p::encode_d(b.tx, b.cfg, {cyc, session, 2, {}}, 1, dv));
+        return answered;
+    };
+    for (int i = 0; i < 20; ++i, ++cyc) {
+        EXPECT_TRUE(cycle(0));
+        EXPECT_TRUE(cycle(1));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    EXPECT_EQ(slots[1].torque.load(), 2.25);
+    EXPECT_EQ(slots[1].enabled.load(), 1u);
+
+    // A value that names no hosted module changes nothing; 2 swaps module 2.
+    ASSERT_EQ(::sigqueue(d.pid, SIGRTMIN, sigval{.sival_int = 7}), 0);
+    ASSERT_EQ(::sigqueue(d.pid, SIGRTMIN, sigval{.sival_int = 2}), 0);
+    std::optional<p::Management<p::DiscoveryReply>> r2;
+    for (int i = 0; i < 100; ++i, ++cyc) {
+        EXPECT_TRUE(cycle(0));  // module 1 is driven all along
+        r2 = discover(*bus[1], 20, nullptr);
+        if (r2 && text_of(r2->body.serial) == "m2-r1") break;
+    }
+    ASSERT_TRUE(r2) << "module 2 answers no DISCOVERY after SIGRTMIN";
+    EXPECT_EQ(text_of(r2->body.serial), "m2-r1");
+    EXPECT_EQ(r2->body.state, p::ModuleState::unconfigured);
+    EXPECT_EQ(r2->header.address, p::kUnconfigured);
+    EXPECT_EQ(r2->body.descriptor_length, spare_text.size());
+    EXPECT_EQ(slots[1].enabled.load(), 0u);  // the module taken out: off and braked
+    EXPECT_EQ(slots[1].brake.load(), 1u);
+    EXPECT_FALSE(cycle(1));  // the spare is not configured: A unanswered
+    // Its descriptor read returns the spare's text.
+    std::string got;
+    for (std::uint32_t total = 1; got.size() < total;) {
+        bus[1]->send(mac[1].mac, p::encode_descriptor_read_request(bus[1]->tx, {0, 0, 1, {}}, p::Profile::full32, 0,
+                                                                   {static_cast<std::uint32_t>(got.size()), 200}));
+        const auto rr = bus[1]->wait_for(p::MsgType::descriptor_read_reply, 500);
+        ASSERT_FALSE(rr.empty()) << "no descriptor read reply at offset " << got.size();
+        const auto dd = p::decode_descriptor_read_reply(rr);
+        ASSERT_TRUE(dd.ok());
+        ASSERT_FALSE(dd.value.body.chunk.empty());
+        total = dd.value.body.total_length;
+        got.append(reinterpret_cast<const char*>(dd.value.body.chunk.data()), dd.value.body.chunk.size());
+    }
+    EXPECT_EQ(got, spare_text);
+    // Module 1 is what it was.
+    const auto r1 = discover(*bus[0], 500, nullptr);
+    ASSERT_TRUE(r1);
+    EXPECT_EQ(text_of(r1->body.serial), "m1");
+    EXPECT_EQ(r1->body.state, p::ModuleState::enabled);
+    EXPECT_TRUE(cycle(0));
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    EXPECT_EQ(slots[0].torque.load(), 1.25);
+    EXPECT_EQ(slots[0].enabled.load(), 1u);
+
+    EXPECT_EQ(d.stop(), 0);
+    const std::string log = read_text(dir + "/log.txt");
+    EXPECT_NE(log.find("m2: replaced by a spare (serial 'm2-r1')"), std::string::npos) << log;
+    EXPECT_NE(log.find("SIGRTMIN with value 7: not a hosted module"), std::string::npos) << log;
+    const auto j1 = nlohmann::json::parse(read_text(dir + "/m1.json"));
+    const auto j2 = nlohmann::json::parse(read_text(dir + "/m2.json"));
+    EXPECT_EQ(j1["replacements"], 0);
+    EXPECT_EQ(j1["serial"], "m1");
+    EXPECT_EQ(j1["state"], "enabled");
+    EXPECT_EQ(j2["replacements"], 1);
+    EXPECT_EQ(j2["serial"], "m2-r1");
+    EXPECT_EQ(j2["state"], "discovered");
+    EXPECT_EQ(j2["closed_in_host"], false);
+    EXPECT_EQ(j2["host"]["replaced_nodes"], 1);
+    EXPECT_EQ(j2["counters"]["torque_commands"], 0);  // the spare's counters start at zero
+    std::system(("rm -rf " + dir).c_str());
 }

@@ -12,6 +12,7 @@
 #include <atomic>
 #include <chrono>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
@@ -24,6 +25,7 @@
 #include "vdcbus/drivers/simulated_joint.hpp"
 #include "vdcbus/module_daemon/descriptor_identity.hpp"
 #include "vdcbus/module_daemon/module_host.hpp"
+#include "vdcbus/module_daemon/node_recipe.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/protocol/ethernet.hpp"
 #include "vdcbus/protocol/management.hpp"
@@ -43,11 +45,11 @@ struct Bus {
     NetNs bridge_ns{"hb"};
     NetNs master_ns{"hm"};
     std::vector<std::unique_ptr<NetNs>> module_ns;
-    Bus() {
+    explicit Bus(int modules = kModules) {
         bridge_ns.run("link add br0 type bridge stp_state 0 mcast_snooping 0");
         bridge_ns.run("link set br0 up");
         attach(master_ns, "pm", "02:76:64:63:aa:00");
-        for (int k = 1; k <= kModules; ++k) {
+        for (int k = 1; k <= modules; ++k) {
             module_ns.push_back(std::make_unique<NetNs>("h" + std::to_string(k)));
             attach(*module_ns.back(), "p" + std::to_string(k), "02:76:64:63:aa:0" + std::to_string(k));
         }
@@ -89,12 +91,6 @@ moduled::HostedNode make_node(const RobotDescription& robot, unsigned k, const s
     moduled::HostedNode h;
     h.name = d.name;
     h.module = k;
-    h.descriptor_text = std::make_unique<const std::string>(moduled::descriptor_text(d));
-    moduled::NodeIdentity id;
-    id.name = p::fixed_text<32>(d.name.c_str());
-    id.serial = p::fixed_text<16>(d.name.c_str());
-    id.descriptor_text = {reinterpret_cast<const std::uint8_t*>(h.descriptor_text->data()), h.descriptor_text->size()};
-    id.descriptor_hash = moduled::descriptor_hash(*h.descriptor_text);
     h.joint = std::make_unique<drv::SimulatedJoint>(shm, k - 1);
     drv::EthConfig ec;
     ec.interface = "vdcbus0";
@@ -107,11 +103,14 @@ moduled::HostedNode make_node(const RobotDescription& robot, unsigned k, const s
         const drv::NetnsScope in(ns);
         h.transport = std::make_unique<drv::EthTransport>(ec);
     }
-    moduled::NodeOptions nopt;
-    nopt.controller = moduled::ControllerMode::torque;
-    nopt.watchdog_periods = watchdog_periods;
+    h.recipe.gains = robot.control;
+    h.recipe.options.controller = moduled::ControllerMode::torque;
+    h.recipe.options.watchdog_periods = watchdog_periods;
+    h.recipe.serial = d.name;
     h.transitions = std::make_unique<rt::SpscRing<moduled::TransitionRecord>>(1024);
-    h.node = std::make_unique<moduled::ModuleNode>(d, robot.control, id, nopt, *h.joint, h.transitions.get());
+    moduled::NodeParts parts = moduled::build_node(d, h.recipe, h.recipe.serial, *h.joint, h.transitions.get());
+    h.descriptor_text = std::move(parts.descriptor_text);
+    h.node = std::move(parts.node);
     h.master = drv::Address{robot.protocol.group_mac, 0};
     return h;
 }
@@ -240,4 +239,306 @@ TEST(ModuleHostVeth, ThreeNodesOneThreadCloseOneOthersRunAndStopSafely) {
     EXPECT_EQ(host.counters().rt_allocations, 0u);
     EXPECT_EQ(host.node(1).node->counters().a_replies, host.node(1).node->counters().a_requests);
     EXPECT_EQ(host.node(0).node->counters().watchdog_trips, 1u);
+}
+
+namespace {
+
+std::string text_of(const std::array<char, 16>& a) { return std::string(a.data(), p::fixed_text_length(a)); }
+
+// Two nodes on one host thread, both discovered, configured (addresses 1, 2) and enabled in
+// torque mode, with a master on the bus: the start of the hot-swap tests.
+struct TwoNodes {
+    static constexpr int n = 2;
+    static constexpr std::uint16_t session = 0x4242;
+    Bus bus{n};
+    RobotDescription robot =
+        replicate_module(load_robot_file(std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml"), n);
+    std::string shm = "vdcmhswap" + std::to_string(::getpid());
+    drv::sim::SharedSegment seg = drv::sim::SharedSegment::create(shm, n, 1e-3, drv::sim::ClockMode::realtime);
+    std::unique_ptr<vdc::test::SimHeartbeat> heartbeat;
+    std::vector<drv::MacAddress> macs;
+    std::unique_ptr<moduled::ModuleHost> host;
+    std::atomic<bool> stop{false};
+    std::thread rt;
+    Master m;
+    drv::MacAddress group = robot.protocol.group_mac;
+    std::uint32_t cycle_no = 1;
+    const std::array<CommD, n> dv{CommD{1.25}, CommD{2.25}};
+
+    TwoNodes() {
+        seg.segment().header.running.store(1);
+        heartbeat = std::make_unique<vdc::test::SimHeartbeat>(seg);
+        // 200 periods: the test thread is not real-time, and the swap tests pause the cycles
+        // for discovery and descriptor reads of the spare while node 1 stays enabled.
+        std::vector<moduled::HostedNode> nodes;
+        for (unsigned k = 1; k <= n; ++k) nodes.push_back(make_node(robot, k, shm, bus.module_ns[k - 1]->name(), 200));
+        for (const auto& h : nodes) macs.push_back(h.transport->local_address().mac);
+        moduled::HostOptions hopt;
+        hopt.min_payload = p::kEthMinPayload;
+        hopt.max_wait_ns = 2'000'000;
+        host = std::make_unique<moduled::ModuleHost>(std::move(nodes), hopt);
+        rt = std::thread([this] { host->run(stop); });
+        m.cfg.profile = p::Profile::full32;
+        m.eth = bus.master_ns.in([&] {
+            drv::EthConfig ec;
+            ec.interface = "vdcbus0";
+            ec.group = robot.protocol.group_mac;
+            return std::make_unique<drv::EthTransport>(ec);
+        });
+    }
+    ~TwoNodes() { join(); }
+    void join() {
+        stop.store(true);
+        if (rt.joinable()) rt.join();
+    }
+
+    // DISCOVERY to the group: the replies by source MAC.
+    std::vector<std::pair<drv::MacAddress, p::Management<p::DiscoveryReply>>> discover(std::size_t want) {
+        m.send(group, p::encode_discovery_request(m.tx, {0, 0, 1, {}}, p::Profile::full32));
+        std::vector<std::pair<drv::MacAddress, p::Management<p::DiscoveryReply>>> out;
+        for (auto& [mac, bytes] : m.collect(p::MsgType::discovery_reply, 500, want)) {
+            const auto d = p::decode_discovery_reply(bytes);
+            EXPECT_TRUE(d.ok());
+            out.push_back({mac, d.value});
+        }
+        return out;
+    }
+    const p::Management<p::DiscoveryReply>* reply_from(
+        const std::vector<std::pair<drv::MacAddress, p::Management<p::DiscoveryReply>>>& replies, std::size_t node) {
+        for (const auto& r : replies)
+            if (r.first == macs[node]) return &r.second;
+        return nullptr;
+    }
+    // The whole descriptor text of one node, read in 200-byte chunks (unicast to its MAC).
+    std::string read_descriptor(std::size_t node) {
+        std::string got;
+        for (std::uint32_t total = 1; got.size() < total;) {
+            m.send(macs[node], p::encode_descriptor_read_request(m.tx, {0, 0, 1, {}}, p::Profile::full32, 0,
+                                                                 {static_cast<std::uint32_t>(got.size()), 200}));
+            const auto r = m.collect(p::MsgType::descriptor_read_reply, 500, 1);
+            if (r.size() != 1 || r[0].first != macs[node]) return "no reply at offset " + std::to_string(got.size());
+            const auto d = p::decode_descriptor_read_reply(r[0].second);
+            if (!d.ok() || d.value.body.offset != got.size() || d.value.body.chunk.empty()) return "bad reply";
+            total = d.value.body.total_length;
+            got.append(reinterpret_cast<const char*>(d.value.body.chunk.data()), d.value.body.chunk.size());
+        }
+        return got;
+    }
+    p::ModuleState configure(std::size_t node) {
+        p::Configure c;
+        c.address = static_cast<std::uint8_t>(node + 1);
+        c.profile = p::Profile::full32;
+        c.session = session;
+        c.cycle_rate_hz = 1000;
+        m.send(macs[node], p::encode_configure(m.tx, {0, 0, 1, {}}, p::Profile::full32, 0, c));
+        const auto st = m.collect(p::MsgType::status_report, 1000, 1);
+        return st.size() == 1 ? p::decode_status_report(st[0].second).value.body.state : p::ModuleState::fault;
+    }
+    // ENABLE to `address` (broadcast: every configured node); the states reported.
+    std::vector<p::ModuleState> enable(std::uint8_t address, std::size_t want) {
+        m.send(group, p::encode_state_command(m.tx, {0, session, 1, {}}, p::Profile::full32, address,
+                                             p::StateCommandCode::enable));
+        std::vector<p::ModuleState> out;
+        for (const auto& e : m.collect(p::MsgType::status_report, 1000, want))
+            out.push_back(p::decode_status_report(e.second).value.body.state);
+        return out;
+    }
+    // One torque-mode cycle; the MACs the A replies came from (waits for `want` at most 20 ms).
+    std::vector<drv::MacAddress> cycle(std::size_t want) {
+        const std::uint32_t c = cycle_no++;
+        m.send(group, p::encode_a_request(m.tx, m.cfg, {c, session, 2, {}}, 1, n));
+        std::vector<drv::MacAddress> from;
+        for (const auto& a : m.collect(p::MsgType::a_reply, 20, want)) from.push_back(a.first);
+        m.send(group, p::encode_d(m.tx, m.cfg, {c, session, 2, {}}, 1, dv));
+        return from;
+    }
+    void bring_up() {
+        ASSERT_EQ(discover(n).size(), static_cast<std::size_t>(n));
+        for (std::size_t k = 0; k < n; ++k) ASSERT_EQ(configure(k), p::ModuleState::configured) << "node " << k + 1;
+        const auto en = enable(p::kBroadcast, n);
+        ASSERT_EQ(en.size(), static_cast<std::size_t>(n));
+        for (const auto s : en) ASSERT_EQ(s, p::ModuleState::enabled);
+    }
+    // Cycle until the RT thread has swapped in `count` spares for node i (at most ~2 s).
+    bool wait_replaced(std::size_t i, std::uint32_t count) {
+        for (int k = 0; k < 100 && host->replacements(i) < count; ++k) cycle(n);
+        return host->replacements(i) == count;
+    }
+};
+
+}  // namespace
+
+// Node 2 is swapped for a spare with another link length while node 1 runs on: the spare is a
+// new module at that place (new serial, unconfigured, its own descriptor) that the master can
+// configure and enable; node 1 never notices; the RT loop allocates nothing across the swap.
+TEST(ModuleHostVeth, ReplaceNodeTwoWithAnIncompatibleSpareNodeOneRunsOn) {
+    ASSERT_EQ(::geteuid(), 0u) << "needs root (network namespaces, veth, bridge, AF_PACKET)";
+    vdc::test::remove_stale_namespaces();
+    TwoNodes t;
+    t.bring_up();
+    if (::testing::Test::HasFatalFailure()) return;
+    auto& slots = t.seg.segment().slots;
+    std::size_t both = 0;
+    for (int k = 0; k < 100; ++k) both += t.cycle(2).size() == 2;
+    EXPECT_GE(both, 98u);
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    ASSERT_EQ(slots[1].torque.load(), 2.25);
+    ASSERT_EQ(slots[1].enabled.load(), 1u);
+
+    // The spare's distal link is 5 cm longer: not the module the master configured.
+    ModuleDescriptor spare = t.robot.modules[1];
+    spare.tip_frame.p.z() += 0.05;
+    const std::string spare_text = moduled::descriptor_text(spare);
+    ASSERT_NE(spare_text, moduled::descriptor_text(t.robot.modules[1]));
+    EXPECT_EQ(t.host->request_replace(1, spare), "m2-r1");
+    EXPECT_THROW(t.host->request_replace(2, spare), std::out_of_range);
+    ASSERT_TRUE(t.wait_replaced(1, 1)) << "the RT thread did not swap the spare in";
+    EXPECT_TRUE(t.host->is_open(1));
+    // The module taken out is off and braked; node 1 still drives its joint.
+    EXPECT_EQ(slots[1].enabled.load(), 0u);
+    EXPECT_EQ(slots[1].brake.load(), 1u);
+    EXPECT_EQ(slots[1].torque.load(), 0.0);
+    EXPECT_EQ(slots[0].enabled.load(), 1u);
+
+    // Cycles go on with node 1 alone: the spare (state boot) ignores A and D.
+    std::size_t one = 0, from_spare = 0;
+    for (int k = 0; k < 20; ++k) {
+        const auto from = t.cycle(2);
+        one += from.size() == 1 && from[0] == t.macs[0];
+        from_spare += static_cast<std::size_t>(std::count(from.begin(), from.end(), t.macs[1]));
+    }
+    EXPECT_GE(one, 19u);
+    EXPECT_EQ(from_spare, 0u);
+    EXPECT_EQ(slots[0].torque.load(), 1.25);
+
+    // DISCOVERY: the spare answers as a new module; node 1 as what it was, enabled.
+    const auto disc = t.discover(2);
+    ASSERT_EQ(disc.size(), 2u);
+    const auto* d2 = t.reply_from(disc, 1);
+    const auto* d1 = t.reply_from(disc, 0);
+    ASSERT_NE(d2, nullptr);
+    ASSERT_NE(d1, nullptr);
+    EXPECT_EQ(text_of(d2->body.serial), "m2-r1");
+    EXPECT_EQ(d2->body.state, p::ModuleState::unconfigured);
+    EXPECT_EQ(d2->header.address, p::kUnconfigured);
+    EXPECT_EQ(d2->body.descriptor_length, spare_text.size());
+    EXPECT_EQ(d2->body.descriptor_hash, moduled::descriptor_hash(spare_text));
+    EXPECT_EQ(text_of(d1->body.serial), "m1");
+    EXPECT_EQ(d1->body.state, p::ModuleState::enabled);
+    EXPECT_EQ(d1->header.address, 1);
+    EXPECT_EQ(d1->body.descriptor_hash, moduled::descriptor_hash(moduled::descriptor_text(t.robot.modules[0])));
+    // A descriptor read of the spare returns the spare's text, which gives the spare back.
+    const std::string read = t.read_descriptor(1);
+    EXPECT_EQ(read, spare_text);
+    EXPECT_EQ(parse_module_yaml(read, "descriptor read").tip_frame.p.z(), spare.tip_frame.p.z());
+
+    // The master takes the spare in like any new module: CONFIGURE, ENABLE, cycles.
+    EXPECT_EQ(t.configure(1), p::ModuleState::configured);
+    const auto en = t.enable(2, 1);
+    ASSERT_EQ(en.size(), 1u);
+    EXPECT_EQ(en[0], p::ModuleState::enabled);
+    both = 0;
+    for (int k = 0; k < 50; ++k) both += t.cycle(2).size() == 2;
+    EXPECT_GE(both, 48u);
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    EXPECT_EQ(slots[1].torque.load(), 2.25);
+    EXPECT_EQ(slots[1].enabled.load(), 1u);
+    EXPECT_EQ(slots[0].enabled.load(), 1u);
+
+    // The log of node 2 says what happened, in order; node 1's shows no change since ENABLE.
+    std::vector<moduled::TransitionRecord> log2, log1;
+    moduled::TransitionRecord r;
+    while (t.host->node(1).transitions->pop(r)) log2.push_back(r);
+    while (t.host->node(0).transitions->pop(r)) log1.push_back(r);
+    const auto swap = std::find_if(log2.begin(), log2.end(),
+                                   [](const auto& x) { return x.kind == moduled::RecordKind::replaced; });
+    ASSERT_NE(swap, log2.end());
+    EXPECT_EQ(text_of(swap->serial), "m2-r1");
+    EXPECT_EQ(swap->from, moduled::State::enabled);
+    EXPECT_EQ(swap->to, moduled::State::boot);
+    ASSERT_EQ(log2.end() - swap, 4) << "after the swap: discovered, configured, enabled";
+    EXPECT_EQ(swap[1].to, moduled::State::discovered);
+    EXPECT_EQ(swap[3].to, moduled::State::enabled);
+    ASSERT_FALSE(log1.empty());
+    EXPECT_EQ(log1.back().to, moduled::State::enabled);
+    EXPECT_TRUE(std::none_of(log1.begin(), log1.end(),
+                             [](const auto& x) { return x.kind == moduled::RecordKind::replaced; }));
+
+    t.join();
+    const auto& hc = t.host->counters();
+    EXPECT_EQ(hc.replaced_nodes, 1u);
+    EXPECT_EQ(hc.closed_nodes, 0u);
+    EXPECT_EQ(hc.rt_allocations, 0u);  // the whole loop, the swap included
+    EXPECT_EQ(t.host->collect_replaced(), 1u);  // the old node 2, deleted here
+    EXPECT_EQ(t.host->collect_replaced(), 0u);
+    const auto& n1 = t.host->node(0).node->counters();
+    EXPECT_EQ(t.host->node(0).node->state(), moduled::State::enabled);
+    EXPECT_EQ(n1.watchdog_trips, 0u);
+    EXPECT_GE(n1.a_requests, 160u);  // every cycle of the test, before and after the swap
+    const auto& n2 = t.host->node(1).node->counters();
+    EXPECT_EQ(t.host->node(1).node->state(), moduled::State::enabled);
+    EXPECT_LT(n2.a_requests, n1.a_requests);  // counted from the swap on
+    EXPECT_GE(n2.a_requests, 48u);
+    EXPECT_EQ(n2.watchdog_trips, 0u);
+}
+
+// A node closed earlier (a module that died) comes back when a spare is put in; the frames
+// sent to the empty slot are dropped, not handed to the spare; a second spare gets -r2.
+TEST(ModuleHostVeth, ReplaceAClosedNodeOpensItAgainTwice) {
+    ASSERT_EQ(::geteuid(), 0u) << "needs root (network namespaces, veth, bridge, AF_PACKET)";
+    vdc::test::remove_stale_namespaces();
+    TwoNodes t;
+    t.bring_up();
+    if (::testing::Test::HasFatalFailure()) return;
+    for (int k = 0; k < 20; ++k) t.cycle(2);
+    t.host->request_close(1);
+    for (int k = 0; k < 100 && t.host->is_open(1); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    ASSERT_FALSE(t.host->is_open(1));
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));  // the frames still in flight to node 2
+    // Ten cycles to the empty slot: 20 frames queue on its socket.
+    for (int k = 0; k < 10; ++k) {
+        const auto from = t.cycle(2);
+        EXPECT_EQ(std::count(from.begin(), from.end(), t.macs[1]), 0);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    EXPECT_EQ(t.host->request_replace(1, t.robot.modules[1]), "m2-r1");
+    for (int k = 0; k < 500 && t.host->replacements(1) < 1; ++k)
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    ASSERT_EQ(t.host->replacements(1), 1u);
+    EXPECT_TRUE(t.host->is_open(1));
+    auto disc = t.discover(2);
+    const auto* d2 = t.reply_from(disc, 1);
+    ASSERT_NE(d2, nullptr) << "the reopened node does not answer DISCOVERY";
+    EXPECT_EQ(text_of(d2->body.serial), "m2-r1");
+    EXPECT_EQ(d2->body.state, p::ModuleState::unconfigured);
+    EXPECT_EQ(d2->body.descriptor_hash, moduled::descriptor_hash(moduled::descriptor_text(t.robot.modules[1])));
+    ASSERT_NE(t.reply_from(disc, 0), nullptr);
+    EXPECT_EQ(t.reply_from(disc, 0)->body.state, p::ModuleState::enabled);
+
+    // The second spare: the first one's node must be collected first (request_replace does).
+    EXPECT_EQ(t.host->request_replace(1, t.robot.modules[1]), "m2-r2");
+    for (int k = 0; k < 500 && t.host->replacements(1) < 2; ++k)
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    ASSERT_EQ(t.host->replacements(1), 2u);
+    disc = t.discover(2);
+    d2 = t.reply_from(disc, 1);
+    ASSERT_NE(d2, nullptr);
+    EXPECT_EQ(text_of(d2->body.serial), "m2-r2");
+    EXPECT_EQ(d2->body.state, p::ModuleState::unconfigured);
+    for (int k = 0; k < 5; ++k) t.cycle(2);
+
+    t.join();
+    const auto& hc = t.host->counters();
+    EXPECT_EQ(hc.closed_nodes, 1u);
+    EXPECT_EQ(hc.replaced_nodes, 2u);
+    EXPECT_GE(hc.swap_discarded, 20u);  // the ten cycles sent to the empty slot, at least
+    EXPECT_EQ(hc.rt_allocations, 0u);
+    EXPECT_EQ(t.host->collect_replaced(), 1u);  // the first spare; the second request collected the closed node
+    // The second spare saw only what was sent after it came in: one DISCOVERY and five cycles
+    // of A and D (ignored before CONFIGURE).
+    const auto& n2 = t.host->node(1).node->counters();
+    EXPECT_EQ(n2.frames, 11u);
+    EXPECT_EQ(n2.ignored_in_state, 10u);
+    EXPECT_EQ(t.host->node(1).node->state(), moduled::State::discovered);
+    EXPECT_EQ(t.host->node(0).node->state(), moduled::State::enabled);
 }

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,7 @@
 #include "vdcbus/core/in_process_arm.hpp"
 #include "vdcbus/module_daemon/descriptor_identity.hpp"
 #include "vdcbus/module_daemon/module_node.hpp"
+#include "vdcbus/module_daemon/node_recipe.hpp"
 #include "vdcbus/protocol/crc32c.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/protocol/management.hpp"
@@ -207,7 +209,7 @@ TEST(ModuleNode, ConfigureEnableAndNoTorqueBeforeEnabled) {
     EXPECT_EQ(s.result, p::ReportResult::accepted);
     EXPECT_EQ(s.state, p::ModuleState::enabled);
     EXPECT_TRUE(r.joint.enabled);
-    EXPECT_FALSE(r.joint.brake);
+    EXPECT_TRUE(r.joint.brake);  // held until the first torque: with none yet it would move under gravity
     // CONFIGURE while enabled: refused, state kept.
     ASSERT_EQ(r.send(r.master.configure(2), true), 1u);
     EXPECT_EQ(status_of(r.reply(0)).result, p::ReportResult::rejected_state);
@@ -219,6 +221,7 @@ TEST(ModuleNode, ConfigureEnableAndNoTorqueBeforeEnabled) {
     EXPECT_EQ(r.send(r.master.d(2.5)), 0u);
     EXPECT_EQ(r.joint.commands, 1);
     EXPECT_FLOAT_EQ(r.joint.torque, 2.5f);  // full32 carries D as float32
+    EXPECT_FALSE(r.joint.brake);            // released with the first torque
 
     // Stop: back to configured, torque off, brake on.
     ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::stop, p::kBroadcast)), 1u);
@@ -593,4 +596,185 @@ TEST(ModuleNode, TorqueModeAppliesJointTorqueCommand) {
         EXPECT_EQ(r.joint.torque, -r.desc.limits.torque);
         EXPECT_EQ(r.node->counters().torque_clamped, 1u);
     }
+}
+
+// ENABLE after STOP (the master resuming an arm after a hold): everything that runs from cycle
+// to cycle starts again from the current measurement, so the first torque has no kick from
+// the state before the hold. compact16 with a position-only joint uses both re-creations
+// (q̇_k from q_k, d/dt V_r and q̈_kr from B), so stale history of either shows in τ.
+TEST(ModuleNode, ReEnableAfterStopFirstTorqueAsAFreshNode) {
+    const auto b_at = [](int k) {
+        CommB b = some_b();
+        b.has_required_acceleration = false;
+        b.required_velocity *= 1.0 + 0.01 * k;
+        b.velocity *= 1.0 + 0.008 * k;
+        b.required_joint_velocity = 0.2 + 0.004 * k;
+        return b;
+    };
+    Rig r(ControllerMode::vdc, p::Profile::compact16, 50);
+    r.bring_up();
+    r.joint.reading.has_velocity = false;
+    for (int k = 0; k < 30; ++k) {
+        r.joint.reading.position = 0.3 + 0.002 * k;
+        ASSERT_EQ(r.cycle(b_at(k), 0.01 * k), 1u);
+    }
+    ASSERT_EQ(r.joint.commands, 30);
+    ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::stop)), 1u);
+    ASSERT_EQ(r.node->state(), State::configured);
+    EXPECT_EQ(r.node->diagnostics().last_torque, 0.0);
+    EXPECT_EQ(r.node->next_deadline_ns(), std::numeric_limits<std::int64_t>::max());
+    // The hold: the master keeps polling A while the joint is moved (by hand, or it sagged).
+    for (int k = 0; k < 5; ++k) {
+        r.joint.reading.position = 0.5 + 0.04 * k;
+        ++r.master.cycle;
+        r.now += 1'000'000;
+        ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    }
+    r.joint.reading.position = 0.7;
+    r.now += 40'000'000;  // the hold outlasts the watchdog: only ENABLE's time may count
+    ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::enable)), 1u);
+    ASSERT_EQ(r.node->state(), State::enabled);
+    EXPECT_EQ(r.node->next_deadline_ns(), r.now + 50 * 1'000'000);
+    EXPECT_TRUE(r.joint.brake);  // the pose stays held until the first torque is there
+    const CommB b = b_at(40);
+    const double d = 0.3;
+    const int before = r.joint.commands;  // 30 cycles and the zero STOP commanded
+    ASSERT_EQ(r.cycle(b, d), 1u);
+    ASSERT_EQ(r.joint.commands, before + 1);
+    EXPECT_FALSE(r.joint.brake);
+    const double resumed = r.joint.torque;
+
+    Rig fresh(ControllerMode::vdc, p::Profile::compact16, 50);
+    fresh.bring_up();
+    fresh.joint.reading = r.joint.reading;
+    ASSERT_EQ(fresh.cycle(b, d), 1u);
+    ASSERT_EQ(fresh.joint.commands, 1);
+    EXPECT_NEAR(resumed, fresh.joint.torque, 1e-12) << "fresh " << fresh.joint.torque;
+    EXPECT_EQ(r.node->diagnostics().joint_velocity, fresh.node->diagnostics().joint_velocity);
+    EXPECT_GT(std::abs(fresh.joint.torque), 0.1);  // a torque that can show a difference
+    EXPECT_LT(std::abs(fresh.joint.torque), r.desc.limits.torque);
+    // The same C was sent: Step 4 saw the same q̇_k and re-created the same accelerations.
+    for (int i = 0; i < 6; ++i)
+        EXPECT_NEAR(r.node->data().distal_required_net_force[i], fresh.node->data().distal_required_net_force[i],
+                    1e-12);
+}
+
+// The parameter estimates are the module's learned physics, not filter state: a hold keeps them.
+TEST(ModuleNode, ReEnableKeepsTheParameterEstimates) {
+    ControlGains g;
+    g.adaptation = true;
+    g.link_update_gain = 1e-2;
+    g.joint_update_gain = 1e-2;
+    Rig r(ControllerMode::vdc, p::Profile::full32, 50, g);
+    r.bring_up();
+    for (int k = 0; k < 50; ++k) r.cycle(some_b(), 0.1);
+    const Theta4 learned = r.node->data().joint_estimate;
+    const Theta4 initial = make_module_model(r.desc, g).joint_initial;
+    EXPECT_GT((learned - initial).norm(), 1e-6);
+    ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::stop)), 1u);
+    ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::enable)), 1u);
+    ASSERT_EQ(r.node->state(), State::enabled);
+    EXPECT_EQ(r.node->data().joint_estimate, learned);
+}
+
+// Spares: the serial rule and a node built without touching the joint.
+TEST(ModuleNode, SpareSerialKeepsTheSuffixWithin16Characters) {
+    EXPECT_EQ(spare_serial("m3", 1), "m3-r1");
+    EXPECT_EQ(spare_serial("SN-0001", 12), "SN-0001-r12");
+    EXPECT_EQ(spare_serial("0123456789abcdef", 1), "0123456789abc-r1");
+    EXPECT_EQ(spare_serial("0123456789abcdef", 100), "0123456789a-r100");
+    EXPECT_EQ(spare_serial("0123456789abc", 1), "0123456789abc-r1");  // exactly 16: nothing cut
+    EXPECT_EQ(spare_serial("", 2), "-r2");
+    EXPECT_LE(spare_serial("0123456789abcdef", 4294967295u).size(), kMaxSerial);
+}
+
+TEST(ModuleNode, NodeBuiltUntouchedLeavesTheJointAlone) {
+    const RobotDescription robot = demo6();
+    FakeJoint joint;
+    joint.enabled = true;
+    joint.brake = false;
+    joint.torque = 1.5;
+    NodeRecipe recipe;
+    recipe.serial = "m1";
+    const NodeParts spare = build_node(robot.modules[0], recipe, "m1-r1", joint, nullptr, JointAtStart::untouched);
+    EXPECT_TRUE(joint.enabled);
+    EXPECT_FALSE(joint.brake);
+    EXPECT_EQ(joint.torque, 1.5);
+    EXPECT_EQ(spare.node->state(), State::boot);
+    EXPECT_EQ(std::string(spare.node->identity().serial.data(), p::fixed_text_length(spare.node->identity().serial)),
+              "m1-r1");
+    EXPECT_EQ(*spare.descriptor_text, module_to_yaml(robot.modules[0]));
+    EXPECT_EQ(spare.node->identity().descriptor_text.data(),
+              reinterpret_cast<const std::uint8_t*>(spare.descriptor_text->data()));
+    spare.node->safe_stop();  // what the host does on its RT thread at the swap
+    EXPECT_FALSE(joint.enabled);
+    EXPECT_TRUE(joint.brake);
+    EXPECT_EQ(joint.torque, 0.0);
+    // Made safe at construction by default, as every node the host starts with.
+    FakeJoint other;
+    other.enabled = true;
+    other.brake = false;
+    const NodeParts first = build_node(robot.modules[0], recipe, "m1", other, nullptr);
+    EXPECT_FALSE(other.enabled);
+    EXPECT_TRUE(other.brake);
+    EXPECT_THROW(build_node(robot.modules[0], recipe, "serial-too-long-17", other, nullptr), std::invalid_argument);
+    EXPECT_THROW(build_node(robot.modules[0], recipe, "caf\xc3\xa9", other, nullptr), std::invalid_argument);
+}
+
+// The brake lets go with the first torque after ENABLE, not at ENABLE: in between the joint
+// would carry its load with no torque and move (a step in the first torque after a hold).
+// The torque is commanded before the brake is released, so the drive has it when it can act.
+TEST(ModuleNode, BrakeReleasedWithTheFirstTorqueNotAtEnable) {
+    struct OrderJoint final : drv::JointHardware {
+        std::vector<std::string> calls;
+        bool on = false;
+        bool read(drv::JointReading& out) noexcept override {
+            out = {0.1, 0.0, true, 1};
+            return true;
+        }
+        bool command_torque(double t) noexcept override {
+            calls.push_back(t == 0.0 ? "torque 0" : "torque");
+            return on;
+        }
+        bool enable() noexcept override {
+            calls.push_back("enable");
+            on = true;
+            return true;
+        }
+        void disable() noexcept override {
+            calls.push_back("disable");
+            on = false;
+        }
+        void set_brake(bool engaged) noexcept override { calls.push_back(engaged ? "brake on" : "brake off"); }
+        drv::FaultBits faults() const noexcept override { return 0; }
+        void clear_faults() noexcept override {}
+    } joint;
+    Rig r(ControllerMode::torque);  // the rig's own joint is not used: a second node on `joint`
+    const std::string text = r.text;
+    NodeIdentity id;
+    id.descriptor_text = {reinterpret_cast<const std::uint8_t*>(text.data()), text.size()};
+    ModuleNode node(r.desc, ControlGains{}, id, NodeOptions{ControllerMode::torque}, joint);
+    const auto send = [&](const Frame& f, bool unicast = false) { return node.handle(f, r.now, unicast, r.out).replies; };
+    ASSERT_EQ(send(r.master.configure(1), true), 1u);
+    joint.calls.clear();
+    ASSERT_EQ(send(r.master.command(p::StateCommandCode::enable)), 1u);
+    EXPECT_EQ(joint.calls, (std::vector<std::string>{"enable"}));
+    for (int k = 0; k < 2; ++k) {
+        ++r.master.cycle;
+        r.now += 1'000'000;
+        ASSERT_EQ(send(r.master.a_request()), 1u);
+        EXPECT_EQ(send(r.master.d(1.0)), 0u);
+    }
+    EXPECT_EQ(joint.calls, (std::vector<std::string>{"enable", "torque", "brake off", "torque"}));
+    joint.calls.clear();
+    ASSERT_EQ(send(r.master.command(p::StateCommandCode::stop)), 1u);
+    EXPECT_EQ(joint.calls, (std::vector<std::string>{"torque 0", "disable", "brake on"}));
+    // Enabled again: held again until the first torque.
+    joint.calls.clear();
+    ASSERT_EQ(send(r.master.command(p::StateCommandCode::enable)), 1u);
+    ++r.master.cycle;
+    r.now += 1'000'000;
+    ASSERT_EQ(send(r.master.a_request()), 1u);
+    EXPECT_EQ(send(r.master.d(1.0)), 0u);
+    EXPECT_EQ(joint.calls, (std::vector<std::string>{"enable", "torque", "brake off"}));
 }

@@ -12,8 +12,10 @@
 // hardware one node per host (one module computer per module) is the normal case and runs
 // the same code.
 //
-// After start() nothing in run() allocates or takes a lock; state changes go to each node's
-// SpscRing, drained and logged by a non-RT thread.
+// After start() nothing in run() allocates, frees or takes a lock; state changes go to each
+// node's SpscRing, drained and logged by a non-RT thread. A spare that replaces a node
+// (request_replace) is built and, once swapped out, deleted by the main thread; the RT thread
+// only exchanges pointers (docs/module-daemon.md, "Replacing a module (hot-swap)").
 #pragma once
 #include <array>
 #include <atomic>
@@ -27,12 +29,15 @@
 #include "vdcbus/drivers/transport.hpp"
 #include "vdcbus/drivers/wait_set.hpp"
 #include "vdcbus/module_daemon/module_node.hpp"
+#include "vdcbus/module_daemon/node_recipe.hpp"
 #include "vdcbus/rt/spsc_ring.hpp"
 
 namespace vdc::moduled {
 
 // One node and everything it owns. Built by the caller (vdc-moduled's main, or a test), then
-// moved into the host.
+// moved into the host. A replacement renews `descriptor_text` and `node` (the RT thread swaps
+// them: read them from another thread only while run() is not running) and keeps the rest:
+// the spare sits at the same place on the bus, on the same joint.
 struct HostedNode {
     std::string name;                              // the module's name (logs, JSON)
     unsigned module = 0;                           // 1-based index K in the robot file
@@ -42,6 +47,7 @@ struct HostedNode {
     std::unique_ptr<rt::SpscRing<TransitionRecord>> transitions;
     std::unique_ptr<ModuleNode> node;
     drv::Address master{};  // where spontaneous reports go: the group until a CONFIGURE names the master
+    NodeRecipe recipe;      // what `node` was built from; its spares are built the same way
 };
 
 struct HostOptions {
@@ -70,6 +76,8 @@ struct HostCounters {
     std::uint64_t send_errors = 0;       // replies a transport refused (also in its Counters)
     std::uint64_t wait_errors = 0;       // the wait itself failed (then the host sleeps 1 ms)
     std::uint64_t closed_nodes = 0;
+    std::uint64_t replaced_nodes = 0;    // spares swapped in
+    std::uint64_t swap_discarded = 0;    // frames queued for a node when its spare came in (not for the spare)
     std::uint64_t rt_allocations = 0;    // heap allocations by the RT loop (counted in test builds only)
 };
 
@@ -87,9 +95,29 @@ public:
     void run(const std::atomic<bool>& stop) noexcept;
 
     // From any thread: node i stops answering as if its process had died, but safely (torque
-    // off, brake on) and without touching the other nodes. The RT thread acts on it at its
-    // next wake-up (within max_wait_ns).
+    // off, brake on) and without touching the other nodes, until a spare is put in for it
+    // (request_replace). The RT thread acts on it at its next wake-up (within max_wait_ns).
     void request_close(std::size_t i) noexcept;
+    // From the main (non-RT) thread only: replace node i with a spare, as if the module at
+    // that place in the chain had been swapped for a new one. Builds a fresh ModuleNode from
+    // `descriptor` and node i's recipe (state boot, counters zero, joint untouched here) with
+    // the serial spare_serial(recipe.serial, n) for the n-th replacement of node i, and hands
+    // it to the RT thread, which at its next wake-up stops node i safely if it is still open
+    // (torque off, brake on), swaps the spare in on the same joint and transport, makes the
+    // joint safe again as a new node does, drops the frames queued for the old node and
+    // serves the spare from then on (a closed node is opened again). Returns the spare's
+    // serial. Throws std::out_of_range for a bad index, std::invalid_argument for a
+    // descriptor a node cannot be built from, std::runtime_error while an earlier spare for
+    // node i is still waiting for the RT thread.
+    std::string request_replace(std::size_t i, const ModuleDescriptor& descriptor);
+    // From the main thread: delete the nodes (and their descriptor texts) the RT thread has
+    // swapped out. Returns how many. Call it now and then; a further spare for a node waits
+    // until the previous old node has been collected (the RT thread never frees).
+    std::size_t collect_replaced() noexcept;
+    // Spares the RT thread has swapped in for node i (from any thread).
+    std::uint32_t replacements(std::size_t i) const noexcept {
+        return swapped_[i].load(std::memory_order_acquire);
+    }
     // From any thread: the RT thread pushes a NodeDiagnostics snapshot of every open node.
     void request_diagnostics() noexcept { want_diagnostics_.store(true, std::memory_order_release); }
 
@@ -110,6 +138,7 @@ private:
     void serve(std::size_t i, std::int64_t& last_frame_ns) noexcept;
     void send(std::size_t i, std::size_t n, const drv::Address& sender) noexcept;
     void close_now(std::size_t i) noexcept;
+    void swap_in(std::size_t i, NodeParts* spare) noexcept;
     std::int64_t next_deadline(std::int64_t now) const noexcept;
     std::int64_t spin_cap_ns() const noexcept;
 
@@ -119,6 +148,15 @@ private:
     std::unique_ptr<std::atomic<std::uint8_t>[]> open_;
     std::unique_ptr<std::atomic<std::uint8_t>[]> close_requested_;
     std::atomic<bool> any_close_requested_{false};
+    // Ownership of a spare passes main → pending_[i] → RT (swapped with node i's parts) →
+    // retired_[i] (now holding the old node) → main, which deletes it. Each hand-over is one
+    // atomic exchange: whoever gets the non-null pointer owns it.
+    std::unique_ptr<std::atomic<NodeParts*>[]> pending_;
+    std::unique_ptr<std::atomic<NodeParts*>[]> retired_;
+    std::unique_ptr<std::atomic<std::uint32_t>[]> swapped_;
+    std::atomic<bool> any_pending_{false};
+    std::vector<unsigned> requested_;          // spares built per node (main thread only)
+    std::vector<drv::Address> first_master_;   // a spare reports to the group until it is configured
     std::atomic<bool> want_diagnostics_{false};
     rt::SpscRing<Snapshot> snapshots_;
     std::vector<std::uint32_t> ready_;

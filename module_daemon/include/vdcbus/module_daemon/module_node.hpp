@@ -115,6 +115,12 @@ struct ReplyFrame {
     bool to_sender = true;
 };
 
+// What the constructor does to the joint. make_safe: torque off, amplifier off, brake on (the
+// power-on state). untouched: nothing, for a node built on a thread that does not own the joint
+// (a spare built by the main thread while the real-time thread still drives the joint through
+// the node it replaces); whoever swaps it in calls safe_stop() on the owning thread.
+enum class JointAtStart : std::uint8_t { make_safe, untouched };
+
 struct HandleResult {
     std::size_t replies = 0;            // buffers filled, in order
     bool accepted_configure = false;    // remember the frame's source as the master
@@ -125,7 +131,8 @@ public:
     // `transitions` (optional) receives one record per state change or refused command.
     ModuleNode(const ModuleDescriptor& descriptor, const ControlGains& gains, const NodeIdentity& identity,
                const NodeOptions& options, drv::JointHardware& joint,
-               rt::SpscRing<TransitionRecord>* transitions = nullptr);
+               rt::SpscRing<TransitionRecord>* transitions = nullptr,
+               JointAtStart at_start = JointAtStart::make_safe);
 
     // One received message. `unicast`: it was sent to this module's own MAC (CONFIGURE and
     // DESCRIPTOR_READ are only accepted that way, so a group frame cannot reconfigure every
@@ -146,6 +153,7 @@ public:
     void safe_stop() noexcept;
 
     State state() const noexcept { return sm_.state(); }
+    const NodeIdentity& identity() const noexcept { return identity_; }
     std::uint32_t fault_bits() const noexcept { return fault_bits_; }
     std::uint8_t address() const noexcept { return address_; }
     std::uint16_t session() const noexcept { return session_; }
@@ -210,6 +218,7 @@ private:
     bool b_done_ = false, d_done_ = false;
     std::uint32_t last_sent_cycle_ = 0;  // header cycle of spontaneous reports
     double q_ = 0.0, qd_ = 0.0, last_torque_ = 0.0;
+    bool brake_released_ = false;  // since ENABLE, with the first torque command
 
     NodeCounters c_{};
 };
