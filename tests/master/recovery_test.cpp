@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 
 #include "virtual_arm.hpp"
 
@@ -151,16 +152,23 @@ TEST(Recovery, UnpluggedModuleHoldsTheArmAndResumesWhenItIsBackWithoutATorqueSte
             }
     }
     ASSERT_FALSE(q_first.empty());
+    // Plus the rounding of full32's float wire values (2⁻²⁴ relative): 2⁻²²·(1 N·m + |τ_hold|)
+    // covers the few roundings that reach a torque of that size (seen: 1.1e-9 N·m on joint 1,
+    // whose holding torque does not change with the pose at all).
     const std::vector<double> hold = arm.plant.holding_torque(q_held);
     for (std::size_t k = 0; k < 3; ++k) {
         ASSERT_FALSE(std::isnan(first[k])) << k;
-        EXPECT_LE(std::abs(first[k] - hold[k]), obs.max_holding_change[k])
+        const double rounding = std::ldexp(1.0 + std::abs(hold[k]), -22);
+        std::cout << "joint " << k + 1 << ": torque step at resume " << std::abs(first[k] - hold[k])
+                  << " N·m, holding torque's largest change in one period " << obs.max_holding_change[k] << "\n";
+        EXPECT_LE(std::abs(first[k] - hold[k]), obs.max_holding_change[k] + rounding)
             << "joint " << k + 1 << ": first torque " << first[k] << ", holding torque " << hold[k];
     }
     // And it tracks again: over the next 3 s the error is within twice that before the fault.
     obs.reset_tracking();
     obs.cycles(3000);
     EXPECT_EQ(arm.node->phase(), MasterPhase::running);
+    std::cout << "tracking RMS before the fault " << rms_before << " rad, after the resume " << obs.rms() << " rad\n";
     EXPECT_LE(obs.rms(), 2.0 * rms_before) << "before " << rms_before;
 }
 
