@@ -165,9 +165,14 @@ TEST(Recovery, UnpluggedModuleHoldsTheArmAndResumesWhenItIsBackWithoutATorqueSte
             << "joint " << k + 1 << ": first torque " << first[k] << ", holding torque " << hold[k];
     }
     // And it tracks again: over the next 3 s the error is within twice that before the fault.
+    const std::uint64_t allocations_at_resume = arm.running_allocations, calls_at_resume = arm.running_calls;
     obs.reset_tracking();
     obs.cycles(3000);
     EXPECT_EQ(arm.node->phase(), MasterPhase::running);
+    // The cycles after a resume are the same real-time path as before: nothing allocated (the
+    // step into the hold does allocate: its message and event, once, with the torque off).
+    EXPECT_EQ(arm.running_allocations, allocations_at_resume);
+    EXPECT_GT(arm.running_calls, calls_at_resume + 5000u);
     std::cout << "tracking RMS before the fault " << rms_before << " rad, after the resume " << obs.rms() << " rad\n";
     EXPECT_LE(obs.rms(), 2.0 * rms_before) << "before " << rms_before;
 }
