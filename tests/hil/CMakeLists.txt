@@ -1,14 +1,19 @@
 # hil: end-to-end runs of vdc-hil with the real binaries (vdc-sim-arm, vdc-moduled, vdc-master)
 # over network namespaces and a bridge. Need root; each test skips with a message otherwise.
+# The swap test computes the arm's gravity torque with KDL (tests/core/kdl_reference.hpp).
+find_package(orocos_kdl REQUIRED)
 add_executable(test_hil hil_test.cpp)
-target_link_libraries(test_hil PRIVATE vdc_hil_lib GTest::gtest_main)
-target_compile_definitions(test_hil PRIVATE VDC_HIL_BIN="$<TARGET_FILE:vdc-hil>")
+target_link_libraries(test_hil PRIVATE vdc_hil_lib ${orocos_kdl_LIBRARIES} GTest::gtest_main)
+target_include_directories(test_hil PRIVATE ${orocos_kdl_INCLUDE_DIRS})
+target_compile_definitions(test_hil PRIVATE VDC_HIL_BIN="$<TARGET_FILE:vdc-hil>"
+                           VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 foreach(t vdc-hil vdc-sim-arm vdc-moduled vdc-master)
   if(TARGET ${t})
     add_dependencies(test_hil ${t})
   endif()
 endforeach()
-gtest_discover_tests(test_hil TEST_PREFIX "hil." PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 90)
+# 180 s: the swap test makes two runs of up to 80 s each.
+gtest_discover_tests(test_hil TEST_PREFIX "hil." PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 180)
 
 # The floor measurement (tools/vdc_hil/src/floor.hpp) on a 3-module bus. Needs root and fails
 # without it instead of skipping: CI runs as root.

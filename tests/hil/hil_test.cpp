@@ -9,14 +9,18 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "../core/kdl_reference.hpp"
+#include "csv_table.hpp"
 #include "debris.hpp"
 #include "naming.hpp"
 #include "process.hpp"
 #include "summary.hpp"
+#include "vdcbus/robot/robot_file.hpp"
 
 namespace {
 namespace fs = std::filesystem;
@@ -30,6 +34,7 @@ struct HilRun {
     vdc::hil::ExitStatus status;
     json report;
     std::string output;
+    std::string logs;  // the run's --keep-logs directory
 };
 
 // Runs vdc-hil with `args` (plus --json and a test-unique bridge) as a child whose pid we know,
@@ -52,6 +57,7 @@ HilRun run_hil(const std::string& tag, std::vector<std::string> args) {
     child.start();
     HilRun r;
     r.pid = child.pid();
+    r.logs = dir + "/logs";
     // Wait for it; a run that hangs is stopped (SIGTERM: vdc-hil then tears down) and fails.
     const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(80);
     while (!child.poll() && std::chrono::steady_clock::now() < until)
@@ -263,6 +269,307 @@ TEST_F(Hil, KilledMasterModulesDropTorqueWithinWatchdog) {
         // (the torque went off 0.58 ms after the stamp, consistent with W periods after the last D).
         EXPECT_LE(zk.get<double>() + period_s, bound_s) << "module " << k + 1;
     }
+    EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
+}
+
+// ---- Recovery: hot swap and master restart (docs/hil.md, "Recovery") ----
+
+const std::string kDemo6 = std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml";
+
+// The swap's recovery record (kind "swap") of module k, or null.
+json swap_record(const json& report, int k) {
+    if (!report.contains("recovery") || !report["recovery"].is_array()) return nullptr;
+    for (const auto& r : report["recovery"])
+        if (r.value("kind", std::string{}) == "swap" && r.value("module", 0) == k) return r;
+    return nullptr;
+}
+
+bool has_event(const json& events, const std::string& name) {
+    if (!events.is_array()) return false;
+    for (const auto& e : events)
+        if (e.value("event", std::string{}) == name) return true;
+    return false;
+}
+
+// G(q): KDL's recursive Newton-Euler with q̇ = q̈ = 0 on the robot file's chain (tests/core).
+class Gravity {
+public:
+    explicit Gravity(const vdc::RobotDescription& r)
+        : chain_(vdc::test::kdl_chain(r.modules, r.base_mount)),
+          rne_(chain_, KDL::Vector(r.gravity.x(), r.gravity.y(), r.gravity.z())),
+          n_(chain_.getNrOfJoints()) {}
+    std::vector<double> operator()(const std::vector<double>& q) {
+        KDL::JntArray jq(n_), zero(n_), tau(n_);
+        for (unsigned i = 0; i < n_; ++i) jq(i) = q[i];
+        KDL::Wrenches f(chain_.getNrOfSegments(), KDL::Wrench::Zero());
+        EXPECT_GE(rne_.CartToJnt(jq, zero, zero, f, tau), 0);
+        std::vector<double> out(n_);
+        for (unsigned i = 0; i < n_; ++i) out[i] = tau(i);
+        return out;
+    }
+
+private:
+    KDL::Chain chain_;
+    KDL::ChainIdSolver_RNE rne_;
+    unsigned n_;
+};
+
+// From the arm's own log (vdc-sim-arm --log: t, q1..qn, qd1..qn, tau1..taun, τ = applied): the
+// torque with which each joint starts again after the hold, against the static torque that
+// holds the pose the brakes held, and the gravity torque's largest change over one period
+// before the kill. The static torque is G(q) + c: the arm's drive consumes τ − c (the robot
+// file's constant drive offset, docs/sim-arm.md), so a joint at rest is held by G + c, and
+// the modules' Step 8 commands exactly that at rest. Measured against G alone the step is c
+// (0.02 N·m on every demo6 joint), about 7 × the bound; step_gravity_only keeps that figure.
+struct TorqueStep {
+    double step = 0.0;               // max over joints |τ_k(first step) − G_k(q_held) − c_k|
+    double step_gravity_only = 0.0;  // max over joints |τ_k(first step) − G_k(q_held)|
+    double bound = 0.0;  // max over joints and periods before the kill |G_k(q(t+T)) − G_k(q(t))|
+    std::vector<double> per_joint_step, per_joint_tau, per_joint_gravity;
+    std::size_t kill_row = 0, held_row = 0;
+    bool found = false;
+};
+
+TorqueStep torque_step_at_resume(const std::string& arm_csv, const vdc::RobotDescription& robot, int swapped) {
+    const vdc::hil::CsvTable t = vdc::hil::CsvTable::read(arm_csv);
+    const std::size_t n = robot.modules.size();
+    std::vector<std::size_t> qc(n), tc(n);
+    for (std::size_t k = 0; k < n; ++k) {
+        qc[k] = t.column("q" + std::to_string(k + 1));
+        tc[k] = t.column("tau" + std::to_string(k + 1));
+    }
+    auto q = [&](std::size_t r) {
+        std::vector<double> v(n);
+        for (std::size_t k = 0; k < n; ++k) v[k] = t.at(r, qc[k]);
+        return v;
+    };
+    auto all = [&](std::size_t r, bool nonzero) {
+        for (std::size_t k = 0; k < n; ++k)
+            if ((t.at(r, tc[k]) != 0.0) != nonzero) return false;
+        return true;
+    };
+    TorqueStep s;
+    // Running: every joint driven. The kill: the swapped module's torque goes to zero (its node
+    // switches its drive off). The hold: every torque zero (the master's STOP, every brake on).
+    std::size_t run = 0;
+    while (run < t.rows() && !all(run, true)) ++run;
+    std::size_t kill = run;
+    while (kill < t.rows() && t.at(kill, tc[static_cast<std::size_t>(swapped - 1)]) != 0.0) ++kill;
+    std::size_t held = kill;
+    while (held < t.rows() && !all(held, false)) ++held;
+    if (run + 2 >= kill || held >= t.rows()) return s;
+    s.kill_row = kill;
+    s.held_row = held;
+    Gravity gravity(robot);
+    std::vector<double> g_prev = gravity(q(run));
+    for (std::size_t r = run + 1; r < kill; ++r) {
+        const std::vector<double> g = gravity(q(r));
+        for (std::size_t k = 0; k < n; ++k) s.bound = std::max(s.bound, std::abs(g[k] - g_prev[k]));
+        g_prev = g;
+    }
+    s.per_joint_step.assign(n, 0.0);
+    s.per_joint_tau.assign(n, 0.0);
+    s.per_joint_gravity.assign(n, 0.0);
+    for (std::size_t k = 0; k < n; ++k) {
+        std::size_t r = held;
+        while (r < t.rows() && t.at(r, tc[k]) == 0.0) ++r;
+        if (r >= t.rows()) return s;  // this joint never started again
+        const std::vector<double> g = gravity(q(r));
+        s.per_joint_tau[k] = t.at(r, tc[k]);
+        s.per_joint_gravity[k] = g[k];
+        s.per_joint_step[k] = std::abs(t.at(r, tc[k]) - g[k] - robot.modules[k].drive.offset);
+        s.step = std::max(s.step, s.per_joint_step[k]);
+        s.step_gravity_only = std::max(s.step_gravity_only, std::abs(t.at(r, tc[k]) - g[k]));
+    }
+    s.found = true;
+    return s;
+}
+
+std::string joined(const std::vector<double>& v) {
+    std::ostringstream o;
+    o.precision(6);
+    for (std::size_t i = 0; i < v.size(); ++i) o << (i ? ", " : "") << v[i];
+    return o.str();
+}
+
+// demo6, standard trajectory, real-time arm: module 3 dies 2 s after the arm is enabled, a
+// spare (serial m3-r1) appears for its chain position 1 s later; the master (defaults: hold on
+// loss) holds the arm, admits the spare and, with --auto-resume, runs on from the held pose.
+//
+// Two runs. The first at vdc-hil's defaults (compact16) for the hold, brake, spare, resume and
+// tracking. The second, the same in full32, for the torque step at the resume: compact16
+// carries D_k and F_kr in steps of 3.05e-3 N·m (docs/protocol.md 4.2), as large as the bound
+// (the gravity torque's change over one period, 2.1-5.7e-3 N·m seen), so there the check
+// would judge the wire's rounding (one D step, 3.05e-3 N·m on joint 1, failed 1 of 4 runs);
+// full32's rounding is ~1e-7 N·m. (Tracking is judged at compact16: with full32's tiny
+// error, ~2e-5 rad, one scheduling stall of the VM in the 6 s after the resume outweighs the
+// 2 s before; 2 of 6 full32 runs failed 2 × for that, 0 of 4 compact16 runs.)
+TEST_F(Hil, SwapDuringStandardTrajectoryHoldsAndResumes) {
+    HilRun r = run_hil("swap", {"--robot", kDemo6, "--clock", "realtime", "--rate", "1000", "--duration", "8",
+                                "--swap-module", "3@2:1", "--auto-resume"});
+    ASSERT_TRUE(r.report.is_object()) << r.output;
+    EXPECT_TRUE(r.status.exited && r.status.code == 0) << r.status.text() << "\n" << r.output;
+    EXPECT_EQ(r.report["exit_code"], 0) << r.report["failure"];
+    const json rec = swap_record(r.report, 3);
+    ASSERT_TRUE(rec.is_object()) << r.report.value("recovery", json()).dump(2) << "\n" << r.report["master_output_tail"];
+    std::cout << "swap record: " << rec.dump(2) << "\n";
+    ASSERT_TRUE(rec["killed_at_s"].is_number());
+    // Held within the master's hold time. Bound (H + 3) periods + 10 ms, H = hold_cycles (the
+    // master's default, 50): node 3 stops answering from the next A (≤ 1 period after the kill
+    // stamp); the master holds on the (H + 1)-th consecutive miss and STOPs every module in that
+    // cycle (H + 1); each node brakes as the STOP arrives (µs, one host thread), and the arm
+    // applies zero from its next step (≤ 1 period); vdc-hil sees it on its next 0.5 ms poll
+    // (+ 1). The 10 ms are the scheduling slack of this non-PREEMPT_RT kernel, as for the
+    // watchdog test above: vdc-hil itself is SCHED_OTHER on 2 shared cores.
+    const int hold_cycles = r.report["hold_cycles"].get<int>();
+    ASSERT_EQ(hold_cycles, 50);  // the programs' shipped default, never raised here
+    const double hold_bound_s = (hold_cycles + 3) * period_s + 0.010;
+    ASSERT_TRUE(rec["time_to_hold_s"].is_number()) << rec.dump(2);
+    ASSERT_TRUE(rec["time_to_brake_s"].is_number()) << rec.dump(2);
+    EXPECT_LE(rec["time_to_hold_s"].get<double>(), hold_bound_s);
+    EXPECT_GE(rec["time_to_hold_s"].get<double>(), (hold_cycles - 1) * period_s);  // not before H misses
+    EXPECT_LE(rec["time_to_brake_s"].get<double>(), hold_bound_s);
+    // The spare was admitted: another serial, and the master logged the change.
+    EXPECT_EQ(rec["replacement"], "accepted") << rec.dump(2);
+    ASSERT_TRUE(rec["serial_after"].is_string()) << rec.dump(2);
+    EXPECT_NE(rec["serial_after"], rec["serial_before"]);
+    EXPECT_EQ(rec["serial_before"], "m3");
+    EXPECT_EQ(rec["serial_after"], "m3-r1");
+    EXPECT_TRUE(has_event(rec["master_events"], "hold"));
+    EXPECT_TRUE(has_event(rec["master_events"], "replacement_accepted"));
+    // Resumed, after the spare appeared (1 s), and tracking again as well as before the kill.
+    ASSERT_TRUE(rec["time_to_resume_s"].is_number()) << rec.dump(2);
+    EXPECT_GE(rec["time_to_resume_s"].get<double>(), 1.0);
+    EXPECT_TRUE(rec["time_held_s"].is_number());
+    ASSERT_TRUE(rec["tracking_rms_before_rad"].is_number() && rec["tracking_rms_after_rad"].is_number()) << rec.dump(2);
+    EXPECT_GT(rec["tracking_rms_before_rad"].get<double>(), 0.0);
+    EXPECT_LE(rec["tracking_rms_after_rad"].get<double>(), 2.0 * rec["tracking_rms_before_rad"].get<double>());
+    EXPECT_TRUE(rec["time_to_tracking_s"].is_number()) << rec.dump(2);
+    EXPECT_GT(r.report.value("held_cycles", 0), 0) << "the master's held_cycles";
+    EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
+
+    // No torque step at the resume: every joint starts again with the static torque of the
+    // pose its brake held (gravity + the drive offset), to within what gravity itself changes
+    // in one period of the motion. The same run in full32 (above).
+    HilRun f = run_hil("swap32", {"--robot", kDemo6, "--clock", "realtime", "--rate", "1000", "--duration", "8",
+                                  "--profile", "full32", "--swap-module", "3@2:1", "--auto-resume"});
+    ASSERT_TRUE(f.report.is_object()) << f.output;
+    EXPECT_EQ(f.report["exit_code"], 0) << f.report["failure"];
+    const json rec32 = swap_record(f.report, 3);
+    ASSERT_TRUE(rec32.is_object() && rec32["time_to_resume_s"].is_number()) << f.report.value("recovery", json()).dump(2);
+    EXPECT_EQ(rec32["replacement"], "accepted");
+    const vdc::RobotDescription robot = vdc::load_robot_file(kDemo6);
+    const TorqueStep step16 = torque_step_at_resume(r.logs + "/arm.csv", robot, 3);  // reported, not judged
+    std::cout << "compact16 run: torque at resume max |tau - G(q_held) - c| = " << step16.step
+              << " N·m, bound " << step16.bound << " N·m\n";
+    const TorqueStep step = torque_step_at_resume(f.logs + "/arm.csv", robot, 3);
+    ASSERT_TRUE(step.found) << "no kill / hold / resume found in " << f.logs << "/arm.csv";
+    std::cout << "full32 run: torque at resume: max |tau - G(q_held) - c| = " << step.step << " N·m (per joint: "
+              << joined(step.per_joint_step) << "; tau " << joined(step.per_joint_tau) << "; G "
+              << joined(step.per_joint_gravity) << "), max |tau - G(q_held)| = " << step.step_gravity_only
+              << " N·m; bound = largest |G(q(t+T)) - G(q(t))| before the kill = " << step.bound << " N·m\n";
+    EXPECT_LE(step.step, step.bound);
+}
+
+// The spare's module 3 has its tip 1 cm longer than the file's: the master must refuse it,
+// name the module, the key and both values, and keep the arm held to the end (exit 1).
+TEST_F(Hil, IncompatibleSpareIsRefusedAndTheArmStaysHeld) {
+    const std::string dir = (fs::temp_directory_path() / ("vdc-hil-spare-" + std::to_string(::getpid()))).string();
+    fs::create_directories(dir);
+    const std::string spare = dir + "/spare.yaml";
+    {
+        std::ifstream in(kDemo6);
+        std::stringstream text;
+        text << in.rdbuf();
+        std::string s = text.str();
+        const std::string key = "tip_frame: {xyz: [0.0, 0.0, 0.09]";
+        const std::size_t m3 = s.find("- name: m3");
+        ASSERT_NE(m3, std::string::npos);
+        const std::size_t at = s.find(key, m3);
+        ASSERT_NE(at, std::string::npos);
+        s.replace(at, key.size(), "tip_frame: {xyz: [0.0, 0.0, 0.1]");
+        std::ofstream(spare) << s;
+    }
+    const vdc::RobotDescription changed = vdc::load_robot_file(spare);
+    ASSERT_EQ(changed.modules[2].tip_frame.p.z(), 0.1);  // the one value changed
+    HilRun r = run_hil("refuse", {"--robot", kDemo6, "--clock", "realtime", "--rate", "1000", "--duration", "4",
+                                  "--swap-module", "3@1:0.5", "--spare-robot", spare, "--auto-resume"});
+    fs::remove_all(dir);
+    ASSERT_TRUE(r.report.is_object()) << r.output;
+    EXPECT_TRUE(r.status.exited && r.status.code == 1) << r.status.text() << "\n" << r.output;
+    EXPECT_EQ(r.report["master_exit"].value("exit_code", -1), 1) << r.report["master_output_tail"];
+    const json rec = swap_record(r.report, 3);
+    ASSERT_TRUE(rec.is_object()) << r.report.value("recovery", json()).dump(2);
+    std::cout << "swap record: " << rec.dump(2) << "\n";
+    EXPECT_EQ(rec["replacement"], "refused") << rec.dump(2);
+    json refused;
+    for (const auto& e : rec["master_events"])
+        if (e.value("event", std::string{}) == "replacement_refused") refused = e;
+    ASSERT_TRUE(refused.is_object()) << rec["master_events"].dump(2);
+    EXPECT_EQ(refused["module"], "m3");
+    EXPECT_EQ(refused["address"], 3);
+    ASSERT_TRUE(refused["field"].is_string());
+    EXPECT_NE(refused["field"].get<std::string>().find("tip_frame"), std::string::npos) << refused.dump();
+    auto number = [](const json& v) {
+        return v.is_number() ? v.get<double>() : v.is_string() ? std::stod(v.get<std::string>()) : NAN;
+    };
+    EXPECT_EQ(number(refused["expected"]), 0.09) << refused.dump();
+    EXPECT_EQ(number(refused["got"]), 0.1) << refused.dump();
+    // Held to the end: no resume, and the arm held from the loss to the end of the run.
+    EXPECT_FALSE(has_event(r.report["events"], "resumed")) << r.report["events"].dump(2);
+    EXPECT_TRUE(rec["time_to_resume_s"].is_null());
+    EXPECT_TRUE(rec["time_to_brake_s"].is_number()) << rec.dump(2);
+    // Held from the hold (≈ 1.05 s) to the end (4 s): most of the last 2.9 s of cycles.
+    EXPECT_GE(r.report.value("held_cycles", 0), static_cast<int>(0.8 * 2.9 * rate_hz)) << r.report.value("held_cycles", 0);
+    EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
+}
+
+// The master is SIGKILLed 2 s in and a new one started at once for the remaining time: it must
+// take the arm over from the same daemons (RESET of modules whose watchdog faulted them) and
+// run it to the end.
+TEST_F(Hil, KilledMasterIsReplacedAndTheArmRunsWithNoDaemonRestarted) {
+    const double duration = 6.0, restart_at = 2.0;
+    HilRun r = run_hil("restart", {"--robot", kDemo6, "--clock", "realtime", "--rate", "1000", "--duration", "6",
+                                   "--restart-master-at", "2"});
+    ASSERT_TRUE(r.report.is_object()) << r.output;
+    EXPECT_TRUE(r.status.exited && r.status.code == 0) << r.status.text() << "\n" << r.output;
+    EXPECT_EQ(r.report["master_exit"].value("exit_code", -1), 0) << r.report["master_output_tail"];
+    json rec;
+    for (const auto& e : r.report["recovery"])
+        if (e.value("kind", std::string{}) == "master_restart") rec = e;
+    ASSERT_TRUE(rec.is_object()) << r.report["recovery"].dump(2);
+    std::cout << "restart record: " << rec.dump(2) << "\n";
+    EXPECT_EQ(rec["first_master_exit"].value("signal", 0), 9);
+    EXPECT_NE(rec["first_master_pid"], rec["new_master_pid"]);
+    ASSERT_TRUE(rec["time_to_running_s"].is_number()) << rec.dump(2);
+    // The same one module host served both masters: its pid at the kill is the one that ran to
+    // the end and exited 0 on vdc-hil's SIGTERM; no other module process was started.
+    int hosts = 0;
+    for (const auto& p : r.report["processes"]) {
+        if (p["role"] == "daemon") ADD_FAILURE() << "a per-module daemon in a shared-host run: " << p.dump();
+        if (p["role"] != "module-host") continue;
+        ++hosts;
+        ASSERT_EQ(rec["daemon_pids_at_kill"].size(), 1u);
+        EXPECT_EQ(p["pid"], rec["daemon_pids_at_kill"][0]);
+        EXPECT_EQ(p["status"].value("exit_code", -1), 0) << p.dump();
+    }
+    EXPECT_EQ(hosts, 1);
+    // The new master ran the rest of the run and the arm followed it: cycles for the remaining
+    // 4 s (less its start-up: discovery of 0.2 s, the configuration), tracking as in the short
+    // run's bound (10 % of A = 0.1 rad), and joint 1 (0.25 Hz) moving through at least A.
+    const double cycles = r.report["cycles"].get<double>();
+    EXPECT_GE(cycles, 0.8 * rate_hz * (duration - restart_at));
+    EXPECT_LE(cycles, rate_hz * (duration - restart_at) + 2.0);
+    const double amplitude = 0.1;
+    EXPECT_LT(r.report["tracking_rms_rad"].get<double>(), 0.10 * amplitude);
+    const vdc::hil::CsvTable log = vdc::hil::CsvTable::read(r.logs + "/master-2.csv");
+    const std::size_t q1 = log.column("q_1");
+    double lo = INFINITY, hi = -INFINITY;
+    for (std::size_t i = 0; i < log.rows(); ++i) {
+        lo = std::min(lo, log.at(i, q1));
+        hi = std::max(hi, log.at(i, q1));
+    }
+    EXPECT_GE(hi - lo, amplitude) << "joint 1 under the new master moved " << hi - lo << " rad";
     EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
 }
 

@@ -629,18 +629,16 @@ void Run::watch_recovery(std::int64_t now) {
         SwapState& st = swaps_[j];
         if (!st.killed_ns || st.braked_ns) continue;
         const int swapped = o_.swap_modules[j].module - 1;
+        // Every joint, the swapped one too: a SIGKILLed per-module daemon cannot engage its
+        // brake (the arm's command timeout only zeroes its torque), so there that joint is
+        // braked only when its spare's daemon engages the brake.
         bool all = true;
         for (int k = 0; k < n_ && all; ++k) {
             drv::sim::StateSample s;
             const auto& slot = seg.slots[k];
-            if (!drv::sim::read_state(slot, s) || s.applied_torque != 0.0) {
+            if (!drv::sim::read_state(slot, s) || s.applied_torque != 0.0 ||
+                slot.brake.load(std::memory_order_acquire) == 0)
                 all = false;
-                continue;
-            }
-            // A SIGKILLed daemon cannot engage its brake; its torque is zero once the arm's
-            // command timeout passed (the amplifier's own watchdog).
-            const bool dead_daemon = o_.daemons == "per-module" && k == swapped && !st.spare_ns;
-            if (!dead_daemon && slot.brake.load(std::memory_order_acquire) == 0) all = false;
         }
         if (all) {
             st.braked_ns = now;
