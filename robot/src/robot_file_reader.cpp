@@ -212,13 +212,45 @@ public:
         }
     }
 
+    // Optional as a whole and key by key: what is not given keeps DriveScaling's default.
+    DriveScaling scaling(const YAML::Node& n, const std::string& key) const {
+        check_map(n, key, {"counts_per_revolution", "gear_ratio", "position_offset", "direction", "rated_torque"});
+        DriveScaling s;
+        if (const YAML::Node v = n["counts_per_revolution"]; v.IsDefined()) {
+            // 2^53: the largest count a double holds with every integer below it.
+            const std::string k = child(key, "counts_per_revolution");
+            const std::string allowed = "an integer from 1 to 9007199254740992 (encoder counts per motor revolution)";
+            s.counts_per_revolution = number(v, k, allowed);
+            if (!(s.counts_per_revolution >= 1.0)) fail(v, k, "must be >= 1, got " + v.Scalar(), allowed);
+            if (!(s.counts_per_revolution <= 9007199254740992.0)) fail(v, k, "out of range: " + v.Scalar(), allowed);
+            if (s.counts_per_revolution != std::floor(s.counts_per_revolution))
+                fail(v, k, "must be an integer, got " + v.Scalar(), allowed);
+        }
+        if (const YAML::Node v = n["gear_ratio"]; v.IsDefined())
+            s.gear_ratio = positive(v, child(key, "gear_ratio"),
+                                    " (motor revolutions per joint revolution; the sign is direction's)");
+        if (const YAML::Node v = n["position_offset"]; v.IsDefined())
+            s.position_offset = number(v, child(key, "position_offset"), std::string(kFinite) + " (rad at the joint)");
+        if (const YAML::Node v = n["direction"]; v.IsDefined()) {
+            const std::string k = child(key, "direction");
+            const std::string allowed = "1 or -1 (-1: the motor turns against the joint's z axis)";
+            const double d = number(v, k, allowed);
+            if (d != 1.0 && d != -1.0) fail(v, k, "must be 1 or -1, got " + v.Scalar(), allowed);
+            s.direction = d > 0 ? 1 : -1;
+        }
+        if (const YAML::Node v = n["rated_torque"]; v.IsDefined())
+            s.rated_torque = positive(v, child(key, "rated_torque"), " (N·m at the motor)");
+        return s;
+    }
+
     Drive drive(const YAML::Node& n, const std::string& key) const {
-        check_map(n, key, {"rotor_inertia", "coulomb", "viscous", "offset"});
+        check_map(n, key, {"rotor_inertia", "coulomb", "viscous", "offset", "scaling"});
         Drive d;
         d.rotor_inertia = non_negative(require(n, key, "rotor_inertia", "a finite number >= 0 (kg·m²)"), child(key, "rotor_inertia"), " (kg·m², reflected to the joint)");
         d.coulomb = non_negative(require(n, key, "coulomb", "a finite number >= 0 (N·m)"), child(key, "coulomb"), " (N·m)");
         d.viscous = non_negative(require(n, key, "viscous", "a finite number >= 0 (N·m·s/rad)"), child(key, "viscous"), " (N·m·s/rad)");
         d.offset = number(require(n, key, "offset", "a finite number (N·m)"), child(key, "offset"), std::string(kFinite) + " (N·m)");
+        if (const YAML::Node sc = n["scaling"]; sc.IsDefined()) d.scaling = scaling(sc, child(key, "scaling"));
         return d;
     }
 
@@ -257,7 +289,7 @@ public:
         const std::string link_what = "{mass, com, inertia: {ixx, iyy, izz, ixy, ixz, iyz}}";
         m.proximal_link = link(require(n, key, "proximal_link", link_what), child(key, "proximal_link"));
         m.distal_link = link(require(n, key, "distal_link", link_what), child(key, "distal_link"));
-        m.drive = drive(require(n, key, "drive", "{rotor_inertia, coulomb, viscous, offset}"), child(key, "drive"));
+        m.drive = drive(require(n, key, "drive", "{rotor_inertia, coulomb, viscous, offset[, scaling]}"), child(key, "drive"));
         m.limits = limits(require(n, key, "limits", "{position: [min, max], velocity, torque}"), child(key, "limits"));
         return m;
     }

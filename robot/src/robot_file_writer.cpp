@@ -1,6 +1,7 @@
 // Robot-file writer: the canonical YAML of a module and of a robot. Doubles are printed with
 // 17 significant digits, which a correctly rounded reader (std::from_chars) maps back to the
 // same double, so write → read is exact.
+#include <cmath>
 #include <cstdio>
 #include <sstream>
 #include <stdexcept>
@@ -41,6 +42,23 @@ void link(std::ostringstream& out, const char* key, const RigidBody& b, const st
         << ", iyz: " << num(I(1, 2)) << "}\n";
 }
 
+// Written only when something differs from DriveScaling's defaults, so the descriptor text
+// (and its hash) of a module without a scaling is what it was before the key existed; within
+// it the two "not given" zeros are left out, as the reader would refuse them.
+std::string scaling(const DriveScaling& s) {
+    const DriveScaling none;
+    if (s.counts_per_revolution == none.counts_per_revolution && s.gear_ratio == none.gear_ratio &&
+        s.position_offset == none.position_offset && !std::signbit(s.position_offset) &&
+        s.direction == none.direction && s.rated_torque == none.rated_torque)
+        return "";
+    std::string out = ", scaling: {";
+    if (s.counts_per_revolution != 0) out += "counts_per_revolution: " + num(s.counts_per_revolution) + ", ";
+    out += "gear_ratio: " + num(s.gear_ratio) + ", position_offset: " + num(s.position_offset) +
+           ", direction: " + std::to_string(s.direction);
+    if (s.rated_torque != 0) out += ", rated_torque: " + num(s.rated_torque);
+    return out + "}";
+}
+
 // ind: indentation of the entry's keys; first_prefix replaces ind on the first line ("- ").
 void module_body(std::ostringstream& out, const ModuleDescriptor& m, const std::string& ind,
                  const std::string& first_prefix, bool with_mount) {
@@ -52,7 +70,7 @@ void module_body(std::ostringstream& out, const ModuleDescriptor& m, const std::
     link(out, "distal_link", m.distal_link, ind);
     const Drive& d = m.drive;
     out << ind << "drive: {rotor_inertia: " << num(d.rotor_inertia) << ", coulomb: " << num(d.coulomb)
-        << ", viscous: " << num(d.viscous) << ", offset: " << num(d.offset) << "}\n";
+        << ", viscous: " << num(d.viscous) << ", offset: " << num(d.offset) << scaling(d.scaling) << "}\n";
     const JointLimits& l = m.limits;
     out << ind << "limits: {position: [" << num(l.position_min) << ", " << num(l.position_max)
         << "], velocity: " << num(l.velocity) << ", torque: " << num(l.torque) << "}\n";

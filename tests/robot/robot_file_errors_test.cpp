@@ -202,6 +202,107 @@ TEST(RobotFileErrors, BadDrive) {
     expect_error(c, line_of(c, "-0.4"), "modules[0].drive.coulomb", "must be >= 0", ">= 0 (N·m)");
 }
 
+// kGood with module b's drive written as a block with every scaling key, then `from` → `to`.
+std::string scaled(const std::string& from = "", const std::string& to = "") {
+    std::string t = edit("    drive: {rotor_inertia: 0.05, coulomb: 0.4, viscous: 0.8, offset: 0}\n",
+                         "    drive:\n"
+                         "      rotor_inertia: 0.05\n"
+                         "      coulomb: 0.4\n"
+                         "      viscous: 0.8\n"
+                         "      offset: 0\n"
+                         "      scaling:\n"
+                         "        counts_per_revolution: 131072\n"
+                         "        gear_ratio: 100\n"
+                         "        position_offset: 0.25\n"
+                         "        direction: -1\n"
+                         "        rated_torque: 1.27\n",
+                         1);
+    if (from.empty()) return t;
+    const std::size_t at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return t.replace(at, from.size(), to);
+}
+
+TEST(RobotFileErrors, ScalingParsesAndIsOptional) {
+    const auto r = vdc::parse_robot_yaml(scaled(), "scaled.yaml");
+    const vdc::DriveScaling& s = r.modules[1].drive.scaling;
+    EXPECT_EQ(s.counts_per_revolution, 131072.0);
+    EXPECT_EQ(s.gear_ratio, 100.0);
+    EXPECT_EQ(s.position_offset, 0.25);
+    EXPECT_EQ(s.direction, -1);
+    EXPECT_EQ(s.rated_torque, 1.27);
+    // Module a has none: every field keeps its "not given" default.
+    const vdc::DriveScaling& none = r.modules[0].drive.scaling;
+    EXPECT_EQ(none.counts_per_revolution, 0.0);
+    EXPECT_EQ(none.gear_ratio, 1.0);
+    EXPECT_EQ(none.position_offset, 0.0);
+    EXPECT_EQ(none.direction, 1);
+    EXPECT_EQ(none.rated_torque, 0.0);
+    // Each key is optional on its own.
+    const auto part = vdc::parse_robot_yaml(scaled("        gear_ratio: 100\n", ""), "part.yaml");
+    EXPECT_EQ(part.modules[1].drive.scaling.gear_ratio, 1.0);
+    EXPECT_EQ(part.modules[1].drive.scaling.counts_per_revolution, 131072.0);
+}
+
+TEST(RobotFileErrors, ScalingUnknownKey) {
+    const std::string t = scaled("gear_ratio: 100", "gear: 100");
+    expect_error(t, line_of(t, "gear: 100"), "modules[1].drive.scaling.gear", "unknown key 'gear'",
+                 "counts_per_revolution, gear_ratio, position_offset, direction, rated_torque");
+    expect_error(edit("offset: 0}", "offset: 0, scaling: 5}", 1), line_of(kGood, "offset: 0}", 1),
+                 "modules[1].drive.scaling", "expected a mapping", "counts_per_revolution");
+}
+
+TEST(RobotFileErrors, ScalingCountsNotAnInteger) {
+    const std::string t = scaled("131072", "131072.5");
+    expect_error(t, line_of(t, "131072.5"), "modules[1].drive.scaling.counts_per_revolution",
+                 "must be an integer, got 131072.5", "an integer from 1 to 9007199254740992");
+}
+
+TEST(RobotFileErrors, ScalingCountsBelowOneOrTooLarge) {
+    const std::string z = scaled("131072", "0");
+    expect_error(z, line_of(z, "counts_per_revolution: 0"), "modules[1].drive.scaling.counts_per_revolution",
+                 "must be >= 1, got 0", "an integer from 1 to");
+    const std::string n = scaled("131072", "-4096");
+    expect_error(n, line_of(n, "-4096"), "modules[1].drive.scaling.counts_per_revolution", "must be >= 1, got -4096",
+                 "an integer from 1 to");
+    const std::string big = scaled("131072", "1e16");
+    expect_error(big, line_of(big, "1e16"), "modules[1].drive.scaling.counts_per_revolution", "out of range: 1e16",
+                 "to 9007199254740992");
+}
+
+TEST(RobotFileErrors, ScalingGearRatioNotPositive) {
+    const std::string z = scaled("gear_ratio: 100", "gear_ratio: 0");
+    expect_error(z, line_of(z, "gear_ratio: 0"), "modules[1].drive.scaling.gear_ratio", "must be > 0, got 0",
+                 "the sign is direction's");
+    const std::string n = scaled("gear_ratio: 100", "gear_ratio: -100");
+    expect_error(n, line_of(n, "gear_ratio: -100"), "modules[1].drive.scaling.gear_ratio", "must be > 0, got -100",
+                 "> 0 (motor revolutions per joint revolution");
+}
+
+TEST(RobotFileErrors, ScalingDirectionNotPlusOrMinusOne) {
+    for (const char* bad : {"0", "2", "-0.5"}) {
+        const std::string t = scaled("direction: -1", std::string("direction: ") + bad);
+        expect_error(t, line_of(t, std::string("direction: ") + bad), "modules[1].drive.scaling.direction",
+                     std::string("must be 1 or -1, got ") + bad, "1 or -1");
+    }
+    const std::string w = scaled("direction: -1", "direction: reverse");
+    expect_error(w, line_of(w, "reverse"), "modules[1].drive.scaling.direction", "'reverse' is not a number", "1 or -1");
+}
+
+TEST(RobotFileErrors, ScalingRatedTorqueNotPositive) {
+    const std::string t = scaled("rated_torque: 1.27", "rated_torque: 0");
+    expect_error(t, line_of(t, "rated_torque: 0"), "modules[1].drive.scaling.rated_torque", "must be > 0, got 0",
+                 "> 0 (N·m at the motor)");
+    const std::string inf = scaled("rated_torque: 1.27", "rated_torque: .inf");
+    expect_error(inf, line_of(inf, ".inf"), "modules[1].drive.scaling.rated_torque", "non-finite", "(N·m at the motor)");
+}
+
+TEST(RobotFileErrors, ScalingPositionOffsetNotFinite) {
+    const std::string t = scaled("position_offset: 0.25", "position_offset: .nan");
+    expect_error(t, line_of(t, ".nan"), "modules[1].drive.scaling.position_offset", "non-finite",
+                 "a finite number (rad at the joint)");
+}
+
 TEST(RobotFileErrors, DuplicateModuleNames) {
     const std::string t = edit("  - name: b", "  - name: a");
     expect_error(t, line_of(t, "name: a", 1), "modules[1].name", "duplicate module name 'a'", "unique");

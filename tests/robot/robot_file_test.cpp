@@ -30,6 +30,13 @@ void expect_same(const vdc::ModuleDescriptor& a, const vdc::ModuleDescriptor& b)
     EXPECT_EQ(a.drive.coulomb, b.drive.coulomb);
     EXPECT_EQ(a.drive.viscous, b.drive.viscous);
     EXPECT_EQ(a.drive.offset, b.drive.offset);
+    const vdc::DriveScaling &sa = a.drive.scaling, &sb = b.drive.scaling;
+    EXPECT_EQ(sa.counts_per_revolution, sb.counts_per_revolution);
+    EXPECT_EQ(sa.gear_ratio, sb.gear_ratio);
+    EXPECT_EQ(sa.position_offset, sb.position_offset);
+    EXPECT_EQ(std::signbit(sa.position_offset), std::signbit(sb.position_offset));
+    EXPECT_EQ(sa.direction, sb.direction);
+    EXPECT_EQ(sa.rated_torque, sb.rated_torque);
     EXPECT_EQ(a.limits.position_min, b.limits.position_min);
     EXPECT_EQ(a.limits.position_max, b.limits.position_max);
     EXPECT_EQ(a.limits.velocity, b.limits.velocity);
@@ -136,10 +143,47 @@ TEST(RoundTrip, ModuleYamlIsExactForRandomValues) {
             b->inertia << 0.01 + 0.001 * u(rng), off, -off, off, 0.01 + 0.001 * u(rng), 0.5 * off,
                 -off, 0.5 * off, 0.01 + 0.001 * u(rng);
         }
-        m.drive = {std::abs(u(rng)), std::abs(u(rng)), std::abs(u(rng)), u(rng)};
+        m.drive.rotor_inertia = std::abs(u(rng));
+        m.drive.coulomb = std::abs(u(rng));
+        m.drive.viscous = std::abs(u(rng));
+        m.drive.offset = u(rng);
+        if (i % 2 == 1) {  // every other module with a drive scaling, its "not given" zeros now and then
+            vdc::DriveScaling& sc = m.drive.scaling;
+            sc.counts_per_revolution = i % 6 == 1 ? 0.0 : std::floor(1 + std::abs(u(rng)) * 1e7);
+            sc.gear_ratio = 1 + std::abs(u(rng)) * 160;
+            sc.position_offset = u(rng) * 3;
+            sc.direction = u(rng) < 0 ? -1 : 1;
+            sc.rated_torque = i % 10 == 3 ? 0.0 : std::abs(u(rng)) + 0.01;
+        }
         m.limits = {-3.0 + u(rng) * 0.1, 3.0 + u(rng) * 0.1, 1.0 + std::abs(u(rng)), 5.0 + std::abs(u(rng))};
         expect_same(m, vdc::parse_module_yaml(vdc::module_to_yaml(m), "descriptor"));
     }
+}
+
+TEST(RoundTrip, DriveScalingIsWrittenOnlyWhenGiven) {
+    // A module without a scaling has the descriptor text it had before the key existed, so its
+    // hash (DISCOVERY_REPLY) does not change; one with a scaling carries it exactly.
+    vdc::ModuleDescriptor m = vdc::load_robot_file(kSource + "/robots/demo6.yaml").modules[2];
+    const std::string plain = vdc::module_to_yaml(m);
+    EXPECT_EQ(plain.find("scaling"), std::string::npos) << plain;
+    EXPECT_NE(plain.find("drive: {rotor_inertia: "), std::string::npos) << plain;
+    m.drive.scaling = {131072, 100, -0.125, -1, 1.27};
+    const std::string text = vdc::module_to_yaml(m);
+    EXPECT_NE(text.find("scaling: {counts_per_revolution: 131072, gear_ratio: 100, position_offset: -0.125, "
+                        "direction: -1, rated_torque: 1.27}}"),
+              std::string::npos)
+        << text;
+    expect_same(m, vdc::parse_module_yaml(text, "descriptor"));
+    // The "not given" zeros are left out (the reader refuses an explicit 0).
+    m.drive.scaling = {0, 50, 0, 1, 0};
+    const std::string partial = vdc::module_to_yaml(m);
+    EXPECT_NE(partial.find("scaling: {gear_ratio: 50, position_offset: 0, direction: 1}}"), std::string::npos)
+        << partial;
+    expect_same(m, vdc::parse_module_yaml(partial, "descriptor"));
+    // -0.0 alone differs from the default only in its sign bit, and survives too.
+    m.drive.scaling = {};
+    m.drive.scaling.position_offset = -0.0;
+    expect_same(m, vdc::parse_module_yaml(vdc::module_to_yaml(m), "descriptor"));
 }
 
 TEST(RoundTrip, ModuleBuiltFromMatricesIsClose) {
@@ -162,6 +206,7 @@ TEST(RoundTrip, RobotYamlIsExact) {
     r.base_mount_rpy = {0.1, 0.2, 0.3};
     r.base_mount.R = vdc::rpy_to_matrix(r.base_mount_rpy);
     r.gravity = {0.1, -0.2, -9.80665};
+    r.modules[4].drive.scaling = {524288, 121, 0.5 / 3.0, -1, 0.64};
     const std::string text = vdc::robot_to_yaml(r);
     const auto back = vdc::parse_robot_yaml(text, "written");
     EXPECT_EQ(back.name, r.name);

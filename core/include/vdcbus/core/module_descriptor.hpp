@@ -16,13 +16,27 @@ struct RigidBody {
     Mat3 inertia = Mat3::Zero();  // tensor about the com, body-frame axes (URDF <inertia> entries)
 };
 
+// How a real drive's numbers map to the joint's SI units (docs/robot-file.md). With c encoder
+// counts at the motor and the motor torque τ_m:
+//   q = direction · 2π · c / (counts_per_revolution · gear_ratio) + position_offset   (rad)
+//   τ_m = direction · τ / gear_ratio                                                  (N·m)
+// The control law never reads it; joint drivers do. Defaults: nothing given, identity.
+struct DriveScaling {
+    double counts_per_revolution = 0;  // encoder counts per motor revolution, 0: not given
+    double gear_ratio = 1;             // motor revolutions per joint revolution, > 0
+    double position_offset = 0;        // rad: the joint position at count 0
+    int direction = 1;                 // +1, or -1 when the motor turns against the joint's z axis
+    double rated_torque = 0;           // N·m at the motor (CiA 402 0x6076), 0: not given
+};
+
 // θ_k = [I_m, k_c, k_v, c] (seed eq. 21): rotor inertia reflected to the joint, Coulomb and
-// viscous friction, and a constant offset for asymmetric friction.
+// viscous friction, and a constant offset for asymmetric friction; and the drive's scaling.
 struct Drive {
     double rotor_inertia = 0.0;  // kg·m²
     double coulomb = 0.0;        // N·m
     double viscous = 0.0;        // N·m·s/rad
     double offset = 0.0;         // N·m
+    DriveScaling scaling;
 };
 
 struct JointLimits {
