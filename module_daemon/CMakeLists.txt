@@ -2,7 +2,7 @@
 # one process. vdc_module_node is the I/O-free core (ModuleNode, state machine, descriptor
 # identity, the module list, the node recipe shared by start-up and spares); vdc_module_host
 # serves nodes from one real-time thread over their transports; src/main.cpp is the edge
-# (options, EthTransport per node, SimulatedJoint, logging).
+# (options, EthTransport per node, the joint its --joint URI names, logging).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 find_package(nlohmann_json 3 REQUIRED)
@@ -17,6 +17,12 @@ add_library(vdc_module_host STATIC src/module_host.cpp)
 target_link_libraries(vdc_module_host PUBLIC vdc_module_node vdc_transport vdc_rt)
 
 add_executable(vdc-moduled src/main.cpp)
-target_link_libraries(vdc-moduled PRIVATE vdc_module_host vdc_robot vdc_eth vdc_joint vdc_rt
+# vdc_joint_factory directly: its objects (self-registering joint drivers) only reach a program
+# that links it itself.
+target_link_libraries(vdc-moduled PRIVATE vdc_module_host vdc_robot vdc_eth vdc_joint_factory vdc_rt
                       CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json)
 target_compile_definitions(vdc-moduled PRIVATE VDCBUS_VERSION="${PROJECT_VERSION}")
+# Joint plugins named without a '/' are found in the build's lib/ (the example plugin is built
+# there, and with the daemon).
+set_target_properties(vdc-moduled PROPERTIES BUILD_RPATH "\$ORIGIN/../lib")
+add_dependencies(vdc-moduled vdc_joint_example)

@@ -1,6 +1,7 @@
 // vdc-moduled: the I/O edge around one or more ModuleNodes. For each hosted module it opens
 // the raw-Ethernet transport (the bus group and EtherType of docs/protocol.md §2; in the
-// interface's network namespace when --netns is given) and the joint hardware, then runs ONE
+// interface's network namespace when --netns is given) and the joint hardware its --joint URI
+// names (drv::make_joint: sim:, plugin:, and drivers registered in this binary), then runs ONE
 // real-time thread (ModuleHost: one wait over every socket → ModuleNode → replies), while the
 // main thread drains the nodes' transition rings into spdlog and waits for signals (and builds
 // the spare a SIGRTMIN asks for, which the RT thread swaps in). At exit it writes each node's
@@ -20,7 +21,7 @@
 
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/drivers/netns.hpp"
-#include "vdcbus/drivers/simulated_joint.hpp"
+#include "vdcbus/drivers/joint_factory.hpp"
 #include "vdcbus/module_daemon/module_host.hpp"
 #include "vdcbus/module_daemon/module_list.hpp"
 #include "vdcbus/protocol/ethernet.hpp"
@@ -36,8 +37,8 @@ using namespace vdc::moduled;
 using json = nlohmann::ordered_json;
 
 struct Options {
-    std::vector<std::string> modules, interfaces, netns;
-    std::string robot, spare_robot, joint, controller = "vdc", serial, log, json;
+    std::vector<std::string> modules, interfaces, netns, joints;
+    std::string robot, spare_robot, controller = "vdc", serial, log, json;
     unsigned watchdog_periods = NodeOptions{}.watchdog_periods;
     int priority = 80;
     int cpu = -1;
@@ -173,9 +174,11 @@ HostedNode open_node(const RobotDescription& robot, const Options& o, unsigned k
     check_descriptor(robot, o.robot, k);
 
     try {
-        h.joint = std::make_unique<drv::SimulatedJoint>(o.joint.substr(4), k - 1);
+        h.joint = drv::make_joint(pick(o.joints, i, count, k), {k, descriptor});
+    } catch (const drv::JointUriError& e) {
+        throw BadUsage("module " + descriptor.name + ": " + e.what());
     } catch (const std::exception& e) {
-        throw std::runtime_error("module " + descriptor.name + ": joint " + o.joint + ": " + e.what());
+        throw std::runtime_error("module " + descriptor.name + ": " + e.what());
     }
     drv::EthConfig ec;
     ec.interface = pick(o.interfaces, i, count, k);
@@ -246,8 +249,13 @@ int main(int argc, char** argv) {
                    "incompatible link length); it must describe every hosted module. Default: module K of --robot. "
                    "Only the descriptors are used; gains stay those of --robot")
         ->check(CLI::ExistingFile);
-    app.add_option("--joint", o.joint, "joint hardware: sim:SHM_NAME = vdc-sim-arm's segment, slot K-1 for module K")
-        ->required();
+    app.add_option("--joint", o.joints,
+                   "joint hardware as a URI: one for every module ({K} becomes the module's index, e.g. "
+                   "cia402:can0:{K}), or one per module in --module order. Forms:\n" +
+                       drv::joint_uri_help() +
+                       "A bad URI or arguments exit 2, hardware that cannot be opened 1 (docs/hardware.md)")
+        ->required()
+        ->take_all();
     app.add_option("--controller", o.controller,
                    "vdc: Steps 4 and 8; torque: apply D's value as the joint torque (ctc/pid baselines), no C reply")
         ->check(CLI::IsMember({"vdc", "torque"}))
@@ -309,13 +317,12 @@ int main(int argc, char** argv) {
         }
         check_per_module("--interface", o.interfaces, ks.size());
         check_per_module("--netns", o.netns, ks.size());
+        check_per_module("--joint", o.joints, ks.size());
         if (ks.size() > 1 && !o.json.empty() && o.json.find("{K}") == std::string::npos)
             throw BadUsage("--json " + o.json + ": with " + std::to_string(ks.size()) +
                            " modules the file name must contain {K} (one file per module)");
         if (ks.size() > 1 && !o.serial.empty() && o.serial.find("{K}") == std::string::npos)
             throw BadUsage("--serial " + o.serial + ": with several modules it must contain {K}");
-        if (o.joint.rfind("sim:", 0) != 0 || o.joint.size() <= 4)
-            throw BadUsage("--joint " + o.joint + ": unknown joint hardware (allowed: sim:SHM_NAME)");
     } catch (const std::exception& e) {
         spdlog::error("{}", e.what());
         return 2;
@@ -331,10 +338,13 @@ int main(int argc, char** argv) {
         spdlog::error("{}", e.what());
         return 1;  // the nodes opened so far detach (torque off, brake on) as `nodes` goes
     }
-    for (const HostedNode& h : nodes)
+    for (std::size_t i = 0; i < nodes.size(); ++i) {
+        const HostedNode& h = nodes[i];
         spdlog::info("module {} (K={}) on {} (MAC {}), joint {}, controller {}, watchdog {} periods", h.name, h.module,
                      dynamic_cast<const drv::EthTransport&>(*h.transport).config().interface,
-                     drv::to_string(h.transport->local_address().mac), o.joint, o.controller, o.watchdog_periods);
+                     drv::to_string(h.transport->local_address().mac), pick(o.joints, i, nodes.size(), h.module),
+                     o.controller, o.watchdog_periods);
+    }
 
     HostOptions hopt;
     hopt.spin_ns = static_cast<std::int64_t>(o.spin_us) * 1000;

@@ -17,3 +17,33 @@ target_link_libraries(test_drivers_can PRIVATE vdc_can vdc_protocol GTest::gtest
 add_test(NAME drivers.can
          COMMAND ${PROJECT_SOURCE_DIR}/tools/uml/run-can-tests.sh $<TARGET_FILE:test_drivers_can>)
 set_tests_properties(drivers.can PROPERTIES LABELS can SKIP_RETURN_CODE 77 TIMEOUT 180 RUN_SERIAL TRUE)
+
+# Joint hardware chosen by URI (unit): the URI text, the scheme registry, sim: on a segment the
+# test owns, the plugin ABI through the example plugin and two test plugins (one with modes
+# chosen by ARGS, one without the entry), and vdc-moduled's exit codes for bad URIs.
+foreach(_plugin test_plugin_modes test_plugin_no_entry)
+  add_library(${_plugin} MODULE ${_plugin}.c)
+  target_include_directories(${_plugin} PRIVATE ${PROJECT_SOURCE_DIR}/drivers/joint/include)
+  set_target_properties(${_plugin} PROPERTIES C_STANDARD 11 C_VISIBILITY_PRESET hidden)
+endforeach()
+add_executable(test_drivers_joint joint_uri_test.cpp joint_factory_test.cpp plugin_joint_test.cpp
+               moduled_joint_uri_test.cpp)
+# vdc_joint_factory directly (an OBJECT library); the allocation counter for the no-allocation check.
+target_link_libraries(test_drivers_joint PRIVATE vdc_joint_factory vdc_robot vdc_rt vdc_rt_allocation_counter
+                      GTest::gtest_main)
+target_compile_definitions(test_drivers_joint PRIVATE VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           VDC_JOINT_EXAMPLE_PLUGIN="$<TARGET_FILE:vdc_joint_example>"
+                           VDC_TEST_PLUGIN_MODES="$<TARGET_FILE:test_plugin_modes>"
+                           VDC_TEST_PLUGIN_NO_ENTRY="$<TARGET_FILE:test_plugin_no_entry>"
+                           VDC_MODULED_BIN="$<TARGET_FILE:vdc-moduled>")
+add_dependencies(test_drivers_joint vdc_joint_example test_plugin_modes test_plugin_no_entry vdc-moduled)
+gtest_discover_tests(test_drivers_joint TEST_PREFIX "drivers." PROPERTIES LABELS unit)
+
+# vdc-moduled with --joint plugin:... on a veth pair (root).
+add_executable(test_drivers_plugin_veth plugin_daemon_veth_test.cpp)
+target_link_libraries(test_drivers_plugin_veth PRIVATE vdc_eth vdc_protocol vdc_rt nlohmann_json::nlohmann_json
+                      GTest::gtest_main)
+target_compile_definitions(test_drivers_plugin_veth PRIVATE VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           VDC_MODULED_BIN="$<TARGET_FILE:vdc-moduled>")
+add_dependencies(test_drivers_plugin_veth vdc-moduled vdc_joint_example)
+gtest_discover_tests(test_drivers_plugin_veth TEST_PREFIX "drivers." PROPERTIES LABELS veth RUN_SERIAL TRUE)

@@ -1,0 +1,170 @@
+// vdc-moduled driving a plugin joint (label veth, needs root): the real binary on a veth pair
+// with --joint plugin:libvdc_joint_example.so:ARGS answers DISCOVERY, is configured and
+// enabled, and in 20 torque-mode cycles its A replies carry exactly the positions and
+// velocities of the plugin's model under the torque D carried; SIGTERM → exit 0, and the JSON
+// has the last position read.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "vdcbus/drivers/eth_transport.hpp"
+#include "vdcbus/protocol/cyclic.hpp"
+#include "vdcbus/protocol/ethernet.hpp"
+#include "vdcbus/protocol/management.hpp"
+#include "vdcbus/rt/clock.hpp"
+
+extern char** environ;
+using namespace vdc;
+namespace p = vdc::proto;
+
+namespace {
+
+struct VethPair {
+    std::string a, b;
+    bool ok = false;
+    VethPair() {
+        const std::string id = std::to_string(::getpid() % 100000);
+        a = "vdcpj" + id + "a";
+        b = "vdcpj" + id + "b";
+        std::system(("ip link del " + a + " 2>/dev/null").c_str());  // debris of an earlier run
+        ok = std::system(("ip link add " + a + " type veth peer name " + b + " && ip link set " + a +
+                          " up && ip link set " + b + " up").c_str()) == 0;
+    }
+    ~VethPair() { std::system(("ip link del " + a + " 2>/dev/null").c_str()); }
+};
+
+struct Daemon {
+    pid_t pid = -1;
+    explicit Daemon(std::vector<std::string> args) {
+        std::vector<char*> argv;
+        for (auto& s : args) argv.push_back(s.data());
+        argv.push_back(nullptr);
+        if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) pid = -1;
+    }
+    int stop() {
+        if (pid <= 0) return -1;
+        ::kill(pid, SIGTERM);
+        int st = 0;
+        ::waitpid(pid, &st, 0);
+        pid = -1;
+        return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    }
+    ~Daemon() {
+        if (pid > 0) {
+            ::kill(pid, SIGKILL);
+            ::waitpid(pid, nullptr, 0);
+        }
+    }
+};
+
+struct Bus {
+    drv::EthTransport eth;
+    p::ProtocolConfig cfg;
+    std::array<std::uint8_t, 1600> tx{}, rx{};
+    explicit Bus(const drv::EthConfig& c) : eth(c) { cfg.profile = p::Profile::full32; }
+    void send(const drv::MacAddress& dst, const p::Encoded& e) {
+        ASSERT_TRUE(e.ok());
+        const std::size_t len = std::max(e.length, p::kEthMinPayload);
+        std::fill(tx.begin() + static_cast<std::ptrdiff_t>(e.length), tx.begin() + static_cast<std::ptrdiff_t>(len), 0);
+        ASSERT_EQ(eth.send({dst, 0}, {tx.data(), len}), drv::Status::ok);
+    }
+    std::span<const std::uint8_t> wait_for(p::MsgType type, int ms, drv::Address* from = nullptr) {
+        const drv::MonoNs deadline = rt::now_ns() + ms * 1'000'000LL;
+        drv::Received r;
+        while (eth.receive(rx, deadline, r) == drv::Status::ok) {
+            const auto m = p::decode_message({rx.data(), r.length});
+            if (m.ok() && m.value.header.type == type) {
+                if (from) *from = r.source;
+                return {rx.data(), r.length};
+            }
+        }
+        return {};
+    }
+};
+
+}  // namespace
+
+TEST(PluginDaemonVeth, DiscoverConfigureAndDriveThePluginJoint) {
+    if (::geteuid() != 0) GTEST_SKIP() << "needs root (veth pair, AF_PACKET)";
+    VethPair veth;
+    ASSERT_TRUE(veth.ok) << "cannot create veth pair " << veth.a << "/" << veth.b;
+    const std::string json = "/tmp/vdc-plugin-daemon-" + std::to_string(::getpid()) + ".json";
+    // J = 0.01 kg·m², no spring, no damping, 1 ms per command: 0.5 N·m is 50 rad/s².
+    // A watchdog of 1 s, so a stalled test machine does not fault the module in mid-run.
+    Daemon d({VDC_MODULED_BIN, "--interface", veth.a, "--robot", std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml",
+              "--module", "1", "--joint", "plugin:libvdc_joint_example.so:inertia=0.01,stiffness=0,damping=0,dt=0.001",
+              "--controller", "torque", "--priority", "0", "--watchdog-periods", "1000", "--json", json});
+    ASSERT_GT(d.pid, 0);
+    drv::EthConfig ec;
+    ec.interface = veth.b;
+    ec.group = p::ProtocolConfig{}.group_mac;
+    Bus bus(ec);
+    const drv::MacAddress group = *ec.group;
+
+    drv::Address module{};
+    std::span<const std::uint8_t> reply;
+    for (int i = 0; i < 50 && reply.empty(); ++i) {  // retried while the daemon starts up
+        bus.send(group, p::encode_discovery_request(bus.tx, {0, 0, 1, {}}, p::Profile::full32));
+        reply = bus.wait_for(p::MsgType::discovery_reply, 100, &module);
+    }
+    ASSERT_FALSE(reply.empty()) << "no DISCOVERY_REPLY from vdc-moduled with a plugin joint";
+    const auto disc = p::decode_discovery_reply(reply);
+    ASSERT_TRUE(disc.ok());
+    EXPECT_EQ(std::string(disc.value.body.name.data(), p::fixed_text_length(disc.value.body.name)), "m1");
+    EXPECT_EQ(disc.value.body.state, p::ModuleState::unconfigured);
+
+    const std::uint16_t session = 0x4747;
+    p::Configure c;
+    c.address = 1;
+    c.profile = p::Profile::full32;
+    c.session = session;
+    c.cycle_rate_hz = 1000;
+    bus.send(module.mac, p::encode_configure(bus.tx, {0, 0, 1, {}}, p::Profile::full32, 0, c));
+    reply = bus.wait_for(p::MsgType::status_report, 1000);
+    ASSERT_FALSE(reply.empty());
+    EXPECT_EQ(p::decode_status_report(reply).value.body.state, p::ModuleState::configured);
+    bus.send(group, p::encode_state_command(bus.tx, {0, session, 1, {}}, p::Profile::full32, 1,
+                                           p::StateCommandCode::enable));
+    reply = bus.wait_for(p::MsgType::status_report, 1000);
+    ASSERT_FALSE(reply.empty());
+    ASSERT_EQ(p::decode_status_report(reply).value.body.state, p::ModuleState::enabled);
+
+    // Cycle k reads the state after k-1 commands; the first command still meets the brake
+    // (released with the first torque), so f = k-2 free steps: v = 0.05·f, q = 2.5e-5·f(f+1).
+    for (std::uint32_t k = 1; k <= 20; ++k) {
+        bus.send(group, p::encode_a_request(bus.tx, bus.cfg, {k, session, 2, {}}, 1, 1));
+        const auto a = bus.wait_for(p::MsgType::a_reply, 1000);
+        ASSERT_FALSE(a.empty()) << "no A_REPLY in cycle " << k;
+        const auto ar = p::decode_a_reply(a, bus.cfg);
+        ASSERT_TRUE(ar.ok());
+        const double f = k >= 2 ? k - 2.0 : 0.0;
+        const double q = 2.5e-5 * f * (f + 1), v = 0.05 * f;
+        EXPECT_NEAR(ar.value.value.joint_position, q, 1e-7 * (1 + q)) << "cycle " << k;  // float32 on the wire
+        ASSERT_TRUE(ar.value.value.has_joint_velocity);
+        EXPECT_NEAR(ar.value.value.joint_velocity, v, 1e-7 * (1 + v)) << "cycle " << k;
+        const CommD dv{0.5};
+        bus.send(group, p::encode_d(bus.tx, bus.cfg, {k, session, 2, {}}, 1, std::span<const CommD>(&dv, 1)));
+    }
+    EXPECT_EQ(d.stop(), 0);
+    std::ifstream in(json);
+    ASSERT_TRUE(in) << json;
+    const auto j = nlohmann::json::parse(in);
+    EXPECT_EQ(j["state"], "enabled");
+    EXPECT_EQ(j["counters"]["torque_commands"], 20);
+    EXPECT_EQ(j["counters"]["hardware_faults"], 0);
+    EXPECT_NEAR(j["joint"]["position"].get<double>(), 2.5e-5 * 18 * 19, 1e-12);  // cycle 20's read, in double
+    EXPECT_NEAR(j["joint"]["velocity"].get<double>(), 0.05 * 18, 1e-12);
+    std::remove(json.c_str());
+}
