@@ -8,3 +8,9 @@ add_library(vdc_canopen STATIC
   src/cia402_sequencer.cpp src/cia402_device.cpp src/cia402_pdo.cpp src/si_scaling.cpp)
 target_include_directories(vdc_canopen PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 set_target_properties(vdc_canopen PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# vdc_canopen_port: the edge to a bus: frames over a drv::Transport (SocketCAN), the filters of
+# a host and a device, and a blocking SDO client for configuration time.
+add_library(vdc_canopen_port STATIC src/can_port.cpp)
+target_link_libraries(vdc_canopen_port PUBLIC vdc_canopen vdc_can vdc_rt)
+set_target_properties(vdc_canopen_port PROPERTIES POSITION_INDEPENDENT_CODE ON)

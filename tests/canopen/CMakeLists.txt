@@ -3,3 +3,8 @@
 add_executable(test_canopen_unit sdo_test.cpp services_test.cpp pdo_test.cpp cia402_test.cpp si_scaling_test.cpp)
 target_link_libraries(test_canopen_unit PRIVATE vdc_canopen GTest::gtest_main)
 gtest_discover_tests(test_canopen_unit TEST_PREFIX "canopen." PROPERTIES LABELS unit)
+
+# The simulated drive (tools/vdc_drive_sim's I/O-free DriveDevice) in process.
+add_executable(test_canopen_drive drive_device_test.cpp)
+target_link_libraries(test_canopen_drive PRIVATE vdc_drive_sim_core vdc_rt GTest::gtest_main)
+gtest_discover_tests(test_canopen_drive TEST_PREFIX "canopen." PROPERTIES LABELS unit)

@@ -138,6 +138,13 @@ bool ObjectDictionary::set(std::uint16_t index, std::uint8_t sub, std::uint32_t 
     return true;
 }
 
+bool ObjectDictionary::set_default(std::uint16_t index, std::uint8_t sub, std::uint32_t value) noexcept {
+    if (!set(index, sub, value)) return false;
+    ObjectEntry* e = find(index, sub);
+    e->default_value = e->value;
+    return true;
+}
+
 void ObjectDictionary::reset(std::uint16_t first, std::uint16_t last) noexcept {
     for (ObjectEntry& e : entries_)
         if (e.index >= first && e.index <= last) {

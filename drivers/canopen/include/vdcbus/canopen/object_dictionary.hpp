@@ -87,6 +87,8 @@ public:
     std::uint32_t get(std::uint16_t index, std::uint8_t sub) const noexcept;
     std::int32_t get_signed(std::uint16_t index, std::uint8_t sub) const noexcept;
     bool set(std::uint16_t index, std::uint8_t sub, std::uint32_t value) noexcept;
+    // The value and the default it returns to at a reset (building a device's dictionary).
+    bool set_default(std::uint16_t index, std::uint8_t sub, std::uint32_t value) noexcept;
 
     // Every entry with first <= index <= last back to its default (NMT reset node / reset
     // communication).

@@ -1,0 +1,32 @@
+// The simulated drive backed by joint K of the MuJoCo virtual arm (vdc-sim-arm's shared
+// segment, through SimulatedJoint as a module daemon would use it): the arm integrates the
+// dynamics, the drive only passes torque down and samples the joint at each SYNC.
+#pragma once
+#include <string>
+
+#include "joint_model.hpp"
+#include "vdcbus/drivers/simulated_joint.hpp"
+
+namespace vdc::drive_sim {
+
+class SegmentJoint final : public JointModel {
+public:
+    // slot: 0-based (module K is slot K - 1). Throws std::runtime_error as SimulatedJoint does.
+    SegmentJoint(const std::string& shm_name, unsigned slot) : joint_(shm_name, slot) {
+        joint_.disable();
+        joint_.set_brake(true);
+    }
+    void advance(double) noexcept override {}  // the arm runs on its own clock
+    bool sample(double& position, double& velocity) noexcept override;
+    void actuate(bool power, bool brake, double torque) noexcept override;
+    double applied_torque() const noexcept override { return tau_; }
+    drv::SimulatedJoint& joint() noexcept { return joint_; }
+
+private:
+    drv::SimulatedJoint joint_;
+    bool enabled_ = false;
+    bool brake_ = true;
+    double tau_ = 0.0;
+};
+
+}  // namespace vdc::drive_sim
