@@ -1,6 +1,7 @@
 #include "vdcbus/drivers/plugin_joint.hpp"
 
 #include <dlfcn.h>
+#include <sys/auxv.h>
 
 #include "vdcbus/drivers/joint_error.hpp"
 
@@ -19,6 +20,17 @@ namespace {
 std::string dl_error() {
     const char* e = ::dlerror();
     return e != nullptr ? e : "unknown dlerror";
+}
+
+// Where a bare name was looked for. With file capabilities (secure-execution mode) the loader
+// ignores LD_LIBRARY_PATH and $ORIGIN, so only a path reaches the build's plugins.
+std::string search_hint(const std::string& path) {
+    if (path.find('/') != std::string::npos) return "";
+    if (::getauxval(AT_SECURE) != 0)
+        return " (this program runs with capabilities: the loader ignores LD_LIBRARY_PATH and $ORIGIN; give the "
+               "plugin's absolute path)";
+    return " (a name without '/' is looked for on LD_LIBRARY_PATH, in the program's RUNPATH and in the system's "
+           "library directories; give a path such as ./" + path + ")";
 }
 
 // The first function the driver table lacks, or nullptr.
@@ -42,11 +54,7 @@ PluginJoint::PluginJoint(const std::string& path, const std::string& args, const
     // plugins may use the same names.
     library_ = ::dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
     if (library_ == nullptr)
-        throw JointUriError("plugin " + path + " cannot be loaded: " + dl_error() +
-                            (path.find('/') == std::string::npos
-                                 ? " (a name without '/' is looked for on LD_LIBRARY_PATH, in the program's RUNPATH "
-                                   "and in the system's library directories; give a path such as ./" + path + ")"
-                                 : ""));
+        throw JointUriError("plugin " + path + " cannot be loaded: " + dl_error() + search_hint(path));
     try {
         ::dlerror();
         void* sym = ::dlsym(library_, VDC_JOINT_PLUGIN_ENTRY);

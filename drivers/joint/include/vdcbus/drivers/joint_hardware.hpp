@@ -1,6 +1,6 @@
 // The joint hardware interface: what a module daemon needs from its amplifier and encoder.
 // One small abstract class so a user can write a driver for their own drive in one file
-// (see docs/sim-arm.md, "Writing a driver for your amplifier").
+// (see docs/hardware.md, "Writing a driver for your amplifier").
 //
 // Contract for every implementation:
 //  - Non-blocking: every call returns at once (no waiting on the bus, no locks a slower
