@@ -15,7 +15,8 @@ target_link_libraries(vdc_joint_factory PUBLIC vdc_joint vdc_core ${CMAKE_DL_LIB
 # Self-registering drivers, each built when its source is in the tree.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/cia402_joint.cpp)
   target_sources(vdc_joint_factory PRIVATE src/cia402_joint.cpp)
-  target_link_libraries(vdc_joint_factory PUBLIC vdc_canopen vdc_can)
+  # vdc_canopen_port: the CANopen core (vdc_canopen), its SocketCAN edge and vdc_can.
+  target_link_libraries(vdc_joint_factory PUBLIC vdc_canopen_port)
 endif()
 
 add_subdirectory(plugins/example_spring)

@@ -8,3 +8,9 @@ gtest_discover_tests(test_canopen_unit TEST_PREFIX "canopen." PROPERTIES LABELS 
 add_executable(test_canopen_drive drive_device_test.cpp)
 target_link_libraries(test_canopen_drive PRIVATE vdc_drive_sim_core vdc_rt GTest::gtest_main)
 gtest_discover_tests(test_canopen_drive TEST_PREFIX "canopen." PROPERTIES LABELS unit)
+
+# Cia402Joint (drivers/joint) against the simulated drive in process, on the real clock.
+add_executable(test_canopen_joint cia402_joint_test.cpp)
+target_link_libraries(test_canopen_joint PRIVATE vdc_joint_factory vdc_drive_sim_core vdc_rt vdc_rt_allocation_counter
+  GTest::gtest_main)
+gtest_discover_tests(test_canopen_joint TEST_PREFIX "canopen." PROPERTIES LABELS unit)
