@@ -14,3 +14,15 @@ add_executable(test_canopen_joint cia402_joint_test.cpp)
 target_link_libraries(test_canopen_joint PRIVATE vdc_joint_factory vdc_drive_sim_core vdc_rt vdc_rt_allocation_counter
   GTest::gtest_main)
 gtest_discover_tests(test_canopen_joint TEST_PREFIX "canopen." PROPERTIES LABELS unit)
+
+# can: SDO, Cia402Joint and can-utils against vdc-drive-sim on vcan, natively when the host
+# kernel has vcan, else inside UML (tools/uml/run-can-tests.sh); 77 (skipped) only when neither
+# exists, a failing guest fails the test. The simulator's path is compiled in (the guest starts
+# with an empty environment).
+add_executable(test_canopen_can can_test.cpp)
+target_link_libraries(test_canopen_can PRIVATE vdc_joint_factory vdc_canopen_port vdc_rt GTest::gtest_main)
+target_compile_definitions(test_canopen_can PRIVATE VDC_DRIVE_SIM="$<TARGET_FILE:vdc-drive-sim>")
+add_dependencies(test_canopen_can vdc-drive-sim)
+add_test(NAME canopen.can
+         COMMAND ${PROJECT_SOURCE_DIR}/tools/uml/run-can-tests.sh $<TARGET_FILE:test_canopen_can>)
+set_tests_properties(canopen.can PROPERTIES LABELS can SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
