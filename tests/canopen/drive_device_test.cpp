@@ -328,12 +328,20 @@ TEST(DriveDevice, ResetCommunicationRestoresPdosAndBootsAgain) {
     EXPECT_EQ(b.sdo_up(c4::obj::modes_display, 0), 0u);
 }
 
-TEST(DriveDevice, InvalidSensorSampleIsCounted) {
+TEST(DriveDevice, InvalidSensorSampleIsAnEncoderFault) {
     Bench b;
     b.enable();
     b.joint.valid = false;
-    b.sync();
+    const auto f = b.sync();
     EXPECT_EQ(b.drive->counters().sensor_errors, 1u);
+    const Frame* e = Bench::find(f, 0x083);
+    ASSERT_TRUE(e);
+    EXPECT_EQ(decode_emcy(*e)->error_code, 0x7305);
+    EXPECT_EQ(b.drive->power_state(), c4::State::fault_reaction_active);
+    EXPECT_FALSE(b.joint.power);
+    b.sync();  // once: no second EMCY while in fault
+    EXPECT_EQ(b.drive->counters().emcys, 1u);
+    EXPECT_EQ(b.drive->counters().sensor_errors, 2u);
 }
 
 TEST(OwnJoint, IntegratesInertiaAndFriction) {

@@ -202,7 +202,10 @@ void DriveDevice::on_sync(std::int64_t now_ns, Outbox& out) {
         od_.set(obj::position_actual, 0, static_cast<std::uint32_t>(c_.position));
         od_.set(obj::velocity_actual, 0, static_cast<std::uint32_t>(velocity_counts(cfg_.scaling, qd)));
     } else {
+        // No valid sample (the virtual arm stopped): a drive whose encoder fails faults.
         ++c_.sensor_errors;
+        const State s = power_.state();
+        if (s != State::fault && s != State::fault_reaction_active) raise_fault(emcy_code::incremental_sensor_1, out);
     }
     od_.set(obj::torque_actual, 0, static_cast<std::uint16_t>(applied));
     update_statusword();

@@ -9,7 +9,8 @@
 //
 // Torque reaches the joint only in operation enabled, mode 10 (0x6061), halt (bit 8) clear; a
 // target beyond max torque (0x6072) is clipped (statusword bit 11) and, held for
-// over_torque_cycles SYNCs, raises EMCY 0x8311 "excess torque" and a fault.
+// over_torque_cycles SYNCs, raises EMCY 0x8311 "excess torque" and a fault. A joint sample that
+// is not valid (the virtual arm stopped) raises EMCY 0x7305, the encoder's fault.
 #pragma once
 #include <array>
 #include <cstdint>
