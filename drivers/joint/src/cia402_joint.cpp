@@ -159,14 +159,14 @@ void Cia402Joint::configure() {
         co::Frame f;
         MonoNs stamp = 0;
         const Status s = co::receive_frame(*t_, boot_deadline, f, &stamp);
-        if (s == Status::timed_out)
-            fail(p_, "no boot-up message (0x" + [&] {
-                char b[8];
-                std::snprintf(b, sizeof b, "%03X", co::cob::heartbeat(p_.node));
-                return std::string(b);
-            }() + ") within " + std::to_string(p_.boot_timeout_ns / kMs) +
-                         " ms after NMT reset communication: is the drive powered, on this bus (1 Mbit/s) and node " +
-                         std::to_string(p_.node) + "?");
+        if (s == Status::timed_out) {
+            char what[160];
+            std::snprintf(what, sizeof what,
+                          "no boot-up message (0x%03X) within %lld ms after NMT reset communication: is the drive "
+                          "powered, on this bus (1 Mbit/s) and node %u?",
+                          co::cob::heartbeat(p_.node), static_cast<long long>(p_.boot_timeout_ns / kMs), p_.node);
+            fail(p_, what);
+        }
         if (s != Status::ok) fail(p_, std::string("receive failed: ") + to_string(s));
         booted = f.id == co::cob::heartbeat(p_.node) && co::parse_heartbeat(f) == co::NmtState::boot_up;
         if (!booted) on_frame(f, stamp);
@@ -317,7 +317,7 @@ void Cia402Joint::on_frame(const co::Frame& f, std::int64_t now) noexcept {
     }
 }
 
-void Cia402Joint::poll_rx(std::int64_t) noexcept {
+void Cia402Joint::poll_rx() noexcept {
     for (int i = 0; i < kMaxFramesPerPoll; ++i) {
         co::Frame f;
         MonoNs stamp = 0;
@@ -347,7 +347,7 @@ FaultBits Cia402Joint::live_faults(std::int64_t now) const noexcept {
 }
 
 void Cia402Joint::send_cycle(std::int64_t now) noexcept {
-    poll_rx(now);  // the freshest statusword for the sequencer
+    poll_rx();  // the freshest statusword for the sequencer
     const std::uint16_t cw = seq_.exec(statusword_, halt_, now);
     send(c4::encode(p_.node, c4::Rpdo1{cw, enable_requested_ ? target_ : std::int16_t{0}}));
     send(co::make_frame(co::cob::sync, {}));
@@ -359,7 +359,7 @@ void Cia402Joint::send_cycle(std::int64_t now) noexcept {
 bool Cia402Joint::read(JointReading& out) noexcept {
     const std::int64_t now = rt::now_ns();
     ++c_.cycles;
-    poll_rx(now);
+    poll_rx();
     check_bus_errors();
 
     const c4::State s = drive_state();

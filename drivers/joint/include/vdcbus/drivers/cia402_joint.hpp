@@ -121,7 +121,7 @@ public:
 private:
     void configure();
     void on_frame(const canopen::Frame& f, std::int64_t now) noexcept;
-    void poll_rx(std::int64_t now) noexcept;
+    void poll_rx() noexcept;
     void send_cycle(std::int64_t now) noexcept;  // RPDO1 with the sequencer's controlword, SYNC
     void send(const canopen::Frame& f) noexcept;
     FaultBits live_faults(std::int64_t now) const noexcept;
