@@ -392,21 +392,23 @@ std::string joined(const std::vector<double>& v) {
     return o.str();
 }
 
-// demo6, standard trajectory, real-time arm: module 3 dies 2 s after the arm is enabled, a
+// demo6, standard trajectory, real-time arm: module 3 dies T s after the arm is enabled, a
 // spare (serial m3-r1) appears for its chain position 1 s later; the master (defaults: hold on
 // loss) holds the arm, admits the spare and, with --auto-resume, runs on from the held pose.
 //
-// Two runs. The first at vdc-hil's defaults (compact16) for the hold, brake, spare, resume and
-// tracking. The second, the same in full32, for the torque step at the resume: compact16
-// carries D_k and F_kr in steps of 3.05e-3 N·m (docs/protocol.md 4.2), as large as the bound
-// (the gravity torque's change over one period, 2.1-5.7e-3 N·m seen), so there the check
-// would judge the wire's rounding (one D step, 3.05e-3 N·m on joint 1, failed 1 of 4 runs);
-// full32's rounding is ~1e-7 N·m. (Tracking is judged at compact16: with full32's tiny
-// error, ~2e-5 rad, one scheduling stall of the VM in the 6 s after the resume outweighs the
-// 2 s before; 2 of 6 full32 runs failed 2 × for that, 0 of 4 compact16 runs.)
+// Two runs. The first at vdc-hil's defaults (compact16), 12 s with the swap at 5 s, for the
+// hold, brake, spare, resume and tracking. On the real-time arm the tracking error of a VM run
+// is mostly its scheduling stalls (a late cycle, a few held replies), so the RMS before the
+// kill and the one after the resume are each judged over about 5 s: with the swap at 2 s of
+// 8 s, 1 of 7 runs had a stall-free 2 s before (2.0e-5 rad) against 7.0e-5 after.
+// The second, 5 s in full32 with the swap at 2 s, for the torque step at the resume:
+// compact16 carries D_k and F_kr in steps of 3.05e-3 N·m (docs/protocol.md 4.2), as large as
+// the bound (the gravity torque's change over one period, 2.1-5.7e-3 N·m seen), so there the
+// check would judge the wire's rounding (one D step, 3.05e-3 N·m, on joint 1 in 2 of 5
+// compact16 runs); full32 rounds to ~1e-7 N·m.
 TEST_F(Hil, SwapDuringStandardTrajectoryHoldsAndResumes) {
-    HilRun r = run_hil("swap", {"--robot", kDemo6, "--clock", "realtime", "--rate", "1000", "--duration", "8",
-                                "--swap-module", "3@2:1", "--auto-resume"});
+    HilRun r = run_hil("swap", {"--robot", kDemo6, "--clock", "realtime", "--rate", "1000", "--duration", "12",
+                                "--swap-module", "3@5:1", "--auto-resume"});
     ASSERT_TRUE(r.report.is_object()) << r.output;
     EXPECT_TRUE(r.status.exited && r.status.code == 0) << r.status.text() << "\n" << r.output;
     EXPECT_EQ(r.report["exit_code"], 0) << r.report["failure"];
@@ -451,7 +453,7 @@ TEST_F(Hil, SwapDuringStandardTrajectoryHoldsAndResumes) {
     // No torque step at the resume: every joint starts again with the static torque of the
     // pose its brake held (gravity + the drive offset), to within what gravity itself changes
     // in one period of the motion. The same run in full32 (above).
-    HilRun f = run_hil("swap32", {"--robot", kDemo6, "--clock", "realtime", "--rate", "1000", "--duration", "8",
+    HilRun f = run_hil("swap32", {"--robot", kDemo6, "--clock", "realtime", "--rate", "1000", "--duration", "5",
                                   "--profile", "full32", "--swap-module", "3@2:1", "--auto-resume"});
     ASSERT_TRUE(f.report.is_object()) << f.output;
     EXPECT_EQ(f.report["exit_code"], 0) << f.report["failure"];
