@@ -16,6 +16,7 @@
 
 #include "cyclictest.hpp"
 #include "debris.hpp"
+#include "drives.hpp"
 #include "floor.hpp"
 #include "naming.hpp"
 #include "plot.hpp"
@@ -70,6 +71,8 @@ private:
     void prepare();
     void measure_bus_floor(const RobotDescription& robot);
     void start_processes();
+    void start_drives();
+    void wait_for_drive_joints();
     void supervise();
     void stop_processes();
     json collect();
@@ -110,6 +113,7 @@ private:
     RobotDescription robot_;
     std::vector<std::string> names_;
     std::unique_ptr<Topology> topo_;
+    std::unique_ptr<Drives> drives_;  // --drives cia402
     std::unique_ptr<Child> sim_, master_;
     std::vector<std::unique_ptr<Child>> awake_;  // --keep-cpus-awake busy loops
     std::optional<FloorResult> floor_;
@@ -120,6 +124,7 @@ private:
     std::vector<std::unique_ptr<Child>> daemons_;
     std::optional<drv::sim::SharedSegment> seg_;
     std::string failure_;
+    std::vector<std::string> drive_problems_;
     int interrupted_ = 0;
     // Fault injection bookkeeping (times in s after the arm was first enabled).
     std::optional<std::int64_t> enabled_ns_;
@@ -157,6 +162,13 @@ void Run::prepare() {
         if (::access(bin(b).c_str(), X_OK) != 0)
             throw BadInput("--bin-dir " + o_.bin_dir + ": no executable " + b + " (build it first)");
     if (::geteuid() != 0) throw BadInput("vdc-hil needs root (network namespaces, veth, bridge)");
+    if (o_.drives != "sim" && o_.drives != "cia402") throw BadInput("--drives " + o_.drives + ": allowed: sim, cia402");
+    if (o_.drives == "cia402") {
+        if (::access(bin("vdc-drive-sim").c_str(), X_OK) != 0)
+            throw BadInput("--bin-dir " + o_.bin_dir + ": no executable vdc-drive-sim (build it first)");
+        // The vcans live in the root namespace, where the shared host opens its joints.
+        if (o_.daemons != "shared") throw BadInput("--drives cia402 needs --daemons shared");
+    }
 
     RobotDescription robot;
     try {
@@ -208,6 +220,13 @@ void Run::prepare() {
 
     removed_debris_ = remove_stale_debris();
     for (const auto& r : removed_debris_) log("removed stale debris of an earlier run: " + r);
+    if (o_.drives == "cia402") {
+        try {
+            check_vcan_available(self_);
+        } catch (const std::exception& e) {
+            throw BadInput(e.what());
+        }
+    }
     try {
         check_bridge_free(o_.bridge);
     } catch (const std::exception& e) {
@@ -341,6 +360,8 @@ void Run::start_processes() {
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
 
+    if (o_.drives == "cia402") start_drives();
+
     if (o_.daemons == "shared") {
         // One process in the root namespace; it opens node K's socket inside vdcP-kK itself.
         std::vector<std::string> argv{bin("vdc-moduled"), "--module", "1-" + std::to_string(n_), "--interface",
@@ -362,6 +383,7 @@ void Run::start_processes() {
             daemons_.back()->start();
         }
     }
+    if (drives_) wait_for_drive_joints();
     // The daemons open their sockets in a few ms; the master's discovery must find them all.
     const auto settle = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
     while (std::chrono::steady_clock::now() < settle) {
@@ -398,6 +420,46 @@ void Run::start_processes() {
         ", vdc-master (pid " + std::to_string(master_->pid()) + ")");
 }
 
+// One simulated CiA 402 drive per module on the arm's segment, beside the arm (its CPU) and
+// between it and the module host in priority: a SYNC is answered before the arm's next step.
+void Run::start_drives() {
+    DriveOptions d;
+    d.owner = self_;
+    d.segment = shm_name(self_);
+    d.drive_sim = bin("vdc-drive-sim");
+    d.work_dir = work_;
+    d.cpu = o_.sim_cpu;
+    d.priority = o_.sim_priority > 0 ? std::min(o_.sim_priority + 5, 99) : 0;
+    drives_ = std::make_unique<Drives>(d, robot_.modules);
+    drives_->start();
+    log("drives: " + std::to_string(n_) + " vdc-drive-sim on " + drive_can_link(self_, 1) + ".." +
+        drive_can_link(self_, n_) + ", node " + std::to_string(kDriveNode) + "; joints " + drives_->joint_uri() +
+        "; watch one with: candump " + drive_can_link(self_, 1));
+}
+
+// The host configures the drives one after the other (NMT reset, boot-up, SDOs) before its
+// first socket answers; the master's discovery (5 × 0.2 s) must not start before that.
+void Run::wait_for_drive_joints() {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10 + 2 * n_);
+    for (;;) {
+        std::ifstream f(daemons_.front()->log_path());
+        std::string line;
+        int opened = 0;
+        while (std::getline(f, line))
+            if (line.find(", joint cia402:") != std::string::npos) ++opened;
+        if (opened >= n_) return;
+        if (auto s = daemons_.front()->poll())
+            throw std::runtime_error(daemons_.front()->name() + " exited while configuring its drives (" + s->text() +
+                                     "): " + daemons_.front()->log_tail(5));
+        if (auto why = drives_->exited()) throw std::runtime_error(*why);
+        if (std::chrono::steady_clock::now() > until)
+            throw std::runtime_error("the module host did not configure its " + std::to_string(n_) +
+                                     " CiA 402 drives in time: " + daemons_.front()->log_tail(5));
+        if (stop_.load()) return;
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+}
+
 std::vector<std::string> Run::master_command(double duration_s, const std::string& json_path,
                                              const std::string& csv_path) const {
     std::vector<std::string> argv{bin("vdc-master"), "--interface", bus_interface, "--robot", robot_path_, "--rate",
@@ -418,7 +480,7 @@ std::vector<std::string> Run::master_command(double duration_s, const std::strin
 
 std::vector<std::string> Run::daemon_common(const std::string& robot) const {
     const std::string joint_controller = o_.controller == "vdc" ? "vdc" : "torque";
-    return {"--robot", robot, "--joint", "sim:" + shm_name(self_), "--controller", joint_controller,
+    return {"--robot", robot, "--joint", drives_ ? drives_->joint_uri() : "sim:" + shm_name(self_), "--controller", joint_controller,
             "--watchdog-periods", std::to_string(o_.watchdog_periods), "--priority",
             std::to_string(o_.daemon_priority), "--rx-ring", std::to_string(o_.rx_ring ? 64 : 0)};
 }
@@ -501,6 +563,11 @@ void Run::supervise() {
                  "); last output: " + daemons_[i]->log_tail(5));
             return;
         }
+        if (drives_)
+            if (auto why = drives_->exited()) {
+                fail(*why);
+                return;
+            }
         if (auto s = sim_->poll()) {
             fail("vdc-sim-arm (pid " + std::to_string(sim_->pid()) + ") exited early (" + s->text() +
                  "); last output: " + sim_->log_tail(5));
@@ -677,6 +744,7 @@ void Run::stop_processes() {
     for (auto& d : daemons_) d->signal(SIGTERM);
     for (auto& d : daemons_) d->stop(milliseconds(3000));
     for (auto& d : swapped_daemons_) d.child->stop(milliseconds(1000));
+    if (drives_) drive_problems_ = drives_->stop();  // after the host has disabled them
     seg_.reset();
     // The arm writes its per-cycle truth log when it stops: give it time.
     if (sim_) sim_->stop(milliseconds(20000));
@@ -711,6 +779,8 @@ json Run::collect() {
     report["module_names"] = names_;
     report["bridge"] = o_.bridge;
     report["daemons"] = o_.daemons;
+    report["drives"] = o_.drives;
+    if (drives_) report["drive_sims"] = drives_->report();
     report["keep_cpus_awake"] = o_.keep_cpus_awake;
     report["hold_cycles"] = o_.hold_cycles;
     report["watchdog_periods"] = o_.watchdog_periods;
@@ -902,6 +972,7 @@ void Run::teardown(json& report) {
     std::vector<std::string> problems;
     stop_processes();
     if (topo_) problems = topo_->teardown();
+    problems.insert(problems.end(), drive_problems_.begin(), drive_problems_.end());
     topo_.reset();
     std::error_code ec;
     fs::remove("/dev/shm/" + shm_name(self_), ec);  // the arm unlinks it itself unless it was killed

@@ -40,6 +40,9 @@ struct HilOptions {
     // sockets, each opened in its module's namespace); per-module: one vdc-moduled process per
     // module, as on real hardware with one computer per module.
     std::string daemons = "shared";
+    // sim: each module's joint is SimulatedJoint on the arm's segment; cia402: a simulated
+    // CiA 402 drive on a vcan bus per module in between (drives.hpp; needs vcan: UML).
+    std::string drives = "sim";
     int host_cpu = 0;     // the shared host's CPU (vdc-moduled --cpu); -1 = none
     // vdc-moduled --spin-us of the shared host. 600: the host polls from a burst until the next
     // phase (B ≈ 100-200 µs after A, D after C) and sleeps only between cycles; 12 modules, 30 s:

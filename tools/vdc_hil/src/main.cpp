@@ -124,6 +124,12 @@ int main(int argc, char** argv) {
                    "own socket in its own namespace); per-module: one vdc-moduled process per module")
         ->check(CLI::IsMember({"shared", "per-module"}))
         ->capture_default_str();
+    app.add_option("--drives", o.drives,
+                   "sim: each joint is the virtual arm's joint itself (SimulatedJoint); cia402: behind a simulated "
+                   "CiA 402 drive (vdc-drive-sim on a vcan bus per module, Cia402Joint in the module host; needs "
+                   "vcan, e.g. in User-Mode Linux: tools/uml/run-in-uml.sh)")
+        ->check(CLI::IsMember({"sim", "cia402"}))
+        ->capture_default_str();
     app.add_option("--host-cpu", o.host_cpu, "The shared module host's CPU (vdc-moduled --cpu; -1 = none)")
         ->check(CLI::Range(-1, 1023))
         ->capture_default_str();
