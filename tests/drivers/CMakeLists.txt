@@ -39,6 +39,15 @@ target_compile_definitions(test_drivers_joint PRIVATE VDCBUS_SOURCE_DIR="${PROJE
 add_dependencies(test_drivers_joint vdc_joint_example test_plugin_modes test_plugin_no_entry vdc-moduled)
 gtest_discover_tests(test_drivers_joint TEST_PREFIX "drivers." PROPERTIES LABELS unit)
 
+# The factory's own sources without the self-registering drivers: the message for a known
+# scheme this program lacks, whichever drivers vdc_joint_factory has.
+add_executable(test_drivers_joint_alone joint_not_built_test.cpp
+               ${PROJECT_SOURCE_DIR}/drivers/joint/src/joint_factory.cpp
+               ${PROJECT_SOURCE_DIR}/drivers/joint/src/joint_uri.cpp
+               ${PROJECT_SOURCE_DIR}/drivers/joint/src/plugin_joint.cpp)
+target_link_libraries(test_drivers_joint_alone PRIVATE vdc_joint vdc_core ${CMAKE_DL_LIBS} GTest::gtest_main)
+gtest_discover_tests(test_drivers_joint_alone TEST_PREFIX "drivers." PROPERTIES LABELS unit)
+
 # vdc-moduled with --joint plugin:... on a veth pair (root).
 add_executable(test_drivers_plugin_veth plugin_daemon_veth_test.cpp)
 target_link_libraries(test_drivers_plugin_veth PRIVATE vdc_eth vdc_protocol vdc_rt nlohmann_json::nlohmann_json

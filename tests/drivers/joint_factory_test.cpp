@@ -103,21 +103,6 @@ TEST(JointFactory, UnknownOrMissingSchemeListsTheForms) {
     EXPECT_EQ(uri_error(""), "joint '': no scheme (a URI is SCHEME:ARGUMENTS) " + forms);
 }
 
-TEST(JointFactory, AKnownDriverThatIsNotBuiltSaysSo) {
-    if (joint_scheme_registered("cia402")) GTEST_SKIP() << "this binary has the CiA 402 driver";
-    const std::string e = uri_error("cia402:can0:5");
-    EXPECT_EQ(e, "joint 'cia402:can0:5': the cia402 driver is not built into this program (allowed: sim:SHM_NAME, "
-                 "plugin:PATH.so[:ARGS], cia402:IFACE:NODE_ID, testdrv:...)");
-    const std::string help = joint_uri_help();
-    EXPECT_NE(help.find("  cia402:IFACE:NODE_ID  a CiA 402 drive on SocketCAN interface IFACE, CANopen node NODE_ID "
-                        "(not built into this program)\n"),
-              std::string::npos)
-        << help;
-    EXPECT_NE(help.find("  sim:SHM_NAME  vdc-sim-arm's shared memory /dev/shm/SHM_NAME, slot K-1 for module K\n"),
-              std::string::npos)
-        << help;
-}
-
 TEST(JointFactory, SimArgumentErrors) {
     EXPECT_EQ(uri_error("sim:"), "joint 'sim:': sim: needs the simulator's shared-memory name (sim:SHM_NAME)");
     EXPECT_NE(uri_error("sim:/dev/shm/arm").find("contains '/'"), std::string::npos);

@@ -22,7 +22,8 @@ constexpr KnownForm kKnownForms[] = {
     {"sim", "sim:SHM_NAME", "vdc-sim-arm's shared memory /dev/shm/SHM_NAME, slot K-1 for module K"},
     {"plugin", "plugin:PATH.so[:ARGS]",
      "a driver library with the C ABI of joint_plugin.h; ARGS (up to the end) go to the library"},
-    {"cia402", "cia402:IFACE:NODE_ID", "a CiA 402 drive on SocketCAN interface IFACE, CANopen node NODE_ID"},
+    {"cia402", "cia402:IFACE:NODE_ID",
+     "a CiA 402 drive on SocketCAN interface IFACE, CANopen node NODE_ID; options :key=value (docs/canopen.md)"},
 };
 
 std::unique_ptr<JointHardware> make_sim(std::string_view args, const JointContext& c) {
