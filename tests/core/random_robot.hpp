@@ -52,7 +52,11 @@ public:
         m.tip_frame = pose(0.15);
         m.proximal_link = body();
         m.distal_link = body();
-        m.drive = {uniform(0.01, 0.1), uniform(0.1, 0.5), uniform(0.1, 1.0), uniform(-0.3, 0.3)};
+        // One by one, in the order the draws were always made (the chains stay the same).
+        m.drive.rotor_inertia = uniform(0.01, 0.1);
+        m.drive.coulomb = uniform(0.1, 0.5);
+        m.drive.viscous = uniform(0.1, 1.0);
+        m.drive.offset = uniform(-0.3, 0.3);
         m.limits = {-3.0, 3.0, 2.0, 11.0};
         return m;
     }
