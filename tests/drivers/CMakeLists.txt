@@ -54,5 +54,6 @@ target_link_libraries(test_drivers_plugin_veth PRIVATE vdc_eth vdc_protocol vdc_
                       GTest::gtest_main)
 target_compile_definitions(test_drivers_plugin_veth PRIVATE VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            VDC_MODULED_BIN="$<TARGET_FILE:vdc-moduled>")
+target_include_directories(test_drivers_plugin_veth PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)
 add_dependencies(test_drivers_plugin_veth vdc-moduled vdc_joint_example)
 gtest_discover_tests(test_drivers_plugin_veth TEST_PREFIX "drivers." PROPERTIES LABELS veth RUN_SERIAL TRUE)

@@ -19,85 +19,30 @@
 #include <string>
 #include <vector>
 
+#include "daemon_process.hpp"
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/protocol/ethernet.hpp"
 #include "vdcbus/protocol/management.hpp"
 #include "vdcbus/rt/clock.hpp"
 
-extern char** environ;
 using namespace vdc;
 namespace p = vdc::proto;
 
 namespace {
 
-struct VethPair {
-    std::string a, b;
-    bool ok = false;
-    VethPair() {
-        const std::string id = std::to_string(::getpid() % 100000);
-        a = "vdcpj" + id + "a";
-        b = "vdcpj" + id + "b";
-        std::system(("ip link del " + a + " 2>/dev/null").c_str());  // debris of an earlier run
-        ok = std::system(("ip link add " + a + " type veth peer name " + b + " && ip link set " + a +
-                          " up && ip link set " + b + " up").c_str()) == 0;
-    }
-    ~VethPair() { std::system(("ip link del " + a + " 2>/dev/null").c_str()); }
-};
+using test::Bus;
+using test::Daemon;
 
-struct Daemon {
-    pid_t pid = -1;
-    explicit Daemon(std::vector<std::string> args) {
-        std::vector<char*> argv;
-        for (auto& s : args) argv.push_back(s.data());
-        argv.push_back(nullptr);
-        if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) pid = -1;
-    }
-    int stop() {
-        if (pid <= 0) return -1;
-        ::kill(pid, SIGTERM);
-        int st = 0;
-        ::waitpid(pid, &st, 0);
-        pid = -1;
-        return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-    }
-    ~Daemon() {
-        if (pid > 0) {
-            ::kill(pid, SIGKILL);
-            ::waitpid(pid, nullptr, 0);
-        }
-    }
-};
-
-struct Bus {
-    drv::EthTransport eth;
-    p::ProtocolConfig cfg;
-    std::array<std::uint8_t, 1600> tx{}, rx{};
-    explicit Bus(const drv::EthConfig& c) : eth(c) { cfg.profile = p::Profile::full32; }
-    void send(const drv::MacAddress& dst, const p::Encoded& e) {
-        ASSERT_TRUE(e.ok());
-        const std::size_t len = std::max(e.length, p::kEthMinPayload);
-        std::fill(tx.begin() + static_cast<std::ptrdiff_t>(e.length), tx.begin() + static_cast<std::ptrdiff_t>(len), 0);
-        ASSERT_EQ(eth.send({dst, 0}, {tx.data(), len}), drv::Status::ok);
-    }
-    std::span<const std::uint8_t> wait_for(p::MsgType type, int ms, drv::Address* from = nullptr) {
-        const drv::MonoNs deadline = rt::now_ns() + ms * 1'000'000LL;
-        drv::Received r;
-        while (eth.receive(rx, deadline, r) == drv::Status::ok) {
-            const auto m = p::decode_message({rx.data(), r.length});
-            if (m.ok() && m.value.header.type == type) {
-                if (from) *from = r.source;
-                return {rx.data(), r.length};
-            }
-        }
-        return {};
-    }
+// Veth pairs named vdcpj<pid><tag>a/b.
+struct VethPair : test::VethPair {
+    explicit VethPair(const std::string& tag = "") : test::VethPair("vdcpj", tag) {}
 };
 
 }  // namespace
 
 TEST(PluginDaemonVeth, DiscoverConfigureAndDriveThePluginJoint) {
-    if (::geteuid() != 0) GTEST_SKIP() << "needs root (veth pair, AF_PACKET)";
+    if (::geteuid() != 0) GTEST_FAIL() << "needs root (veth pair, AF_PACKET)";
     VethPair veth;
     ASSERT_TRUE(veth.ok) << "cannot create veth pair " << veth.a << "/" << veth.b;
     const std::string json = "/tmp/vdc-plugin-daemon-" + std::to_string(::getpid()) + ".json";

@@ -14,6 +14,7 @@ target_link_libraries(test_module_daemon_veth PRIVATE vdc_eth vdc_joint vdc_prot
                       nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(test_module_daemon_veth PRIVATE VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            VDC_MODULED_BIN="$<TARGET_FILE:vdc-moduled>")
+target_include_directories(test_module_daemon_veth PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)
 add_dependencies(test_module_daemon_veth vdc-moduled)
 gtest_discover_tests(test_module_daemon_veth PROPERTIES LABELS veth)
 

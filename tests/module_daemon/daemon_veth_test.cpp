@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "sim_heartbeat.hpp"
+#include "daemon_process.hpp"
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/drivers/shared_segment.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
@@ -32,98 +33,23 @@
 #include "vdcbus/protocol/management.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 
-extern char** environ;
 using namespace vdc;
 namespace p = vdc::proto;
 
 namespace {
 
-struct VethPair {
-    std::string a, b;
-    explicit VethPair(const std::string& tag = "") {
-        const std::string id = std::to_string(::getpid() % 100000) + tag;
-        a = "vdcmd" + id + "a";
-        b = "vdcmd" + id + "b";
-        std::system(("ip link del " + a + " 2>/dev/null").c_str());  // debris of an earlier run
-        ok = std::system(("ip link add " + a + " type veth peer name " + b + " && ip link set " + a +
-                          " up && ip link set " + b + " up").c_str()) == 0;
-    }
-    ~VethPair() { std::system(("ip link del " + a + " 2>/dev/null").c_str()); }
-    bool ok = false;
-};
+using test::Bus;
+using test::Daemon;
 
-struct Daemon {
-    pid_t pid = -1;
-    // stderr_file: where the daemon's stderr goes (empty: this test's stderr).
-    explicit Daemon(const std::vector<std::string>& args, const std::string& stderr_file = "") {
-        std::vector<char*> argv;
-        for (const auto& s : args) argv.push_back(const_cast<char*>(s.c_str()));
-        argv.push_back(nullptr);
-        posix_spawn_file_actions_t fa;
-        posix_spawn_file_actions_init(&fa);
-        if (!stderr_file.empty())
-            posix_spawn_file_actions_addopen(&fa, 2, stderr_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        if (posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ) != 0) pid = -1;
-        posix_spawn_file_actions_destroy(&fa);
-    }
-    // The exit status once it ends by itself (-1 if it is still running after `ms`).
-    int wait_exit(int ms) {
-        for (int i = 0; i < ms && pid > 0; ++i) {
-            int st = 0;
-            if (::waitpid(pid, &st, WNOHANG) == pid) {
-                pid = -1;
-                return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-            }
-            std::this_thread::sleep_for(std::chrono::milliseconds(1));
-        }
-        return -1;
-    }
-    int stop() {
-        if (pid <= 0) return -1;
-        ::kill(pid, SIGTERM);
-        int st = 0;
-        ::waitpid(pid, &st, 0);
-        pid = -1;
-        return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-    }
-    ~Daemon() {
-        if (pid > 0) {
-            ::kill(pid, SIGKILL);
-            ::waitpid(pid, nullptr, 0);
-        }
-    }
-};
-
-struct Bus {
-    drv::EthTransport eth;
-    p::ProtocolConfig cfg;
-    std::array<std::uint8_t, 1600> tx{}, rx{};
-    explicit Bus(const drv::EthConfig& c) : eth(c) { cfg.profile = p::Profile::full32; }
-    void send(const drv::MacAddress& dst, const p::Encoded& e) {
-        ASSERT_TRUE(e.ok());
-        const std::size_t len = std::max(e.length, p::kEthMinPayload);
-        std::fill(tx.begin() + static_cast<std::ptrdiff_t>(e.length), tx.begin() + static_cast<std::ptrdiff_t>(len), 0);
-        ASSERT_EQ(eth.send({dst, 0}, {tx.data(), len}), drv::Status::ok);
-    }
-    // Next message of `type` within `ms`; its source in `from`.
-    std::span<const std::uint8_t> wait_for(p::MsgType type, int ms, drv::Address* from = nullptr) {
-        const drv::MonoNs deadline = vdc::rt::now_ns() + ms * 1'000'000LL;
-        drv::Received r;
-        while (eth.receive(rx, deadline, r) == drv::Status::ok) {
-            const auto m = p::decode_message({rx.data(), r.length});
-            if (m.ok() && m.value.header.type == type) {
-                if (from) *from = r.source;
-                return {rx.data(), r.length};
-            }
-        }
-        return {};
-    }
+// Veth pairs named vdcmd<pid><tag>a/b.
+struct VethPair : test::VethPair {
+    explicit VethPair(const std::string& tag = "") : test::VethPair("vdcmd", tag) {}
 };
 
 }  // namespace
 
 TEST(ModuleDaemonVeth, DiscoverConfigureDriveWatchdogShutdown) {
-    if (::geteuid() != 0) GTEST_SKIP() << "needs root (veth pair, AF_PACKET)";
+    if (::geteuid() != 0) GTEST_FAIL() << "needs root (veth pair, AF_PACKET)";
     VethPair veth;
     ASSERT_TRUE(veth.ok) << "cannot create veth pair " << veth.a << "/" << veth.b;
     const std::string shm = "vdcmdtest" + std::to_string(::getpid());
@@ -248,7 +174,7 @@ TEST(ModuleDaemonVeth, SpareRobotValidatedAtStartUp) {
 // The real signal: SIGRTMIN with value 2 (sigqueue) puts the spare of --spare-robot in for
 // module 2 of a running two-module vdc-moduled, while module 1 runs on.
 TEST(ModuleDaemonVeth, SigrtminReplacesModuleTwoWithTheSpare) {
-    if (::geteuid() != 0) GTEST_SKIP() << "needs root (veth pairs, AF_PACKET)";
+    if (::geteuid() != 0) GTEST_FAIL() << "needs root (veth pairs, AF_PACKET)";
     VethPair v1("x"), v2("y");
     ASSERT_TRUE(v1.ok && v2.ok) << "cannot create veth pairs";
     const std::string dir = "/tmp/vdcmdswap" + std::to_string(::getpid());
