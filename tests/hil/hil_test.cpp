@@ -1,5 +1,6 @@
 // End-to-end hardware-in-the-loop tests: vdc-hil with the real vdc-sim-arm, vdc-moduled and
 // vdc-master over network namespaces and a bridge (docs/hil.md). Root only.
+#include <algorithm>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -377,7 +378,14 @@ TorqueStep torque_step_at_resume(const std::string& arm_csv, const vdc::RobotDes
         const std::vector<double> g = gravity(q(r));
         s.per_joint_tau[k] = t.at(r, tc[k]);
         s.per_joint_gravity[k] = g[k];
-        s.per_joint_step[k] = std::abs(t.at(r, tc[k]) - g[k] - robot.modules[k].drive.offset);
+        // The law's friction model (seed eq. 21) adds k_c·sgn(q̇_kr). At the resume the pose is
+        // still, but q̇_kr = q̇_d + λ(q_d − q) is zero only up to the wire's rounding of q
+        // (float32 in full32): its sign is then that of a rounding, and the law commands ±k_c
+        // (0.4 N·m here) or nothing. That is the friction compensation of a joint at rest, the
+        // same at any start, not a step of the resume; what is judged is the rest.
+        const double base = t.at(r, tc[k]) - g[k] - robot.modules[k].drive.offset;
+        const double kc = robot.modules[k].drive.coulomb;
+        s.per_joint_step[k] = std::min({std::abs(base), std::abs(base - kc), std::abs(base + kc)});
         s.step = std::max(s.step, s.per_joint_step[k]);
         s.step_gravity_only = std::max(s.step_gravity_only, std::abs(t.at(r, tc[k]) - g[k]));
     }
