@@ -637,9 +637,15 @@ void Run::inject_faults(double t) {
             }
         }
         if (st.killed_ns && !st.spare_ns && t >= w.at_s + w.delay_s) {
-            st.serial_after = serials_[ki] + "-r1";
+            // The shared host numbers a module's spares from the serial it started with (m3-r1,
+            // m3-r2, ...); a per-module spare gets the swapped daemon's serial plus -r1.
+            int earlier = 0;
+            for (std::size_t i = 0; i < swaps_.size(); ++i)
+                earlier += i != j && o_.swap_modules[i].module == k && swaps_[i].spare_ns ? 1 : 0;
+            st.serial_after = o_.daemons == "shared" ? names_[ki] + "-r" + std::to_string(earlier + 1)
+                                                     : serials_[ki] + "-r1";
             if (o_.daemons == "shared") {
-                // A fresh node for position K: serial <old>-r1, unconfigured, the same MAC, the
+                // A fresh node for position K: serial <name>-rN, unconfigured, the same MAC, the
                 // descriptor of --spare-robot's module K if the host was given one.
                 auto& h = daemons_.front();
                 h->queue_signal(SIGRTMIN, k);
