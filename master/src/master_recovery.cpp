@@ -272,6 +272,10 @@ void MasterNode::spare_configured(ModuleSlot& s, std::int64_t now_ns) {
     s.resetting = false;
     s.pending = {};
     m.mac[k] = s.info.mac;
+    // The misses counted while the position was vacant are not the new module's: without this
+    // the next held cycle would find it silent for the whole vacancy and vacate it again.
+    m.a_replies.forget_misses(k);
+    m.c_replies.forget_misses(k);
     // The baselines compute with every module's dynamics: rebuild them with the new one.
     if (dynamics && m.controller != Controller::vdc) {
         std::vector<ModuleDescriptor> desc;

@@ -60,6 +60,10 @@ public:
     }
     // After a resume: misses before the hold do not count against the hold budget.
     void forget_misses() noexcept { consecutive_.fill(0); }
+    // A module configured into a vacant position: its predecessor's misses are not its own.
+    void forget_misses(std::size_t k) noexcept {
+        if (k < n_) consecutive_[k] = 0;
+    }
     std::uint32_t consecutive(std::size_t k) const noexcept { return consecutive_[k]; }
     std::uint64_t total(std::size_t k) const noexcept { return total_[k]; }
 
