@@ -22,6 +22,7 @@
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/drivers/netns.hpp"
 #include "vdcbus/drivers/joint_factory.hpp"
+#include "vdcbus/drivers/joint_fault_text.hpp"
 #include "vdcbus/module_daemon/module_host.hpp"
 #include "vdcbus/module_daemon/module_list.hpp"
 #include "vdcbus/protocol/ethernet.hpp"
@@ -70,11 +71,12 @@ void log_diagnostics(const std::string& name, const NodeDiagnostics& d) {
     spdlog::info(
         "{}: diagnostics: state {} faults {} address {} session {} cycle {} profile {} rate {} Hz | q {:.6f} qd {:.6f} "
         "tau {:.4f} | A {} B {} C {} D {} torque {} | crc {} decode {} session {} stale {} d_without_b {} "
-        "clamped {} watchdog {} limits {} hw {}",
+        "clamped {} watchdog {} limits {} hw {} (joint: {})",
         name, to_string(d.state), fault_text(d.fault_bits), d.address, d.session, d.cycle, proto::to_string(d.profile),
         d.rate_hz, d.joint_position, d.joint_velocity, d.last_torque, c.a_requests, c.b_received, c.c_replies,
         c.d_received, c.torque_commands, c.crc_errors, c.decode_errors, c.wrong_session, c.stale_cycle,
-        c.d_without_b, c.torque_clamped, c.watchdog_trips, c.limit_trips, c.hardware_faults);
+        c.d_without_b, c.torque_clamped, c.watchdog_trips, c.limit_trips, c.hardware_faults,
+        drv::joint_fault_text(d.joint_faults));
     spdlog::info("{}: estimates: joint [I_m k_c k_v c] = [{:.6g} {:.6g} {:.6g} {:.6g}], link masses {:.6g} / {:.6g}",
                  name, d.joint_estimate[0], d.joint_estimate[1], d.joint_estimate[2], d.joint_estimate[3],
                  d.proximal_estimate[0], d.distal_estimate[0]);
@@ -102,7 +104,11 @@ json node_json(const HostedNode& h, bool open, std::uint32_t replacements, const
         {"closed_in_host", !open},
         {"replacements", replacements},
         {"serial", serial},
-        {"joint", {{"position", d.joint_position}, {"velocity", d.joint_velocity}, {"last_torque", d.last_torque}}},
+        {"joint",
+         {{"position", d.joint_position},
+          {"velocity", d.joint_velocity},
+          {"last_torque", d.last_torque},
+          {"faults", drv::joint_fault_text(d.joint_faults)}}},
         {"counters",
          {{"frames", c.frames},
           {"a_requests", c.a_requests},
@@ -436,11 +442,14 @@ int main(int argc, char** argv) {
         HostedNode& h = host->node(i);
         const NodeDiagnostics d = h.node->diagnostics();
         log_diagnostics(h.name, d);
+        const std::string driver = h.joint->diagnostics();  // the RT thread has stopped: it may allocate
+        if (!driver.empty()) spdlog::info("{}: joint driver: {}", h.name, driver);
         if (o.json.empty()) continue;
         try {
-            support::write_json(node_json(h, host->is_open(i), host->replacements(i), o, d, h.transport->counters(),
-                                          rep, h.transitions->dropped(), host->counters(), host->size()),
-                                per_module(o.json, h.module));
+            json j = node_json(h, host->is_open(i), host->replacements(i), o, d, h.transport->counters(), rep,
+                               h.transitions->dropped(), host->counters(), host->size());
+            if (!driver.empty()) j["joint"]["driver"] = driver;
+            support::write_json(j, per_module(o.json, h.module));
         } catch (const std::exception& e) {
             spdlog::error("{}", e.what());
             rc = 1;

@@ -83,6 +83,7 @@ HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int6
 
 std::size_t ModuleNode::tick(std::int64_t now_ns, std::span<ReplyFrame> frames) noexcept {
     Out out{frames, 0};
+    joint_.poll();
     check_watchdog(now_ns, out);
     check_joint_faults(now_ns, out);
     return out.n;
@@ -460,6 +461,7 @@ void ModuleNode::check_joint_faults(std::int64_t now, Out& out) {
     }
     if ((f & kFatalJointFaults) == 0) return;
     ++c_.hardware_faults;
+    joint_faults_ = f;
     raise_fault(wire_fault_bits(f), now, out);
 }
 
@@ -558,6 +560,7 @@ NodeDiagnostics ModuleNode::diagnostics() const noexcept {
     d.joint_position = q_;
     d.joint_velocity = qd_;
     d.last_torque = last_torque_;
+    d.joint_faults = joint_faults_;
     for (int i = 0; i < 13; ++i) {
         d.proximal_estimate[static_cast<std::size_t>(i)] = data_.proximal_estimate[i];
         d.distal_estimate[static_cast<std::size_t>(i)] = data_.distal_estimate[i];

@@ -26,3 +26,15 @@ add_dependencies(test_canopen_can vdc-drive-sim)
 add_test(NAME canopen.can
          COMMAND ${PROJECT_SOURCE_DIR}/tools/uml/run-can-tests.sh $<TARGET_FILE:test_canopen_can>)
 set_tests_properties(canopen.can PROPERTIES LABELS can SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+
+# can: the whole arm behind simulated CiA 402 drives (vdc-hil --drives cia402), both tests in one
+# UML boot; vdc-hil finds its programs beside itself. CsvTable (vdc_hil_lib) reads the logs.
+add_executable(test_canopen_arm arm_can_test.cpp)
+target_link_libraries(test_canopen_arm PRIVATE vdc_hil_lib nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(test_canopen_arm PRIVATE VDC_HIL="$<TARGET_FILE:vdc-hil>"
+                           VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(test_canopen_arm vdc-hil vdc-sim-arm vdc-moduled vdc-master vdc-drive-sim)
+add_test(NAME canopen.arm_can
+         COMMAND ${PROJECT_SOURCE_DIR}/tools/uml/run-can-tests.sh $<TARGET_FILE:test_canopen_arm>)
+set_tests_properties(canopen.arm_can PROPERTIES LABELS can SKIP_RETURN_CODE 77 TIMEOUT 400 RUN_SERIAL TRUE
+                     ENVIRONMENT "VDC_UML_TIMEOUT=360")

@@ -206,9 +206,17 @@ TEST(Cia402Joint, ConfiguresTheDrive) {
     EXPECT_DOUBLE_EQ(rig.hw->scaling().rated_torque, 1.27);
     EXPECT_EQ(rig.hw->max_torque_per_mille(), 3000);
     EXPECT_EQ(rig.hw->device_name(), "vdc-drive-sim");
-    // The first frame was NMT reset communication, the last NMT start.
+    // The first frame was NMT reset communication; then, after NMT start, one RPDO1 (power
+    // off: controlword 0, torque 0) and one SYNC, whose TPDO1 is the sample a module reads
+    // before its first cycle.
     EXPECT_EQ(rig.bus->sent.front(), co::make_frame(0x000, {0x82, kNode}));
-    EXPECT_EQ(rig.bus->sent.back(), co::make_frame(0x000, {0x01, kNode}));
+    ASSERT_GE(rig.bus->sent.size(), 3u);
+    const std::size_t n = rig.bus->sent.size();
+    EXPECT_EQ(rig.bus->sent[n - 3], co::make_frame(0x000, {0x01, kNode}));
+    EXPECT_EQ(rig.bus->sent[n - 2].id, 0x207u);
+    EXPECT_EQ(rig.bus->sent[n - 1], co::make_frame(0x080, {}));
+    JointReading first;
+    EXPECT_TRUE(rig.hw->read(first)) << "no sample before the first cycle";
     EXPECT_EQ(rig.hw->faults(), fault::none);
     EXPECT_EQ(rig.hw->drive_state(), c4::State::switch_on_disabled);
 }

@@ -140,21 +140,47 @@ Status CanTransport::send(const Address& destination, std::span<const std::uint8
     return Status::ok;
 }
 
-CanTransport::Rx CanTransport::recv_one(std::span<std::uint8_t> buffer, Received& out) noexcept {
-    canfd_frame f;
-    iovec iov{&f, sizeof f};
-    alignas(cmsghdr) char ctrl[CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(std::uint32_t))];
-    msghdr msg{};
-    msg.msg_iov = &iov;
-    msg.msg_iovlen = 1;
-    msg.msg_control = ctrl;
-    msg.msg_controllen = sizeof ctrl;
-    const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT);
-    if (n < 0) {
-        if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return Rx::empty;
-        last_errno_ = errno;
-        return Rx::error;
+void CanTransport::Batch::clear() noexcept {
+    count = next = 0;
+    partial = false;
+}
+
+CanTransport::Rx CanTransport::recv_one(std::span<std::uint8_t> buffer, Received& out, bool may_skip) noexcept {
+    // One recvmmsg() takes every queued frame (up to kBatch) in one system call; the frames are
+    // handed out one per call from here. A batch that came back short had emptied the socket:
+    // try_receive() then reports empty without asking the kernel again, so polling a socket
+    // costs one system call, not one per frame plus one for EAGAIN.
+    if (b_.next == b_.count) {
+        if (may_skip && b_.partial) {
+            b_.partial = false;
+            return Rx::empty;
+        }
+        for (unsigned i = 0; i < kBatch; ++i) {
+            b_.iov[i] = iovec{&b_.frames[i], sizeof(canfd_frame)};
+            msghdr& m = b_.msgs[i].msg_hdr;
+            m = msghdr{};
+            m.msg_iov = &b_.iov[i];
+            m.msg_iovlen = 1;
+            m.msg_control = b_.ctrl[i].bytes;
+            m.msg_controllen = sizeof b_.ctrl[i].bytes;
+        }
+        const int n = ::recvmmsg(fd_, b_.msgs.data(), kBatch, MSG_DONTWAIT, nullptr);
+        if (n <= 0) {
+            b_.clear();
+            if (n == 0 || errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return Rx::empty;
+            last_errno_ = errno;
+            return Rx::error;
+        }
+        b_.count = static_cast<unsigned>(n);
+        b_.next = 0;
+        b_.partial = b_.count < kBatch;
     }
+    const unsigned i = b_.next++;
+    return decode(b_.frames[i], b_.msgs[i].msg_hdr, b_.msgs[i].msg_len, buffer, out);
+}
+
+CanTransport::Rx CanTransport::decode(const canfd_frame& f, msghdr& msg, std::size_t n, std::span<std::uint8_t> buffer,
+                                      Received& out) noexcept {
     std::int64_t rt = 0;
     for (cmsghdr* cm = CMSG_FIRSTHDR(&msg); cm; cm = CMSG_NXTHDR(&msg, cm)) {
         if (cm->cmsg_level != SOL_SOCKET) continue;
@@ -170,7 +196,7 @@ CanTransport::Rx CanTransport::recv_one(std::span<std::uint8_t> buffer, Received
             last_ovfl_ = drops;
         }
     }
-    if (n != static_cast<ssize_t>(CAN_MTU) && n != static_cast<ssize_t>(CANFD_MTU)) {
+    if (n != CAN_MTU && n != CANFD_MTU) {
         ++c_.filtered;
         return Rx::not_ours;
     }
@@ -197,15 +223,16 @@ CanTransport::Rx CanTransport::recv_one(std::span<std::uint8_t> buffer, Received
 }
 
 Status CanTransport::receive(std::span<std::uint8_t> buffer, MonoNs deadline, Received& out) noexcept {
-    return receive_until(fd_, wait_mode_, deadline, out, c_, last_errno_, [&] { return recv_one(buffer, out); });
+    return receive_until(fd_, wait_mode_, deadline, out, c_, last_errno_, [&] { return recv_one(buffer, out, false); });
 }
 
 Status CanTransport::try_receive(std::span<std::uint8_t> buffer, Received& out) noexcept {
-    return receive_queued(out, c_, last_errno_, [&] { return recv_one(buffer, out); });
+    return receive_queued(out, c_, last_errno_, [&] { return recv_one(buffer, out, true); });
 }
 
 std::size_t CanTransport::drain() noexcept {
-    std::size_t n = 0;
+    std::size_t n = b_.count - b_.next;
+    b_.clear();
     canfd_frame f;
     while (::recv(fd_, &f, sizeof f, MSG_DONTWAIT) >= 0) ++n;
     c_.drained += n;

@@ -1,5 +1,7 @@
 #include "vdcbus/canopen/nmt.hpp"
 
+#include <cstdint>
+
 #include "vdcbus/canopen/cob_id.hpp"
 
 namespace vdc::canopen {
@@ -84,6 +86,11 @@ std::optional<Frame> NmtSlave::poll(std::int64_t now_ns, std::uint16_t producer_
     last_heartbeat_ns_ += period;
     if (now_ns - last_heartbeat_ns_ >= period) last_heartbeat_ns_ = now_ns;
     return heartbeat_frame(node_, state_);
+}
+
+std::int64_t NmtSlave::next_heartbeat_ns(std::uint16_t producer_ms) const noexcept {
+    if (producer_ms == 0 || state_ == NmtState::boot_up) return INT64_MAX;
+    return last_heartbeat_ns_ + static_cast<std::int64_t>(producer_ms) * 1'000'000;
 }
 
 }  // namespace vdc::canopen

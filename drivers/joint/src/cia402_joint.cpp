@@ -34,9 +34,12 @@ constexpr unsigned kFailedSendsLost = 3;
 // Error-frame classes that mean the bus is not usable (others, e.g. a lost arbitration, are
 // normal on a busy bus and only counted).
 constexpr std::uint32_t kFatalBusErrors = CAN_ERR_BUSOFF | CAN_ERR_TX_TIMEOUT | CAN_ERR_ACK | CAN_ERR_CRTL;
-// Frames taken per read(): more than a cycle brings (two TPDOs, a heartbeat, an EMCY), bounded
-// so a babbling node cannot hold the cycle.
-constexpr int kMaxFramesPerPoll = 64;
+// Frames taken per poll: a cycle brings a few (two TPDOs, a heartbeat, an EMCY), but after an
+// idle spell (configured, no cycles yet) the socket holds every heartbeat since, and all of them
+// must go or the newest is not seen. Bounded by what a classic-CAN socket buffer holds (a few
+// hundred frames), so a babbling node cannot hold the cycle for long: at 1 Mbit/s it brings at
+// most ~8 frames per millisecond.
+constexpr int kMaxFramesPerPoll = 1024;
 
 [[noreturn]] void fail(const Cia402Params& p, const std::string& what) {
     throw JointOpenError("cia402 node " + std::to_string(p.node) + " on " + p.interface + ": " + what);
@@ -268,6 +271,18 @@ void Cia402Joint::configure() {
     }
     hb_.start(rt::now_ns());
     operational_ = true;
+    // One SYNC now and its TPDO1 awaited: a module reads its joint before its first cycle
+    // (configure), and without a sample that read fails and faults the module.
+    send_cycle(rt::now_ns());
+    const std::int64_t sample_deadline = rt::now_ns() + p_.sdo_timeout_ns;
+    while (sample_ == 0) {
+        co::Frame f;
+        MonoNs stamp = 0;
+        const Status s = co::receive_frame(*t_, sample_deadline, f, &stamp);
+        if (s == Status::timed_out) fail(p_, "no TPDO1 answered the first SYNC");
+        if (s != Status::ok) fail(p_, std::string("receive failed: ") + to_string(s));
+        on_frame(f, stamp);
+    }
     spdlog::info("cia402 node {} on {}: '{}', {} increments/rev, gear {}, rated torque {} N·m, direction {}, offset {} "
                  "rad, max torque {} per mille; heartbeat {} ms, lost after {} ms; drive {}",
                  p_.node, p_.interface, device_name_, p_.scaling.counts_per_revolution, p_.scaling.gear_ratio,
@@ -318,10 +333,18 @@ void Cia402Joint::on_frame(const co::Frame& f, std::int64_t now) noexcept {
 }
 
 void Cia402Joint::poll_rx() noexcept {
+    const std::int64_t now = rt::now_ns();
+    // A gap in our own listening (this computer stalled) is no evidence about the drive: its
+    // heartbeats are judged again only after listening for long enough to hear the next one.
+    if (now - last_poll_ns_ > p_.heartbeat_timeout_ns / 2) listening_since_ns_ = now;
+    last_poll_ns_ = now;
     for (int i = 0; i < kMaxFramesPerPoll; ++i) {
         co::Frame f;
         MonoNs stamp = 0;
         if (co::try_receive_frame(*t_, f, &stamp) != Status::ok) break;
+        // How long frames waited in the socket (kernel stamp to now): a cycle's worth normally.
+        if (now - stamp > c_.max_frame_wait_ns) c_.max_frame_wait_ns = now - stamp;
+        if (stamp - now > c_.max_frame_wait_ns_negative) c_.max_frame_wait_ns_negative = stamp - now;
         on_frame(f, stamp);
     }
 }
@@ -335,12 +358,29 @@ void Cia402Joint::check_bus_errors() noexcept {
     if (e.last_class & kFatalBusErrors) latched_ |= fault::communication;
 }
 
+bool Cia402Joint::heartbeat_lost(std::int64_t now) const noexcept {
+    return operational_ && hb_.timed_out(now) &&
+           now - listening_since_ns_ >= 2 * static_cast<std::int64_t>(p_.heartbeat_producer_ms) * kMs;
+}
+
+const char* Cia402Joint::link_loss_cause(std::int64_t now) const noexcept {
+    if (heartbeat_lost(now)) return "heartbeat lost";
+    if (operational_ && hb_.state() != co::NmtState::operational) return "drive left NMT operational";
+    if (failed_sends_in_row_ >= kFailedSendsLost) return "sends failing";
+    return nullptr;
+}
+
 FaultBits Cia402Joint::live_faults(std::int64_t now) const noexcept {
     FaultBits f = fault::none;
-    if (operational_) {
-        if (hb_.timed_out(now) || hb_.state() != co::NmtState::operational) f |= fault::communication;
+    if (const char* cause = link_loss_cause(now)) {
+        f |= fault::communication;
+        if (first_link_loss_ == nullptr) {  // kept for diagnostics(): the first is the one that mattered
+            first_link_loss_ = cause;
+            first_link_loss_ns_ = now;
+            first_link_loss_silence_ns_ = now - hb_.last_ns();
+            first_link_loss_listening_ns_ = now - listening_since_ns_;
+        }
     }
-    if (failed_sends_in_row_ >= kFailedSendsLost) f |= fault::communication;
     const c4::State s = drive_state();
     if ((s == c4::State::fault || s == c4::State::fault_reaction_active) && !reset_in_progress_) f |= drive_fault_bits_;
     return f;
@@ -388,7 +428,7 @@ bool Cia402Joint::read(JointReading& out) noexcept {
     }
     synced_this_cycle_ = false;
 
-    if (sample_ == 0 || (operational_ && hb_.timed_out(now))) return false;
+    if (sample_ == 0 || heartbeat_lost(now)) return false;
     out.position = co::position_rad(p_.scaling, position_);
     out.has_velocity = velocity_sample_ == sample_;
     out.velocity = out.has_velocity ? co::velocity_rad_s(p_.scaling, velocity_) : 0.0;
@@ -437,6 +477,40 @@ void Cia402Joint::quick_stop() noexcept {
 void Cia402Joint::set_brake(bool engaged) noexcept { halt_ = engaged; }
 
 FaultBits Cia402Joint::faults() const noexcept { return latched_ | live_faults(rt::now_ns()); }
+
+// Outside the cycle (configured, no cycles yet; held) the heartbeats wait in the socket: take
+// them, or the first faults() after an idle spell sees a heartbeat loss. In the cycle read() and
+// command_torque() have just polled, and another poll would cost a system call per wake-up.
+void Cia402Joint::poll() noexcept {
+    if (rt::now_ns() - last_poll_ns_ >= static_cast<std::int64_t>(p_.heartbeat_producer_ms) * kMs / 2) poll_rx();
+}
+
+std::string Cia402Joint::diagnostics() const {
+    const std::int64_t now = rt::now_ns();
+    const Counters tc = t_->counters();
+    char line[768];
+    std::snprintf(line, sizeof line,
+                  "cia402 node %u on %s: %s, NMT %s; cycles %llu, SYNCs %llu (keep-alive %llu), RPDOs %llu, TPDO1 %llu, "
+                  "TPDO2 %llu, heartbeats %llu (last %.1f ms ago), EMCYs %llu (last 0x%04X), send errors %llu, "
+                  "bus error frames %llu, fault resets %llu, longest wait in the socket %.1f ms (stamps ahead %.1f ms), socket overflows %llu; "
+                  "link first lost: %s",
+                  static_cast<unsigned>(p_.node), p_.interface.c_str(), c4::to_string(drive_state()),
+                  co::to_string(hb_.state()), static_cast<unsigned long long>(c_.cycles),
+                  static_cast<unsigned long long>(c_.syncs), static_cast<unsigned long long>(c_.keepalive_syncs),
+                  static_cast<unsigned long long>(c_.rpdos), static_cast<unsigned long long>(c_.tpdo1),
+                  static_cast<unsigned long long>(c_.tpdo2), static_cast<unsigned long long>(c_.heartbeats),
+                  (now - hb_.last_ns()) * 1e-6, static_cast<unsigned long long>(c_.emcys),
+                  static_cast<unsigned>(last_emcy_.error_code), static_cast<unsigned long long>(c_.send_errors),
+                  static_cast<unsigned long long>(c_.bus_error_frames), static_cast<unsigned long long>(c_.fault_resets),
+                  c_.max_frame_wait_ns * 1e-6, c_.max_frame_wait_ns_negative * 1e-6,
+                  static_cast<unsigned long long>(tc.rx_queue_overflows), first_link_loss_ == nullptr
+                      ? "never"
+                      : (std::string(first_link_loss_) + " (" + std::to_string((now - first_link_loss_ns_) / kMs) +
+                         " ms before this report; no heartbeat for " + std::to_string(first_link_loss_silence_ns_ / kMs) +
+                         " ms, listening for " + std::to_string(first_link_loss_listening_ns_ / kMs) + " ms)")
+                            .c_str());
+    return line;
+}
 
 void Cia402Joint::clear_faults() noexcept {
     latched_ = fault::none;

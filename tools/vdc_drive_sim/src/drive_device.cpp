@@ -234,4 +234,11 @@ void DriveDevice::poll(std::int64_t now_ns, Outbox& out) {
     }
 }
 
+std::int64_t DriveDevice::next_poll_ns(std::int64_t now_ns) const noexcept {
+    std::int64_t t = std::min(nmt_.next_heartbeat_ns(static_cast<std::uint16_t>(od_.get(0x1017, 0))), sdo_.deadline_ns());
+    if (cfg_.sync_timeout_ns > 0 && power_.operation_enabled() && last_sync_ns_ >= 0)
+        t = std::min(t, last_sync_ns_ + cfg_.sync_timeout_ns + 1);
+    return std::max(t, now_ns);
+}
+
 }  // namespace vdc::drive_sim

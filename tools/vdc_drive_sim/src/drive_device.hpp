@@ -72,6 +72,9 @@ public:
     // Timers: heartbeat, SDO server timeout, SYNC watchdog, pending faults. Call at least
     // every millisecond.
     void poll(std::int64_t now_ns, Outbox& out);
+    // The latest time poll() must run again: the next heartbeat, an SDO transfer's timeout, the
+    // SYNC watchdog (frames wake the drive anyway).
+    std::int64_t next_poll_ns(std::int64_t now_ns) const noexcept;
     // A fault from outside (a test, a signal, object 0x2000): EMCY `code`, fault reaction.
     // `persists`: a fault reset is refused until clear_fault_cause().
     void raise_fault(std::uint16_t code, Outbox& out, bool persists = false);

@@ -3,6 +3,7 @@
 // can-utils. The drive itself is DriveDevice (I/O-free); this file is the edge: the socket,
 // the clock, signals, logs and the JSON report. docs/canopen.md.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <signal.h>
 
 #include <atomic>
@@ -61,7 +62,7 @@ void flush(Outbox& out, drv::Transport& t, std::uint64_t& send_errors) {
 }
 
 nlohmann::ordered_json report(const DriveDevice& d, const Options& o, drv::CanTransport& t, std::uint64_t send_errors,
-                              double wall_s) {
+                              double wall_s, JointModel& joint) {
     const DriveCounters& c = d.counters();
     const auto& s = d.sdo_counters();
     const drv::Counters tc = t.counters();
@@ -109,6 +110,12 @@ nlohmann::ordered_json report(const DriveDevice& d, const Options& o, drv::CanTr
           {"rx_queue_overflows", tc.rx_queue_overflows}, {"send_errors", tc.send_errors},
           {"bus_error_frames", t.bus_errors().error_frames}}},
     };
+    // On a lockstep arm each SYNC's sample waits for the step its torque completes: how often
+    // that wait ran out (then the TPDO carries the state before the step).
+    if (auto* seg = dynamic_cast<SegmentJoint*>(&joint)) {
+        const drv::LockstepWaitStats& w = seg->joint().lockstep_wait_stats();
+        j["lockstep_wait"] = {{"waits", w.waits}, {"gave_up", w.gave_up}, {"blocked", w.blocked}, {"timed_out", w.timed_out}};
+    }
     return j;
 }
 
@@ -259,12 +266,23 @@ int main(int argc, char** argv) {
     canopen::cia402::State power = drive.power_state();
     std::uint64_t emcys = 0;
     int faults_seen = 0;
+    std::int64_t longest_gap = 0, longest_gap_at = 0, prev = rt::now_ns();
     while (!g_stop) {
         std::int64_t now = rt::now_ns();
+        if (now - prev > longest_gap) {  // the drive did not run: its heartbeat and TPDOs were late
+            longest_gap = now - prev;
+            longest_gap_at = now - start;
+        }
+        prev = now;
         if (now >= end) break;
         canopen::Frame f;
         drv::MonoNs stamp = 0;
-        const drv::Status s = canopen::receive_frame(*bus, std::min(end, now + 1'000'000), f, &stamp);
+        // Sleep until a frame comes or the drive has something to send on its own (a heartbeat, an
+        // SDO timeout, the SYNC watchdog), at most 20 ms: no wake-ups for nothing, which on a slow
+        // guest with one drive per module is what a 1 ms tick would cost.
+        const std::int64_t wake =
+            std::min({end, drive.next_poll_ns(now), now + 20'000'000, fault_after_done ? INT64_MAX : fault_at});
+        const drv::Status s = canopen::receive_frame(*bus, wake, f, &stamp);
         if (s == drv::Status::ok) drive.on_frame(f, stamp, out);
         now = rt::now_ns();
         if (const int r = g_fault_requests.load(); r != faults_seen || (!fault_after_done && now >= fault_at)) {
@@ -296,9 +314,15 @@ int main(int argc, char** argv) {
     spdlog::info("stopped after {:.1f} s: {} SYNCs, {} RPDOs, {} TPDOs, {} SDO requests, {} EMCYs", wall,
                  drive.counters().syncs, drive.counters().rpdos, drive.counters().tpdos, drive.sdo_counters().requests,
                  drive.counters().emcys);
+    spdlog::info("longest pause between two turns of the loop: {:.1f} ms, {:.3f} s after the start (one turn waits "
+                 "at most 20 ms for a frame)",
+                 longest_gap * 1e-6, longest_gap_at * 1e-9);
     if (!o.json.empty()) {
         try {
-            support::write_json(report(drive, o, *bus, send_errors, wall), o.json);
+            auto j = report(drive, o, *bus, send_errors, wall, *joint);
+            j["longest_loop_pause_ms"] = longest_gap * 1e-6;
+            j["longest_loop_pause_at_s"] = longest_gap_at * 1e-9;
+            support::write_json(j, o.json);
         } catch (const std::exception& e) {
             spdlog::error("{}", e.what());
             return 1;

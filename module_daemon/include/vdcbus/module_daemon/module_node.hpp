@@ -97,6 +97,7 @@ struct NodeDiagnostics {
     proto::Profile profile = proto::Profile::compact16;
     std::uint32_t rate_hz = 0;
     double joint_position = 0.0, joint_velocity = 0.0, last_torque = 0.0;
+    std::uint32_t joint_faults = 0;  // the joint's own fault bits (drv::fault::) behind the last joint fault
     std::array<double, 13> proximal_estimate{}, distal_estimate{};
     std::array<double, 4> joint_estimate{};
     NodeCounters counters;
@@ -218,6 +219,7 @@ private:
     bool b_done_ = false, d_done_ = false;
     std::uint32_t last_sent_cycle_ = 0;  // header cycle of spontaneous reports
     double q_ = 0.0, qd_ = 0.0, last_torque_ = 0.0;
+    drv::FaultBits joint_faults_ = drv::fault::none;  // what the joint reported at the last joint fault
     bool brake_released_ = false;  // since ENABLE, with the first torque command
 
     NodeCounters c_{};

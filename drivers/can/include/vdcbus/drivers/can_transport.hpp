@@ -4,6 +4,9 @@
 // with zeros to the next valid FD length, 12/16/20/24/32/48/64, as a controller would).
 // Longer messages are segmented by the protocol (protocol/include/vdcbus/protocol/can*.hpp).
 #pragma once
+#include <linux/can.h>
+#include <sys/socket.h>
+
 #include <array>
 #include <cstdint>
 #include <string>
@@ -62,7 +65,24 @@ public:
 
 private:
     using Rx = RxResult;
-    Rx recv_one(std::span<std::uint8_t> buffer, Received& out) noexcept;
+    // try_receive (may_skip) trusts a short batch's "socket empty"; receive() asks again.
+    Rx recv_one(std::span<std::uint8_t> buffer, Received& out, bool may_skip) noexcept;
+    Rx decode(const canfd_frame& f, msghdr& msg, std::size_t n, std::span<std::uint8_t> buffer, Received& out) noexcept;
+
+    // Frames taken by one recvmmsg(), not yet handed out.
+    static constexpr unsigned kBatch = 16;
+    struct Batch {
+        std::array<canfd_frame, kBatch> frames{};
+        std::array<iovec, kBatch> iov{};
+        std::array<mmsghdr, kBatch> msgs{};
+        struct alignas(cmsghdr) Control {  // the receive timestamp and the drop count
+            char bytes[CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(std::uint32_t))];
+        };
+        std::array<Control, kBatch> ctrl{};
+        unsigned count = 0, next = 0;
+        bool partial = false;  // the last recvmmsg() returned fewer than kBatch: the socket was empty
+        void clear() noexcept;
+    };
 
     CanConfig cfg_;
     int fd_ = -1;
@@ -72,6 +92,7 @@ private:
     std::uint32_t last_ovfl_ = 0;  // SO_RXQ_OVFL is cumulative per socket
     Counters c_{};
     CanBusErrors errors_{};
+    Batch b_;
 };
 
 }  // namespace vdc::drv

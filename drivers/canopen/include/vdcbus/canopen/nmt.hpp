@@ -56,6 +56,8 @@ public:
     Reset on_command(const Frame& f);
     // The heartbeat to send now, if the producer time (ms, 0 = off) has passed since the last.
     std::optional<Frame> poll(std::int64_t now_ns, std::uint16_t producer_ms);
+    // When poll() sends the next heartbeat (INT64_MAX: none are produced).
+    std::int64_t next_heartbeat_ns(std::uint16_t producer_ms) const noexcept;
 
     NmtState state() const noexcept { return state_; }
     // PDOs are exchanged only when operational; SDO in pre-operational and operational.

@@ -33,6 +33,8 @@ public:
     // A segmented transfer that has waited longer than the timeout for its next segment: the
     // abort (0x05040000) to send; the server is idle again.
     std::optional<Frame> poll(std::int64_t now_ns);
+    // When poll() would abort the transfer in progress (INT64_MAX when idle).
+    std::int64_t deadline_ns() const noexcept { return state_ == State::idle ? INT64_MAX : last_ns_ + timeout_ns_; }
 
     bool busy() const noexcept { return state_ != State::idle; }
     const SdoServerCounters& counters() const noexcept { return c_; }

@@ -79,6 +79,8 @@ struct Cia402Counters {
     std::uint64_t bus_error_frames = 0;
     std::uint64_t fault_resets = 0;      // clear_faults() that started a fault reset
     std::uint64_t other_frames = 0;      // SDO responses and the like during operation
+    std::int64_t max_frame_wait_ns = 0;  // longest a frame waited in the socket (its kernel stamp to its poll)
+    std::int64_t max_frame_wait_ns_negative = 0;
 };
 
 class Cia402Joint final : public JointHardware {
@@ -100,6 +102,8 @@ public:
     void set_brake(bool engaged) noexcept override;
     FaultBits faults() const noexcept override;
     void clear_faults() noexcept override;
+    void poll() noexcept override;
+    std::string diagnostics() const override;
 
     void quick_stop() noexcept;
 
@@ -125,6 +129,8 @@ private:
     void send_cycle(std::int64_t now) noexcept;  // RPDO1 with the sequencer's controlword, SYNC
     void send(const canopen::Frame& f) noexcept;
     FaultBits live_faults(std::int64_t now) const noexcept;
+    bool heartbeat_lost(std::int64_t now) const noexcept;  // silent for the timeout while we listened
+    const char* link_loss_cause(std::int64_t now) const noexcept;  // nullptr: the link is up
     void check_bus_errors() noexcept;
 
     Cia402Params p_;
@@ -154,6 +160,12 @@ private:
     canopen::Emcy last_emcy_{};
     unsigned failed_sends_in_row_ = 0;
     std::uint64_t seen_error_frames_ = 0;
+    std::int64_t last_poll_ns_ = 0;        // when poll_rx() last ran
+    std::int64_t listening_since_ns_ = 0;  // polled without a long gap since then
+    // Why the link was first counted lost, and when (for diagnostics()).
+    mutable const char* first_link_loss_ = nullptr;
+    mutable std::int64_t first_link_loss_ns_ = 0;
+    mutable std::int64_t first_link_loss_silence_ns_ = 0, first_link_loss_listening_ns_ = 0;
     Cia402Counters c_;
 };
 

@@ -10,6 +10,7 @@
 //  - Units: rad, rad/s, N·m, at the joint (after the gear).
 #pragma once
 #include <cstdint>
+#include <string>
 
 namespace vdc::drv {
 
@@ -59,6 +60,14 @@ public:
     virtual FaultBits faults() const noexcept = 0;
     // Acknowledge latched faults; those whose cause persists stay set.
     virtual void clear_faults() noexcept = 0;
+    // Called at every wake-up of the daemon (at least every 20 ms), in every state, cycles or
+    // not: a driver whose bus brings frames outside the cycle (a CAN drive's heartbeats and EMCY)
+    // takes them here, so they do not pile up unread while no cycle runs. Default: nothing.
+    virtual void poll() noexcept {}
+    // One line of the driver's own counters and state for the daemon's exit report and its
+    // JSON (what a user needs to tell a wiring fault from a drive fault). Never called from
+    // the cycle: it may allocate. Default: empty.
+    virtual std::string diagnostics() const { return {}; }
 };
 
 }  // namespace vdc::drv

@@ -1,0 +1,237 @@
+// The arm with every joint behind a simulated CiA 402 drive (label can): vdc-hil --drives
+// cia402, i.e. per module a vcan bus and a vdc-drive-sim on the virtual arm's joint, the module
+// host on cia402:IFACE:5. Run by tools/uml/run-can-tests.sh: natively where the kernel has vcan,
+// else in User-Mode Linux (this machine), where it fails, never skips, if the guest fails.
+//
+// The rate is 100 Hz on the lockstep arm. A UML guest has one slow CPU (every system call and
+// process switch goes through the host): a module's phase A takes ~1 ms there, so 200 Hz loses
+// replies, and lockstep makes the arm wait for each torque, so what is checked is the drive
+// path, not the guest's speed. Its stalls (the whole guest stops for 0.1-0.5 s now and then)
+// are left out as in the HIL swap test: held cycles, and those within 10 periods of a lost reply.
+#include <gtest/gtest.h>
+#include <sys/mount.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "csv_table.hpp"
+
+using nlohmann::json;
+using vdc::hil::CsvTable;
+
+namespace {
+
+const std::string kHil = VDC_HIL;
+const std::string kSource = VDCBUS_SOURCE_DIR;
+constexpr const char* kRate = "100";
+
+std::string tmp_dir() {
+    const char* t = std::getenv("TMPDIR");
+    return t && *t ? t : "/tmp";
+}
+
+// UML's devtmpfs has no /dev/shm: give it one, so the virtual arm's segment can live there.
+void ensure_dev_shm() {
+    struct stat st {};
+    if (::stat("/dev/shm", &st) == 0) return;
+    ::mkdir("/dev/shm", 01777);
+    ASSERT_EQ(::mount("tmpfs", "/dev/shm", "tmpfs", 0, "mode=1777"), 0) << std::strerror(errno);
+}
+
+// run-in-uml.sh --can loads the CAN modules only; vdc-hil's bus needs bridge and veth (and
+// IPv6, which it turns off per link): insmod'ed from the UML kernel's modules, in modules.dep
+// order, where they are not built in.
+void load_uml_net_modules() {
+    struct stat st {};
+    if (::stat("/sys/module/bridge", &st) == 0 && ::stat("/sys/module/veth", &st) == 0) return;
+    const std::string m = "/usr/lib/uml/modules/$(uname -r)/kernel/";
+    for (const char* k : {"lib/crc-ccitt.ko", "net/ipv6/ipv6.ko", "net/llc/llc.ko", "net/802/stp.ko",
+                          "net/bridge/bridge.ko", "drivers/net/veth.ko"})
+        (void)std::system(("[ -f " + m + k + " ] && insmod " + m + k + " 2>/dev/null").c_str());
+}
+
+struct HilRun {
+    int exit_code = -1;
+    json report;
+    std::string logs, output;
+};
+
+// One vdc-hil run with its logs kept. A one-CPU guest gets every process on CPU 0 and a host
+// that never spins (a spinning host would starve the drives and the arm).
+HilRun run_hil(const std::string& tag, const std::vector<std::string>& args) {
+    HilRun r;
+    r.logs = tmp_dir() + "/vdc-arm-can-" + std::to_string(::getpid()) + "-" + tag;
+    const std::string json_path = r.logs + ".json", out_path = r.logs + ".out";
+    std::ostringstream cmd;
+    cmd << kHil << " --quiet --floor-cycles 0 --bridge vdcbrcan --keep-logs " << r.logs << " --json " << json_path
+        << " --clock lockstep --rate " << kRate << " --auto-resume";
+    if (::sysconf(_SC_NPROCESSORS_ONLN) < 2) cmd << " --sim-cpu 0 --master-cpu 0 --host-cpu 0 --host-spin-us 0";
+    for (const auto& a : args) cmd << " " << a;
+    cmd << " > " << out_path << " 2>&1";
+    std::printf("[ run      ] %s\n", cmd.str().c_str());
+    const int st = std::system(cmd.str().c_str());
+    r.exit_code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    std::ifstream o(out_path);
+    r.output.assign(std::istreambuf_iterator<char>(o), std::istreambuf_iterator<char>());
+    std::ifstream j(json_path);
+    if (j) r.report = json::parse(j, nullptr, false);
+    return r;
+}
+
+std::string describe(const HilRun& r) {
+    const std::string tail = r.output.size() > 3000 ? r.output.substr(r.output.size() - 3000) : r.output;
+    return "exit " + std::to_string(r.exit_code) + ", failure: " +
+           (r.report.is_object() && r.report.contains("failure") ? r.report["failure"].dump() : "?") + "; logs in " +
+           r.logs + "\noutput tail:\n" + tail;
+}
+
+bool clean_exit(const HilRun& r) {
+    return r.report.is_object() && r.exit_code == 0 && r.report["teardown"]["clean"].get<bool>();
+}
+
+// Master log rows whose cycle ran (not held) at least `settle` cycles after the last cycle
+// that lost a reply: what the control did, not what a stall of the guest did.
+std::vector<std::size_t> stall_free_rows(const CsvTable& log, std::int64_t settle) {
+    const std::size_t c_cycle = log.column("cycle"), c_lost = log.column("lost_replies"), c_held = log.column("held");
+    std::vector<std::size_t> rows;
+    std::int64_t last_loss = -1'000'000;
+    for (std::size_t i = 0; i < log.rows(); ++i) {
+        const auto cyc = static_cast<std::int64_t>(log.at(i, c_cycle));
+        if (log.at(i, c_lost) > 0) last_loss = cyc;
+        if (log.at(i, c_held) == 0 && cyc - last_loss > settle) rows.push_back(i);
+    }
+    return rows;
+}
+
+// RMS over the modules and the given rows of q_k - q_des_k (the master's measured q).
+double tracking_rms(const CsvTable& log, const std::vector<std::size_t>& rows, int modules) {
+    double sum = 0;
+    for (std::size_t i : rows)
+        for (int k = 1; k <= modules; ++k) {
+            const double e = log.at(i, log.column("q_" + std::to_string(k))) -
+                             log.at(i, log.column("q_des_" + std::to_string(k)));
+            sum += e * e;
+        }
+    return rows.empty() ? NAN : std::sqrt(sum / (static_cast<double>(rows.size()) * modules));
+}
+
+// How many of `rows` have an arm step k = row + L with |arm[k] - master[row]| <= tol, L found
+// per run of consecutive rows (a stall ends a run): master cycles and arm steps are one to one
+// in lockstep, but the arm stepped before the first cycle and on its command timeout during a
+// stall, so the offset is found, and may differ after each stall. Also returns the lags seen.
+std::pair<std::size_t, std::set<long>> matches(const std::vector<double>& master, const std::vector<double>& arm,
+                                               const std::vector<std::size_t>& rows, double tol) {
+    std::size_t total = 0;
+    std::set<long> lags;
+    for (std::size_t a = 0; a < rows.size();) {
+        std::size_t b = a + 1;
+        while (b < rows.size() && rows[b] == rows[b - 1] + 1) ++b;
+        std::pair<long, std::size_t> best{0, 0};
+        for (long lag = -static_cast<long>(master.size()); lag < static_cast<long>(arm.size()); ++lag) {
+            std::size_t hits = 0;
+            for (std::size_t j = a; j < b; ++j) {
+                const long k = static_cast<long>(rows[j]) + lag;
+                if (k >= 0 && k < static_cast<long>(arm.size()) && std::abs(arm[k] - master[rows[j]]) <= tol) ++hits;
+            }
+            if (hits > best.second) best = {lag, hits};
+        }
+        total += best.second;
+        if (best.second > 0) lags.insert(best.first);
+        a = b;
+    }
+    return {total, lags};
+}
+
+std::string text(const std::set<long>& s) {
+    std::string t;
+    for (long v : s) t += (t.empty() ? "" : ",") + std::to_string(v);
+    return t;
+}
+
+}  // namespace
+
+// One module, its drive scaled as tests/canopen/geared1.yaml says (direction -1, gear 50, 4096
+// increments, offset 0.1 rad, rated torque 0.05 N·m): the master's computed torque (ctc: the
+// module passes it on) reaches the arm through 0x6071 with its sign and at its scale, each SYNC,
+// and the positions come back through 0x6064 in radians to the encoder's resolution.
+TEST(ArmCan, OneModuleTorqueAndPositionThroughTheDrive) {
+    ensure_dev_shm();
+    load_uml_net_modules();
+    const HilRun r = run_hil("m1", {"--robot", kSource + "/tests/canopen/geared1.yaml", "--drives", "cia402",
+                                    "--controller", "ctc", "--duration", "4"});
+    ASSERT_TRUE(clean_exit(r)) << describe(r);
+    const json& d = r.report["drive_sims"][0];
+    ASSERT_TRUE(d["sim"].is_object()) << d.dump();
+    const double tau_step = d["scaling"]["torque_step_nm"].get<double>();   // rated × gear × 1e-3
+    const double q_step = d["scaling"]["position_step_rad"].get<double>();  // 2π / (counts × gear)
+    EXPECT_EQ(d["scaling"]["direction"].get<int>(), -1);
+    EXPECT_DOUBLE_EQ(tau_step, 0.05 * 50 * 1e-3);
+    const json& c = d["sim"]["counters"];
+    const long cycles = r.report["cycles"].get<long>();
+    // The driver is the SYNC producer: one SYNC and one RPDO1 per cycle (a held cycle too: its
+    // keep-alive SYNC), plus configuration's first and the stop's.
+    EXPECT_GE(c["syncs"].get<long>(), cycles) << c.dump();
+    EXPECT_LE(c["syncs"].get<long>(), cycles + 100) << c.dump();
+    EXPECT_GE(c["rpdos"].get<long>(), cycles) << c.dump();
+    EXPECT_EQ(c["faults"].get<long>(), 0) << c.dump();
+    EXPECT_EQ(c["torque_clipped"].get<long>(), 0) << c.dump();
+    EXPECT_EQ(c["send_errors"].get<long>(), 0) << c.dump();
+    EXPECT_EQ(c["sensor_errors"].get<long>(), 0) << c.dump();
+
+    // Every torque the arm applied is a whole number of per-mille steps at the joint, and it
+    // varied: it all went through 0x6071.
+    const CsvTable arm = CsvTable::read(r.logs + "/arm.csv");
+    const CsvTable log = CsvTable::read(r.logs + "/master.csv");
+    std::vector<double> arm_tau, arm_q, m_tau, m_q;
+    for (std::size_t i = 0; i < arm.rows(); ++i) {
+        arm_tau.push_back(arm.at(i, arm.column("tau1")));
+        arm_q.push_back(arm.at(i, arm.column("q1")));
+    }
+    for (std::size_t i = 0; i < log.rows(); ++i) {
+        m_tau.push_back(log.at(i, log.column("tau_1")));
+        m_q.push_back(log.at(i, log.column("q_1")));
+    }
+    std::set<long> steps;
+    for (std::size_t i = 0; i < arm_tau.size(); ++i) {
+        const double n = arm_tau[i] / tau_step;
+        ASSERT_NEAR(n, std::round(n), 1e-6) << "tau " << arm_tau[i] << " at step " << i;
+        steps.insert(std::lround(n));
+    }
+    EXPECT_GE(steps.size(), 20u) << "the applied torque hardly changed";
+
+    // Cycle by cycle: the master's torque τ_c went out in D (compact16: one quantum of the
+    // torque scale, 100 N·m / 32767), the module turned it into round(τ / step) per mille, the
+    // drive applied that × step × direction. So |arm − master| <= (quantum + step) / 2, and a
+    // wrong sign or scale would miss by far more. Likewise the position: the drive's increment
+    // (rounded: step / 2) sent in A (compact16: 4π / 2^24 rad).
+    const std::vector<std::size_t> rows = stall_free_rows(log, 10);
+    ASSERT_GT(rows.size(), 200u) << "too few stall-free cycles (" << rows.size() << ") of " << log.rows();
+    const double tau_tol = (100.0 / 32767 + tau_step) / 2 + 1e-9;
+    const double q_tol = q_step / 2 + 4 * M_PI / (1 << 24) + 1e-9;
+    const auto [tau_hits, tau_lags] = matches(m_tau, arm_tau, rows, tau_tol);
+    const auto [q_hits, q_lags] = matches(m_q, arm_q, rows, q_tol);
+    std::printf("[ figures  ] 1 module, %ld cycles, %zu stall-free: torque within %.3g N·m on %zu (lags %s), position "
+                "within %.3g rad on %zu (lags %s); %zu distinct torque steps of %.4g N·m; tracking RMS %.3g rad\n",
+                cycles, rows.size(), tau_tol, tau_hits, text(tau_lags).c_str(), q_tol, q_hits, text(q_lags).c_str(),
+                steps.size(), tau_step, tracking_rms(log, rows, 1));
+    EXPECT_GE(tau_hits, rows.size() * 98 / 100) << "lags " << text(tau_lags);
+    EXPECT_GE(q_hits, rows.size() * 98 / 100) << "lags " << text(q_lags);
+    // The sample a cycle uses is the state after the step its previous command completed, and
+    // that command is applied at the step after the sample: the two lags are the same.
+    EXPECT_EQ(tau_lags, q_lags);
+    // And the drive's last applied torque is its last 0x6071 at that scale and sign.
+    EXPECT_NEAR(d["sim"]["applied_torque_nm"].get<double>(),
+                -tau_step * d["sim"]["target_torque_per_mille"].get<double>(), 1e-9);
+}
