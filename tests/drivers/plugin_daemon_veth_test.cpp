@@ -12,13 +12,16 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <span>
 #include <string>
+#include <thread>
 #include <vector>
 
+#include "cycle_driver.hpp"
 #include "daemon_process.hpp"
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
@@ -46,11 +49,12 @@ TEST(PluginDaemonVeth, DiscoverConfigureAndDriveThePluginJoint) {
     VethPair veth;
     ASSERT_TRUE(veth.ok) << "cannot create veth pair " << veth.a << "/" << veth.b;
     const std::string json = "/tmp/vdc-plugin-daemon-" + std::to_string(::getpid()) + ".json";
-    // J = 0.01 kg·m², no spring, no damping, 1 ms per command: 0.5 N·m is 50 rad/s².
-    // A watchdog of 1 s, so a stalled test machine does not fault the module in mid-run.
+    // J = 0.01 kg·m², no spring, no damping, 1 ms per command: 0.5 N·m is 50 rad/s². The
+    // daemon's shipped watchdog (50 periods): after the checked cycles a CycleDriver goes on
+    // at the configured 1 kHz, as a master would, until the daemon is stopped.
     Daemon d({VDC_MODULED_BIN, "--interface", veth.a, "--robot", std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml",
               "--module", "1", "--joint", "plugin:libvdc_joint_example.so:inertia=0.01,stiffness=0,damping=0,dt=0.001",
-              "--controller", "torque", "--priority", "0", "--watchdog-periods", "1000", "--json", json});
+              "--controller", "torque", "--priority", "0", "--json", json});
     ASSERT_GT(d.pid, 0);
     drv::EthConfig ec;
     ec.interface = veth.b;
@@ -102,14 +106,20 @@ TEST(PluginDaemonVeth, DiscoverConfigureAndDriveThePluginJoint) {
         const CommD dv{0.5};
         bus.send(group, p::encode_d(bus.tx, bus.cfg, {k, session, 2, {}}, 1, std::span<const CommD>(&dv, 1)));
     }
+    // Zero torque from here on: no damping, so the joint keeps the speed of 19 free steps.
+    test::CycleDriver master(ec, session, 1, {CommD{0.0}}, 21);
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    const std::uint64_t more = master.stop() - 21;
+    EXPECT_TRUE(master.realtime()) << "the cycle driver did not get SCHED_FIFO";
+    EXPECT_GE(master.answered(), more * 9 / 10) << "of " << more << " cycles";
     EXPECT_EQ(d.stop(), 0);
     std::ifstream in(json);
     ASSERT_TRUE(in) << json;
     const auto j = nlohmann::json::parse(in);
     EXPECT_EQ(j["state"], "enabled");
-    EXPECT_EQ(j["counters"]["torque_commands"], 20);
+    EXPECT_EQ(j["counters"]["watchdog_trips"], 0);
+    EXPECT_EQ(j["counters"]["torque_commands"], 20 + more);
     EXPECT_EQ(j["counters"]["hardware_faults"], 0);
-    EXPECT_NEAR(j["joint"]["position"].get<double>(), 2.5e-5 * 18 * 19, 1e-12);  // cycle 20's read, in double
-    EXPECT_NEAR(j["joint"]["velocity"].get<double>(), 0.05 * 18, 1e-12);
+    EXPECT_NEAR(j["joint"]["velocity"].get<double>(), 0.05 * 19, 1e-12);
     std::remove(json.c_str());
 }

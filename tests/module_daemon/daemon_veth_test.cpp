@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "sim_heartbeat.hpp"
+#include "cycle_driver.hpp"
 #include "daemon_process.hpp"
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/drivers/shared_segment.hpp"
@@ -190,11 +191,12 @@ TEST(ModuleDaemonVeth, SigrtminReplacesModuleTwoWithTheSpare) {
     seg.segment().header.running.store(1);
     auto& slots = seg.segment().slots;
     const vdc::test::SimHeartbeat heartbeat(seg);
-    // A watchdog of 1 s: the polls below for the spare leave gaps of tens of ms in module 1's cycles.
+    // The shipped watchdog (50 periods): module 1 is cycled at its configured 1 kHz by a
+    // CycleDriver while the test manages module 2 (polls of tens of ms, descriptor reads).
     Daemon d({VDC_MODULED_BIN, "--module", "1-2", "--interface", v1.a, "--interface", v2.a, "--robot",
               std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml", "--spare-robot", dir + "/spare.yaml", "--joint",
-              "sim:" + shm, "--controller", "torque", "--priority", "0", "--watchdog-periods", "1000", "--log",
-              dir + "/log.txt", "--json", dir + "/m{K}.json"});
+              "sim:" + shm, "--controller", "torque", "--priority", "0", "--log", dir + "/log.txt", "--json",
+              dir + "/m{K}.json"});
     ASSERT_GT(d.pid, 0);
     std::array<std::unique_ptr<Bus>, 2> bus;
     for (int k = 0; k < 2; ++k) {
@@ -246,6 +248,10 @@ TEST(ModuleDaemonVeth, SigrtminReplacesModuleTwoWithTheSpare) {
         EXPECT_TRUE(cycle(0));
         EXPECT_TRUE(cycle(1));
     }
+    drv::EthConfig ec1;
+    ec1.interface = v1.b;
+    ec1.group = p::ProtocolConfig{}.group_mac;
+    auto master1 = std::make_unique<vdc::test::CycleDriver>(ec1, session, 1, std::vector<CommD>{dv[0]}, cyc);
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
     EXPECT_EQ(slots[1].torque.load(), 2.25);
     EXPECT_EQ(slots[1].enabled.load(), 1u);
@@ -254,8 +260,7 @@ TEST(ModuleDaemonVeth, SigrtminReplacesModuleTwoWithTheSpare) {
     ASSERT_EQ(::sigqueue(d.pid, SIGRTMIN, sigval{.sival_int = 7}), 0);
     ASSERT_EQ(::sigqueue(d.pid, SIGRTMIN, sigval{.sival_int = 2}), 0);
     std::optional<p::Management<p::DiscoveryReply>> r2;
-    for (int i = 0; i < 100; ++i, ++cyc) {
-        EXPECT_TRUE(cycle(0));  // module 1 is driven all along
+    for (int i = 0; i < 100; ++i) {  // module 1 is driven all along (master1)
         r2 = discover(*bus[1], 20, nullptr);
         if (r2 && text_of(r2->body.serial) == "m2-r1") break;
     }
@@ -286,12 +291,14 @@ TEST(ModuleDaemonVeth, SigrtminReplacesModuleTwoWithTheSpare) {
     ASSERT_TRUE(r1);
     EXPECT_EQ(text_of(r1->body.serial), "m1");
     EXPECT_EQ(r1->body.state, p::ModuleState::enabled);
-    EXPECT_TRUE(cycle(0));
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
     EXPECT_EQ(slots[0].torque.load(), 1.25);
     EXPECT_EQ(slots[0].enabled.load(), 1u);
+    const std::uint64_t driven = master1->cycles(), answered = master1->answered();
+    EXPECT_TRUE(master1->realtime()) << "the cycle driver did not get SCHED_FIFO";
+    EXPECT_GE(answered, driven * 9 / 10) << "module 1's A answered in " << answered << " of " << driven << " cycles";
 
     EXPECT_EQ(d.stop(), 0);
+    master1.reset();
     const std::string log = read_text(dir + "/log.txt");
     EXPECT_NE(log.find("m2: replaced by a spare (serial 'm2-r1')"), std::string::npos) << log;
     EXPECT_NE(log.find("SIGRTMIN with value 7: not a hosted module"), std::string::npos) << log;
@@ -300,6 +307,7 @@ TEST(ModuleDaemonVeth, SigrtminReplacesModuleTwoWithTheSpare) {
     EXPECT_EQ(j1["replacements"], 0);
     EXPECT_EQ(j1["serial"], "m1");
     EXPECT_EQ(j1["state"], "enabled");
+    EXPECT_EQ(j1["counters"]["watchdog_trips"], 0);
     EXPECT_EQ(j2["replacements"], 1);
     EXPECT_EQ(j2["serial"], "m2-r1");
     EXPECT_EQ(j2["state"], "discovered");
