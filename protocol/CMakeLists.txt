@@ -4,6 +4,7 @@ file(GLOB _proto_src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(vdc_protocol STATIC ${_proto_src})
 target_include_directories(vdc_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(vdc_protocol PUBLIC vdc_core)
+target_include_directories(vdc_protocol PRIVATE ${PROJECT_SOURCE_DIR}/rt/include)  # support/bit_names.hpp
 set_target_properties(vdc_protocol PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(VDCBUS_FUZZ)
   # Coverage and sanitizers for the code under fuzz (tests/fuzz links the fuzzer runtime).

@@ -3,6 +3,7 @@
 add_library(vdc_joint STATIC src/shared_segment.cpp src/simulated_joint.cpp src/joint_fault_text.cpp)
 target_include_directories(vdc_joint PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(vdc_joint PUBLIC Threads::Threads rt)
+target_include_directories(vdc_joint PRIVATE ${PROJECT_SOURCE_DIR}/rt/include)  # support/bit_names.hpp
 set_target_properties(vdc_joint PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # vdc_joint_factory: a joint chosen by URI (joint_factory.hpp): sim:, plugin: (PluginJoint,

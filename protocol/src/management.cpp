@@ -5,6 +5,7 @@
 
 #include "vdcbus/protocol/byte_io.hpp"
 #include "vdcbus/protocol/quantize.hpp"
+#include "vdcbus/support/bit_names.hpp"
 
 namespace vdc::proto {
 
@@ -12,13 +13,7 @@ std::string fault_text(std::uint32_t bits) {
     static constexpr const char* names[] = {"over_temperature", "over_current",   "encoder",    "supply",
                                             "cycle_watchdog",   "integrity",      "saturation", "configuration",
                                             "position_limit",   "velocity_limit", "joint_link", "non_finite"};
-    std::string s;
-    for (unsigned i = 0; i < 32; ++i) {
-        if ((bits & (1u << i)) == 0) continue;
-        if (!s.empty()) s += '|';
-        s += i < std::size(names) ? std::string(names[i]) : "bit" + std::to_string(i);
-    }
-    return s.empty() ? "none" : s;
+    return support::bit_names(bits, names);
 }
 
 namespace {

@@ -1,6 +1,6 @@
 #include "vdcbus/drivers/joint_fault_text.hpp"
 
-#include <iterator>
+#include "vdcbus/support/bit_names.hpp"
 
 namespace vdc::drv {
 
@@ -8,13 +8,7 @@ std::string joint_fault_text(FaultBits bits) {
     // Bit i of joint_hardware.hpp's fault:: constants.
     static constexpr const char* names[] = {"encoder",       "over_current",   "over_temperature", "position_limit",
                                             "communication", "missed_command", "drive_internal"};
-    std::string s;
-    for (unsigned i = 0; i < 32; ++i) {
-        if ((bits & (1u << i)) == 0) continue;
-        if (!s.empty()) s += '|';
-        s += i < std::size(names) ? std::string(names[i]) : "bit" + std::to_string(i);
-    }
-    return s.empty() ? "none" : s;
+    return support::bit_names(bits, names);
 }
 
 }  // namespace vdc::drv
