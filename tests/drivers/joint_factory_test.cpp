@@ -7,6 +7,7 @@
 #include <string>
 
 #include "vdcbus/drivers/joint_factory.hpp"
+#include "vdcbus/drivers/joint_fault_text.hpp"
 #include "vdcbus/drivers/shared_segment.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 #include "vdcbus/rt/clock.hpp"
@@ -136,6 +137,17 @@ TEST(JointFactory, SimOpensSlotKMinus1) {
             << e.what();
     }
     EXPECT_THROW(make_joint("sim:vdc-no-such-segment", {1, demo6().modules[0]}), JointOpenError);
+}
+
+// The names the daemon's report gives a joint's own fault bits, one per fault:: constant.
+TEST(JointFaultText, NamesEveryBit) {
+    EXPECT_EQ(joint_fault_text(fault::none), "none");
+    EXPECT_EQ(joint_fault_text(fault::encoder), "encoder");
+    EXPECT_EQ(joint_fault_text(fault::communication), "communication");
+    EXPECT_EQ(joint_fault_text(fault::over_current | fault::drive_internal), "over_current|drive_internal");
+    EXPECT_EQ(joint_fault_text(fault::missed_command | fault::position_limit | fault::over_temperature),
+              "over_temperature|position_limit|missed_command");
+    EXPECT_EQ(joint_fault_text(1u << 9), "bit9");
 }
 
 }  // namespace
