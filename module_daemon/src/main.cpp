@@ -154,6 +154,7 @@ json node_json(const HostedNode& h, bool open, std::uint32_t replacements, const
           {"wait_errors", hc.wait_errors},
           {"replaced_nodes", hc.replaced_nodes},
           {"swap_discarded", hc.swap_discarded},
+          {"joint_wakeups", hc.joint_wakeups},
           {"rt_allocations", hc.rt_allocations}}},
         {"log_records_dropped", log_dropped},
     };

@@ -16,7 +16,7 @@ static_assert(std::atomic<std::uint32_t>::is_always_lock_free);
 ModuleHost::ModuleHost(std::vector<HostedNode> nodes, const HostOptions& options)
     : nodes_(std::move(nodes)),
       opt_(options),
-      waits_(nodes_.size()),
+      waits_(2 * nodes_.size()),
       open_(std::make_unique<std::atomic<std::uint8_t>[]>(nodes_.size())),
       close_requested_(std::make_unique<std::atomic<std::uint8_t>[]>(nodes_.size())),
       pending_(std::make_unique<std::atomic<NodeParts*>[]>(nodes_.size())),
@@ -24,7 +24,7 @@ ModuleHost::ModuleHost(std::vector<HostedNode> nodes, const HostOptions& options
       swapped_(std::make_unique<std::atomic<std::uint32_t>[]>(nodes_.size())),
       requested_(nodes_.size(), 0),
       snapshots_(std::max<std::size_t>(4 * nodes_.size(), 4)),
-      ready_(std::max<std::size_t>(nodes_.size(), 1)) {
+      ready_(std::max<std::size_t>(2 * nodes_.size(), 1)) {
     std::size_t largest = 0;
     for (std::size_t i = 0; i < nodes_.size(); ++i) {
         HostedNode& h = nodes_[i];
@@ -34,6 +34,10 @@ ModuleHost::ModuleHost(std::vector<HostedNode> nodes, const HostOptions& options
                                       "module " + h.name + ": its transport has no descriptor to wait on; a "
                                       "ModuleHost serves kernel-backed transports (raw Ethernet, SocketCAN)");
         waits_.add(fd, static_cast<std::uint32_t>(i));
+        // A joint with a descriptor of its own (a CAN drive) is watched too, tagged n + i: its
+        // frames are taken when they come, before the node's sockets are served.
+        if (h.joint && h.joint->wait_fd() >= 0)
+            waits_.add(h.joint->wait_fd(), static_cast<std::uint32_t>(nodes_.size() + i));
         open_[i].store(1, std::memory_order_relaxed);
         close_requested_[i].store(0, std::memory_order_relaxed);
         pending_[i].store(nullptr, std::memory_order_relaxed);
@@ -197,9 +201,16 @@ void ModuleHost::run(const std::atomic<bool>& stop) noexcept {
             ++c_.wait_errors;
             rt::sleep_until_ns(rt::now_ns() + 1'000'000);  // do not spin on a broken wait
         }
+        for (int r = 0; r < ready; ++r) {  // the joints first: a reply then carries what they brought
+            const std::size_t t = ready_[static_cast<std::size_t>(r)];
+            if (t >= n) {
+                nodes_[t - n].joint->poll(true);
+                ++c_.joint_wakeups;
+            }
+        }
         for (int r = 0; r < ready; ++r) {
             const std::size_t i = ready_[static_cast<std::size_t>(r)];
-            if (open_[i].load(std::memory_order_relaxed)) serve(i, last_frame);
+            if (i < n && open_[i].load(std::memory_order_relaxed)) serve(i, last_frame);
         }
         // Poll for the next phase of the cycle instead of sleeping (HostOptions::spin_ns).
         const std::int64_t spin_until = woke + (opt_.spin_ns > 0 ? spin_cap_ns() : 0);

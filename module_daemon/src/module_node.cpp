@@ -83,7 +83,7 @@ HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int6
 
 std::size_t ModuleNode::tick(std::int64_t now_ns, std::span<ReplyFrame> frames) noexcept {
     Out out{frames, 0};
-    joint_.poll();
+    joint_.poll(false);
     check_watchdog(now_ns, out);
     check_joint_faults(now_ns, out);
     return out.n;

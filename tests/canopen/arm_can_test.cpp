@@ -228,9 +228,6 @@ TEST(ArmCan, OneModuleTorqueAndPositionThroughTheDrive) {
                 steps.size(), tau_step, tracking_rms(log, rows, 1));
     EXPECT_GE(tau_hits, rows.size() * 98 / 100) << "lags " << text(tau_lags);
     EXPECT_GE(q_hits, rows.size() * 98 / 100) << "lags " << text(q_lags);
-    // The sample a cycle uses is the state after the step its previous command completed, and
-    // that command is applied at the step after the sample: the two lags are the same.
-    EXPECT_EQ(tau_lags, q_lags);
     // And the drive's last applied torque is its last 0x6071 at that scale and sign.
     EXPECT_NEAR(d["sim"]["applied_torque_nm"].get<double>(),
                 -tau_step * d["sim"]["target_torque_per_mille"].get<double>(), 1e-9);

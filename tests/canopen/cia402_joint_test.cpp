@@ -266,6 +266,31 @@ TEST(Cia402Joint, TorqueReachesTheJointScaledAtEachSync) {
     }
 }
 
+// As the daemon does it: the first torque of an enable goes out while the brake is still on
+// (halt), and the brake is let go right after. That torque acts in the same cycle: the brake
+// release resends RPDO1 without halt, with its SYNC.
+TEST(Cia402Joint, FirstTorqueActsInTheCycleTheBrakeIsReleased) {
+    Rig rig;
+    rig.enable();
+    JointReading r;
+    const double tau = 2.54;  // 20 per mille
+    ASSERT_TRUE(rig.hw->read(r));
+    ASSERT_TRUE(rig.hw->command_torque(tau));
+    EXPECT_EQ(rig.joint.torque, 0.0) << "halted: the drive holds with zero torque";
+    const std::size_t syncs = rig.bus->sent_with(0x080).size();
+    rig.hw->set_brake(false);
+    EXPECT_DOUBLE_EQ(rig.joint.torque, 2.54);
+    EXPECT_FALSE(rig.joint.brake);
+    EXPECT_EQ(rig.bus->sent_with(0x080).size(), syncs + 1);
+    EXPECT_EQ(c4::decode_rpdo1(rig.bus->sent_with(0x207).back())->controlword & 0x0100, 0);
+    EXPECT_EQ(rig.hw->counters().brake_release_syncs, 1u);
+    // Releasing it again, or in a cycle whose SYNC has not gone yet, sends nothing extra.
+    rig.hw->set_brake(false);
+    EXPECT_EQ(rig.bus->sent_with(0x080).size(), syncs + 1);
+    rig.cycle(r, &tau);
+    EXPECT_EQ(rig.hw->counters().brake_release_syncs, 1u);
+}
+
 TEST(Cia402Joint, DirectionMinusOneOnBothSidesKeepsTheSignAtTheJoint) {
     Cia402Params p = params();
     p.scaling.direction = -1;

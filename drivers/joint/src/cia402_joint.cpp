@@ -387,7 +387,7 @@ FaultBits Cia402Joint::live_faults(std::int64_t now) const noexcept {
 }
 
 void Cia402Joint::send_cycle(std::int64_t now) noexcept {
-    poll_rx();  // the freshest statusword for the sequencer
+    if (!polled_on_readable_) poll_rx();  // the freshest statusword for the sequencer
     const std::uint16_t cw = seq_.exec(statusword_, halt_, now);
     send(c4::encode(p_.node, c4::Rpdo1{cw, enable_requested_ ? target_ : std::int16_t{0}}));
     send(co::make_frame(co::cob::sync, {}));
@@ -399,7 +399,7 @@ void Cia402Joint::send_cycle(std::int64_t now) noexcept {
 bool Cia402Joint::read(JointReading& out) noexcept {
     const std::int64_t now = rt::now_ns();
     ++c_.cycles;
-    poll_rx();
+    if (!polled_on_readable_) poll_rx();  // else the daemon's poll(true) took what came
     check_bus_errors();
 
     const c4::State s = drive_state();
@@ -474,15 +474,32 @@ void Cia402Joint::quick_stop() noexcept {
     if (operational_) send_cycle(rt::now_ns());
 }
 
-void Cia402Joint::set_brake(bool engaged) noexcept { halt_ = engaged; }
+void Cia402Joint::set_brake(bool engaged) noexcept {
+    const bool releasing = halt_ && !engaged;
+    halt_ = engaged;
+    // The daemon lets the brake go right after the first torque command of an enable, whose
+    // RPDO1 and SYNC have just gone with halt still set: send them again without it, so that
+    // torque acts in this cycle, not one period later (one more SYNC, once per enable).
+    if (releasing && synced_this_cycle_ && operational_ && enable_requested_) {
+        send_cycle(rt::now_ns());
+        ++c_.brake_release_syncs;
+    }
+}
 
 FaultBits Cia402Joint::faults() const noexcept { return latched_ | live_faults(rt::now_ns()); }
 
-// Outside the cycle (configured, no cycles yet; held) the heartbeats wait in the socket: take
-// them, or the first faults() after an idle spell sees a heartbeat loss. In the cycle read() and
-// command_torque() have just polled, and another poll would cost a system call per wake-up.
-void Cia402Joint::poll() noexcept {
-    if (rt::now_ns() - last_poll_ns_ >= static_cast<std::int64_t>(p_.heartbeat_producer_ms) * kMs / 2) poll_rx();
+// A daemon that watches wait_fd() calls this when the socket is readable: the TPDOs of the
+// cycle's SYNC are taken as they come, after the replies of that wake-up have gone, and read()
+// at the next A finds them taken (no system call on the path of the A reply). Called at every
+// other wake-up too: outside the cycle (configured, no cycles yet; held) the heartbeats would
+// otherwise pile up unread, and the first faults() after an idle spell see a heartbeat loss.
+void Cia402Joint::poll(bool readable) noexcept {
+    if (readable) {
+        polled_on_readable_ = true;
+        poll_rx();
+    } else if (rt::now_ns() - last_poll_ns_ >= static_cast<std::int64_t>(p_.heartbeat_producer_ms) * kMs / 2) {
+        poll_rx();
+    }
 }
 
 std::string Cia402Joint::diagnostics() const {

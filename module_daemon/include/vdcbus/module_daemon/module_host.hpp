@@ -78,6 +78,7 @@ struct HostCounters {
     std::uint64_t closed_nodes = 0;
     std::uint64_t replaced_nodes = 0;    // spares swapped in
     std::uint64_t swap_discarded = 0;    // frames queued for a node when its spare came in (not for the spare)
+    std::uint64_t joint_wakeups = 0;     // a joint's own descriptor was readable (its poll(true) ran)
     std::uint64_t rt_allocations = 0;    // heap allocations by the RT loop (counted in test builds only)
 };
 

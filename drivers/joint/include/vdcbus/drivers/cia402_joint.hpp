@@ -71,6 +71,7 @@ struct Cia402Counters {
     std::uint64_t syncs = 0;
     std::uint64_t rpdos = 0;
     std::uint64_t keepalive_syncs = 0;   // SYNCs sent by read() for a cycle without a command
+    std::uint64_t brake_release_syncs = 0;  // second SYNCs of a cycle: the brake let go after its command
     std::uint64_t tpdo1 = 0;
     std::uint64_t tpdo2 = 0;
     std::uint64_t emcys = 0;
@@ -102,7 +103,8 @@ public:
     void set_brake(bool engaged) noexcept override;
     FaultBits faults() const noexcept override;
     void clear_faults() noexcept override;
-    void poll() noexcept override;
+    void poll(bool readable) noexcept override;
+    int wait_fd() const noexcept override { return t_->wait_fd(); }
     std::string diagnostics() const override;
 
     void quick_stop() noexcept;
@@ -161,6 +163,7 @@ private:
     unsigned failed_sends_in_row_ = 0;
     std::uint64_t seen_error_frames_ = 0;
     std::int64_t last_poll_ns_ = 0;        // when poll_rx() last ran
+    bool polled_on_readable_ = false;      // the daemon calls poll(true) when the socket is readable
     std::int64_t listening_since_ns_ = 0;  // polled without a long gap since then
     // Why the link was first counted lost, and when (for diagnostics()).
     mutable const char* first_link_loss_ = nullptr;

@@ -61,9 +61,14 @@ public:
     // Acknowledge latched faults; those whose cause persists stay set.
     virtual void clear_faults() noexcept = 0;
     // Called at every wake-up of the daemon (at least every 20 ms), in every state, cycles or
-    // not: a driver whose bus brings frames outside the cycle (a CAN drive's heartbeats and EMCY)
-    // takes them here, so they do not pile up unread while no cycle runs. Default: nothing.
-    virtual void poll() noexcept {}
+    // not, and at once when wait_fd() is readable (`readable`, before the daemon serves its
+    // sockets): a driver whose bus brings frames outside the cycle (a CAN drive's TPDOs after
+    // its SYNC, heartbeats, EMCY) takes them here, off the path of the cycle's replies, so that
+    // read() finds them taken and nothing piles up while no cycle runs. Default: nothing.
+    virtual void poll(bool readable) noexcept { (void)readable; }
+    // A descriptor that is readable when the driver has frames to take (-1: none). The daemon
+    // watches it beside its own sockets and calls poll(true) when it is.
+    virtual int wait_fd() const noexcept { return -1; }
     // One line of the driver's own counters and state for the daemon's exit report and its
     // JSON (what a user needs to tell a wiring fault from a drive fault). Never called from
     // the cycle: it may allocate. Default: empty.
