@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <algorithm>
 #include <fstream>
 #include <iterator>
 #include <nlohmann/json.hpp>
@@ -127,30 +128,37 @@ double tracking_rms(const CsvTable& log, const std::vector<std::size_t>& rows, i
     return rows.empty() ? NAN : std::sqrt(sum / (static_cast<double>(rows.size()) * modules));
 }
 
-// How many of `rows` have an arm step k = row + L with |arm[k] - master[row]| <= tol, L found
-// per run of consecutive rows (a stall ends a run): master cycles and arm steps are one to one
-// in lockstep, but the arm stepped before the first cycle and on its command timeout during a
-// stall, so the offset is found, and may differ after each stall. Also returns the lags seen.
+// How many of `rows` have an arm step k = row + L with |arm[k] - master[row]| <= tol. Master
+// cycles and arm steps are one to one in lockstep, but the arm stepped before the first cycle
+// and steps on its command timeout when a torque is late (and a stall of the guest can leave a
+// master cycle without a step), so L is found on the first rows and then followed: each row may
+// match at L - 2..L + 2, and where it does, L moves there. A wrong sign or scale matches at no
+// lag (the torque changes by far less between cycles than it would be off). Also returns the
+// lags seen.
 std::pair<std::size_t, std::set<long>> matches(const std::vector<double>& master, const std::vector<double>& arm,
                                                const std::vector<std::size_t>& rows, double tol) {
+    const auto hit = [&](std::size_t row, long lag) {
+        const long k = static_cast<long>(row) + lag;
+        return k >= 0 && k < static_cast<long>(arm.size()) && std::abs(arm[k] - master[row]) <= tol;
+    };
+    const std::size_t first = std::min<std::size_t>(rows.size(), 50);
+    std::pair<long, std::size_t> start{0, 0};
+    for (long lag = -static_cast<long>(master.size()); lag < static_cast<long>(arm.size()); ++lag) {
+        std::size_t n = 0;
+        for (std::size_t j = 0; j < first; ++j) n += hit(rows[j], lag);
+        if (n > start.second) start = {lag, n};
+    }
+    long lag = start.first;
     std::size_t total = 0;
     std::set<long> lags;
-    for (std::size_t a = 0; a < rows.size();) {
-        std::size_t b = a + 1;
-        while (b < rows.size() && rows[b] == rows[b - 1] + 1) ++b;
-        std::pair<long, std::size_t> best{0, 0};
-        for (long lag = -static_cast<long>(master.size()); lag < static_cast<long>(arm.size()); ++lag) {
-            std::size_t hits = 0;
-            for (std::size_t j = a; j < b; ++j) {
-                const long k = static_cast<long>(rows[j]) + lag;
-                if (k >= 0 && k < static_cast<long>(arm.size()) && std::abs(arm[k] - master[rows[j]]) <= tol) ++hits;
+    for (std::size_t row : rows)
+        for (long d : {0L, -1L, 1L, -2L, 2L})
+            if (hit(row, lag + d)) {
+                lag += d;
+                ++total;
+                lags.insert(lag);
+                break;
             }
-            if (hits > best.second) best = {lag, hits};
-        }
-        total += best.second;
-        if (best.second > 0) lags.insert(best.first);
-        a = b;
-    }
     return {total, lags};
 }
 
