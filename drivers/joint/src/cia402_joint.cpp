@@ -34,9 +34,9 @@ constexpr unsigned kFailedSendsLost = 3;
 // Error-frame classes that mean the bus is not usable (others, e.g. a lost arbitration, are
 // normal on a busy bus and only counted).
 constexpr std::uint32_t kFatalBusErrors = CAN_ERR_BUSOFF | CAN_ERR_TX_TIMEOUT | CAN_ERR_ACK | CAN_ERR_CRTL;
-// Frames taken per poll: a cycle brings a few (two TPDOs, a heartbeat, an EMCY), but after an
-// idle spell (configured, no cycles yet) the socket holds every heartbeat since, and all of them
-// must go or the newest is not seen. Bounded by what a classic-CAN socket buffer holds (a few
+// Frames taken per poll: a cycle brings a few (two TPDOs, a heartbeat, an EMCY), but the first
+// poll after the daemon's start (it configures every drive before its cycle runs) finds every
+// heartbeat since, and all of them must go or the newest is not seen. Bounded by what a classic-CAN socket buffer holds (a few
 // hundred frames), so a babbling node cannot hold the cycle for long: at 1 Mbit/s it brings at
 // most ~8 frames per millisecond.
 constexpr int kMaxFramesPerPoll = 1024;
@@ -259,30 +259,31 @@ void Cia402Joint::configure() {
     hb_.start(started);
     // The first heartbeat after the start says the drive is operational.
     const std::int64_t hb_deadline = started + std::max<std::int64_t>(p_.heartbeat_timeout_ns, 3 * p_.heartbeat_producer_ms * kMs);
-    while (!(hb_.count() > 0 && hb_.state() == co::NmtState::operational && hb_.last_ns() >= started)) {
-        co::Frame f;
-        MonoNs stamp = 0;
-        const Status s = co::receive_frame(*t_, hb_deadline, f, &stamp);
-        if (s == Status::timed_out)
-            fail(p_, "no operational heartbeat within " + std::to_string((hb_deadline - started) / kMs) +
-                         " ms after NMT start (last state: " + co::to_string(hb_.state()) + ")");
-        if (s != Status::ok) fail(p_, std::string("receive failed: ") + to_string(s));
-        on_frame(f, stamp);
-    }
+    // Frames handled until done(), or the open fails with timeout_text() at the deadline.
+    const auto await = [this](std::int64_t deadline, const auto& done, const auto& timeout_text) {
+        while (!done()) {
+            co::Frame f;
+            MonoNs stamp = 0;
+            const Status s = co::receive_frame(*t_, deadline, f, &stamp);
+            if (s == Status::timed_out) fail(p_, timeout_text());
+            if (s != Status::ok) fail(p_, std::string("receive failed: ") + to_string(s));
+            on_frame(f, stamp);
+        }
+    };
+    await(
+        hb_deadline,
+        [&] { return hb_.count() > 0 && hb_.state() == co::NmtState::operational && hb_.last_ns() >= started; },
+        [&] {
+            return "no operational heartbeat within " + std::to_string((hb_deadline - started) / kMs) +
+                   " ms after NMT start (last state: " + co::to_string(hb_.state()) + ")";
+        });
     hb_.start(rt::now_ns());
     operational_ = true;
     // One SYNC now and its TPDO1 awaited: a module reads its joint before its first cycle
     // (configure), and without a sample that read fails and faults the module.
     send_cycle(rt::now_ns());
-    const std::int64_t sample_deadline = rt::now_ns() + p_.sdo_timeout_ns;
-    while (sample_ == 0) {
-        co::Frame f;
-        MonoNs stamp = 0;
-        const Status s = co::receive_frame(*t_, sample_deadline, f, &stamp);
-        if (s == Status::timed_out) fail(p_, "no TPDO1 answered the first SYNC");
-        if (s != Status::ok) fail(p_, std::string("receive failed: ") + to_string(s));
-        on_frame(f, stamp);
-    }
+    await(rt::now_ns() + p_.sdo_timeout_ns, [&] { return sample_ != 0; },
+          [] { return std::string("no TPDO1 answered the first SYNC"); });
     spdlog::info("cia402 node {} on {}: '{}', {} increments/rev, gear {}, rated torque {} N·m, direction {}, offset {} "
                  "rad, max torque {} per mille; heartbeat {} ms, lost after {} ms; drive {}",
                  p_.node, p_.interface, device_name_, p_.scaling.counts_per_revolution, p_.scaling.gear_ratio,
