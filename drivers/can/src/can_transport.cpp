@@ -140,21 +140,11 @@ Status CanTransport::send(const Address& destination, std::span<const std::uint8
     return Status::ok;
 }
 
-void CanTransport::Batch::clear() noexcept {
-    count = next = 0;
-    partial = false;
-}
-
-CanTransport::Rx CanTransport::recv_one(std::span<std::uint8_t> buffer, Received& out, bool may_skip) noexcept {
+CanTransport::Rx CanTransport::recv_one(std::span<std::uint8_t> buffer, Received& out) noexcept {
     // One recvmmsg() takes every queued frame (up to kBatch) in one system call; the frames are
-    // handed out one per call from here. A batch that came back short had emptied the socket:
-    // try_receive() then reports empty without asking the kernel again, so polling a socket
-    // costs one system call, not one per frame plus one for EAGAIN.
+    // handed out one per call from here, so draining a socket costs two system calls (the
+    // batch, then EAGAIN), not one per frame plus one.
     if (b_.next == b_.count) {
-        if (may_skip && b_.partial) {
-            b_.partial = false;
-            return Rx::empty;
-        }
         for (unsigned i = 0; i < kBatch; ++i) {
             b_.iov[i] = iovec{&b_.frames[i], sizeof(canfd_frame)};
             msghdr& m = b_.msgs[i].msg_hdr;
@@ -166,14 +156,13 @@ CanTransport::Rx CanTransport::recv_one(std::span<std::uint8_t> buffer, Received
         }
         const int n = ::recvmmsg(fd_, b_.msgs.data(), kBatch, MSG_DONTWAIT, nullptr);
         if (n <= 0) {
-            b_.clear();
+            b_.count = b_.next = 0;
             if (n == 0 || errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return Rx::empty;
             last_errno_ = errno;
             return Rx::error;
         }
         b_.count = static_cast<unsigned>(n);
         b_.next = 0;
-        b_.partial = b_.count < kBatch;
     }
     const unsigned i = b_.next++;
     return decode(b_.frames[i], b_.msgs[i].msg_hdr, b_.msgs[i].msg_len, buffer, out);
@@ -223,16 +212,16 @@ CanTransport::Rx CanTransport::decode(const canfd_frame& f, msghdr& msg, std::si
 }
 
 Status CanTransport::receive(std::span<std::uint8_t> buffer, MonoNs deadline, Received& out) noexcept {
-    return receive_until(fd_, wait_mode_, deadline, out, c_, last_errno_, [&] { return recv_one(buffer, out, false); });
+    return receive_until(fd_, wait_mode_, deadline, out, c_, last_errno_, [&] { return recv_one(buffer, out); });
 }
 
 Status CanTransport::try_receive(std::span<std::uint8_t> buffer, Received& out) noexcept {
-    return receive_queued(out, c_, last_errno_, [&] { return recv_one(buffer, out, true); });
+    return receive_queued(out, c_, last_errno_, [&] { return recv_one(buffer, out); });
 }
 
 std::size_t CanTransport::drain() noexcept {
     std::size_t n = b_.count - b_.next;
-    b_.clear();
+    b_.count = b_.next = 0;
     canfd_frame f;
     while (::recv(fd_, &f, sizeof f, MSG_DONTWAIT) >= 0) ++n;
     c_.drained += n;

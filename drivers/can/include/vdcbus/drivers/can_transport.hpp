@@ -65,8 +65,7 @@ public:
 
 private:
     using Rx = RxResult;
-    // try_receive (may_skip) trusts a short batch's "socket empty"; receive() asks again.
-    Rx recv_one(std::span<std::uint8_t> buffer, Received& out, bool may_skip) noexcept;
+    Rx recv_one(std::span<std::uint8_t> buffer, Received& out) noexcept;
     Rx decode(const canfd_frame& f, msghdr& msg, std::size_t n, std::span<std::uint8_t> buffer, Received& out) noexcept;
 
     // Frames taken by one recvmmsg(), not yet handed out.
@@ -80,8 +79,6 @@ private:
         };
         std::array<Control, kBatch> ctrl{};
         unsigned count = 0, next = 0;
-        bool partial = false;  // the last recvmmsg() returned fewer than kBatch: the socket was empty
-        void clear() noexcept;
     };
 
     CanConfig cfg_;
