@@ -130,35 +130,58 @@ double tracking_rms(const CsvTable& log, const std::vector<std::size_t>& rows, i
 
 // How many of `rows` have an arm step k = row + L with |arm[k] - master[row]| <= tol. Master
 // cycles and arm steps are one to one in lockstep, but the arm stepped before the first cycle
-// and steps on its command timeout when a torque is late (and a stall of the guest can leave a
-// master cycle without a step), so L is found on the first rows and then followed: each row may
-// match at L - 2..L + 2, and where it does, L moves there. A wrong sign or scale matches at no
-// lag (the torque changes by far less between cycles than it would be off). Also returns the
-// lags seen.
+// and steps on its command timeout when a torque is late, and a stall of the guest can shift
+// them by several steps at once. So L is fitted (the lag within ±kSearch of the last that
+// matches most of the next kFit rows) at the start of every run of consecutive cycles and after
+// three misses in a row, and followed in between: each row may match at L - 2..L + 2, and where
+// it does, L moves there. A wrong sign or scale matches at no lag (the torque changes by far
+// less between cycles than it would be off). Also returns the lags seen.
 std::pair<std::size_t, std::set<long>> matches(const std::vector<double>& master, const std::vector<double>& arm,
                                                const std::vector<std::size_t>& rows, double tol) {
+    constexpr long kSearch = 40;
+    constexpr std::size_t kFit = 20;
     const auto hit = [&](std::size_t row, long lag) {
         const long k = static_cast<long>(row) + lag;
         return k >= 0 && k < static_cast<long>(arm.size()) && std::abs(arm[k] - master[row]) <= tol;
     };
-    const std::size_t first = std::min<std::size_t>(rows.size(), 50);
-    std::pair<long, std::size_t> start{0, 0};
-    for (long lag = -static_cast<long>(master.size()); lag < static_cast<long>(arm.size()); ++lag) {
-        std::size_t n = 0;
-        for (std::size_t j = 0; j < first; ++j) n += hit(rows[j], lag);
-        if (n > start.second) start = {lag, n};
-    }
-    long lag = start.first;
-    std::size_t total = 0;
+    // The best lag for rows[from..end) (at most kFit of them) in [lo, hi]; ties go to the nearest to `near`.
+    const auto fit = [&](std::size_t from, std::size_t end, long lo, long hi, long near) {
+        std::pair<long, std::size_t> best{near, 0};
+        for (long l = lo; l <= hi; ++l) {
+            std::size_t n = 0;
+            for (std::size_t j = from; j < std::min(end, from + kFit); ++j) n += hit(rows[j], l);
+            if (n > best.second || (n == best.second && n > 0 && std::abs(l - near) < std::abs(best.first - near)))
+                best = {l, n};
+        }
+        return best.first;
+    };
+    // The first fit may find any lag (the arm's head start is unknown); later ones look near the last.
+    long lag = fit(0, rows.size(), -static_cast<long>(master.size()), static_cast<long>(arm.size()), 0);
+    std::size_t total = 0, misses = 0;
     std::set<long> lags;
-    for (std::size_t row : rows)
-        for (long d : {0L, -1L, 1L, -2L, 2L})
-            if (hit(row, lag + d)) {
-                lag += d;
+    for (std::size_t begin = 0; begin < rows.size();) {
+        std::size_t end = begin + 1;
+        while (end < rows.size() && rows[end] == rows[end - 1] + 1) ++end;
+        for (std::size_t j = begin; j < end; ++j) {
+            if (j == begin || misses >= 3) {
+                lag = fit(j, end, lag - kSearch, lag + kSearch, lag);
+                misses = 0;
+            }
+            bool matched = false;
+            for (long d : {0L, -1L, 1L, -2L, 2L})
+                if (hit(rows[j], lag + d)) {
+                    lag += d;
+                    matched = true;
+                    break;
+                }
+            if (matched) {
                 ++total;
                 lags.insert(lag);
-                break;
             }
+            misses = matched ? 0 : misses + 1;
+        }
+        begin = end;
+    }
     return {total, lags};
 }
 
