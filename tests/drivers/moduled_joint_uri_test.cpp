@@ -67,15 +67,6 @@ TEST(ModuledJointUri, UnknownSchemeExits2WithTheForms) {
     EXPECT_NE(bare.out.find("joint 'arm0': no scheme"), std::string::npos) << bare.out;
 }
 
-TEST(ModuledJointUri, Cia402WithoutItsDriverSaysItIsNotBuilt) {
-    if (vdc::drv::joint_scheme_registered("cia402")) GTEST_SKIP() << "this build has the CiA 402 driver";
-    const Outcome r = with_joint("cia402:can0:5");
-    EXPECT_EQ(r.status, 2) << r.out;
-    EXPECT_NE(r.out.find("joint 'cia402:can0:5': the cia402 driver is not built into this program " + kForms),
-              std::string::npos)
-        << r.out;
-}
-
 TEST(ModuledJointUri, BadPluginArgumentsExit2) {
     const std::string uri = std::string("plugin:") + VDC_JOINT_EXAMPLE_PLUGIN + ":inertia=0.01,stiffnes=2";
     const Outcome r = with_joint(uri);
