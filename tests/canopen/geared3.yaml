@@ -49,3 +49,13 @@ modules:
     drive: {rotor_inertia: 0.07, coulomb: 0.4, viscous: 0.8, offset: 0.02,
             scaling: {counts_per_revolution: 16384, gear_ratio: 120, position_offset: -0.05, direction: -1, rated_torque: 0.03}}
     limits: {position: [-2.9, 2.9], velocity: 2.0, torque: 11.0}
+# Gains for 50 Hz (the rate the three-module test runs at in User-Mode Linux): the joint's
+# velocity feedback k_k (seed eq. 19) acting on the reflected rotor inertia I_m over one period
+# T is a discrete loop with pole 1 - k·T/I_m, stable only for k·T/I_m < 2; demo6's k = 10 gives
+# 2.9 at 50 Hz (1.4 at 100 Hz), so here k = 3.5 (k·T/I_m = 1: deadbeat). λ is halved with it,
+# so the reference velocity's correction λ(q_d − q) (seed eq. 6) does not outrun the joint.
+control:
+  lambda: 5.0
+  joint_gain: 0.5
+  link_gain_linear: 10.0
+  link_gain_angular: 0.2

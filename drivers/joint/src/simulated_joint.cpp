@@ -54,7 +54,7 @@ std::uint64_t SimulatedJoint::simulator_cycle() const noexcept {
 bool SimulatedJoint::read(JointReading& out) noexcept {
     if (!simulator_running()) return false;
     const auto& h = seg_.segment().header;
-    if (h.clock == sim::ClockMode::lockstep && last_command_tag_ != ~0ull &&
+    if (h.clock == sim::ClockMode::lockstep && tag_ == LockstepTag::last_read && last_command_tag_ != ~0ull &&
         slot_->enabled.load(std::memory_order_relaxed) != 0 &&
         slot_->state_cycle.load(std::memory_order_acquire) <= last_command_tag_) {
         // The step usually follows within microseconds: poll for at most 50 us, then block
@@ -95,8 +95,9 @@ bool SimulatedJoint::read(JointReading& out) noexcept {
 
 bool SimulatedJoint::command_torque(double torque) noexcept {
     if (!simulator_running() || slot_->enabled.load(std::memory_order_relaxed) == 0) return false;
-    const std::uint64_t tag =
-        last_read_cycle_ != ~0ull ? last_read_cycle_ : slot_->state_cycle.load(std::memory_order_acquire);
+    const std::uint64_t tag = tag_ == LockstepTag::awaited_cycle ? simulator_cycle()
+                              : last_read_cycle_ != ~0ull   ? last_read_cycle_
+                                                            : slot_->state_cycle.load(std::memory_order_acquire);
     slot_->torque.store(torque, std::memory_order_relaxed);
     slot_->last_command_ns.store(monotonic_ns(), std::memory_order_relaxed);
     slot_->command_count.fetch_add(1, std::memory_order_relaxed);

@@ -173,9 +173,29 @@ void DriveDevice::on_sync(std::int64_t now_ns, Outbox& out) {
     last_sync_ns_ = now_ns;
     joint_.advance(dt);
 
+    // The SYNC samples the joint as the last period's torque left it (the TPDOs carry this
+    // sample), and only then does the new torque act: a drive's sample never shows the
+    // torque of its own SYNC. (On a lock-step arm the sample waits for the step of the last
+    // period's torque, which every drive sent a period ago, so one late drive does not hold up
+    // another's SYNC.)
+    double q = 0.0, qd = 0.0;
+    const bool sampled = joint_.sample(q, qd);
+    if (sampled) {
+        c_.position = position_counts(cfg_.scaling, q);
+        od_.set(obj::position_actual, 0, static_cast<std::uint32_t>(c_.position));
+        od_.set(obj::velocity_actual, 0, static_cast<std::uint32_t>(velocity_counts(cfg_.scaling, qd)));
+    }
+
     // The last RPDO acts now, then the automatic transitions (fault reaction done, quick stop done).
     apply_controlword(static_cast<std::uint16_t>(od_.get(obj::controlword, 0)), out);
     power_.tick();
+    if (!sampled) {
+        // No valid sample (the virtual arm stopped): a drive whose encoder fails faults (its
+        // reaction runs until the next SYNC).
+        ++c_.sensor_errors;
+        const State s = power_.state();
+        if (s != State::fault && s != State::fault_reaction_active) raise_fault(emcy_code::incremental_sensor_1, out);
+    }
 
     const auto target = static_cast<std::int16_t>(od_.get_signed(obj::target_torque, 0));
     const int max = od_.get(obj::max_torque, 0);
@@ -196,17 +216,6 @@ void DriveDevice::on_sync(std::int64_t now_ns, Outbox& out) {
     c_.torque_actual = applied;
     c_.applied_torque_nm = joint_.applied_torque();
 
-    double q = 0.0, qd = 0.0;
-    if (joint_.sample(q, qd)) {
-        c_.position = position_counts(cfg_.scaling, q);
-        od_.set(obj::position_actual, 0, static_cast<std::uint32_t>(c_.position));
-        od_.set(obj::velocity_actual, 0, static_cast<std::uint32_t>(velocity_counts(cfg_.scaling, qd)));
-    } else {
-        // No valid sample (the virtual arm stopped): a drive whose encoder fails faults.
-        ++c_.sensor_errors;
-        const State s = power_.state();
-        if (s != State::fault && s != State::fault_reaction_active) raise_fault(emcy_code::incremental_sensor_1, out);
-    }
     od_.set(obj::torque_actual, 0, static_cast<std::uint16_t>(applied));
     update_statusword();
 

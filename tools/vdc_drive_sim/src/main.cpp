@@ -62,7 +62,7 @@ void flush(Outbox& out, drv::Transport& t, std::uint64_t& send_errors) {
 }
 
 nlohmann::ordered_json report(const DriveDevice& d, const Options& o, drv::CanTransport& t, std::uint64_t send_errors,
-                              double wall_s, JointModel& joint) {
+                              double wall_s) {
     const DriveCounters& c = d.counters();
     const auto& s = d.sdo_counters();
     const drv::Counters tc = t.counters();
@@ -110,12 +110,6 @@ nlohmann::ordered_json report(const DriveDevice& d, const Options& o, drv::CanTr
           {"rx_queue_overflows", tc.rx_queue_overflows}, {"send_errors", tc.send_errors},
           {"bus_error_frames", t.bus_errors().error_frames}}},
     };
-    // On a lockstep arm each SYNC's sample waits for the step its torque completes: how often
-    // that wait ran out (then the TPDO carries the state before the step).
-    if (auto* seg = dynamic_cast<SegmentJoint*>(&joint)) {
-        const drv::LockstepWaitStats& w = seg->joint().lockstep_wait_stats();
-        j["lockstep_wait"] = {{"waits", w.waits}, {"gave_up", w.gave_up}, {"blocked", w.blocked}, {"timed_out", w.timed_out}};
-    }
     return j;
 }
 
@@ -319,7 +313,7 @@ int main(int argc, char** argv) {
                  longest_gap * 1e-6, longest_gap_at * 1e-9);
     if (!o.json.empty()) {
         try {
-            auto j = report(drive, o, *bus, send_errors, wall, *joint);
+            auto j = report(drive, o, *bus, send_errors, wall);
             j["longest_loop_pause_ms"] = longest_gap * 1e-6;
             j["longest_loop_pause_at_s"] = longest_gap_at * 1e-9;
             support::write_json(j, o.json);

@@ -15,13 +15,11 @@ public:
     SegmentJoint(const std::string& shm_name, unsigned slot) : joint_(shm_name, slot) {
         joint_.disable();
         joint_.set_brake(true);
-        // On a lockstep arm the SYNC's sample waits for the step its torque completes. The arm
-        // steps when every module's drive has its torque, and the SYNCs of a cycle reach the
-        // drives one after the other (a module host sends them node by node): on a slow machine
-        // the last comes well after a quarter period, the module's own read limit. Waiting
-        // longer here delays only this drive's TPDOs, which the module reads at the next cycle's
-        // A; giving up sends the state before the step, a whole period of delay.
-        joint_.set_lockstep_read_wait(static_cast<std::int64_t>(0.75e9 * joint_.period_s()));
+        // On a lock-step arm each SYNC samples the state the last step left and sets the
+        // torque of the step the arm awaits (LockstepTag::awaited_cycle): the arm steps when
+        // the last drive's SYNC of the master cycle is in, every drive's sample is of the same
+        // step, and no SYNC waits for another drive's.
+        joint_.set_lockstep_tag(drv::LockstepTag::awaited_cycle);
     }
     void advance(double) noexcept override {}  // the arm runs on its own clock
     bool sample(double& position, double& velocity) noexcept override;

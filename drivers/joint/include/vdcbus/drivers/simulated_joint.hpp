@@ -25,6 +25,15 @@
 // own mapping of the segment and touches only its own slot (plus the shared header words),
 // so objects on different slots may live in different threads; one object is not
 // thread-safe.
+//
+// A drive on a SYNC (vdc-drive-sim) uses the other tag, LockstepTag::awaited_cycle: its torque
+// is for the cycle the simulator awaits, and read() never waits. Each SYNC then samples the
+// state the last step left and sets the torque for the next step; the step comes when the
+// last drive's SYNC of that master cycle has set its torque, so every drive's sample of one
+// master cycle is of the same step. (Tagged with the cycle of their own last sample, drives
+// whose SYNCs arrive one after the other can settle one step apart for good: the first ones
+// wait for the step the last one's SYNC completes, sample after it, and are one step ahead
+// from then on, each sample of the chain then mixing two steps.)
 #pragma once
 #include <string>
 
@@ -41,6 +50,12 @@ struct LockstepWaitStats {
     std::uint64_t blocked = 0;    // futex waits on the step word (after the 50 us poll)
     std::uint64_t timed_out = 0;  // ... of which slept to their end: the read wait or the heartbeat's
                                   //     staleness limit passed, no step came
+};
+
+// Which lock-step cycle a torque answers (see above).
+enum class LockstepTag : std::uint8_t {
+    last_read,      // the cycle of the last read() (a module daemon: its torque answers its sample)
+    awaited_cycle,  // the cycle the simulator awaits now, and read() never waits (a drive's SYNC)
 };
 
 class SimulatedJoint final : public JointHardware {
@@ -65,6 +80,7 @@ public:
     std::uint64_t simulator_cycle() const noexcept;
     double period_s() const noexcept { return seg_.segment().header.period_s; }
     void set_lockstep_read_wait(std::int64_t ns) noexcept { lockstep_read_wait_ns_ = ns; }
+    void set_lockstep_tag(LockstepTag t) noexcept { tag_ = t; }
     const LockstepWaitStats& lockstep_wait_stats() const noexcept { return wait_stats_; }
 
 private:
@@ -77,6 +93,7 @@ private:
     std::uint64_t last_read_cycle_ = ~0ull;
     std::uint64_t last_command_tag_ = ~0ull;
     std::int64_t lockstep_read_wait_ns_;  // a quarter of the segment's period
+    LockstepTag tag_ = LockstepTag::last_read;
     LockstepWaitStats wait_stats_;
 };
 
