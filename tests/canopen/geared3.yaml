@@ -2,7 +2,7 @@
 # (encoder counts, gear, offset, direction, rated torque), for the tests that run the arm behind
 # simulated CiA 402 drives (vdc-hil --drives cia402): a wrong sign, scale or offset anywhere on
 # the way (robot file, Cia402Joint, vdc-drive-sim) shows up as torques or positions that do not
-# match. The dynamics are demo6's, so the control law and its gains are too.
+# match. The dynamics are demo6's; the gains (at the end) are for 50 Hz.
 name: geared3
 gravity: [0.0, 0.0, -9.81]
 base_mount: {xyz: [0.0, 0.0, 0.0], rpy: [0.0, 0.0, 0.0]}
@@ -49,11 +49,13 @@ modules:
     drive: {rotor_inertia: 0.07, coulomb: 0.4, viscous: 0.8, offset: 0.02,
             scaling: {counts_per_revolution: 16384, gear_ratio: 120, position_offset: -0.05, direction: -1, rated_torque: 0.03}}
     limits: {position: [-2.9, 2.9], velocity: 2.0, torque: 11.0}
-# Gains for 50 Hz (the rate the three-module test runs at in User-Mode Linux): the joint's
-# velocity feedback k_k (seed eq. 19) acting on the reflected rotor inertia I_m over one period
-# T is a discrete loop with pole 1 - k·T/I_m, stable only for k·T/I_m < 2; demo6's k = 10 gives
-# 2.9 at 50 Hz (1.4 at 100 Hz), so here k = 3.5 (k·T/I_m = 1: deadbeat). λ is halved with it,
-# so the reference velocity's correction λ(q_d − q) (seed eq. 6) does not outrun the joint.
+# Gains for 50 Hz behind CiA 402 drives (the rate a three-module run holds in User-Mode Linux).
+# The drive samples at the SYNC that also applies the new torque, so the module's feedback is
+# one period old: for the joint's velocity loop on the reflected inertia I_m (seed eq. 19) the
+# poles are the roots of z^2 - z + a with a = G·T/I_m, stable only for a < 1, where G is the
+# joint gain plus what the link gains and λ·I_m add through the chain. demo6's gains (k = 10,
+# K_B 50 / 2, λ 20) give a > 1 at 50 Hz and the arm oscillates (a period of about six
+# cycles) within 15 cycles; these lower every term of G about fivefold.
 control:
   lambda: 5.0
   joint_gain: 0.5

@@ -511,6 +511,43 @@ TEST(SimServer, LockstepPublishIssuesNoWakeWhenNobodyWaits) {
     EXPECT_EQ(h.step_waiters.load(), 0u);
 }
 
+// Drives on SYNCs (vdc-drive-sim: LockstepTag::awaited_cycle): each SYNC samples, then sets
+// the torque of the step the arm awaits. The SYNCs of one master cycle reach the drives one
+// after the other and the arm steps after the last: every drive's sample of a cycle is of
+// the same step, and a drive given a second SYNC in a cycle (a keep-alive) only replaces its
+// torque for that step. Nobody waits.
+TEST(SimServer, LockstepDrivesOnSyncsSampleOneStepPerMasterCycle) {
+    constexpr int n = 3;
+    const auto robot = simtest::random_robot(n, 33);
+    Rig rig(robot, lockstep(), Eigen::VectorXd::Zero(n));
+    std::vector<std::unique_ptr<SimulatedJoint>> d;
+    for (int k = 0; k < n; ++k) {
+        d.push_back(std::make_unique<SimulatedJoint>(rig.seg.name(), static_cast<unsigned>(k)));
+        d.back()->set_lockstep_tag(vdc::drv::LockstepTag::awaited_cycle);
+        d.back()->enable();
+    }
+    constexpr std::uint64_t cycles = 200;
+    for (std::uint64_t c = 0; c < cycles; ++c) {
+        for (int k = 0; k < n; ++k) {
+            const int syncs = (c % 7 == 3 && k == 1) ? 2 : 1;  // now and then a keep-alive as well
+            for (int s = 0; s < syncs; ++s) {
+                vdc::drv::JointReading r;
+                ASSERT_TRUE(d[static_cast<std::size_t>(k)]->read(r));
+                ASSERT_EQ(r.sample, c + 1) << "drive " << k << " in master cycle " << c;
+                ASSERT_TRUE(d[static_cast<std::size_t>(k)]->command_torque(0.01 * (k + 1)));
+            }
+        }
+        ASSERT_TRUE(rig.wait_cycle(c + 1)) << "the last drive's SYNC of cycle " << c << " did not step the arm";
+        EXPECT_EQ(rig.seg.segment().header.cycle.load(), c + 1) << "the arm stepped more than once";
+    }
+    rig.finish();
+    EXPECT_EQ(rig.summary.cycles, cycles);
+    for (int k = 0; k < n; ++k) {
+        EXPECT_EQ(rig.summary.missed_commands[static_cast<std::size_t>(k)], 0u);
+        EXPECT_EQ(d[static_cast<std::size_t>(k)]->lockstep_wait_stats().waits, 0u) << "a drive's read waited";
+    }
+}
+
 // A module blocked in its lock-step read (its torque is in, the other module's not yet) is
 // woken by the step the other module's torque brings, cycle after cycle, with the other
 // module answering after a random delay so the read is caught polling, registering and
