@@ -175,9 +175,8 @@ void DriveDevice::on_sync(std::int64_t now_ns, Outbox& out) {
 
     // The SYNC samples the joint as the last period's torque left it (the TPDOs carry this
     // sample), and only then does the new torque act: a drive's sample never shows the
-    // torque of its own SYNC. (On a lock-step arm the sample waits for the step of the last
-    // period's torque, which every drive sent a period ago, so one late drive does not hold up
-    // another's SYNC.)
+    // torque of its own SYNC (JointModel's order; on a lock-step arm every drive's SYNC of a
+    // master cycle then samples the same step, segment_joint.hpp).
     double q = 0.0, qd = 0.0;
     const bool sampled = joint_.sample(q, qd);
     if (sampled) {
