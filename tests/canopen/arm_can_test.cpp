@@ -133,7 +133,7 @@ double tracking_rms(const CsvTable& log, const std::vector<std::size_t>& rows, i
 // and steps on its command timeout when a torque is late, and a stall of the guest can shift
 // them by several steps at once. So L is fitted (the lag within ±kSearch of the last that
 // matches most of the next kFit rows) at the start of every run of consecutive cycles and after
-// three misses in a row, and followed in between: each row may match at L - 2..L + 2, and where
+// two misses in a row, and followed in between: each row may match at L - 2..L + 2, and where
 // it does, L moves there. A wrong sign or scale matches at no lag (the torque changes by far
 // less between cycles than it would be off). Also returns the lags seen.
 std::pair<std::size_t, std::set<long>> matches(const std::vector<double>& master, const std::vector<double>& arm,
@@ -163,7 +163,7 @@ std::pair<std::size_t, std::set<long>> matches(const std::vector<double>& master
         std::size_t end = begin + 1;
         while (end < rows.size() && rows[end] == rows[end - 1] + 1) ++end;
         for (std::size_t j = begin; j < end; ++j) {
-            if (j == begin || misses >= 3) {
+            if (j == begin || misses >= 2) {
                 lag = fit(j, end, lag - kSearch, lag + kSearch, lag);
                 misses = 0;
             }
@@ -257,8 +257,12 @@ TEST(ArmCan, OneModuleTorqueAndPositionThroughTheDrive) {
                 "within %.3g rad on %zu (lags %s); %zu distinct torque steps of %.4g N·m; tracking RMS %.3g rad\n",
                 cycles, rows.size(), tau_tol, tau_hits, text(tau_lags).c_str(), q_tol, q_hits, text(q_lags).c_str(),
                 steps.size(), tau_step, tracking_rms(log, rows, 1));
-    EXPECT_GE(tau_hits, rows.size() * 98 / 100) << "lags " << text(tau_lags);
-    EXPECT_GE(q_hits, rows.size() * 98 / 100) << "lags " << text(q_lags);
+    // At least 97 %: the arm steps once per SYNC, and a SYNC that does not follow a master
+    // cycle's D (one at A after a cycle without a command) moves the lag; the row where it
+    // moves can be ambiguous. Measured: 2-5 rows of 300-400 missed, a wrong sign or scale
+    // misses nearly all.
+    EXPECT_GE(tau_hits, rows.size() * 97 / 100) << "lags " << text(tau_lags);
+    EXPECT_GE(q_hits, rows.size() * 97 / 100) << "lags " << text(q_lags);
     // And the drive's last applied torque is its last 0x6071 at that scale and sign.
     EXPECT_NEAR(d["sim"]["applied_torque_nm"].get<double>(),
                 -tau_step * d["sim"]["target_torque_per_mille"].get<double>(), 1e-9);

@@ -514,8 +514,8 @@ TEST(SimServer, LockstepPublishIssuesNoWakeWhenNobodyWaits) {
 // Drives on SYNCs (vdc-drive-sim: LockstepTag::awaited_cycle): each SYNC samples, then sets
 // the torque of the step the arm awaits. The SYNCs of one master cycle reach the drives one
 // after the other and the arm steps after the last: every drive's sample of a cycle is of
-// the same step, and a drive given a second SYNC in a cycle (a keep-alive) only replaces its
-// torque for that step. Nobody waits.
+// the same step, and a drive given a second SYNC within a tenth of a period (a brake
+// release's) only replaces its torque for that step. Nobody waits.
 TEST(SimServer, LockstepDrivesOnSyncsSampleOneStepPerMasterCycle) {
     constexpr int n = 3;
     const auto robot = simtest::random_robot(n, 33);
@@ -528,8 +528,10 @@ TEST(SimServer, LockstepDrivesOnSyncsSampleOneStepPerMasterCycle) {
     }
     constexpr std::uint64_t cycles = 200;
     for (std::uint64_t c = 0; c < cycles; ++c) {
+        std::this_thread::sleep_for(300us);  // a drive's SYNCs of two cycles: more than a tenth of a period apart
         for (int k = 0; k < n; ++k) {
-            const int syncs = (c % 7 == 3 && k == 1) ? 2 : 1;  // now and then a keep-alive as well
+            // Now and then a second SYNC right after the first (as a brake release sends).
+            const int syncs = (c % 7 == 3 && k == 1) ? 2 : 1;
             for (int s = 0; s < syncs; ++s) {
                 vdc::drv::JointReading r;
                 ASSERT_TRUE(d[static_cast<std::size_t>(k)]->read(r));

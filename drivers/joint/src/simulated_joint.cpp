@@ -95,11 +95,23 @@ bool SimulatedJoint::read(JointReading& out) noexcept {
 
 bool SimulatedJoint::command_torque(double torque) noexcept {
     if (!simulator_running() || slot_->enabled.load(std::memory_order_relaxed) == 0) return false;
-    const std::uint64_t tag = tag_ == LockstepTag::awaited_cycle ? simulator_cycle()
-                              : last_read_cycle_ != ~0ull   ? last_read_cycle_
-                                                            : slot_->state_cycle.load(std::memory_order_acquire);
+    const std::int64_t now = monotonic_ns();
+    std::uint64_t tag;
+    if (tag_ == LockstepTag::awaited_cycle) {
+        // SYNCs closer than a tenth of a period (a brake release's second one, microseconds
+        // after the first) are one sample interval: the later torque answers the same step as
+        // the earlier (replacing it if the arm has not stepped yet, else ignored by the arm)
+        // instead of stepping the arm once more. Farther apart (a keep-alive after a lost D,
+        // then the cycle's own), each SYNC is a step, as each is a sample interval of a drive.
+        const auto tenth_period = static_cast<std::int64_t>(0.1e9 * seg_.segment().header.period_s);
+        const bool same_interval = last_command_tag_ != ~0ull && now - last_command_ns_ < tenth_period;
+        tag = same_interval ? last_command_tag_ : simulator_cycle();
+    } else {
+        tag = last_read_cycle_ != ~0ull ? last_read_cycle_ : slot_->state_cycle.load(std::memory_order_acquire);
+    }
     slot_->torque.store(torque, std::memory_order_relaxed);
-    slot_->last_command_ns.store(monotonic_ns(), std::memory_order_relaxed);
+    slot_->last_command_ns.store(now, std::memory_order_relaxed);
+    last_command_ns_ = now;
     slot_->command_count.fetch_add(1, std::memory_order_relaxed);
     slot_->command_cycle.store(tag, std::memory_order_release);  // publishes the torque
     last_command_tag_ = tag;

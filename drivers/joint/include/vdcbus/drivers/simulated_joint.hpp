@@ -27,7 +27,8 @@
 // thread-safe.
 //
 // A drive on a SYNC (vdc-drive-sim) uses the other tag, LockstepTag::awaited_cycle: its torque
-// is for the cycle the simulator awaits, and read() never waits. Each SYNC then samples the
+// is for the cycle the simulator awaits (or, within a tenth of a period of its last, for that
+// one's: two SYNCs so close are one sample interval), and read() never waits. Each SYNC then samples the
 // state the last step left and sets the torque for the next step; the step comes when the
 // last drive's SYNC of that master cycle has set its torque, so every drive's sample of one
 // master cycle is of the same step. (Tagged with the cycle of their own last sample, drives
@@ -92,6 +93,7 @@ private:
     unsigned index_;
     std::uint64_t last_read_cycle_ = ~0ull;
     std::uint64_t last_command_tag_ = ~0ull;
+    std::int64_t last_command_ns_ = 0;  // CLOCK_MONOTONIC of the last command_torque()
     std::int64_t lockstep_read_wait_ns_;  // a quarter of the segment's period
     LockstepTag tag_ = LockstepTag::last_read;
     LockstepWaitStats wait_stats_;
