@@ -8,6 +8,7 @@
 #include <sstream>
 #include <string>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include "kdl_reference.hpp"
 #include "vdcbus/robot/robot_file.hpp"
@@ -51,7 +52,9 @@ void check_robot(const std::string& robot_file) {
         for (std::size_t i = 0; i < s.size(); ++i) csv << (i ? "," : "") << s[i];
         csv << "\n";
     }
-    const RunResult r = run("--robot " + robot_file + " --states " + write_file("states.csv", csv.str()));
+    // One file per test process: ctest -j runs the robots' tests side by side.
+    const std::string states_file = write_file("states-" + std::to_string(::getpid()) + ".csv", csv.str());
+    const RunResult r = run("--robot " + robot_file + " --states " + states_file);
     ASSERT_EQ(r.status, 0) << r.out;
     std::istringstream lines(r.out);
     std::string line;

@@ -456,9 +456,11 @@ TEST_F(Hil, SwapDuringStandardTrajectoryHoldsAndResumes) {
     // The control's tracking, judged from the master's log: on this VM the raw RMS of a few
     // seconds is its scheduling stalls (a late cycle makes every module's replies late at once:
     // CI saw 361 lost replies in 500 cycles after one resume, spread evenly over the modules,
-    // and an RMS 6x the stall-free one before). So cycles within 200 periods of a cycle that
-    // lost a reply are left out on both sides (the error of a stall decays in ~2/λ), as are
-    // the held cycles and those from the kill to the hold (the dead module's q is a held value).
+    // and an RMS 6x the stall-free one before). So cycles within 100 periods of a cycle that
+    // lost a reply are left out on both sides (the error of a stall decays as e^(-λt): after
+    // 2/λ = 100 periods at λ = 20 it is down to 14 %), as are the held cycles and those from
+    // the kill to the hold (the dead module's q is a held value). (200 periods left too few
+    // cycles when the machine lost one reply every 100-250 cycles: CI, 364 after the resume.)
     const json& ev = rec["master_events"];
     std::int64_t hold_cycle = -1, resume_cycle = -1;
     for (const auto& e : ev) {
@@ -477,7 +479,7 @@ TEST_F(Hil, SwapDuringStandardTrajectoryHoldsAndResumes) {
     for (std::size_t i = 0; i < log.rows(); ++i) {
         const auto cyc = static_cast<std::int64_t>(log.at(i, c_cycle));
         if (log.at(i, c_lost) > 0) last_loss = cyc;
-        if (log.at(i, c_held) != 0 || cyc - last_loss <= 200 || (cyc >= kill_cycle && cyc < resume_cycle)) continue;
+        if (log.at(i, c_held) != 0 || cyc - last_loss <= 100 || (cyc >= kill_cycle && cyc < resume_cycle)) continue;
         double e2 = 0;
         for (std::size_t k = 1; k <= n_mod; ++k) {
             const double e = log.at(i, log.column("q_" + std::to_string(k))) - log.at(i, log.column("q_des_" + std::to_string(k)));
