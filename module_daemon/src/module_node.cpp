@@ -197,6 +197,7 @@ void ModuleNode::on_configure(const proto::MessageView& msg, bool unicast, std::
     rate_hz_ = v.cycle_rate_hz;
     period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / static_cast<double>(rate_hz_)));
     dt_ = 1.0 / static_cast<double>(rate_hz_);
+    joint_.set_cycle_period(period_ns_);  // a CAN drive times its SYNC to the cycle
     // Re-creation corner below Nyquist: rate/4 keeps the bilinear pre-warp well conditioned.
     const double cutoff = std::min(options_.recreation_cutoff_hz, 0.25 * static_cast<double>(rate_hz_));
     data_ = make_module_data(model_, dt_, cutoff);

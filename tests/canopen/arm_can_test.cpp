@@ -211,11 +211,14 @@ TEST(ArmCan, OneModuleTorqueAndPositionThroughTheDrive) {
     EXPECT_DOUBLE_EQ(tau_step, 0.05 * 50 * 1e-3);
     const json& c = d["sim"]["counters"];
     const long cycles = r.report["cycles"].get<long>();
-    // The driver is the SYNC producer: one SYNC and one RPDO1 per cycle (a held cycle too: its
-    // keep-alive SYNC), plus configuration's first and the stop's.
+    // The driver is the SYNC producer: one SYNC per period from the module's configuration on
+    // (on its own schedule, not per frame), and an RPDO1 with every torque (held cycles have
+    // none), plus configuration's and the stop's.
+    const long held = r.report["held_cycles"].get<long>();
     EXPECT_GE(c["syncs"].get<long>(), cycles) << c.dump();
-    EXPECT_LE(c["syncs"].get<long>(), cycles + 100) << c.dump();
-    EXPECT_GE(c["rpdos"].get<long>(), cycles) << c.dump();
+    EXPECT_LE(c["syncs"].get<long>(), std::lround(d["sim"]["wall_time_s"].get<double>() * std::stod(kRate)) + 10)
+        << c.dump();
+    EXPECT_GE(c["rpdos"].get<long>(), cycles - held) << c.dump();
     EXPECT_EQ(c["faults"].get<long>(), 0) << c.dump();
     EXPECT_EQ(c["torque_clipped"].get<long>(), 0) << c.dump();
     EXPECT_EQ(c["send_errors"].get<long>(), 0) << c.dump();
@@ -257,10 +260,10 @@ TEST(ArmCan, OneModuleTorqueAndPositionThroughTheDrive) {
                 "within %.3g rad on %zu (lags %s); %zu distinct torque steps of %.4g N·m; tracking RMS %.3g rad\n",
                 cycles, rows.size(), tau_tol, tau_hits, text(tau_lags).c_str(), q_tol, q_hits, text(q_lags).c_str(),
                 steps.size(), tau_step, tracking_rms(log, rows, 1));
-    // At least 97 %: the arm steps once per SYNC, and a SYNC that does not follow a master
-    // cycle's D (one at A after a cycle without a command) moves the lag; the row where it
-    // moves can be ambiguous. Measured: 2-5 rows of 300-400 missed, a wrong sign or scale
-    // misses nearly all.
+    // At least 97 %: the arm steps once per torque, and a cycle whose torque did not reach the
+    // drive (the arm then steps on its command timeout) moves the lag; the row where it moves
+    // can be ambiguous. Measured: 1-5 rows of 300-400 missed, a wrong sign or scale misses
+    // nearly all.
     EXPECT_GE(tau_hits, rows.size() * 97 / 100) << "lags " << text(tau_lags);
     EXPECT_GE(q_hits, rows.size() * 97 / 100) << "lags " << text(q_lags);
     // And the drive's last applied torque is its last 0x6071 at that scale and sign.

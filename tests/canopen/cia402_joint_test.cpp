@@ -199,6 +199,7 @@ TEST(Cia402Joint, ConfiguresTheDrive) {
     EXPECT_EQ(od.get(0x1A01, 2), 0x60770010u);
     EXPECT_EQ(od.get(0x1800, 2), 1u);
     EXPECT_EQ(od.get(0x1400, 1), 0x207u);
+    EXPECT_EQ(od.get(0x1400, 2), 255u);  // RPDO1 event-driven: a torque acts when it arrives
     EXPECT_NE(od.get(0x1802, 1) & co::cob::pdo_invalid, 0u);
     EXPECT_NE(od.get(0x1401, 1) & co::cob::pdo_invalid, 0u);
     // The scaling the robot file did not give came from the drive.
@@ -283,12 +284,72 @@ TEST(Cia402Joint, FirstTorqueActsInTheCycleTheBrakeIsReleased) {
     EXPECT_FALSE(rig.joint.brake);
     EXPECT_EQ(rig.bus->sent_with(0x080).size(), syncs + 1);
     EXPECT_EQ(c4::decode_rpdo1(rig.bus->sent_with(0x207).back())->controlword & 0x0100, 0);
-    EXPECT_EQ(rig.hw->counters().brake_release_syncs, 1u);
+    EXPECT_EQ(rig.hw->counters().brake_release_resends, 1u);
     // Releasing it again, or in a cycle whose SYNC has not gone yet, sends nothing extra.
     rig.hw->set_brake(false);
     EXPECT_EQ(rig.bus->sent_with(0x080).size(), syncs + 1);
     rig.cycle(r, &tau);
-    EXPECT_EQ(rig.hw->counters().brake_release_syncs, 1u);
+    EXPECT_EQ(rig.hw->counters().brake_release_resends, 1u);
+}
+
+// With the cycle's period (the daemon calls set_cycle_period at configuration): RPDO1 goes
+// with the command and acts at once; the SYNC goes on its own, the lead before the next A is
+// due (the last A plus a period), so its sample is that young at the next read(); an RPDO1
+// goes with the SYNC only while the controlword moves (enabling), not in steady operation.
+// 100 ms periods, so a test thread's scheduling gap cannot pass for a due SYNC.
+TEST(Cia402Joint, WithAPeriodTheSyncGoesTheLeadBeforeTheNextA) {
+    Cia402Params p = params();
+    p.sync_lead_ns = 20 * kMs;
+    p.heartbeat_timeout_ns = 400 * kMs;
+    Rig rig(p);
+    constexpr std::int64_t period = 100 * kMs;
+    rig.hw->set_cycle_period(period);
+    JointReading r;
+    // One cycle as the daemon runs it: A (read), D (a command), its wake-ups in between.
+    const auto cycle = [&](const double* tau, std::size_t& rpdos_with_sync) {
+        const std::int64_t a = rt::now_ns();
+        rig.hw->read(r);
+        const std::int64_t due = rig.hw->next_poll_ns();
+        EXPECT_GE(due, a + period - 20 * kMs);
+        EXPECT_LE(due, rt::now_ns() + period - 20 * kMs);
+        if (tau) {
+            const std::size_t rpdos = rig.bus->sent_with(0x207).size();
+            const std::size_t syncs = rig.bus->sent_with(0x080).size();
+            rig.hw->command_torque(*tau);
+            EXPECT_EQ(rig.bus->sent_with(0x207).size(), rpdos + 1);
+            EXPECT_EQ(rig.bus->sent_with(0x080).size(), syncs) << "a SYNC with the command";
+        }
+        const std::size_t syncs = rig.bus->sent_with(0x080).size();
+        rig.hw->poll(false);
+        EXPECT_EQ(rig.bus->sent_with(0x080).size(), syncs) << "a SYNC before it was due";
+        rt::sleep_until_ns(due);
+        const std::size_t rpdos = rig.bus->sent_with(0x207).size();
+        rig.hw->poll(false);
+        EXPECT_EQ(rig.bus->sent_with(0x080).size(), syncs + 1) << "no SYNC when it was due";
+        rpdos_with_sync = rig.bus->sent_with(0x207).size() - rpdos;
+        rt::sleep_until_ns(a + period);
+    };
+    std::size_t with_sync = 0, enabling = 0;
+    ASSERT_TRUE(rig.hw->enable());
+    for (int i = 0; i < 8 && rig.drive->power_state() != c4::State::operation_enabled; ++i) {
+        cycle(nullptr, with_sync);
+        enabling += with_sync;
+    }
+    ASSERT_EQ(rig.drive->power_state(), c4::State::operation_enabled);
+    EXPECT_GE(enabling, 3u) << "shutdown, switch on, enable operation: each with a SYNC";
+    cycle(nullptr, with_sync);  // its statusword reaches the host
+    rig.hw->set_brake(false);
+    const double tau = 2.54;  // 20 per mille
+    cycle(&tau, with_sync);
+    EXPECT_DOUBLE_EQ(rig.joint.torque, 2.54) << "RPDO1 acted on arrival";
+    for (int i = 0; i < 3; ++i) {
+        const std::uint64_t actuations = rig.joint.actuations;
+        cycle(&tau, with_sync);
+        EXPECT_EQ(with_sync, 0u) << "steady operation: the SYNC alone";
+        EXPECT_EQ(rig.joint.actuations, actuations + 1) << "one actuation per command, none at the SYNC";
+    }
+    EXPECT_EQ(rig.hw->counters().keepalive_syncs, 0u);
+    EXPECT_EQ(rig.hw->faults(), fault::none);
 }
 
 TEST(Cia402Joint, DirectionMinusOneOnBothSidesKeepsTheSignAtTheJoint) {
@@ -525,6 +586,8 @@ TEST(Cia402Uri, ArgumentsAndTheirRanges) {
     EXPECT_EQ(q.heartbeat_timeout_ns, 250 * kMs);
     EXPECT_EQ(q.heartbeat_producer_ms, 50);
     EXPECT_EQ(q.sdo_timeout_ns, 20 * kMs);
+    EXPECT_EQ(p.sync_lead_ns, 0);  // a quarter period
+    EXPECT_EQ(parse_cia402_args("can0:5:sync_lead_us=250").sync_lead_ns, 250'000);
     const auto msg = [](const char* a) {
         try {
             parse_cia402_args(a);
@@ -541,6 +604,7 @@ TEST(Cia402Uri, ArgumentsAndTheirRanges) {
     EXPECT_NE(msg("can0:5:heartbeat_timeout_ms=0").find("1..60000"), std::string::npos);
     EXPECT_NE(msg("can0:5:heartbeat_ms=100").find("must be below heartbeat_timeout_ms"), std::string::npos);
     EXPECT_NE(msg("averyveryverylongname:5").find("longer than 15"), std::string::npos);
+    EXPECT_NE(msg("can0:5:sync_lead_us=0").find("sync_lead_us '0' must be an integer 1..1000000"), std::string::npos);
 }
 
 TEST(Cia402Uri, RegisteredWithTheJointFactory) {

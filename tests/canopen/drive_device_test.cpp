@@ -36,6 +36,7 @@ struct RecordingJoint final : JointModel {
     double torque = 0.0;
     double advanced = 0.0;
     bool valid = true;
+    int actuations = 0;
     void advance(double dt) noexcept override { advanced += dt; }
     bool sample(double& p, double& v) noexcept override {
         p = q;
@@ -46,6 +47,7 @@ struct RecordingJoint final : JointModel {
         power = pw;
         brake = br;
         torque = pw && !br ? t : 0.0;
+        ++actuations;
     }
     double applied_torque() const noexcept override { return torque; }
 };
@@ -176,6 +178,40 @@ TEST(DriveDevice, SyncSendsTpdosAndAppliesTheRpdoScaled) {
     EXPECT_EQ(p2->torque, 20);
     EXPECT_EQ(b.drive->counters().torque_actual, 20);
     EXPECT_NEAR(b.joint.advanced, 0.03, 1e-12);  // four SYNCs: three 10 ms intervals after the first
+}
+
+// RPDO1 event-driven (transmission type 255, what Cia402Joint maps): its torque acts when it
+// arrives, after the joint advanced to that moment; a SYNC then samples and sends the TPDOs
+// without acting again (an arm stepped per torque must not be stepped by the SYNC too).
+TEST(DriveDevice, EventDrivenRpdoActsOnArrivalAndTheSyncOnlySamples) {
+    Bench b;
+    ASSERT_EQ(b.sdo_down(0x1400, 1, 0x80000203, 4), 0u);  // invalid while its type changes
+    ASSERT_EQ(b.sdo_down(0x1400, 2, 255, 1), 0u);
+    ASSERT_EQ(b.sdo_down(0x1400, 1, 0x00000203, 4), 0u);
+    ASSERT_EQ(b.sdo_down(c4::obj::modes_of_operation, 0, 10, 1), 0u);
+    b.start();
+    for (std::uint16_t cw : {0x0006, 0x0007, 0x000F}) b.in(c4::encode(kNode, c4::Rpdo1{cw, 0}));
+    EXPECT_EQ(b.drive->power_state(), c4::State::operation_enabled) << "each RPDO acted without a SYNC";
+    b.sync();
+    const int before = b.joint.actuations;
+    const double advanced = b.joint.advanced;
+    b.now += 4 * kMs;
+    b.in(c4::encode(kNode, c4::Rpdo1{0x000F, 20}));
+    EXPECT_DOUBLE_EQ(b.joint.torque, 2.54);                 // at once
+    EXPECT_NEAR(b.joint.advanced - advanced, 0.004, 1e-12);  // the 4 ms before it, with the old torque
+    EXPECT_EQ(b.joint.actuations, before + 1);
+    b.joint.q = 1.0;
+    const auto f = b.sync(6 * kMs);
+    EXPECT_EQ(b.joint.actuations, before + 1) << "the SYNC acted again";
+    EXPECT_NEAR(b.joint.advanced - advanced, 0.010, 1e-12);
+    EXPECT_EQ(c4::decode_tpdo1(*Bench::find(f, 0x183))->position, std::lround(1.0 * 131072 * 100 / (2 * M_PI)));
+    EXPECT_EQ(c4::decode_tpdo2(*Bench::find(f, 0x283))->torque, 20);
+    // A fault reaction finishing at a SYNC still takes the power off then.
+    ASSERT_EQ(b.sdo_down(0x2000, 0, 0x4310, 2), 0u);
+    EXPECT_FALSE(b.joint.power);
+    b.sync();
+    EXPECT_EQ(b.drive->power_state(), c4::State::fault);
+    EXPECT_FALSE(b.joint.power);
 }
 
 TEST(DriveDevice, DirectionAndOffsetOfTheMounting) {

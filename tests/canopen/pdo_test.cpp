@@ -60,7 +60,7 @@ TEST(PdoMapping, ConfigurationIsTheCia301Sequence) {
     const auto w = pdo_config_writes(c4::rpdo1_config(kNode));
     const std::vector<SdoWrite> expected = {
         {0x1400, 1, 0x80000209, 4},  // disable: bit 31
-        {0x1400, 2, 1, 1},           // synchronous, every SYNC
+        {0x1400, 2, 255, 1},         // event-driven: acts on arrival
         {0x1600, 0, 0, 1},           // clear the count
         {0x1600, 1, 0x60400010, 4},  // controlword, 16 bit
         {0x1600, 2, 0x60710010, 4},  // target torque, 16 bit

@@ -180,6 +180,27 @@ TEST(ModuleNode, DescriptorReadReassemblesTheDescriptor) {
     EXPECT_EQ(r.send(r.master.descriptor_read(0, 100), false), 0u);
 }
 
+// The joint driver learns the cycle's period at configuration (a CAN drive times its SYNC to
+// it), again at a new configuration with another rate, and a wish of the driver to be polled
+// (its scheduled SYNC) is the node's next deadline when it comes before the watchdog's.
+TEST(ModuleNode, JointLearnsThePeriodAndItsPollWishIsADeadline) {
+    Rig r(ControllerMode::vdc, p::Profile::full32, 50);
+    ASSERT_EQ(r.send(r.master.discovery()), 1u);
+    EXPECT_EQ(r.joint.period_ns, 0);
+    ASSERT_EQ(r.send(r.master.configure(1), true), 1u);
+    EXPECT_EQ(r.joint.period_ns, 1'000'000);
+    r.master.rate_hz = 250;
+    ASSERT_EQ(r.send(r.master.configure(1), true), 1u);
+    EXPECT_EQ(r.joint.period_ns, 4'000'000);
+    ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::enable)), 1u);
+    const std::int64_t watchdog = r.node->next_deadline_ns();
+    ASSERT_NE(watchdog, std::numeric_limits<std::int64_t>::max());
+    r.joint.poll_at = watchdog - 3'000'000;
+    EXPECT_EQ(r.node->next_deadline_ns(), watchdog - 3'000'000);
+    r.joint.poll_at = watchdog + 1;
+    EXPECT_EQ(r.node->next_deadline_ns(), watchdog);
+}
+
 TEST(ModuleNode, ConfigureEnableAndNoTorqueBeforeEnabled) {
     Rig r(ControllerMode::torque);
     // Unconfigured: cyclic traffic is ignored.

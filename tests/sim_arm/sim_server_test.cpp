@@ -511,12 +511,12 @@ TEST(SimServer, LockstepPublishIssuesNoWakeWhenNobodyWaits) {
     EXPECT_EQ(h.step_waiters.load(), 0u);
 }
 
-// Drives on SYNCs (vdc-drive-sim: LockstepTag::awaited_cycle): each SYNC samples, then sets
-// the torque of the step the arm awaits. The SYNCs of one master cycle reach the drives one
-// after the other and the arm steps after the last: every drive's sample of a cycle is of
-// the same step, and a drive given a second SYNC within a tenth of a period (a brake
-// release's) only replaces its torque for that step. Nobody waits.
-TEST(SimServer, LockstepDrivesOnSyncsSampleOneStepPerMasterCycle) {
+// Simulated CAN drives (vdc-drive-sim: LockstepTag::awaited_cycle): the modules' RPDOs at D
+// reach the drives one after the other, each sets the torque of the step the arm awaits, and
+// the arm steps after the last; the SYNCs come later and every drive samples that one step.
+// A brake release's second RPDO right after the first replaces the torque for the same step.
+// A SYNC before the step (one drive's RPDO is late) waits for it.
+TEST(SimServer, LockstepDrivesStepOncePerMasterCycleAndSampleThatStep) {
     constexpr int n = 3;
     const auto robot = simtest::random_robot(n, 33);
     Rig rig(robot, lockstep(), Eigen::VectorXd::Zero(n));
@@ -524,30 +524,45 @@ TEST(SimServer, LockstepDrivesOnSyncsSampleOneStepPerMasterCycle) {
     for (int k = 0; k < n; ++k) {
         d.push_back(std::make_unique<SimulatedJoint>(rig.seg.name(), static_cast<unsigned>(k)));
         d.back()->set_lockstep_tag(vdc::drv::LockstepTag::awaited_cycle);
+        d.back()->set_lockstep_read_wait(2'000'000'000);  // semantics, not timing
         d.back()->enable();
     }
     constexpr std::uint64_t cycles = 200;
     for (std::uint64_t c = 0; c < cycles; ++c) {
-        std::this_thread::sleep_for(300us);  // a drive's SYNCs of two cycles: more than a tenth of a period apart
+        std::this_thread::sleep_for(300us);  // a drive's RPDOs of two cycles: more than a tenth of a period apart
+        const bool late_one = c % 9 == 4;  // drive 2's RPDO comes after the others' SYNCs
         for (int k = 0; k < n; ++k) {
-            // Now and then a second SYNC right after the first (as a brake release sends).
-            const int syncs = (c % 7 == 3 && k == 1) ? 2 : 1;
-            for (int s = 0; s < syncs; ++s) {
-                vdc::drv::JointReading r;
-                ASSERT_TRUE(d[static_cast<std::size_t>(k)]->read(r));
-                ASSERT_EQ(r.sample, c + 1) << "drive " << k << " in master cycle " << c;
-                ASSERT_TRUE(d[static_cast<std::size_t>(k)]->command_torque(0.01 * (k + 1)));
+            if (late_one && k == 2) continue;
+            ASSERT_TRUE(d[static_cast<std::size_t>(k)]->command_torque(0.01 * (k + 1)));
+            if (c % 7 == 3 && k == 1) {
+                ASSERT_TRUE(d[1]->command_torque(0.02));  // a brake release's pair
             }
         }
-        ASSERT_TRUE(rig.wait_cycle(c + 1)) << "the last drive's SYNC of cycle " << c << " did not step the arm";
+        std::thread late;
+        if (late_one)
+            late = std::thread([&] {
+                std::this_thread::sleep_for(2ms);
+                d[2]->command_torque(0.03);
+            });
+        for (int k = 0; k < n; ++k) {
+            if (late_one && k == 2) continue;
+            vdc::drv::JointReading r;
+            ASSERT_TRUE(d[static_cast<std::size_t>(k)]->read(r));  // waits for the late RPDO's step
+            ASSERT_EQ(r.sample, c + 2) << "drive " << k << " in master cycle " << c;
+        }
+        if (late.joinable()) late.join();
+        if (late_one) {
+            vdc::drv::JointReading r;
+            ASSERT_TRUE(d[2]->read(r));
+            ASSERT_EQ(r.sample, c + 2);
+        }
         EXPECT_EQ(rig.seg.segment().header.cycle.load(), c + 1) << "the arm stepped more than once";
     }
     rig.finish();
     EXPECT_EQ(rig.summary.cycles, cycles);
-    for (int k = 0; k < n; ++k) {
-        EXPECT_EQ(rig.summary.missed_commands[static_cast<std::size_t>(k)], 0u);
-        EXPECT_EQ(d[static_cast<std::size_t>(k)]->lockstep_wait_stats().waits, 0u) << "a drive's read waited";
-    }
+    for (int k = 0; k < n; ++k) EXPECT_EQ(rig.summary.missed_commands[static_cast<std::size_t>(k)], 0u);
+    EXPECT_GE(d[0]->lockstep_wait_stats().waits, cycles / 9) << "the SYNCs before a late RPDO's step did not wait";
+    EXPECT_EQ(d[0]->lockstep_wait_stats().gave_up, 0u);
 }
 
 // A module blocked in its lock-step read (its torque is in, the other module's not yet) is

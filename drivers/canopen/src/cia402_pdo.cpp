@@ -6,7 +6,7 @@
 namespace vdc::canopen::cia402 {
 
 PdoConfig rpdo1_config(std::uint8_t node) {
-    return {PdoDirection::rpdo, 1, cob::rpdo(1, node), kTransmissionSyncEvery,
+    return {PdoDirection::rpdo, 1, cob::rpdo(1, node), kTransmissionEvent,
             {{obj::controlword, 0, 16}, {obj::target_torque, 0, 16}}};
 }
 PdoConfig tpdo1_config(std::uint8_t node) {

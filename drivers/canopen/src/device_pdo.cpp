@@ -74,7 +74,10 @@ AbortCode check_pdo_parameter(const ObjectDictionary& od, const ObjectEntry& tar
             if (valid_now && valid_new && (v & 0x7FF) != id_now) return abort_code::invalid_value;
             if (valid_new && (v & 0x7FF) == 0) return abort_code::invalid_value;
         } else if (target.sub == 2) {
-            if (v > 240) return abort_code::invalid_value;
+            // 1..240 and 0: synchronous; 254/255: event-driven, for RPDOs only (this device
+            // sends its TPDOs at SYNCs alone).
+            const bool event_rpdo = p.direction == PdoDirection::rpdo && v >= kTransmissionEventDrivenMin && v <= 255;
+            if (v > 240 && !event_rpdo) return abort_code::invalid_value;
         }
         return abort_code::none;
     }

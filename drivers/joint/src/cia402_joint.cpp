@@ -90,10 +90,12 @@ Cia402Params parse_cia402_args(std::string_view args) {
             p.sdo_timeout_ns = parse_number(value, "sdo_timeout_ms", 1, 60000) * kMs;
         else if (key == "enable_timeout_ms")
             p.enable_timeout_ns = parse_number(value, "enable_timeout_ms", 1, 600000) * kMs;
+        else if (key == "sync_lead_us")
+            p.sync_lead_ns = static_cast<std::int64_t>(parse_number(value, "sync_lead_us", 1, 1000000)) * 1000;
         else
             throw JointUriError("cia402: unknown option '" + std::string(parts[i]) +
                                 "' (allowed: heartbeat_timeout_ms=N, heartbeat_ms=N, boot_timeout_ms=N, "
-                                "sdo_timeout_ms=N, enable_timeout_ms=N)");
+                                "sdo_timeout_ms=N, enable_timeout_ms=N, sync_lead_us=N)");
     }
     if (p.heartbeat_producer_ms * kMs >= p.heartbeat_timeout_ns)
         throw JointUriError("cia402: heartbeat_ms (" + std::to_string(p.heartbeat_producer_ms) +
@@ -387,14 +389,29 @@ FaultBits Cia402Joint::live_faults(std::int64_t now) const noexcept {
     return f;
 }
 
-void Cia402Joint::send_cycle(std::int64_t now) noexcept {
-    if (!polled_on_readable_) poll_rx();  // the freshest statusword for the sequencer
-    const std::uint16_t cw = seq_.exec(statusword_, halt_, now);
+void Cia402Joint::send_rpdo1(std::uint16_t cw) noexcept {
     send(c4::encode(p_.node, c4::Rpdo1{cw, enable_requested_ ? target_ : std::int16_t{0}}));
-    send(co::make_frame(co::cob::sync, {}));
+    last_controlword_sent_ = cw;
     ++c_.rpdos;
+}
+
+void Cia402Joint::send_rpdo(std::int64_t now) noexcept {
+    if (!polled_on_readable_) poll_rx();  // the freshest statusword for the sequencer
+    send_rpdo1(seq_.exec(statusword_, halt_, now));
+}
+
+void Cia402Joint::send_cycle(std::int64_t now) noexcept {
+    send_rpdo(now);
+    send(co::make_frame(co::cob::sync, {}));
     ++c_.syncs;
     synced_this_cycle_ = true;
+}
+
+void Cia402Joint::send_now(std::int64_t now) noexcept {
+    if (period_ns_ > 0)
+        send_rpdo(now);  // event-driven: acts on arrival
+    else
+        send_cycle(now);
 }
 
 bool Cia402Joint::read(JointReading& out) noexcept {
@@ -420,14 +437,22 @@ bool Cia402Joint::read(JointReading& out) noexcept {
     }
     latched_ |= live_faults(now);  // a drive fault under reset is not live: not latched either
 
-    // One SYNC per cycle: a cycle that ended without a command gets its SYNC now (late, but
-    // the drive keeps sampling); the cycle starting here still sends its own with its command.
-    const bool ending_had_sync = synced_this_cycle_;
-    if (operational_ && !ending_had_sync) {
-        send_cycle(now);
-        ++c_.keepalive_syncs;
+    if (period_ns_ > 0) {
+        // A is here: the next SYNC goes the lead before the next A is due, so the sample it
+        // brings is that young when the next A reads it (and it is never later than a period).
+        next_sync_ns_ = now + period_ns_ - sync_lead_ns();
+        commanded_this_cycle_ = false;
+    } else {
+        // One SYNC per cycle: a cycle that ended without a command gets its SYNC now (late,
+        // but the drive keeps sampling); the cycle starting here still sends its own with its
+        // command.
+        const bool ending_had_sync = synced_this_cycle_;
+        if (operational_ && !ending_had_sync) {
+            send_cycle(now);
+            ++c_.keepalive_syncs;
+        }
+        synced_this_cycle_ = false;
     }
-    synced_this_cycle_ = false;
 
     if (sample_ == 0 || heartbeat_lost(now)) return false;
     out.position = co::position_rad(p_.scaling, position_);
@@ -442,13 +467,15 @@ bool Cia402Joint::command_torque(double torque) noexcept {
     std::int16_t t = co::torque_per_mille(p_.scaling, torque);
     if (max_torque_ != 0) t = static_cast<std::int16_t>(std::clamp<int>(t, -max_torque_, max_torque_));
     target_ = t;
-    if (!synced_this_cycle_) {
+    if (period_ns_ > 0) {
+        send_rpdo(rt::now_ns());  // event-driven: the drive applies it now; the SYNC comes later
+        commanded_this_cycle_ = true;
+    } else if (!synced_this_cycle_) {
         send_cycle(rt::now_ns());
     } else {
         // This cycle's SYNC is gone (a second command, or after disable()): the RPDO waits
         // for the next one.
-        send(c4::encode(p_.node, c4::Rpdo1{seq_.last_controlword(), target_}));
-        ++c_.rpdos;
+        send_rpdo1(seq_.last_controlword());
     }
     return true;
 }
@@ -465,25 +492,25 @@ void Cia402Joint::disable() noexcept {
     enable_requested_ = false;
     target_ = 0;
     seq_.request(c4::Target::disabled, rt::now_ns());
-    if (operational_) send_cycle(rt::now_ns());  // at once, not at the next cycle
+    if (operational_) send_now(rt::now_ns());  // at once, not at the next cycle
 }
 
 void Cia402Joint::quick_stop() noexcept {
     enable_requested_ = false;
     target_ = 0;
     seq_.request(c4::Target::quick_stop, rt::now_ns());
-    if (operational_) send_cycle(rt::now_ns());
+    if (operational_) send_now(rt::now_ns());
 }
 
 void Cia402Joint::set_brake(bool engaged) noexcept {
     const bool releasing = halt_ && !engaged;
     halt_ = engaged;
     // The daemon lets the brake go right after the first torque command of an enable, whose
-    // RPDO1 and SYNC have just gone with halt still set: send them again without it, so that
-    // torque acts in this cycle, not one period later (one more SYNC, once per enable).
-    if (releasing && synced_this_cycle_ && operational_ && enable_requested_) {
-        send_cycle(rt::now_ns());
-        ++c_.brake_release_syncs;
+    // RPDO1 (and SYNC, without a period) has just gone with halt still set: send it again
+    // without, so that torque acts in this cycle, not one period later (once per enable).
+    if (releasing && (period_ns_ > 0 ? commanded_this_cycle_ : synced_this_cycle_) && operational_ && enable_requested_) {
+        send_now(rt::now_ns());
+        ++c_.brake_release_resends;
     }
 }
 
@@ -501,6 +528,32 @@ void Cia402Joint::poll(bool readable) noexcept {
     } else if (rt::now_ns() - last_poll_ns_ >= static_cast<std::int64_t>(p_.heartbeat_producer_ms) * kMs / 2) {
         poll_rx();
     }
+    const std::int64_t now = rt::now_ns();
+    if (period_ns_ > 0 && operational_ && now >= next_sync_ns_) {
+        // The scheduled SYNC, with an RPDO1 first only when the power sequencer moved on (a
+        // torque went at D already; an unchanged RPDO would act again for nothing).
+        if (!polled_on_readable_) poll_rx();
+        const std::uint16_t cw = seq_.exec(statusword_, halt_, now);
+        if (cw != last_controlword_sent_) send_rpdo1(cw);
+        send(co::make_frame(co::cob::sync, {}));
+        ++c_.syncs;
+        // Until the next A re-anchors it, one period on (at once again if we fell far behind).
+        next_sync_ns_ = std::max(next_sync_ns_ + period_ns_, now + period_ns_ / 2);
+    }
+}
+
+void Cia402Joint::set_cycle_period(std::int64_t period_ns) noexcept {
+    period_ns_ = period_ns > 0 ? period_ns : 0;
+    next_sync_ns_ = period_ns_ > 0 ? rt::now_ns() + period_ns_ : kNever;
+}
+
+std::int64_t Cia402Joint::next_poll_ns() const noexcept {
+    return period_ns_ > 0 && operational_ ? next_sync_ns_ : kNever;
+}
+
+std::int64_t Cia402Joint::sync_lead_ns() const noexcept {
+    const std::int64_t lead = p_.sync_lead_ns > 0 ? p_.sync_lead_ns : period_ns_ / 4;
+    return std::min(lead, period_ns_ / 2);  // at most half a period: the A-to-D part stays clear
 }
 
 std::string Cia402Joint::diagnostics() const {

@@ -54,7 +54,7 @@ std::uint64_t SimulatedJoint::simulator_cycle() const noexcept {
 bool SimulatedJoint::read(JointReading& out) noexcept {
     if (!simulator_running()) return false;
     const auto& h = seg_.segment().header;
-    if (h.clock == sim::ClockMode::lockstep && tag_ == LockstepTag::last_read && last_command_tag_ != ~0ull &&
+    if (h.clock == sim::ClockMode::lockstep && last_command_tag_ != ~0ull &&
         slot_->enabled.load(std::memory_order_relaxed) != 0 &&
         slot_->state_cycle.load(std::memory_order_acquire) <= last_command_tag_) {
         // The step usually follows within microseconds: poll for at most 50 us, then block

@@ -64,6 +64,8 @@ void DriveDevice::reset(bool application, std::int64_t now_ns, Outbox& out) {
         if (power_.operation_enabled()) power_.apply_controlword(cia402::cw::cmd_disable_voltage);
     }
     last_sync_ns_ = -1;
+    last_advance_ns_ = -1;
+    acted_power_ = false;
     sync_count_ = 0;
     over_torque_run_ = 0;
     joint_.actuate(false, true, 0.0);
@@ -114,6 +116,11 @@ void DriveDevice::on_frame(const Frame& f, std::int64_t now_ns, Outbox& out) {
     if (r.length_error) {
         ++c_.rpdo_length_errors;
         emit_emcy(emcy_code::pdo_length, out);  // a warning: the drive keeps running
+        return;
+    }
+    if (r.pdo == 1 && rpdo_event_driven()) {  // event-driven: acts now, not at the next SYNC
+        advance_joint(now_ns);
+        act(out, false);
     }
 }
 
@@ -139,6 +146,7 @@ void DriveDevice::raise_fault(std::uint16_t code, Outbox& out, bool persists) {
     od_.set(0x1003, 1, code);
     od_.set(0x1003, 0, std::min<std::uint32_t>(4, od_.get(0x1003, 0) + 1));
     joint_.actuate(false, true, 0.0);  // the power stage is off from now on
+    acted_power_ = false;
     update_statusword();
     emit_emcy(code, out);
 }
@@ -166,35 +174,21 @@ void DriveDevice::update_statusword() noexcept {
     c_.statusword = sw;
 }
 
-void DriveDevice::on_sync(std::int64_t now_ns, Outbox& out) {
-    ++c_.syncs;
-    ++sync_count_;
-    const double dt = last_sync_ns_ < 0 ? 0.0 : std::clamp((now_ns - last_sync_ns_) * 1e-9, 0.0, 0.1);
-    last_sync_ns_ = now_ns;
+void DriveDevice::advance_joint(std::int64_t now_ns) noexcept {
+    const double dt = last_advance_ns_ < 0 ? 0.0 : std::clamp((now_ns - last_advance_ns_) * 1e-9, 0.0, 0.1);
+    last_advance_ns_ = now_ns;
     joint_.advance(dt);
+}
 
-    // The SYNC samples the joint as the last period's torque left it (the TPDOs carry this
-    // sample), and only then does the new torque act: a drive's sample never shows the
-    // torque of its own SYNC (JointModel's order; on a lock-step arm every drive's SYNC of a
-    // master cycle then samples the same step, segment_joint.hpp).
-    double q = 0.0, qd = 0.0;
-    const bool sampled = joint_.sample(q, qd);
-    if (sampled) {
-        c_.position = position_counts(cfg_.scaling, q);
-        od_.set(obj::position_actual, 0, static_cast<std::uint32_t>(c_.position));
-        od_.set(obj::velocity_actual, 0, static_cast<std::uint32_t>(velocity_counts(cfg_.scaling, qd)));
-    }
+bool DriveDevice::rpdo_event_driven() const noexcept {
+    return transmission_type(od_, PdoDirection::rpdo, 1) >= kTransmissionEventDrivenMin;
+}
 
-    // The last RPDO acts now, then the automatic transitions (fault reaction done, quick stop done).
+void DriveDevice::act(Outbox& out, bool at_sync) {
+    // The last RPDO acts now; at a SYNC then the automatic transitions (fault reaction done,
+    // quick stop done), which run at SYNCs only, as a drive's control cycle does.
     apply_controlword(static_cast<std::uint16_t>(od_.get(obj::controlword, 0)), out);
-    power_.tick();
-    if (!sampled) {
-        // No valid sample (the virtual arm stopped): a drive whose encoder fails faults (its
-        // reaction runs until the next SYNC).
-        ++c_.sensor_errors;
-        const State s = power_.state();
-        if (s != State::fault && s != State::fault_reaction_active) raise_fault(emcy_code::incremental_sensor_1, out);
-    }
+    if (at_sync) power_.tick();
 
     const auto target = static_cast<std::int16_t>(od_.get_signed(obj::target_torque, 0));
     const int max = od_.get(obj::max_torque, 0);
@@ -212,11 +206,46 @@ void DriveDevice::on_sync(std::int64_t now_ns, Outbox& out) {
     const std::int16_t applied = power && !halted && mode_ok ? clipped : 0;
     c_.target_torque = clipped;
     joint_.actuate(power, !power || halted, canopen::torque_nm(cfg_.scaling, applied));
+    acted_power_ = power;
     c_.torque_actual = applied;
     c_.applied_torque_nm = joint_.applied_torque();
-
     od_.set(obj::torque_actual, 0, static_cast<std::uint16_t>(applied));
     update_statusword();
+}
+
+void DriveDevice::on_sync(std::int64_t now_ns, Outbox& out) {
+    ++c_.syncs;
+    ++sync_count_;
+    last_sync_ns_ = now_ns;
+    advance_joint(now_ns);
+
+    // The SYNC samples the joint as the torque so far left it (the TPDOs carry this sample),
+    // and only then does a synchronous RPDO's torque act: a drive's sample never shows the
+    // torque of its own SYNC (JointModel's order). An event-driven RPDO acted when it came; the
+    // SYNC then only runs the automatic transitions, and acts again only when they changed the
+    // power stage (a fault reaction done), so that an arm stepped per torque is not stepped by
+    // the SYNC as well (segment_joint.hpp).
+    double q = 0.0, qd = 0.0;
+    const bool sampled = joint_.sample(q, qd);
+    if (sampled) {
+        c_.position = position_counts(cfg_.scaling, q);
+        od_.set(obj::position_actual, 0, static_cast<std::uint32_t>(c_.position));
+        od_.set(obj::velocity_actual, 0, static_cast<std::uint32_t>(velocity_counts(cfg_.scaling, qd)));
+    }
+    if (!rpdo_event_driven()) {
+        act(out, true);
+    } else {
+        power_.tick();
+        if (power_.operation_enabled() != acted_power_) act(out, false);
+        update_statusword();
+    }
+    if (!sampled) {
+        // No valid sample (the virtual arm stopped): a drive whose encoder fails faults (its
+        // reaction runs until the next SYNC).
+        ++c_.sensor_errors;
+        const State s = power_.state();
+        if (s != State::fault && s != State::fault_reaction_active) raise_fault(emcy_code::incremental_sensor_1, out);
+    }
 
     for (unsigned n = 1; n <= 4; ++n) {
         if (!pdo_valid(od_, PdoDirection::tpdo, n)) continue;

@@ -3,9 +3,10 @@
 // canopen core's parts: NMT slave with boot-up and heartbeat producer, SDO server over the
 // drive's dictionary, PDOs by their mapping, the device power state machine, EMCY.
 //
-// SYNC-driven (transmission type 1..240): at each SYNC the drive advances its joint by the time
-// since the last SYNC, applies the controlword and target torque of the last RPDO, samples the
-// joint and sends its TPDOs. Controlwords written by SDO act at once (asynchronous).
+// At each SYNC the drive advances its joint by the time since it last did, samples it, and
+// sends its TPDOs (transmission type 1..240). RPDO1's controlword and target torque act at the
+// next SYNC, after its sample, when RPDO1 is synchronous (1..240), or when it arrives when it is
+// event-driven (254/255: this project's mapping). Controlwords written by SDO act at once.
 //
 // Torque reaches the joint only in operation enabled, mode 10 (0x6061), halt (bit 8) clear; a
 // target beyond max torque (0x6072) is clipped (statusword bit 11) and, held for
@@ -92,6 +93,9 @@ private:
     canopen::AbortCode on_write(const canopen::ObjectEntry& e, std::span<const std::uint8_t> d);
     void reset(bool application, std::int64_t now_ns, Outbox& out);
     void on_sync(std::int64_t now_ns, Outbox& out);
+    void act(Outbox& out, bool at_sync);            // the last RPDO on the power stage and the joint
+    void advance_joint(std::int64_t now_ns) noexcept;  // the joint, by the time since it last was
+    bool rpdo_event_driven() const noexcept;        // RPDO1's transmission type is 254/255
     void apply_controlword(std::uint16_t cw, Outbox& out);
     void update_statusword() noexcept;
     void emit_emcy(std::uint16_t code, Outbox& out);
@@ -104,6 +108,8 @@ private:
     canopen::cia402::DevicePowerMachine power_;
     DriveCounters c_;
     std::int64_t last_sync_ns_ = -1;
+    std::int64_t last_advance_ns_ = -1;
+    bool acted_power_ = false;             // operation enabled when act() last ran
     std::uint64_t sync_count_ = 0;
     unsigned over_torque_run_ = 0;
     bool internal_limit_ = false;

@@ -66,7 +66,9 @@ ObjectDictionary make_drive_dictionary(const DriveConfig& c) {
         const std::uint16_t comm = pdo_comm_index(p.direction, p.number);
         const std::uint16_t map = pdo_map_index(p.direction, p.number);
         od.set_default(comm, 1, p.cob_id);
-        od.set_default(comm, 2, p.transmission_type);
+        // RPDOs power on synchronous (type 1, acting at the next SYNC, as cansend users expect);
+        // Cia402Joint maps RPDO1 event-driven (255) itself.
+        od.set_default(comm, 2, p.direction == PdoDirection::rpdo ? kTransmissionSyncEvery : p.transmission_type);
         for (std::size_t i = 0; i < p.entries.size(); ++i)
             od.set_default(map, static_cast<std::uint8_t>(i + 1), encode_map_entry(p.entries[i]));
         od.set_default(map, 0, static_cast<std::uint32_t>(p.entries.size()));

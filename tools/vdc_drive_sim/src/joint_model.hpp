@@ -1,6 +1,8 @@
-// What the simulated drive's power stage acts on: one joint, in SI units at the joint. The
-// drive calls it once per SYNC: advance() by the time since the last SYNC (with the torque
-// set at that SYNC), sample() for the TPDOs, actuate() with the torque from now on.
+// What the simulated drive's power stage acts on: one joint, in SI units at the joint. At a
+// SYNC the drive calls advance() by the time since it last did (with the torque last
+// actuated), then sample() for the TPDOs; whenever an RPDO acts (at that SYNC, after the
+// sample, or on its arrival if it is event-driven), advance() up to then and actuate() with
+// the torque from now on.
 #pragma once
 
 namespace vdc::drive_sim {
@@ -8,7 +10,7 @@ namespace vdc::drive_sim {
 class JointModel {
 public:
     virtual ~JointModel() = default;
-    // Time since the previous SYNC passed with the torque last actuated.
+    // Time since the previous advance() passed with the torque last actuated.
     virtual void advance(double dt_s) noexcept = 0;
     // Position (rad) and velocity (rad/s) now; false: the sensor has no valid sample.
     virtual bool sample(double& position, double& velocity) noexcept = 0;

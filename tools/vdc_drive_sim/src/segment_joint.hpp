@@ -15,11 +15,13 @@ public:
     SegmentJoint(const std::string& shm_name, unsigned slot) : joint_(shm_name, slot) {
         joint_.disable();
         joint_.set_brake(true);
-        // On a lock-step arm each SYNC samples the state the last step left and sets the
-        // torque of the step the arm awaits (LockstepTag::awaited_cycle): the arm steps when
-        // the last drive's SYNC of the master cycle is in, every drive's sample is of the same
-        // step, and no SYNC waits for another drive's.
+        // On a lock-step arm each torque the drive applies is for the step the arm awaits
+        // (LockstepTag::awaited_cycle): the arm steps when the last module's torque of the
+        // master cycle is in, and a SYNC's sample waits for that step, at most an eighth of a
+        // period (the SYNC goes a quarter period before the next A; the TPDOs must be in by
+        // then), so every drive's sample of a cycle is of the same step.
         joint_.set_lockstep_tag(drv::LockstepTag::awaited_cycle);
+        joint_.set_lockstep_read_wait(static_cast<std::int64_t>(0.125e9 * joint_.period_s()));
     }
     void advance(double) noexcept override {}  // the arm runs on its own clock
     bool sample(double& position, double& velocity) noexcept override;

@@ -12,6 +12,7 @@
 // limits, no torque before enabled, black-channel checks (session, cycle, CRC).
 // After construction no member function allocates (tests/module_daemon proves the cycle).
 #pragma once
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -148,7 +149,8 @@ public:
     std::size_t tick(std::int64_t now_ns, std::span<ReplyFrame> out) noexcept;
 
     // When tick() must run next at the latest: the watchdog expiry, or INT64_MAX if unarmed.
-    std::int64_t next_deadline_ns() const noexcept { return watchdog_deadline_ns_; }
+    // The watchdog's, or the joint driver's next wish (a CAN drive's scheduled SYNC).
+    std::int64_t next_deadline_ns() const noexcept { return std::min(watchdog_deadline_ns_, joint_.next_poll_ns()); }
 
     // Torque off, brake on (shutdown of the daemon). The state is left as it is.
     void safe_stop() noexcept;

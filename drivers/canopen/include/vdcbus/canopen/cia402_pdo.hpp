@@ -1,8 +1,10 @@
-// The PDOs of this project's cyclic synchronous torque link, all synchronous (transmission
-// type 1: every SYNC):
+// The PDOs of this project's cyclic synchronous torque link:
 //   RPDO1 (0x200 + node): controlword 0x6040 (16) + target torque 0x6071 (16)       4 bytes
 //   TPDO1 (0x180 + node): statusword 0x6041 (16) + position actual 0x6064 (32)      6 bytes
 //   TPDO2 (0x280 + node): velocity actual 0x606C (32) + torque actual 0x6077 (16)   6 bytes
+// The TPDOs are synchronous (transmission type 1: sampled at every SYNC); RPDO1 is event-
+// driven (255: it acts when it arrives), so a torque computed at D acts at once while the
+// SYNC that samples the joint can go shortly before the next A (docs/canopen.md, "Timing").
 // The host configures them with pdo_config_writes(); the device packs them from its mapping;
 // these structs read and write the frames on the host's side.
 #pragma once

@@ -39,8 +39,11 @@ constexpr std::uint16_t pdo_map_index(PdoDirection d, unsigned n) noexcept {
     return static_cast<std::uint16_t>((d == PdoDirection::rpdo ? 0x1600 : 0x1A00) + n - 1);
 }
 
-// Transmission type 1..240: synchronous, every n-th SYNC; 0: synchronous, acyclic.
+// Transmission type 1..240: synchronous, every n-th SYNC; 0: synchronous, acyclic; 254/255:
+// event-driven (an RPDO acts when it arrives, not at the next SYNC).
 inline constexpr std::uint8_t kTransmissionSyncEvery = 1;
+inline constexpr std::uint8_t kTransmissionEvent = 255;
+inline constexpr std::uint8_t kTransmissionEventDrivenMin = 254;  // 254 and 255 are event-driven
 
 struct PdoConfig {
     PdoDirection direction = PdoDirection::rpdo;

@@ -8,12 +8,16 @@
 // PDOs, set the producer heartbeat 0x1017, NMT start, wait for the first operational heartbeat.
 //
 // After that no call blocks or allocates. The joint driver is the SYNC producer of its bus
-// (one drive per bus: each module has its own): every read/command cycle sends one RPDO1
-// (controlword, target torque) followed by one SYNC; the drive applies the RPDO at the SYNC
-// and answers with TPDO1/TPDO2, which the next read() picks up. command_torque() sends them;
-// a cycle that ends without a command gets them from the next read() (holding the last
-// torque), so the drive sees one SYNC per cycle either way and the first command after an idle
-// cycle is not delayed. disable() and quick_stop() send theirs at once.
+// (one drive per bus: each module has its own). RPDO1 (controlword, target torque) is
+// event-driven: the drive applies it when it arrives. With the cycle's period known
+// (set_cycle_period(), which the module daemon calls at configuration), command_torque() at D
+// sends RPDO1 and the SYNC goes on its own schedule, sync_lead before the next A is due (the
+// last A plus a period): the drive samples there and its TPDO1/TPDO2 are in when read() at A
+// picks them up, a sample sync_lead old instead of a period (docs/canopen.md, "Timing"). The
+// daemon wakes for it (next_poll_ns()) and poll(false) sends it; an RPDO1 goes with it only
+// when the power sequencer's controlword changed. Without a period (a driver used on its own)
+// every command sends RPDO1 and a SYNC, and a cycle without a command gets them from the next
+// read(). disable() and quick_stop() send their RPDO1 at once.
 //
 //   read()            drains the socket; the last TPDO sample in rad, rad/s
 //   command_torque()  per mille of rated torque into RPDO1, for this cycle's SYNC
@@ -57,11 +61,12 @@ struct Cia402Params {
     std::int64_t sdo_timeout_ns = 100'000'000;
     std::int64_t enable_timeout_ns = 1'000'000'000;   // enable() -> operation enabled
     std::int64_t fault_reset_hold_ns = 50'000'000;    // bit 7 held high per try (3 tries)
+    std::int64_t sync_lead_ns = 0;  // SYNC this long before the next A; 0: a quarter period (at most half)
 };
 
 // cia402:IFACE:NODE_ID[:heartbeat_timeout_ms=N][:heartbeat_ms=N][:boot_timeout_ms=N]
-// [:sdo_timeout_ms=N][:enable_timeout_ms=N] → params (scaling left as it is). Throws
-// JointUriError naming the field and the allowed range.
+// [:sdo_timeout_ms=N][:enable_timeout_ms=N][:sync_lead_us=N] → params (scaling left as it is).
+// Throws JointUriError naming the field and the allowed range.
 Cia402Params parse_cia402_args(std::string_view args);
 // The robot file's drive scaling in the canopen core's struct.
 canopen::Cia402Scaling to_cia402_scaling(const DriveScaling& s) noexcept;
@@ -70,8 +75,8 @@ struct Cia402Counters {
     std::uint64_t cycles = 0;            // read() calls
     std::uint64_t syncs = 0;
     std::uint64_t rpdos = 0;
-    std::uint64_t keepalive_syncs = 0;   // SYNCs sent by read() for a cycle without a command
-    std::uint64_t brake_release_syncs = 0;  // second SYNCs of a cycle: the brake let go after its command
+    std::uint64_t keepalive_syncs = 0;   // without a period: SYNCs sent by read() for a cycle without a command
+    std::uint64_t brake_release_resends = 0;  // second RPDO1s of a cycle: the brake let go after its command
     std::uint64_t tpdo1 = 0;
     std::uint64_t tpdo2 = 0;
     std::uint64_t emcys = 0;
@@ -86,6 +91,7 @@ struct Cia402Counters {
 
 class Cia402Joint final : public JointHardware {
 public:
+    static constexpr std::int64_t kNever = INT64_MAX;
     // Opens a classic-CAN SocketCAN socket on params.interface and configures the drive.
     // Throws JointOpenError with what failed (transport, no boot-up, an SDO abort and its text,
     // not a CiA 402 drive, mode 10 not confirmed, bad scaling).
@@ -104,6 +110,8 @@ public:
     FaultBits faults() const noexcept override;
     void clear_faults() noexcept override;
     void poll(bool readable) noexcept override;
+    void set_cycle_period(std::int64_t period_ns) noexcept override;
+    std::int64_t next_poll_ns() const noexcept override;
     int wait_fd() const noexcept override { return t_->wait_fd(); }
     std::string diagnostics() const override;
 
@@ -128,7 +136,11 @@ private:
     void configure();
     void on_frame(const canopen::Frame& f, std::int64_t now) noexcept;
     void poll_rx() noexcept;
-    void send_cycle(std::int64_t now) noexcept;  // RPDO1 with the sequencer's controlword, SYNC
+    void send_rpdo1(std::uint16_t cw) noexcept;   // RPDO1 with this controlword and the target
+    void send_rpdo(std::int64_t now) noexcept;    // RPDO1 with the sequencer's controlword
+    void send_cycle(std::int64_t now) noexcept;   // RPDO1 with the sequencer's controlword, SYNC
+    void send_now(std::int64_t now) noexcept;     // what a change must send at once: RPDO1 (+ SYNC without a period)
+    std::int64_t sync_lead_ns() const noexcept;
     void send(const canopen::Frame& f) noexcept;
     FaultBits live_faults(std::int64_t now) const noexcept;
     bool heartbeat_lost(std::int64_t now) const noexcept;  // silent for the timeout while we listened
@@ -154,7 +166,11 @@ private:
     std::int16_t target_ = 0;       // per mille, sent with every RPDO1
     bool halt_ = true;              // brake engaged: the power-on state
     bool enable_requested_ = false;
-    bool synced_this_cycle_ = false;
+    bool synced_this_cycle_ = false;     // without a period: this cycle's SYNC went
+    bool commanded_this_cycle_ = false;  // with a period: this cycle's RPDO1 with a torque went
+    std::int64_t period_ns_ = 0;         // the cycle's period; 0: not known (SYNC with each RPDO1)
+    std::int64_t next_sync_ns_ = kNever;
+    std::uint16_t last_controlword_sent_ = 0xFFFF;
     bool operational_ = false;      // configuration done: PDOs run
     bool reset_in_progress_ = false;
     FaultBits latched_ = fault::none;

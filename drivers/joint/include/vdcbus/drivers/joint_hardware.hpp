@@ -69,6 +69,13 @@ public:
     // A descriptor that is readable when the driver has frames to take (-1: none). The daemon
     // watches it beside its own sockets and calls poll(true) when it is.
     virtual int wait_fd() const noexcept { return -1; }
+    // The cycle's period, from the master's configuration (the daemon calls it before the
+    // first cycle, again when a new configuration changes it): a driver that times its own
+    // bus traffic to the cycle (a CAN drive's SYNC) needs it. Default: nothing.
+    virtual void set_cycle_period(std::int64_t period_ns) noexcept { (void)period_ns; }
+    // When the driver wants its next poll(false) (CLOCK_MONOTONIC ns; INT64_MAX: no wish): the
+    // daemon wakes by then. Default: no wish.
+    virtual std::int64_t next_poll_ns() const noexcept { return INT64_MAX; }
     // One line of the driver's own counters and state for the daemon's exit report and its
     // JSON (what a user needs to tell a wiring fault from a drive fault). Never called from
     // the cycle: it may allocate. Default: empty.

@@ -123,11 +123,17 @@ struct StateSample {
 
 // Bounded: a simulator killed in the middle of a write leaves the sequence odd forever, so
 // the reader gives up (false) instead of spinning. A simulator merely preempted inside its
-// ~20 ns write is waited out: 1000 spins, then up to 2000 sched_yield()s (about a scheduler
-// slice on a loaded machine) before giving up.
+// ~20 ns write is waited out: 1000 spins, then up to 2000 sleeps of 10 us (20 ms or more). A
+// sleep, not sched_yield(): a SCHED_FIFO reader above the simulator's priority (a drive
+// simulator answering its SYNC) that preempted the write would yield only to its own
+// priority, so the write could never finish while it spins (in UML that held a drive for
+// ~100 ms: its heartbeat was judged lost and the arm hardly stepped).
 inline bool read_state(const ModuleSlot& s, StateSample& out) noexcept {
     for (int i = 0; i < 3000; ++i) {
-        if (i >= 1000) sched_yield();
+        if (i >= 1000) {
+            const timespec ten_us{0, 10'000};
+            ::nanosleep(&ten_us, nullptr);
+        }
         const std::uint32_t before = s.state_seq.load(std::memory_order_acquire);
         if (before & 1u) continue;  // writer in progress
         StateSample v;

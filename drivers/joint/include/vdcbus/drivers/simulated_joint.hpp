@@ -26,15 +26,15 @@
 // so objects on different slots may live in different threads; one object is not
 // thread-safe.
 //
-// A drive on a SYNC (vdc-drive-sim) uses the other tag, LockstepTag::awaited_cycle: its torque
-// is for the cycle the simulator awaits (or, within a tenth of a period of its last, for that
-// one's: two SYNCs so close are one sample interval), and read() never waits. Each SYNC then samples the
-// state the last step left and sets the torque for the next step; the step comes when the
-// last drive's SYNC of that master cycle has set its torque, so every drive's sample of one
-// master cycle is of the same step. (Tagged with the cycle of their own last sample, drives
-// whose SYNCs arrive one after the other can settle one step apart for good: the first ones
-// wait for the step the last one's SYNC completes, sample after it, and are one step ahead
-// from then on, each sample of the chain then mixing two steps.)
+// A simulated CAN drive (vdc-drive-sim) uses the other tag, LockstepTag::awaited_cycle: its
+// torque is for the cycle the simulator awaits (or, within a tenth of a period of its last,
+// for that one's: two commands so close, a brake release's pair, are one interval). Its
+// torques come with the modules' RPDOs at D, the arm steps when the last is in, and the SYNC
+// that samples comes later: its read() waits (at most lockstep_read_wait) for the step of the
+// last torque, so every drive's sample of a master cycle is of the same step. (Tagged with the
+// cycle of their own last sample, drives whose SYNCs, each with its torque, came one after the
+// other settled one step apart for good: the first ones waited for the step the last one's
+// SYNC completed, and each sample of the chain then mixed two steps.)
 #pragma once
 #include <string>
 
@@ -56,7 +56,7 @@ struct LockstepWaitStats {
 // Which lock-step cycle a torque answers (see above).
 enum class LockstepTag : std::uint8_t {
     last_read,      // the cycle of the last read() (a module daemon: its torque answers its sample)
-    awaited_cycle,  // the cycle the simulator awaits now, and read() never waits (a drive's SYNC)
+    awaited_cycle,  // the cycle the simulator awaits now (a drive's torque from an RPDO)
 };
 
 class SimulatedJoint final : public JointHardware {
