@@ -49,13 +49,12 @@ modules:
     drive: {rotor_inertia: 0.07, coulomb: 0.4, viscous: 0.8, offset: 0.02,
             scaling: {counts_per_revolution: 16384, gear_ratio: 120, position_offset: -0.05, direction: -1, rated_torque: 0.03}}
     limits: {position: [-2.9, 2.9], velocity: 2.0, torque: 11.0}
-# Gains for 50 Hz behind CiA 402 drives (the rate a three-module run holds in User-Mode Linux).
-# The drive samples at the SYNC that also applies the new torque, so the module's feedback is
-# one period old: for the joint's velocity loop on the reflected inertia I_m (seed eq. 19) the
-# poles are the roots of z^2 - z + a with a = G·T/I_m, stable only for a < 1, where G is the
-# joint gain plus what the link gains and λ·I_m add through the chain. demo6's gains (k = 10,
-# K_B 50 / 2, λ 20) give a > 1 at 50 Hz and the arm oscillates (a period of about six
-# cycles) within 15 cycles; these lower every term of G about fivefold.
+# Gains for 50 Hz (the rate a three-module run holds in User-Mode Linux). For the joint's
+# velocity loop on the reflected inertia I_m (seed eq. 19) the discrete poles are the roots of
+# z - 1 + a with a = G·T/I_m, stable for a < 2, or of z^2 - z + a when the feedback is a period
+# old (a SYNC at D: an earlier design of the CiA 402 path), stable for a < 1; G is the joint
+# gain plus what the link gains and λ·I_m add through the chain. demo6's gains (k = 10, K_B 50 /
+# 2, λ 20) give k·T/I_m = 2.9 alone at 50 Hz; these lower every term of G about fivefold.
 control:
   lambda: 5.0
   joint_gain: 0.5
