@@ -522,13 +522,13 @@ FaultBits Cia402Joint::faults() const noexcept { return latched_ | live_faults(r
 // other wake-up too: outside the cycle (configured, no cycles yet; held) the heartbeats would
 // otherwise pile up unread, and the first faults() after an idle spell see a heartbeat loss.
 void Cia402Joint::poll(bool readable) noexcept {
+    const std::int64_t now = rt::now_ns();
     if (readable) {
         polled_on_readable_ = true;
         poll_rx();
-    } else if (rt::now_ns() - last_poll_ns_ >= static_cast<std::int64_t>(p_.heartbeat_producer_ms) * kMs / 2) {
+    } else if (now - last_poll_ns_ >= static_cast<std::int64_t>(p_.heartbeat_producer_ms) * kMs / 2) {
         poll_rx();
     }
-    const std::int64_t now = rt::now_ns();
     if (period_ns_ > 0 && operational_ && now >= next_sync_ns_) {
         // The scheduled SYNC, with an RPDO1 first only when the power sequencer moved on (a
         // torque went at D already; an unchanged RPDO would act again for nothing).

@@ -98,11 +98,10 @@ bool SimulatedJoint::command_torque(double torque) noexcept {
     const std::int64_t now = monotonic_ns();
     std::uint64_t tag;
     if (tag_ == LockstepTag::awaited_cycle) {
-        // SYNCs closer than a tenth of a period (a brake release's second one, microseconds
-        // after the first) are one sample interval: the later torque answers the same step as
-        // the earlier (replacing it if the arm has not stepped yet, else ignored by the arm)
-        // instead of stepping the arm once more. Farther apart (a keep-alive after a lost D,
-        // then the cycle's own), each SYNC is a step, as each is a sample interval of a drive.
+        // Commands closer than a tenth of a period (a brake release's second RPDO1, microseconds
+        // after the first) are one interval: the later torque answers the same step as the
+        // earlier (replacing it if the arm has not stepped yet, else ignored by the arm)
+        // instead of stepping the arm once more.
         const auto tenth_period = static_cast<std::int64_t>(0.1e9 * seg_.segment().header.period_s);
         const bool same_interval = last_command_tag_ != ~0ull && now - last_command_ns_ < tenth_period;
         tag = same_interval ? last_command_tag_ : simulator_cycle();

@@ -148,8 +148,8 @@ public:
     // and after each handled frame. Replies are spontaneous (to_sender = false).
     std::size_t tick(std::int64_t now_ns, std::span<ReplyFrame> out) noexcept;
 
-    // When tick() must run next at the latest: the watchdog expiry, or INT64_MAX if unarmed.
-    // The watchdog's, or the joint driver's next wish (a CAN drive's scheduled SYNC).
+    // When tick() must run next at the latest: the watchdog expiry or the joint driver's next
+    // wish (a CAN drive's scheduled SYNC), whichever is first; INT64_MAX if neither.
     std::int64_t next_deadline_ns() const noexcept { return std::min(watchdog_deadline_ns_, joint_.next_poll_ns()); }
 
     // Torque off, brake on (shutdown of the daemon). The state is left as it is.
