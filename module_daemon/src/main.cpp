@@ -155,6 +155,7 @@ json node_json(const HostedNode& h, bool open, std::uint32_t replacements, const
           {"replaced_nodes", hc.replaced_nodes},
           {"swap_discarded", hc.swap_discarded},
           {"joint_wakeups", hc.joint_wakeups},
+          {"joint_wait_changes", hc.joint_wait_changes},
           {"rt_allocations", hc.rt_allocations}}},
         {"log_records_dropped", log_dropped},
     };

@@ -36,8 +36,8 @@ ModuleHost::ModuleHost(std::vector<HostedNode> nodes, const HostOptions& options
         waits_.add(fd, static_cast<std::uint32_t>(i));
         // A joint with a descriptor of its own (a CAN drive) is watched too, tagged n + i: its
         // frames are taken when they come, before the node's sockets are served.
-        if (h.joint && h.joint->wait_fd() >= 0)
-            waits_.add(h.joint->wait_fd(), static_cast<std::uint32_t>(nodes_.size() + i));
+        joint_fd_.push_back(h.joint ? h.joint->wait_fd() : -1);
+        if (joint_fd_.back() >= 0) waits_.add(joint_fd_.back(), static_cast<std::uint32_t>(nodes_.size() + i));
         open_[i].store(1, std::memory_order_relaxed);
         close_requested_[i].store(0, std::memory_order_relaxed);
         pending_[i].store(nullptr, std::memory_order_relaxed);
@@ -173,6 +173,27 @@ void ModuleHost::swap_in(std::size_t i, NodeParts* spare) noexcept {
     ++c_.replaced_nodes;
 }
 
+// A joint's descriptor may change with its configuration (a CAN drive drains its socket on
+// its own schedule once it knows the period, and asks for no wake-ups per frame then): follow
+// it. One virtual call per node per wake-up; epoll_ctl only on a change.
+void ModuleHost::watch_joints() noexcept {
+    for (std::size_t i = 0; i < nodes_.size(); ++i) {
+        if (!nodes_[i].joint) continue;
+        const int fd = nodes_[i].joint->wait_fd();
+        if (fd == joint_fd_[i]) continue;
+        if (joint_fd_[i] >= 0) waits_.remove(joint_fd_[i]);
+        joint_fd_[i] = -1;
+        ++c_.joint_wait_changes;
+        if (fd < 0) continue;
+        try {
+            waits_.add(fd, static_cast<std::uint32_t>(nodes_.size() + i));
+            joint_fd_[i] = fd;
+        } catch (...) {
+            ++c_.wait_errors;  // not expected (the set has room for every joint); its poll(false) still runs
+        }
+    }
+}
+
 std::int64_t ModuleHost::spin_cap_ns() const noexcept {
     std::int64_t shortest = 0;  // 0 until a node is configured: no spinning before there are cycles
     for (std::size_t i = 0; i < nodes_.size(); ++i) {
@@ -230,6 +251,7 @@ void ModuleHost::run(const std::atomic<bool>& stop) noexcept {
             if (!open_[i].load(std::memory_order_relaxed)) continue;
             send(i, nodes_[i].node->tick(now, out_), nodes_[i].master);
         }
+        watch_joints();
         if (any_close_requested_.exchange(false, std::memory_order_acq_rel))
             for (std::size_t i = 0; i < n; ++i)
                 if (close_requested_[i].exchange(0, std::memory_order_acq_rel)) close_now(i);

@@ -3,11 +3,12 @@
 // host on cia402:IFACE:5. Run by tools/uml/run-can-tests.sh: natively where the kernel has vcan,
 // else in User-Mode Linux (this machine), where it fails, never skips, if the guest fails.
 //
-// The rate is 100 Hz on the lockstep arm. A UML guest has one slow CPU (every system call and
-// process switch goes through the host): a module's phase A takes ~1 ms there, so 200 Hz loses
-// replies, and lockstep makes the arm wait for each torque, so what is checked is the drive
-// path, not the guest's speed. Its stalls (the whole guest stops for 0.1-0.5 s now and then)
-// are left out as in the HIL swap test: held cycles, and those within 10 periods of a lost reply.
+// On the lockstep arm, one module at 100 Hz, three at 25 Hz. A UML guest has one slow CPU
+// (every system call goes through the host: ~40 us each, the clock included), so a module's
+// phase A takes ~1 ms there and 200 Hz loses replies; lockstep makes the arm wait for each
+// torque, so what is checked is the drive path, not the guest's speed. Its stalls (the whole
+// guest stops for 0.1-0.5 s now and then) are left out as in the HIL swap test: held cycles,
+// and those within 10 periods of a lost reply.
 #include <gtest/gtest.h>
 #include <sys/mount.h>
 #include <sys/stat.h>
@@ -36,7 +37,7 @@ namespace {
 
 const std::string kHil = VDC_HIL;
 const std::string kSource = VDCBUS_SOURCE_DIR;
-constexpr const char* kRate = "100";
+constexpr const char* kRate = "100";  // the one-module test's
 
 std::string tmp_dir() {
     const char* t = std::getenv("TMPDIR");
@@ -71,13 +72,13 @@ struct HilRun {
 
 // One vdc-hil run with its logs kept. A one-CPU guest gets every process on CPU 0 and a host
 // that never spins (a spinning host would starve the drives and the arm).
-HilRun run_hil(const std::string& tag, const std::vector<std::string>& args) {
+HilRun run_hil(const std::string& tag, const std::vector<std::string>& args, const std::string& rate = kRate) {
     HilRun r;
     r.logs = tmp_dir() + "/vdc-arm-can-" + std::to_string(::getpid()) + "-" + tag;
     const std::string json_path = r.logs + ".json", out_path = r.logs + ".out";
     std::ostringstream cmd;
     cmd << kHil << " --quiet --floor-cycles 0 --bridge vdcbrcan --keep-logs " << r.logs << " --json " << json_path
-        << " --clock lockstep --rate " << kRate << " --auto-resume";
+        << " --clock lockstep --rate " << rate << " --auto-resume";
     if (::sysconf(_SC_NPROCESSORS_ONLN) < 2) cmd << " --sim-cpu 0 --master-cpu 0 --host-cpu 0 --host-spin-us 0";
     for (const auto& a : args) cmd << " " << a;
     cmd << " > " << out_path << " 2>&1";
@@ -269,4 +270,53 @@ TEST(ArmCan, OneModuleTorqueAndPositionThroughTheDrive) {
     // And the drive's last applied torque is its last 0x6071 at that scale and sign.
     EXPECT_NEAR(d["sim"]["applied_torque_nm"].get<double>(),
                 -tau_step * d["sim"]["target_torque_per_mille"].get<double>(), 1e-9);
+}
+
+// Three modules on the standard trajectory, tests/canopen/geared3.yaml (a different scaling per
+// drive), once with `sim:` joints and once with every joint behind a simulated CiA 402 drive:
+// the drive path's tracking within 3x the direct path's. In lockstep the arm's state is the same
+// at the SYNC as at A, so what the drives add is their quantisation (an increment, 4.8e-7 to
+// 3.1e-5 rad; a per mille, 2.5e-3 to 4e-3 N·m at the joint) and the cycles whose TPDOs came
+// after the next A (the drive's sample read twice). 25 Hz: the SYNC goes a quarter period, 10
+// ms, before the next A; in this guest a drive waits 2-8 ms for the CPU after a SYNC (three
+// drives, the host and the master share its one CPU), so at 50 Hz (a 5 ms lead) 4-22 % of
+// the samples were read twice and the ratio was 1.6-4.8; at 25 Hz 1.5-2 % and 1.5-1.6.
+TEST(ArmCan, ThreeModulesTrackWithinThreeTimesTheSimJoints) {
+    ensure_dev_shm();
+    load_uml_net_modules();
+    const std::vector<std::string> common = {"--robot", kSource + "/tests/canopen/geared3.yaml", "--duration", "8"};
+    auto with = [&](const char* drives) {
+        std::vector<std::string> a = common;
+        a.insert(a.end(), {"--drives", drives});
+        return a;
+    };
+    const HilRun sim = run_hil("m3-sim", with("sim"), "25");
+    ASSERT_TRUE(clean_exit(sim)) << describe(sim);
+    const HilRun can = run_hil("m3-cia402", with("cia402"), "25");
+    ASSERT_TRUE(clean_exit(can)) << describe(can);
+
+    const CsvTable sim_log = CsvTable::read(sim.logs + "/master.csv");
+    const CsvTable can_log = CsvTable::read(can.logs + "/master.csv");
+    const std::vector<std::size_t> sim_rows = stall_free_rows(sim_log, 10), can_rows = stall_free_rows(can_log, 10);
+    // 200 cycles each; a run that lost most of them to stalls says nothing about the drives.
+    ASSERT_GE(sim_rows.size(), 120u) << describe(sim);
+    ASSERT_GE(can_rows.size(), 120u) << describe(can);
+    const double sim_rms = tracking_rms(sim_log, sim_rows, 3), can_rms = tracking_rms(can_log, can_rows, 3);
+    std::vector<std::size_t> all_sim(sim_log.rows()), all_can(can_log.rows());
+    for (std::size_t i = 0; i < all_sim.size(); ++i) all_sim[i] = i;
+    for (std::size_t i = 0; i < all_can.size(); ++i) all_can[i] = i;
+    std::printf("[ figures  ] 3 modules, 25 Hz: sim joints RMS %.3g rad on %zu stall-free cycles (%.3g on all %zu), "
+                "CiA 402 drives RMS %.3g on %zu (%.3g on all %zu): ratio %.2f\n",
+                sim_rms, sim_rows.size(), tracking_rms(sim_log, all_sim, 3), all_sim.size(), can_rms, can_rows.size(),
+                tracking_rms(can_log, all_can, 3), all_can.size(), can_rms / sim_rms);
+    EXPECT_LE(can_rms, 3.0 * sim_rms);
+    // And every drive ran clean: no fault, no clipped torque, no failed send, no lost sample.
+    for (const json& d : can.report["drive_sims"]) {
+        ASSERT_TRUE(d["sim"].is_object()) << d.dump();
+        const json& c = d["sim"]["counters"];
+        EXPECT_EQ(c["faults"].get<long>(), 0) << c.dump();
+        EXPECT_EQ(c["torque_clipped"].get<long>(), 0) << c.dump();
+        EXPECT_EQ(c["send_errors"].get<long>(), 0) << c.dump();
+        EXPECT_EQ(c["sensor_errors"].get<long>(), 0) << c.dump();
+    }
 }

@@ -396,7 +396,9 @@ void Cia402Joint::send_rpdo1(std::uint16_t cw) noexcept {
 }
 
 void Cia402Joint::send_rpdo(std::int64_t now) noexcept {
-    if (!polled_on_readable_) poll_rx();  // the freshest statusword for the sequencer
+    // The freshest statusword for the sequencer. With a period, read() at A took the SYNC's
+    // TPDOs (the drive sends none until the next SYNC): another receive here finds nothing.
+    if (period_ns_ == 0 && !polled_on_readable_) poll_rx();
     send_rpdo1(seq_.exec(statusword_, halt_, now));
 }
 
@@ -417,7 +419,7 @@ void Cia402Joint::send_now(std::int64_t now) noexcept {
 bool Cia402Joint::read(JointReading& out) noexcept {
     const std::int64_t now = rt::now_ns();
     ++c_.cycles;
-    if (!polled_on_readable_) poll_rx();  // else the daemon's poll(true) took what came
+    if (!drained_by_daemon()) poll_rx();  // else the daemon's poll(true) took what came
     check_bus_errors();
 
     const c4::State s = drive_state();
@@ -455,6 +457,8 @@ bool Cia402Joint::read(JointReading& out) noexcept {
     }
 
     if (sample_ == 0 || heartbeat_lost(now)) return false;
+    if (sample_ == last_read_sample_ && period_ns_ > 0 && operational_) ++c_.repeated_samples;
+    last_read_sample_ = sample_;
     out.position = co::position_rad(p_.scaling, position_);
     out.has_velocity = velocity_sample_ == sample_;
     out.velocity = out.has_velocity ? co::velocity_rad_s(p_.scaling, velocity_) : 0.0;
@@ -516,23 +520,21 @@ void Cia402Joint::set_brake(bool engaged) noexcept {
 
 FaultBits Cia402Joint::faults() const noexcept { return latched_ | live_faults(rt::now_ns()); }
 
-// A daemon that watches wait_fd() calls this when the socket is readable: the TPDOs of the
-// cycle's SYNC are taken as they come, after the replies of that wake-up have gone, and read()
-// at the next A finds them taken (no system call on the path of the A reply). Called at every
-// other wake-up too: outside the cycle (configured, no cycles yet; held) the heartbeats would
+// A daemon that watches wait_fd() calls this when the socket is readable (only while no
+// period is known: wait_fd()): the frames are taken as they come. Called at every other
+// wake-up too: outside the cycle (configured, no cycles yet; held) the heartbeats would
 // otherwise pile up unread, and the first faults() after an idle spell see a heartbeat loss.
+// With a period, the socket is drained here at the SYNC (what came since A: heartbeats, an
+// EMCY) and by read() at A (the SYNC's TPDOs): two receives a cycle, no wake-up per frame.
 void Cia402Joint::poll(bool readable) noexcept {
     const std::int64_t now = rt::now_ns();
-    if (readable) {
-        polled_on_readable_ = true;
+    const bool sync_due = period_ns_ > 0 && operational_ && now >= next_sync_ns_;
+    if (readable) polled_on_readable_ = true;
+    if (readable || sync_due || now - last_poll_ns_ >= static_cast<std::int64_t>(p_.heartbeat_producer_ms) * kMs / 2)
         poll_rx();
-    } else if (now - last_poll_ns_ >= static_cast<std::int64_t>(p_.heartbeat_producer_ms) * kMs / 2) {
-        poll_rx();
-    }
-    if (period_ns_ > 0 && operational_ && now >= next_sync_ns_) {
+    if (sync_due) {
         // The scheduled SYNC, with an RPDO1 first only when the power sequencer moved on (a
         // torque went at D already; an unchanged RPDO would act again for nothing).
-        if (!polled_on_readable_) poll_rx();
         const std::uint16_t cw = seq_.exec(statusword_, halt_, now);
         if (cw != last_controlword_sent_) send_rpdo1(cw);
         send(co::make_frame(co::cob::sync, {}));
@@ -563,7 +565,7 @@ std::string Cia402Joint::diagnostics() const {
     std::snprintf(line, sizeof line,
                   "cia402 node %u on %s: %s, NMT %s; cycles %llu, SYNCs %llu (keep-alive %llu), RPDOs %llu, TPDO1 %llu, "
                   "TPDO2 %llu, heartbeats %llu (last %.1f ms ago), EMCYs %llu (last 0x%04X), send errors %llu, "
-                  "bus error frames %llu, fault resets %llu, longest wait in the socket %.1f ms (stamps ahead %.1f ms), socket overflows %llu; "
+                  "bus error frames %llu, fault resets %llu, samples read twice %llu, longest wait in the socket %.1f ms (stamps ahead %.1f ms), socket overflows %llu; "
                   "link first lost: %s",
                   static_cast<unsigned>(p_.node), p_.interface.c_str(), c4::to_string(drive_state()),
                   co::to_string(hb_.state()), static_cast<unsigned long long>(c_.cycles),
@@ -573,7 +575,7 @@ std::string Cia402Joint::diagnostics() const {
                   (now - hb_.last_ns()) * 1e-6, static_cast<unsigned long long>(c_.emcys),
                   static_cast<unsigned>(last_emcy_.error_code), static_cast<unsigned long long>(c_.send_errors),
                   static_cast<unsigned long long>(c_.bus_error_frames), static_cast<unsigned long long>(c_.fault_resets),
-                  c_.max_frame_wait_ns * 1e-6, c_.max_frame_wait_ns_negative * 1e-6,
+                  static_cast<unsigned long long>(c_.repeated_samples), c_.max_frame_wait_ns * 1e-6, c_.max_frame_wait_ns_negative * 1e-6,
                   static_cast<unsigned long long>(tc.rx_queue_overflows), first_link_loss_ == nullptr
                       ? "never"
                       : (std::string(first_link_loss_) + " (" + std::to_string((now - first_link_loss_ns_) / kMs) +

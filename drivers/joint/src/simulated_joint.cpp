@@ -114,6 +114,7 @@ bool SimulatedJoint::command_torque(double torque) noexcept {
     slot_->command_count.fetch_add(1, std::memory_order_relaxed);
     slot_->command_cycle.store(tag, std::memory_order_release);  // publishes the torque
     last_command_tag_ = tag;
+    sim::announce_command(seg_.segment().header);  // a lock-step arm asleep on its commands wakes
     return true;
 }
 
@@ -122,12 +123,14 @@ bool SimulatedJoint::enable() noexcept {
     if ((faults() & ~fault::missed_command) != fault::none) return false;  // incl. simulator gone
     slot_->torque.store(0.0, std::memory_order_relaxed);  // no torque left over from before
     slot_->enabled.store(1, std::memory_order_release);
+    sim::announce_command(seg_.segment().header);
     return true;
 }
 
 void SimulatedJoint::disable() noexcept {
     slot_->disabled_ns.store(monotonic_ns(), std::memory_order_relaxed);
     slot_->enabled.store(0, std::memory_order_release);
+    sim::announce_command(seg_.segment().header);  // the arm stops waiting for this slot at once
 }
 
 void SimulatedJoint::set_brake(bool engaged) noexcept {

@@ -18,11 +18,6 @@ std::int64_t now_ns() noexcept {
     return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
-void sleep_ns(std::int64_t ns) noexcept {
-    timespec ts{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
-    ::clock_nanosleep(CLOCK_MONOTONIC, 0, &ts, nullptr);
-}
-
 void sleep_until_ns(std::int64_t t) noexcept {
     timespec ts{static_cast<time_t>(t / 1'000'000'000), static_cast<long>(t % 1'000'000'000)};
     while (::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) != 0) {
@@ -124,12 +119,19 @@ void SimServer::run_lockstep(const std::atomic<bool>& stop) {
     const auto timeout_ns = static_cast<std::int64_t>(opt_.command_timeout_s * 1e9);
     while (!stop.load(std::memory_order_relaxed) && !duration_reached(cycle_)) {
         // Wait for every enabled module's torque for cycle_; bounded by the timeout.
-        std::int64_t deadline = now_ns() + timeout_ns;
+        // Wait for every enabled module's torque for cycle_; bounded by the timeout. Spin
+        // briefly (a daemon in a tight loop answers within microseconds), then sleep on the
+        // segment's command word, which every client's command, enable and disable wakes: no
+        // polling, so the daemons get the CPU (where reading the clock is a system call, in
+        // User-Mode Linux, a 20 us poll loop took a third of it).
+        auto& hdr = seg_.header;
+        const std::int64_t wait_start = now_ns();
+        std::int64_t deadline = wait_start + timeout_ns;
         bool stopped = false;
-        int spins = 0;
         for (;;) {
+            const std::uint32_t seen = hdr.command_seq.load(std::memory_order_acquire);
             const std::int64_t t = now_ns();
-            seg_.header.heartbeat_ns.store(t, std::memory_order_relaxed);
+            hdr.heartbeat_ns.store(t, std::memory_order_relaxed);
             bool any = false, ready = true;
             for (int k = 0; k < n_; ++k) {
                 observe_enable(k, t);
@@ -142,15 +144,10 @@ void SimServer::run_lockstep(const std::atomic<bool>& stop) {
                 stopped = true;
                 break;
             }
-            if (!any) {
-                deadline = t + timeout_ns;  // nobody drives the arm: it waits, time stands still
-                sleep_ns(200'000);
-                continue;
-            }
-            if (t >= deadline) break;
-            // Spin briefly (a daemon answers within microseconds in a tight loop), then sleep
-            // so two cores shared with the daemons are not burnt.
-            if (++spins > 200) sleep_ns(20'000);
+            if (!any) deadline = t + timeout_ns;  // nobody drives the arm: it waits, time stands still
+            else if (t >= deadline) break;
+            if (any && t - wait_start < 50'000) continue;
+            sim::wait_command(hdr, seen, std::min(deadline - t, sim::command_wait_slice_ns));
         }
         if (stopped) break;
         for (int k = 0; k < n_; ++k) {

@@ -261,6 +261,7 @@ int main(int argc, char** argv) {
     std::uint64_t emcys = 0;
     int faults_seen = 0;
     std::int64_t longest_gap = 0, longest_gap_at = 0, prev = rt::now_ns();
+    std::int64_t sync_response_max = 0, sync_response_sum = 0, sync_responses = 0;
     while (!g_stop) {
         std::int64_t now = rt::now_ns();
         if (now - prev > longest_gap) {  // the drive did not run: its heartbeat and TPDOs were late
@@ -277,7 +278,15 @@ int main(int argc, char** argv) {
         const std::int64_t wake =
             std::min({end, drive.next_poll_ns(now), now + 20'000'000, fault_after_done ? INT64_MAX : fault_at});
         const drv::Status s = canopen::receive_frame(*bus, wake, f, &stamp);
+        const bool sync = s == drv::Status::ok && f.id == canopen::cob::sync;
         if (s == drv::Status::ok) drive.on_frame(f, stamp, out);
+        if (sync) {  // SYNC (kernel stamp) to the TPDOs sent: what the master's lead must cover
+            flush(out, *bus, send_errors);
+            const std::int64_t took = rt::now_ns() - stamp;
+            sync_response_max = std::max(sync_response_max, took);
+            sync_response_sum += took;
+            ++sync_responses;
+        }
         now = rt::now_ns();
         if (const int r = g_fault_requests.load(); r != faults_seen || (!fault_after_done && now >= fault_at)) {
             if (now >= fault_at) fault_after_done = true;
@@ -316,6 +325,15 @@ int main(int argc, char** argv) {
             auto j = report(drive, o, *bus, send_errors, wall);
             j["longest_loop_pause_ms"] = longest_gap * 1e-6;
             j["longest_loop_pause_at_s"] = longest_gap_at * 1e-9;
+            j["sync_response_ms"] = {{"max", sync_response_max * 1e-6},
+                                     {"mean", sync_responses > 0 ? sync_response_sum * 1e-6 / sync_responses : 0.0}};
+            if (auto* seg = dynamic_cast<SegmentJoint*>(joint.get())) {
+                // How often a SYNC's sample waited for the arm's step, and gave up (then the
+                // sample is of the step before: stale by one period).
+                const drv::LockstepWaitStats& w = seg->joint().lockstep_wait_stats();
+                j["lockstep_read_wait"] = {
+                    {"waits", w.waits}, {"gave_up", w.gave_up}, {"blocked", w.blocked}, {"timed_out", w.timed_out}};
+            }
             support::write_json(j, o.json);
         } catch (const std::exception& e) {
             spdlog::error("{}", e.what());

@@ -79,6 +79,7 @@ struct HostCounters {
     std::uint64_t replaced_nodes = 0;    // spares swapped in
     std::uint64_t swap_discarded = 0;    // frames queued for a node when its spare came in (not for the spare)
     std::uint64_t joint_wakeups = 0;     // a joint's own descriptor was readable (its poll(true) ran)
+    std::uint64_t joint_wait_changes = 0;  // a joint's wait_fd() changed (a CAN drive once its period is known)
     std::uint64_t rt_allocations = 0;    // heap allocations by the RT loop (counted in test builds only)
 };
 
@@ -142,6 +143,7 @@ private:
     void swap_in(std::size_t i, NodeParts* spare) noexcept;
     std::int64_t next_deadline(std::int64_t now) const noexcept;
     std::int64_t spin_cap_ns() const noexcept;
+    void watch_joints() noexcept;
 
     std::vector<HostedNode> nodes_;
     HostOptions opt_;
@@ -161,6 +163,7 @@ private:
     std::atomic<bool> want_diagnostics_{false};
     rt::SpscRing<Snapshot> snapshots_;
     std::vector<std::uint32_t> ready_;
+    std::vector<int> joint_fd_;  // the joint descriptor watched per node (-1: none)
     std::vector<std::uint8_t> rx_;  // the largest max_payload() of the transports
     std::array<ReplyFrame, kMaxRepliesPerCall> out_{};
     HostCounters c_{};

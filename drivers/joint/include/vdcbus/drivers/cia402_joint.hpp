@@ -85,6 +85,7 @@ struct Cia402Counters {
     std::uint64_t bus_error_frames = 0;
     std::uint64_t fault_resets = 0;      // clear_faults() that started a fault reset
     std::uint64_t other_frames = 0;      // SDO responses and the like during operation
+    std::uint64_t repeated_samples = 0;  // read()s that found no TPDO1 since the last: its SYNC's answer was late
     std::int64_t max_frame_wait_ns = 0;  // longest a frame waited in the socket (its kernel stamp to its poll)
     std::int64_t max_frame_wait_ns_negative = 0;
 };
@@ -112,7 +113,10 @@ public:
     void poll(bool readable) noexcept override;
     void set_cycle_period(std::int64_t period_ns) noexcept override;
     std::int64_t next_poll_ns() const noexcept override;
-    int wait_fd() const noexcept override { return t_->wait_fd(); }
+    // The socket while no period is known (frames come any time: the daemon wakes for them);
+    // -1 once it is: the frames of a cycle come after its SYNC, and read() at A and the SYNC's
+    // poll(false) take them, so waking for each TPDO and heartbeat would only cost wake-ups.
+    int wait_fd() const noexcept override { return period_ns_ > 0 ? -1 : t_->wait_fd(); }
     std::string diagnostics() const override;
 
     void quick_stop() noexcept;
@@ -162,6 +166,7 @@ private:
     std::int16_t torque_actual_ = 0;
     std::uint64_t sample_ = 0;        // TPDO1s received
     std::uint64_t velocity_sample_ = 0;  // sample_ when TPDO2 last came
+    std::uint64_t last_read_sample_ = 0;  // sample_ at the last read()
 
     std::int16_t target_ = 0;       // per mille, sent with every RPDO1
     bool halt_ = true;              // brake engaged: the power-on state
@@ -180,6 +185,7 @@ private:
     std::uint64_t seen_error_frames_ = 0;
     std::int64_t last_poll_ns_ = 0;        // when poll_rx() last ran
     bool polled_on_readable_ = false;      // the daemon calls poll(true) when the socket is readable
+    bool drained_by_daemon() const noexcept { return polled_on_readable_ && period_ns_ == 0; }
     std::int64_t listening_since_ns_ = 0;  // polled without a long gap since then
     // Why the link was first counted lost, and when (for diagnostics()).
     mutable const char* first_link_loss_ = nullptr;

@@ -11,6 +11,8 @@
 //   slot.faults: the simulator sets bits (fetch_or), the client clears them (fetch_and).
 //   header.step_seq: the simulator (+1 after every publish); header.step_waiters: the clients
 //     blocked in wait_step (+1 before, −1 after). One futex word for the whole arm.
+//   header.command_seq: every client (+1 after each command, enable and disable);
+//     header.command_waiters: the simulator while it blocks in wait_command (lock-step).
 #pragma once
 #include <linux/futex.h>
 #include <sched.h>
@@ -31,7 +33,9 @@ namespace vdc::drv::sim {
 inline constexpr std::uint64_t segment_magic = 0x5644434253494D31ull;  // "VDCBSIM1"
 // 2: header.step_seq / step_waiters / step_wakes (one futex word for the arm) replace the
 //    per-slot futex wake on state_seq; the header grew to two cache lines.
-inline constexpr std::uint32_t segment_version = 2;
+// 3: header.command_seq / command_waiters: the lock-step simulator blocks until a command
+//    comes instead of polling every 20 us; the header grew to three cache lines.
+inline constexpr std::uint32_t segment_version = 3;
 inline constexpr std::uint32_t max_modules = 64;
 
 enum class ClockMode : std::uint32_t {
@@ -82,9 +86,9 @@ struct alignas(64) SegmentHeader {
     std::atomic<std::uint64_t> cycle{0};     // the cycle the simulator now waits on / runs
     std::atomic<double> sim_time{0.0};       // s, = cycle * period_s
     std::atomic<std::uint32_t> running{0};   // 1 while the simulator steps; 0 after it stops
-    // CLOCK_MONOTONIC ns, refreshed by the simulator every tick (real time) or every poll of
-    // its wait (lock-step, ≤ 0.2 ms), so a client can tell a crashed simulator, which leaves
-    // running = 1 behind, from a slow one.
+    // CLOCK_MONOTONIC ns, refreshed by the simulator every tick (real time) or every turn of
+    // its wait (lock-step, at least every command_wait_slice_ns), so a client can tell a
+    // crashed simulator, which leaves running = 1 behind, from a slow one.
     std::atomic<std::int64_t> heartbeat_ns{0};
 
     // --- "the arm stepped": one futex word for all slots, on its own cache line ---
@@ -94,7 +98,18 @@ struct alignas(64) SegmentHeader {
     alignas(64) std::atomic<std::uint32_t> step_seq{0};
     std::atomic<std::uint32_t> step_waiters{0};
     std::atomic<std::uint64_t> step_wakes{0};
+
+    // --- "a client commanded": the lock-step simulator's futex word, on its own cache line ---
+    // command_seq: +1 after every command_cycle or enabled store of any slot.
+    // command_waiters: 1 while the simulator is inside wait_command; a client calls FUTEX_WAKE
+    // only then (announce_command), so a command costs no system call while the arm steps.
+    alignas(64) std::atomic<std::uint32_t> command_seq{0};
+    std::atomic<std::uint32_t> command_waiters{0};
 };
+
+// The longest single sleep of the lock-step simulator in wait_command: it refreshes its
+// heartbeat and re-checks its stop flag that often when no command comes.
+inline constexpr std::int64_t command_wait_slice_ns = 50'000'000;
 
 // A heartbeat older than this (or than 3 periods, if longer) means the simulator is gone
 // (generous: a loaded 2-core machine can deschedule a process for tens of milliseconds).
@@ -189,32 +204,53 @@ enum class StepWait : std::uint8_t {
     timed_out,  // slept for the whole timeout_ns
 };
 
-inline StepWait wait_step(SegmentHeader& h, std::uint32_t seen, std::int64_t timeout_ns) noexcept {
+// The futex pairing above on any word and its waiter count (both in the shared segment).
+inline StepWait wait_word(std::atomic<std::uint32_t>& word, std::atomic<std::uint32_t>& waiters,
+                          std::uint32_t seen, std::int64_t timeout_ns) noexcept {
     static_assert(sizeof(std::atomic<std::uint32_t>) == sizeof(std::uint32_t));
     static_assert(std::atomic<std::uint32_t>::is_always_lock_free);
     if (timeout_ns <= 0) return StepWait::timed_out;
     StepWait result = StepWait::changed;
-    h.step_waiters.fetch_add(1, std::memory_order_seq_cst);
-    if (h.step_seq.load(std::memory_order_seq_cst) == seen) {
+    waiters.fetch_add(1, std::memory_order_seq_cst);
+    if (word.load(std::memory_order_seq_cst) == seen) {
         timespec ts{static_cast<time_t>(timeout_ns / 1'000'000'000), static_cast<long>(timeout_ns % 1'000'000'000)};
-        if (::syscall(SYS_futex, &h.step_seq, FUTEX_WAIT, seen, &ts, nullptr, 0) == 0)
+        if (::syscall(SYS_futex, &word, FUTEX_WAIT, seen, &ts, nullptr, 0) == 0)
             result = StepWait::woken;
         else
             result = errno == ETIMEDOUT ? StepWait::timed_out : errno == EAGAIN ? StepWait::changed : StepWait::woken;
     }
-    h.step_waiters.fetch_sub(1, std::memory_order_release);
+    waiters.fetch_sub(1, std::memory_order_release);
     return result;
+}
+
+inline bool wake_word(std::atomic<std::uint32_t>& word, std::atomic<std::uint32_t>& waiters) noexcept {
+    word.fetch_add(1, std::memory_order_seq_cst);
+    if (waiters.load(std::memory_order_seq_cst) == 0) return false;
+    ::syscall(SYS_futex, &word, FUTEX_WAKE, INT_MAX, nullptr, nullptr, 0);
+    return true;
+}
+
+inline StepWait wait_step(SegmentHeader& h, std::uint32_t seen, std::int64_t timeout_ns) noexcept {
+    return wait_word(h.step_seq, h.step_waiters, seen, timeout_ns);
 }
 
 // The simulator, after it has written every slot's state for the new cycle (and when it
 // stops): advances step_seq and wakes the clients blocked in wait_step, with one FUTEX_WAKE
 // for the whole arm and none at all when nobody waits. True if it called FUTEX_WAKE.
 inline bool announce_step(SegmentHeader& h) noexcept {
-    h.step_seq.fetch_add(1, std::memory_order_seq_cst);
-    if (h.step_waiters.load(std::memory_order_seq_cst) == 0) return false;
-    ::syscall(SYS_futex, &h.step_seq, FUTEX_WAKE, INT_MAX, nullptr, nullptr, 0);
+    if (!wake_word(h.step_seq, h.step_waiters)) return false;
     h.step_wakes.fetch_add(1, std::memory_order_relaxed);
     return true;
 }
+
+// The lock-step simulator: sleep until a client announces a command (or an enable or a
+// disable) after `seen` (read, acquire, before the simulator checked the slots), or timeout_ns.
+inline StepWait wait_command(SegmentHeader& h, std::uint32_t seen, std::int64_t timeout_ns) noexcept {
+    return wait_word(h.command_seq, h.command_waiters, seen, timeout_ns);
+}
+
+// A client, after its store to command_cycle or enabled: wakes the simulator if it
+// sleeps in wait_command (one FUTEX_WAKE then; none while the arm is busy stepping).
+inline void announce_command(SegmentHeader& h) noexcept { wake_word(h.command_seq, h.command_waiters); }
 
 }  // namespace vdc::drv::sim
