@@ -309,6 +309,12 @@ TEST(CanopenCan, JointConfiguresAndEnablesTheDrive) {
         EXPECT_EQ(hw.statusword() & 0x6F, 0x27);
         EXPECT_EQ(hw.faults(), fault::none);
         EXPECT_EQ(hw.sequencer().progress(), c4::Progress::reached);
+        // The daemon watches the socket until the period is known; then the driver drains it
+        // at A and at its SYNC, and asks for no wake-up per frame.
+        EXPECT_EQ(hw.wait_fd(), hw.transport().wait_fd());
+        EXPECT_GE(hw.wait_fd(), 0);
+        hw.set_cycle_period(10'000'000);
+        EXPECT_EQ(hw.wait_fd(), -1);
     }
     const auto lines = dump.stop();
     // The configuration, as can-utils see it (node 11 = 0x0B).

@@ -2,7 +2,7 @@
 # (encoder counts, gear, offset, direction, rated torque), for the tests that run the arm behind
 # simulated CiA 402 drives (vdc-hil --drives cia402): a wrong sign, scale or offset anywhere on
 # the way (robot file, Cia402Joint, vdc-drive-sim) shows up as torques or positions that do not
-# match. The dynamics are demo6's; the gains (at the end) are for 50 Hz.
+# match. The dynamics are demo6's; the gains (at the end) are for 25-50 Hz.
 name: geared3
 gravity: [0.0, 0.0, -9.81]
 base_mount: {xyz: [0.0, 0.0, 0.0], rpy: [0.0, 0.0, 0.0]}
@@ -49,12 +49,14 @@ modules:
     drive: {rotor_inertia: 0.07, coulomb: 0.4, viscous: 0.8, offset: 0.02,
             scaling: {counts_per_revolution: 16384, gear_ratio: 120, position_offset: -0.05, direction: -1, rated_torque: 0.03}}
     limits: {position: [-2.9, 2.9], velocity: 2.0, torque: 11.0}
-# Gains for 50 Hz (the rate a three-module run holds in User-Mode Linux). For the joint's
+# Gains for 25-50 Hz (the rates a three-module run holds in User-Mode Linux; the comparison test
+# runs at 25 Hz, docs/hil.md). For the joint's
 # velocity loop on the reflected inertia I_m (seed eq. 19) the discrete poles are the roots of
 # z - 1 + a with a = G·T/I_m, stable for a < 2, or of z^2 - z + a when the feedback is a period
 # old (a SYNC at D: an earlier design of the CiA 402 path), stable for a < 1; G is the joint
 # gain plus what the link gains and λ·I_m add through the chain. demo6's gains (k = 10, K_B 50 /
-# 2, λ 20) give k·T/I_m = 2.9 alone at 50 Hz; these lower every term of G about fivefold.
+# 2, λ 20) give k·T/I_m = 2.9 alone at 50 Hz; these lower every term of G about fivefold (at 25
+# Hz: k·T/I_m = 0.29, λT = 0.2).
 control:
   lambda: 5.0
   joint_gain: 0.5

@@ -5,6 +5,7 @@
 // are SimulatedJoints on a segment the test owns, so commanded torques, torque-off and brakes
 // are read straight from shared memory.
 #include <gtest/gtest.h>
+#include <sys/eventfd.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -541,4 +542,104 @@ TEST(ModuleHostVeth, ReplaceAClosedNodeOpensItAgainTwice) {
     EXPECT_EQ(n2.ignored_in_state, 10u);
     EXPECT_EQ(t.host->node(1).node->state(), moduled::State::discovered);
     EXPECT_EQ(t.host->node(0).node->state(), moduled::State::enabled);
+}
+
+namespace {
+
+// A joint with a descriptor of its own (as a CAN drive's socket), an eventfd the test makes
+// readable, which it offers in wait_fd() only while `watched` (a Cia402Joint stops offering
+// its socket once it knows the cycle's period).
+class EventJoint final : public drv::JointHardware {
+public:
+    EventJoint() : fd_(::eventfd(0, EFD_NONBLOCK)) {}
+    ~EventJoint() override { ::close(fd_); }
+    void signal() const {
+        const std::uint64_t one = 1;
+        ASSERT_EQ(::write(fd_, &one, sizeof one), static_cast<ssize_t>(sizeof one));
+    }
+    std::atomic<bool> watched{true};
+    std::atomic<int> readable_polls{0};
+
+    bool read(drv::JointReading& out) noexcept override {
+        out = {0.1, 0.0, true, 1};
+        return true;
+    }
+    bool command_torque(double) noexcept override { return false; }
+    bool enable() noexcept override { return false; }
+    void disable() noexcept override {}
+    void set_brake(bool) noexcept override {}
+    drv::FaultBits faults() const noexcept override { return 0; }
+    void clear_faults() noexcept override {}
+    int wait_fd() const noexcept override { return watched.load() ? fd_ : -1; }
+    void poll(bool readable) noexcept override {
+        if (!readable) return;
+        std::uint64_t v;
+        (void)::read(fd_, &v, sizeof v);  // taken: readable again only when signalled again
+        readable_polls.fetch_add(1);
+    }
+
+private:
+    int fd_;
+};
+
+}  // namespace
+
+// The host wakes for a joint's descriptor while the joint offers one, and stops when it is
+// withdrawn (and takes it back when it is offered again): no wake-up per frame for a driver
+// that drains its bus on its own schedule.
+TEST(ModuleHostVeth, AJointsDescriptorIsWatchedWhileItIsOffered) {
+    ASSERT_EQ(::geteuid(), 0u) << "needs root (network namespaces, veth, bridge, AF_PACKET)";
+    vdc::test::remove_stale_namespaces();
+    Bus bus(1);
+    const RobotDescription robot = load_robot_file(std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml");
+    auto joint = std::make_unique<EventJoint>();
+    EventJoint& j = *joint;
+    moduled::HostedNode h;
+    h.name = "m1";
+    h.module = 1;
+    h.joint = std::move(joint);
+    drv::EthConfig ec;
+    ec.interface = "vdcbus0";
+    ec.group = robot.protocol.group_mac;
+    ec.read_first = false;
+    {
+        const drv::NetnsScope in(bus.module_ns[0]->name());
+        h.transport = std::make_unique<drv::EthTransport>(ec);
+    }
+    h.recipe.gains = robot.control;
+    h.recipe.serial = "m1";
+    h.transitions = std::make_unique<rt::SpscRing<moduled::TransitionRecord>>(64);
+    moduled::NodeParts parts = moduled::build_node(robot.modules[0], h.recipe, h.recipe.serial, *h.joint, h.transitions.get());
+    h.descriptor_text = std::move(parts.descriptor_text);
+    h.node = std::move(parts.node);
+    h.master = drv::Address{robot.protocol.group_mac, 0};
+    std::vector<moduled::HostedNode> nodes;
+    nodes.push_back(std::move(h));
+    moduled::HostOptions hopt;
+    hopt.max_wait_ns = 20'000'000;  // the default: an unwatched descriptor waits at least this long
+    moduled::ModuleHost host(std::move(nodes), hopt);
+    std::atomic<bool> stop{false};
+    std::thread rt([&] { host.run(stop); });
+    const auto wait_for_polls = [&](int n, int ms) {
+        for (int k = 0; k < ms && j.readable_polls.load() < n; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        return j.readable_polls.load();
+    };
+
+    j.signal();
+    EXPECT_EQ(wait_for_polls(1, 1000), 1);  // watched: poll(true) for it
+    j.watched.store(false);
+    // The host notices at its next wake-up (within max_wait_ns); from then on a readable
+    // descriptor wakes nobody, and poll(true) is not called for it.
+    std::this_thread::sleep_for(std::chrono::milliseconds(60));
+    j.signal();
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    EXPECT_EQ(j.readable_polls.load(), 1);
+    j.watched.store(true);  // offered again, still readable from the signal above
+    EXPECT_EQ(wait_for_polls(2, 1000), 2);
+
+    stop.store(true);
+    rt.join();
+    EXPECT_EQ(host.counters().joint_wait_changes, 2u);
+    EXPECT_EQ(host.counters().joint_wakeups, 2u);
+    EXPECT_EQ(host.counters().rt_allocations, 0u);
 }

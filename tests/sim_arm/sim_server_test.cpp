@@ -141,6 +141,41 @@ TEST(SimServer, LockstepAdvancesOnePeriodPerCompleteTorqueSet) {
     EXPECT_EQ(rig.server.rows().size(), 20u * 7u);  // t, q×2, q̇×2, τ×2 per cycle
 }
 
+// While the lock-step arm waits for torques it sleeps on the segment's command word (no
+// polling); each command wakes it. A lost wake-up would leave each step to the sleep's slice
+// (50 ms): 100 steps, each commanded while the arm sleeps, in well under a quarter of that
+// per step rule that out.
+TEST(SimServer, LockstepArmSleepsOnTheCommandWordAndACommandWakesIt) {
+    const auto robot = simtest::random_robot(1, 5);
+    Rig rig(robot, lockstep(), Eigen::VectorXd::Zero(1));
+    SimulatedJoint j(rig.seg.name(), 0);
+    j.set_lockstep_read_wait(2'000'000'000);
+    ASSERT_TRUE(j.enable());
+    auto& h = rig.seg.segment().header;
+    bool asleep = false;
+    for (int i = 0; i < 2000 && !asleep; ++i) {
+        std::this_thread::sleep_for(1ms);
+        asleep = h.command_waiters.load() == 1;
+    }
+    EXPECT_TRUE(asleep) << "the arm does not wait on the command word";
+    EXPECT_EQ(rig.cycle(), 0u);
+    const auto start = std::chrono::steady_clock::now();
+    for (std::uint64_t c = 0; c < 100; ++c) {
+        vdc::drv::JointReading r;
+        ASSERT_TRUE(j.read(r));
+        // Command only once the arm sleeps again (past its 50 us spin), so the wake is what moves it.
+        while (h.command_waiters.load() == 0) std::this_thread::yield();
+        ASSERT_TRUE(j.command_torque(0.01));
+        ASSERT_TRUE(rig.wait_cycle(c + 1));
+    }
+    const double per_step_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count() / 100;
+    EXPECT_LT(per_step_ms, 1e-6 * static_cast<double>(sim::command_wait_slice_ns) / 4);
+    rig.finish();
+    EXPECT_EQ(rig.summary.cycles, 100u);
+    EXPECT_EQ(rig.summary.missed_commands[0], 0u);
+}
+
 // A daemon answers the next request right after its torque: in lock-step read() waits for the
 // step that torque completes instead of returning the same cycle again.
 TEST(SimServer, LockstepReadAfterCommandSeesTheNextCycle) {

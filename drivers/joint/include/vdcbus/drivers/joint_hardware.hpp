@@ -67,7 +67,9 @@ public:
     // read() finds them taken and nothing piles up while no cycle runs. Default: nothing.
     virtual void poll(bool readable) noexcept { (void)readable; }
     // A descriptor that is readable when the driver has frames to take (-1: none). The daemon
-    // watches it beside its own sockets and calls poll(true) when it is.
+    // watches it beside its own sockets and calls poll(true) when it is. It may change (a CAN
+    // drive withdraws its socket once it knows the period and drains it itself): the daemon
+    // compares it at every wake-up and follows.
     virtual int wait_fd() const noexcept { return -1; }
     // The cycle's period, from the master's configuration (the daemon calls it before the
     // first cycle, again when a new configuration changes it): a driver that times its own
