@@ -1,8 +1,8 @@
 # Driver tests. unit: loopback semantics and construction errors. veth: EthTransport on veth
 # pairs and a bridge in network namespaces (root). can: CanTransport on vcan, natively or inside
 # User-Mode Linux (tools/uml/run-can-tests.sh).
-add_executable(test_drivers_unit loopback_test.cpp transport_errors_test.cpp)
-target_link_libraries(test_drivers_unit PRIVATE vdc_transport vdc_eth vdc_can GTest::gtest_main)
+add_executable(test_drivers_unit loopback_test.cpp transport_errors_test.cpp can_message_test.cpp)
+target_link_libraries(test_drivers_unit PRIVATE vdc_transport vdc_eth vdc_can vdc_protocol GTest::gtest_main)
 gtest_discover_tests(test_drivers_unit TEST_PREFIX "drivers." PROPERTIES LABELS unit)
 
 add_executable(test_drivers_veth veth_test.cpp)

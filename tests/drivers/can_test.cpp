@@ -16,7 +16,9 @@
 #include <string>
 #include <vector>
 
+#include "vdcbus/drivers/can_message_transport.hpp"
 #include "vdcbus/drivers/can_transport.hpp"
+#include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/protocol/can.hpp"
 
 using namespace vdc::drv;
@@ -359,3 +361,62 @@ TEST(CanWithProtocol, ModuleFiltersPassOnlyItsOwnAndBroadcastIdentifiers) {
     }
     EXPECT_EQ(module1.receive(buf, vdc::rt::now_ns() + kSilence, r), Status::timed_out);
 }
+
+// Whole vdc messages on the bus (CanMessageTransport over SocketCAN): the master's broadcast A
+// request reaches three modules through their filters; each answers with its A reply, which
+// the master receives through its own filters, named by the identifier (function A_REPLY, the
+// module's node), decodable, the FD padding ignored. A fourth endpoint answering as module 2 on
+// module 3's identifier is dropped.
+void messages_over_socketcan(bool fd) {
+    const proto::CanMode mode = fd ? proto::CanMode::fd : proto::CanMode::classic;
+    const auto frames = [&](std::vector<CanFilter> f) {
+        return std::make_unique<CanTransport>(fd ? fd_cfg(std::move(f)) : classic_cfg(std::move(f)));
+    };
+    CanMessageTransport master(frames(to_driver(proto::can_filters_for_master())), mode);
+    std::vector<std::unique_ptr<CanMessageTransport>> modules;
+    for (std::uint8_t k = 1; k <= 3; ++k)
+        modules.push_back(std::make_unique<CanMessageTransport>(frames(to_driver(proto::can_filters_for_module(k))), mode));
+    const proto::ProtocolConfig cfg;
+    std::array<std::uint8_t, 256> tx{};
+    const proto::Encoded req = proto::encode_a_request(tx, cfg, {42, 7, proto::kBroadcast}, 1, 3);
+    ASSERT_TRUE(req.ok());
+    ASSERT_EQ(master.send({}, std::span(tx).first(req.length)), Status::ok);
+    std::array<std::uint8_t, 1024> buf{};
+    Received r;
+    for (std::uint8_t k = 1; k <= 3; ++k) {
+        ASSERT_EQ(modules[k - 1]->receive(buf, vdc::rt::now_ns() + 500 * kMs, r), Status::ok) << "module " << int(k);
+        EXPECT_EQ(r.source.can_id, proto::can_id(proto::CanFunction::a_request, proto::kCanNodeAll));
+        const auto m = proto::decode_message(std::span(buf).first(r.length));
+        ASSERT_TRUE(m.ok());
+        EXPECT_EQ(m.value.header.cycle, 42u);
+        vdc::CommA a;
+        a.joint_position = 0.1 * k;
+        const proto::Encoded rep = proto::encode_a_reply(tx, cfg, {42, 7, 0}, k, 0, a);
+        ASSERT_TRUE(rep.ok());
+        ASSERT_EQ(modules[k - 1]->send({}, std::span(tx).first(rep.length)), Status::ok);
+    }
+    // The liar: an A reply saying address 2, on node 3's identifier.
+    CanTransport liar(fd ? fd_cfg() : classic_cfg());
+    vdc::CommA a;
+    const proto::Encoded lie = proto::encode_a_reply(tx, cfg, {42, 7, 0}, 2, 0, a);
+    ASSERT_TRUE(lie.ok());
+    std::vector<proto::CanFrame> seg(proto::kMaxSegments);
+    const auto e = proto::can_segment(std::span(tx).first(lie.length), proto::can_id(proto::CanFunction::a_reply, 3), mode, seg);
+    ASSERT_TRUE(e.ok());
+    for (std::size_t i = 0; i < e.length; ++i) ASSERT_EQ(liar.send({{}, seg[i].id}, {seg[i].data.data(), seg[i].len}), Status::ok);
+
+    for (std::uint8_t k = 1; k <= 3; ++k) {
+        ASSERT_EQ(master.receive(buf, vdc::rt::now_ns() + 500 * kMs, r), Status::ok) << "reply " << int(k);
+        EXPECT_EQ(r.source.can_id, proto::can_id(proto::CanFunction::a_reply, k));
+        const auto d = proto::decode_a_reply(std::span(buf).first(r.length), cfg);
+        ASSERT_TRUE(d.ok()) << proto::to_string(d.error);
+        EXPECT_EQ(d.value.address, k);
+        EXPECT_NEAR(d.value.value.joint_position, 0.1 * k, 1e-3);
+    }
+    EXPECT_EQ(master.receive(buf, vdc::rt::now_ns() + kSilence, r), Status::timed_out);
+    EXPECT_EQ(master.message_counters().messages_received, 3u);
+    EXPECT_EQ(master.message_counters().identity_mismatch, 1u);
+}
+
+TEST(CanWithProtocol, WholeMessagesOverSocketCanFd) { messages_over_socketcan(true); }
+TEST(CanWithProtocol, WholeMessagesOverSocketCanClassic) { messages_over_socketcan(false); }
