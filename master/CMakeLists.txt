@@ -5,7 +5,7 @@ add_library(vdc_master STATIC
   src/trajectory.cpp src/trajectory_csv.cpp src/statistics.cpp src/descriptor_compare.cpp
   src/pid_law.cpp src/ctc_law.cpp src/startup.cpp src/control_cycle.cpp src/master_node.cpp
   src/master_recovery.cpp src/replacement.cpp
-  src/log_writer.cpp src/master_run.cpp)
+  src/log_writer.cpp src/master_run.cpp src/bus_budget.cpp)
 target_include_directories(vdc_master PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(vdc_master PUBLIC vdc_core vdc_protocol vdc_robot vdc_rt vdc_transport
                       ${orocos_kdl_LIBRARIES} Threads::Threads)

@@ -2,9 +2,11 @@
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <csignal>
+#include <fstream>
 #include <spdlog/spdlog.h>
 
 #include "vdcbus/drivers/eth_transport.hpp"
+#include "vdcbus/master/bus_budget.hpp"
 #include "vdcbus/master/master_run.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 #include "vdcbus/support/program_log.hpp"
@@ -31,6 +33,11 @@ int main(int argc, char** argv) {
     std::string interface, robot_file, profile = "compact16", controller = "vdc", trajectory = "standard",
                 interpolation = "cubic";
     app.add_option("--interface", interface, "network interface of the bus (e.g. vdcbus0)")->required();
+    double link_speed_mbit = 0.0;
+    app.add_option("--link-speed", link_speed_mbit,
+                   "the bus's line rate in Mbit/s for the bus budget check (default: what the kernel reports in "
+                   "/sys/class/net/IFACE/speed; give it where that is not the real bus: a VM's virtual NIC, veth)")
+        ->check(CLI::Range(1.0, 400000.0));
     app.add_option("--robot", robot_file,
                    "robot file: module order, exact descriptor check, gravity, base mount, protocol scales, lambda");
     app.add_option("--modules", o.expected_modules, "number of modules to wait for in discovery (default: the robot file's)");
@@ -146,6 +153,28 @@ int main(int argc, char** argv) {
     sigemptyset(&su.sa_mask);
     su.sa_flags = SA_RESTART;
     sigaction(SIGUSR1, &su, nullptr);
+    // The bus budget, before the bus is opened: a rate the bus cannot carry is refused (exit 2)
+    // with the numbers, instead of running with replies lost in every cycle.
+    const std::size_t modules = o.expected_modules > 0 ? o.expected_modules : o.robot ? o.robot->modules.size() : 0;
+    double mbit = link_speed_mbit;
+    if (mbit <= 0.0) {
+        std::ifstream f("/sys/class/net/" + interface + "/speed");
+        long v = 0;
+        if (f >> v && v > 0) mbit = static_cast<double>(v);
+    }
+    if (modules == 0) {
+        spdlog::info("no module count before discovery (no --robot, no --modules): the bus budget is not checked");
+    } else if (mbit <= 0.0) {
+        spdlog::warn("{}: the kernel reports no link speed: the bus budget is not checked (give --link-speed MBIT)",
+                     interface);
+    } else if (const auto why = master::bus_cannot_carry(proto::Bus{proto::BusKind::eth, mbit * 1e6, mbit * 1e6},
+                                                         o.profile, modules, o.rate_hz, o.a_deadline_fraction,
+                                                         o.c_deadline_fraction)) {
+        spdlog::error("the bus cannot carry this cycle: {}{}", *why,
+                      link_speed_mbit > 0.0 ? "" : " (the speed is what the kernel reports for " + interface +
+                                                       "; --link-speed sets the real one)");
+        return 2;
+    }
     try {
         const proto::ProtocolConfig pc = o.robot ? o.robot->protocol : proto::ProtocolConfig{};
         drv::EthConfig ec;

@@ -115,8 +115,17 @@ double total_us(const Cycle& c) {
 
 Decoded<Bus> parse_bus(std::string_view t) {
     Decoded<Bus> r;
-    if (t == "eth100") { r.value = {BusKind::eth, 100e6, 100e6}; return r; }
-    if (t == "eth1000") { r.value = {BusKind::eth, 1e9, 1e9}; return r; }
+    // ethN: N Mbit/s, a whole number 1-400000 (eth100, eth1000, eth10000 for a 10G link).
+    if (t.substr(0, 3) == "eth" && t.size() > 3 && t.size() <= 9) {
+        double mbit = 0;
+        for (const char c : t.substr(3)) {
+            if (c < '0' || c > '9') { r.error = Error::bad_field; return r; }
+            mbit = mbit * 10 + (c - '0');
+        }
+        if (mbit < 1 || mbit > 400000) { r.error = Error::bad_field; return r; }
+        r.value = {BusKind::eth, mbit * 1e6, mbit * 1e6};
+        return r;
+    }
     if (t.substr(0, 4) == "can:") {
         double rate = 0;
         if (!parse_rate(t.substr(4), rate) || rate > 1e6) { r.error = Error::bad_field; return r; }

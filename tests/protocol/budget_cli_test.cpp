@@ -94,7 +94,8 @@ TEST(VdcBudgetCli, CanFdJsonAndPaper) {
 
 TEST(VdcBudgetCli, BadBusIsExplained) {
     int st = 0;
-    const std::string out = run("--bus eth10", st);
+    const std::string out = run("--bus ethx", st);
     EXPECT_NE(st, 0);
-    EXPECT_NE(out.find("--bus 'eth10'"), std::string::npos) << out;
+    EXPECT_NE(out.find("--bus 'ethx'"), std::string::npos) << out;
+    EXPECT_NE(out.find("ethMBIT"), std::string::npos) << out;
 }

@@ -101,7 +101,12 @@ TEST(Budget, CanFdOneModule) {
 }
 
 TEST(Budget, BadInput) {
-    EXPECT_EQ(parse_bus("eth10").error, Error::bad_field);
+    EXPECT_EQ(parse_bus("eth").error, Error::bad_field);
+    EXPECT_EQ(parse_bus("eth0").error, Error::bad_field);
+    EXPECT_EQ(parse_bus("eth1e3").error, Error::bad_field);
+    EXPECT_EQ(parse_bus("eth400001").error, Error::bad_field);
+    EXPECT_DOUBLE_EQ(parse_bus("eth10").value.bitrate, 10e6);  // any whole Mbit/s
+    EXPECT_DOUBLE_EQ(parse_bus("eth10000").value.data_bitrate, 10e9);
     EXPECT_EQ(parse_bus("canfd:1M").error, Error::bad_field);
     EXPECT_EQ(parse_bus("can:2M").error, Error::bad_field);
     EXPECT_EQ(parse_bus("can:abc").error, Error::bad_field);

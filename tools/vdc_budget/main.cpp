@@ -91,7 +91,7 @@ int main(int argc, char** argv) {
     bool json = false;
     bool paper = false;
     app.add_option("--bus", bus_text,
-                   "eth100 | eth1000 | canfd:ARB/DATA | can:BITRATE; rates in bit/s with optional k/M suffix, "
+                   "ethMBIT (eth100, eth1000, ...) | canfd:ARB/DATA | can:BITRATE; CAN rates in bit/s with optional k/M suffix, "
                    "e.g. canfd:1M/5M (ARB <= 1M, ARB <= DATA <= 12M), can:500k (<= 1M)")
         ->capture_default_str();
     app.add_option("--modules", modules, "number of modules n (1-254 on Ethernet, 1-126 on CAN)")
@@ -113,7 +113,7 @@ int main(int argc, char** argv) {
 
     const Decoded<Bus> bus = parse_bus(bus_text);
     if (!bus.ok()) {
-        spdlog::error("--bus '{}' is not a bus: use eth100, eth1000, canfd:ARB/DATA (ARB <= 1M, ARB <= DATA <= 12M) "
+        spdlog::error("--bus '{}' is not a bus: use ethMBIT (e.g. eth100, eth1000; 1-400000), canfd:ARB/DATA (ARB <= 1M, ARB <= DATA <= 12M) "
                       "or can:BITRATE (<= 1M)",
                       bus_text);
         return 2;

@@ -20,8 +20,8 @@ struct Bus {
     double data_bitrate = 100e6;  // bit/s (CAN FD data phase; = bitrate otherwise)
 };
 
-// "eth100", "eth1000", "canfd:ARB/DATA", "can:BITRATE"; rates in bit/s with optional k/M
-// suffix (e.g. canfd:1M/5M, can:500k). bad_field on anything else.
+// "ethN" (N Mbit/s, 1-400000: eth100, eth1000), "canfd:ARB/DATA", "can:BITRATE"; CAN rates in
+// bit/s with optional k/M suffix (e.g. canfd:1M/5M, can:500k). bad_field on anything else.
 Decoded<Bus> parse_bus(std::string_view text);
 
 // Ethernet: byte times on the wire for one frame carrying a vdc message of `message_bytes`:
