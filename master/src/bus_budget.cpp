@@ -28,15 +28,6 @@ std::string bus_text(const proto::Bus& bus) {
     return "?";
 }
 
-std::string bus_budget_arg(const proto::Bus& bus) {
-    switch (bus.kind) {
-        case proto::BusKind::eth: return "eth" + fmt("%.0f", bus.bitrate / 1e6);
-        case proto::BusKind::canfd: return "canfd:" + rate_text(bus.bitrate) + "/" + rate_text(bus.data_bitrate);
-        case proto::BusKind::can: return "can:" + rate_text(bus.bitrate);
-    }
-    return "?";
-}
-
 namespace {
 struct Need {
     double a_us = 0.0, cycle_us = 0.0;
@@ -72,7 +63,7 @@ std::optional<std::string> bus_cannot_carry(const proto::Bus& bus, proto::Profil
            fmt("%g", c_share) + " of the " + fmt("%.1f", period_us) + " us period; the A exchange " +
            fmt("%.1f", a_share * period_us) + " us, --a-deadline " + fmt("%g", a_share) + "). At " +
            fmt("%g", rate_hz) + " Hz at most " + std::to_string(most) + " modules fit; " + std::to_string(modules) +
-           " modules fit up to " + fmt("%.0f", std::floor(max_rate)) + " Hz (vdc-budget --bus " + bus_budget_arg(bus) +
+           " modules fit up to " + fmt("%.0f", std::floor(max_rate)) + " Hz (vdc-budget --bus " + proto::to_string(bus) +
            " --modules " + std::to_string(modules) + " --rate " + fmt("%g", rate_hz) + " --profile " +
            std::string(proto::to_string(profile)) + " --share " + fmt("%g", c_share) + ")";
 }

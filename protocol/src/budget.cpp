@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 
@@ -146,6 +147,16 @@ Decoded<Bus> parse_bus(std::string_view t) {
     }
     r.error = Error::bad_field;
     return r;
+}
+
+std::string to_string(const Bus& b) {
+    char s[64];
+    switch (b.kind) {
+        case BusKind::eth: std::snprintf(s, sizeof s, "eth%.0f", b.bitrate / 1e6); break;
+        case BusKind::canfd: std::snprintf(s, sizeof s, "canfd:%.0f/%.0f", b.bitrate, b.data_bitrate); break;
+        case BusKind::can: std::snprintf(s, sizeof s, "can:%.0f", b.bitrate); break;
+    }
+    return s;
 }
 
 double can_frame_us(const Bus& bus, std::size_t data_bytes, bool fd) {

@@ -15,22 +15,12 @@ using namespace vdc::proto;
 
 namespace {
 
-std::string bus_name(const Bus& b) {
-    char s[64];
-    switch (b.kind) {
-        case BusKind::eth: std::snprintf(s, sizeof s, "eth%.0f", b.bitrate / 1e6); break;
-        case BusKind::canfd: std::snprintf(s, sizeof s, "canfd:%.0f/%.0f", b.bitrate, b.data_bitrate); break;
-        case BusKind::can: std::snprintf(s, sizeof s, "can:%.0f", b.bitrate); break;
-    }
-    return s;
-}
-
 nlohmann::ordered_json budget_object(const Budget& b) {
     auto ex = [](const ExchangeLoad& x) {
         return nlohmann::ordered_json{{"frames", x.frames}, {"frame_bytes", x.frame_bytes}, {"wire_us", x.wire_us}};
     };
     nlohmann::ordered_json j = {
-        {"bus", bus_name(b.bus)},
+        {"bus", to_string(b.bus)},
         {"bitrate_bps", b.bus.bitrate},
         {"data_bitrate_bps", b.bus.data_bitrate},
         {"profile", to_string(b.profile)},
@@ -56,7 +46,7 @@ nlohmann::ordered_json budget_object(const Budget& b) {
 
 void print_text(const Budget& b) {
     std::printf("bus %s, profile %s, %zu modules at %.1f Hz (period %.1f us, bus share limit %.2f)\n",
-                bus_name(b.bus).c_str(), std::string(to_string(b.profile)).c_str(), b.modules, b.rate_hz, b.period_us, b.share_limit);
+                to_string(b.bus).c_str(), std::string(to_string(b.profile)).c_str(), b.modules, b.rate_hz, b.period_us, b.share_limit);
     std::printf("package bytes per module: A %zu, B %zu, C %zu, D %zu (B triggers C: no C request)\n",
                 b.package_bytes[0], b.package_bytes[1], b.package_bytes[2], b.package_bytes[3]);
     std::printf("%-10s %7s %12s %12s\n", "exchange", "frames", "frame bytes", "wire us");
@@ -141,7 +131,7 @@ int main(int argc, char** argv) {
             vdc::support::write_json({{"modules", modules},
                                       {"window_us", 200},
                                       {"paper_bitrate_bps", seed_bps},
-                                      {"bus", bus_name(b.value.bus)},
+                                      {"bus", to_string(b.value.bus)},
                                       {"framed_bits_per_cycle", framed_bits},
                                       {"framed_bitrate_bps", framed_bits / window},
                                       {"framed_wire_us", b.value.wire_us_per_cycle}},
@@ -152,7 +142,7 @@ int main(int argc, char** argv) {
                     seed_bps / 1e6);
         std::printf("with framing, %s, %s: %zu frames, %.0f bits per cycle -> %.1f Mbit/s to fit 200 us; "
                     "at %.0f Mbit/s the cycle takes %.2f us\n",
-                    bus_name(b.value.bus).c_str(), std::string(to_string(profile)).c_str(), b.value.frames_per_cycle, framed_bits,
+                    to_string(b.value.bus).c_str(), std::string(to_string(profile)).c_str(), b.value.frames_per_cycle, framed_bits,
                     framed_bits / window / 1e6, b.value.bus.bitrate / 1e6, b.value.wire_us_per_cycle);
         if (b.value.bus.kind == BusKind::canfd)
             std::printf("(CAN FD: bits counted at the arbitration rate; the wire time mixes both rates)\n");

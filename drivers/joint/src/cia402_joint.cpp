@@ -398,7 +398,7 @@ void Cia402Joint::send_rpdo1(std::uint16_t cw) noexcept {
 void Cia402Joint::send_rpdo(std::int64_t now) noexcept {
     // The freshest statusword for the sequencer. With a period, read() at A took the SYNC's
     // TPDOs (the drive sends none until the next SYNC): another receive here finds nothing.
-    if (period_ns_ == 0 && !polled_on_readable_) poll_rx();
+    if (period_ns_ == 0 && !drained_by_daemon()) poll_rx();
     send_rpdo1(seq_.exec(statusword_, halt_, now));
 }
 

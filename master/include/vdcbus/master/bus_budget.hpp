@@ -17,8 +17,8 @@ namespace vdc::master {
 std::optional<std::string> bus_cannot_carry(const proto::Bus& bus, proto::Profile profile, std::size_t modules,
                                             double rate_hz, double a_share, double c_share);
 
-// "eth 100 Mbit/s", "CAN FD 1/5 Mbit/s", "CAN 500 kbit/s"; and the vdc-budget --bus spelling.
+// "Ethernet 100 Mbit/s", "CAN FD 1M/5M bit/s", "CAN 500k bit/s" (proto::to_string is the
+// vdc-budget --bus spelling).
 std::string bus_text(const proto::Bus& bus);
-std::string bus_budget_arg(const proto::Bus& bus);
 
 }  // namespace vdc::master

@@ -5,6 +5,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <string_view>
 
 #include "vdcbus/protocol/config.hpp"
@@ -23,6 +24,8 @@ struct Bus {
 // "ethN" (N Mbit/s, 1-400000: eth100, eth1000), "canfd:ARB/DATA", "can:BITRATE"; CAN rates in
 // bit/s with optional k/M suffix (e.g. canfd:1M/5M, can:500k). bad_field on anything else.
 Decoded<Bus> parse_bus(std::string_view text);
+// The same spelling back (parse_bus reads it): "eth100", "canfd:1000000/5000000", "can:500000".
+std::string to_string(const Bus& bus);
 
 // Ethernet: byte times on the wire for one frame carrying a vdc message of `message_bytes`:
 // preamble+SFD 8 + header 14 + max(46, message) + FCS 4 + inter-frame gap 12.
