@@ -18,12 +18,12 @@ constexpr std::uint16_t kMasterRunning = 2;  // header status bits 0-2 of the ma
 
 double us(std::int64_t ns) { return static_cast<double>(ns) * 1e-3; }
 
-// The chain position (0-based) of a reply's sender, or -1 if the address, session or MAC is
+// The chain position (0-based) of a reply's sender, or -1 if the address, session or station (MAC, CAN node) is
 // not that of a configured module of this bus (insertion / masquerade, docs/protocol.md §3.2).
-int sender_index(const MasterRuntime& m, std::uint8_t address, std::uint16_t session, const drv::MacAddress& mac) {
+int sender_index(const MasterRuntime& m, std::uint8_t address, std::uint16_t session, const drv::Address& station) {
     if (address == 0 || address > m.n || session != m.session) return -1;
     const int k = address - 1;
-    return m.mac[k] == mac ? k : -1;
+    return m.station[k] == station ? k : -1;
 }
 
 void count_late(MasterRuntime& m, int k) {
@@ -40,7 +40,7 @@ void reject(MasterRuntime& m) {
 // One A or C reply: kept only if it comes from one of our modules, belongs to this cycle and
 // to the exchange being collected, and is its sender's first. True: the exchange is complete.
 template <class Reply, class Store>
-bool take_reply(MasterRuntime& m, const proto::Decoded<Reply>& r, const drv::MacAddress& source, CyclePhase exchange,
+bool take_reply(MasterRuntime& m, const proto::Decoded<Reply>& r, const drv::Address& source, CyclePhase exchange,
                 ReplyTracker& replies, Store store) {
     const int k = r.ok() ? sender_index(m, r.value.address, r.value.header.session, source) : -1;
     if (k < 0) {
@@ -79,7 +79,8 @@ void emit(MasterRuntime& m, TxQueue& tx, const drv::Address& to, Encode encode) 
 // (consecutive `first` ranges).
 template <class Value, class Encode>
 void emit_split(MasterRuntime& m, TxQueue& tx, proto::Exchange x, std::span<const Value> values, Encode encode) {
-    const std::size_t per = proto::max_packages_per_message(x, m.proto.profile, 0, m.max_message_bytes);
+    const std::size_t fit = proto::max_packages_per_message(x, m.proto.profile, 0, m.max_message_bytes);
+    const std::size_t per = m.one_package_per_message ? std::min<std::size_t>(fit, 1) : fit;
     if (per == 0) {  // this transport's frames cannot carry one package (MasterNode refuses it at start-up)
         ++m.counters.encode_errors;
         return;
@@ -151,7 +152,7 @@ void begin_cycle(MasterRuntime& m, std::int64_t now_ns, TxQueue& tx) noexcept {
     m.phase = CyclePhase::a;
 }
 
-bool accept_reply(MasterRuntime& m, const proto::MessageView& v, const drv::MacAddress& source) noexcept {
+bool accept_reply(MasterRuntime& m, const proto::MessageView& v, const drv::Address& source) noexcept {
     switch (v.header.type) {
         case proto::MsgType::a_reply:
             return take_reply(m, proto::decode_a_reply(v, m.proto), source, CyclePhase::a, m.a_replies,

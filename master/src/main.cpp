@@ -5,6 +5,9 @@
 #include <fstream>
 #include <spdlog/spdlog.h>
 
+#include "vdcbus/drivers/bus_spec.hpp"
+#include "vdcbus/drivers/can_bitrate.hpp"
+#include "vdcbus/drivers/can_message_transport.hpp"
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/master/bus_budget.hpp"
 #include "vdcbus/master/master_run.hpp"
@@ -19,10 +22,57 @@ std::atomic<int> g_interrupt{0};
 std::atomic<int> g_resume{0};
 extern "C" void on_signal(int sig) { g_interrupt.store(sig); }
 extern "C" void on_resume(int) { g_resume.fetch_add(1); }
+
+// A number the kernel keeps in /sys/class/net/IFACE/ (speed, mtu); 0 when it reports none.
+long sysfs_number(const std::string& interface, const char* file) {
+    std::ifstream f("/sys/class/net/" + interface + "/" + file);
+    long v = 0;
+    return f >> v && v > 0 ? v : 0;
+}
+
+// The bus the budget is checked against: Ethernet at the link speed; CAN FD (an interface of
+// MTU 72) or classic CAN at the bit rates the kernel has set, or --can-bitrate. nullopt when
+// neither says: `why` then says what is missing (the check is skipped with a warning), and
+// `bad_usage` is set when it is a --can-bitrate the bus cannot have.
+std::optional<proto::Bus> budget_bus(const drv::BusSpec& bus, double link_mbit, const std::string& can_bitrate,
+                                     std::string& why, bool& bad_usage) {
+    if (bus.kind == drv::BusKind::eth) {
+        const double mbit = link_mbit > 0.0 ? link_mbit : static_cast<double>(sysfs_number(bus.interface, "speed"));
+        if (mbit > 0.0) return proto::Bus{proto::BusKind::eth, mbit * 1e6, mbit * 1e6};
+        why = bus.interface + ": the kernel reports no link speed (give --link-speed MBIT)";
+        return std::nullopt;
+    }
+    const long mtu = sysfs_number(bus.interface, "mtu");
+    if (mtu == 0) {
+        why = bus.interface + ": no such interface";
+        return std::nullopt;
+    }
+    const bool fd = mtu == 72;
+    std::string text = can_bitrate;
+    if (text.empty()) {
+        if (const auto k = drv::read_can_bitrates(bus.interface))
+            text = std::to_string(k->arbitration) + (fd ? "/" + std::to_string(k->data ? k->data : k->arbitration) : "");
+    } else if (fd && text.find('/') == std::string::npos) {
+        text += "/" + text;  // no bit-rate switch: the data phase at the nominal rate
+    }
+    if (text.empty()) {
+        why = bus.interface + ": the kernel reports no CAN bit rates (a virtual interface?): give --can-bitrate " +
+              (fd ? "ARB/DATA, e.g. 1M/5M" : "RATE, e.g. 1M");
+        return std::nullopt;
+    }
+    const auto b = proto::parse_bus((fd ? "canfd:" : "can:") + text);
+    if (!b.ok()) {
+        bad_usage = true;
+        why = "--can-bitrate " + can_bitrate + ": allowed " +
+              (fd ? "ARB/DATA for CAN FD (ARB <= 1M, ARB <= DATA <= 12M, e.g. 1M/5M)" : "RATE <= 1M for classic CAN");
+        return std::nullopt;
+    }
+    return b.value;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
-    CLI::App app{"vdc-master: discovers the modules on a raw-Ethernet bus, configures them and runs the VDC "
+    CLI::App app{"vdc-master: discovers the modules on a raw-Ethernet or CAN bus, configures them and runs the VDC "
                  "control loop (SCHED_FIFO, absolute deadlines). A lost or faulted module holds the arm (every module "
                  "stopped, brakes on, the bus kept alive) until it or a fitting spare answers again; then the arm "
                  "resumes with --auto-resume or on SIGUSR1 (--on-loss stop ends the run instead). Exit codes: 0 ok "
@@ -30,9 +80,16 @@ int main(int argc, char** argv) {
                  "2 bad command line or config. See docs/master.md."};
     MasterOptions o;
     std::string wait = "sleep";
-    std::string interface, robot_file, profile = "compact16", controller = "vdc", trajectory = "standard",
+    std::string bus_text, interface, can_bitrate, robot_file, profile = "compact16", controller = "vdc", trajectory = "standard",
                 interpolation = "cubic";
-    app.add_option("--interface", interface, "network interface of the bus (e.g. vdcbus0)")->required();
+    auto* bus_opt = app.add_option("--bus", bus_text,
+                                   "the bus: eth:IFACE (raw Ethernet, e.g. eth:vdcbus0) or can:IFACE (SocketCAN: CAN FD "
+                                   "on an interface of MTU 72, classic CAN on MTU 16; docs/protocol.md section 6)");
+    auto* if_opt = app.add_option("--interface", interface, "the same as --bus eth:IFACE");
+    bus_opt->excludes(if_opt);
+    app.add_option("--can-bitrate", can_bitrate,
+                   "CAN bit rates for the bus budget check, ARB/DATA for CAN FD (1M/5M) or RATE for classic CAN "
+                   "(500k): default what the kernel has set on the interface (a vcan has none)");
     double link_speed_mbit = 0.0;
     app.add_option("--link-speed", link_speed_mbit,
                    "the bus's line rate in Mbit/s for the bus budget check (default: what the kernel reports in "
@@ -117,6 +174,17 @@ int main(int argc, char** argv) {
         return app.exit(e) == 0 ? 0 : 2;
     }
     support::make_program_logger("vdc-master");
+    if (bus_text.empty() && interface.empty()) {
+        spdlog::error("the bus is required: --bus eth:IFACE|can:IFACE (or --interface IFACE)");
+        return 2;
+    }
+    std::string why;
+    const std::optional<drv::BusSpec> bus = drv::parse_bus_spec(bus_text.empty() ? "eth:" + interface : bus_text, why);
+    if (!bus) {
+        spdlog::error("--bus {}", why);
+        return 2;
+    }
+    o.bus = bus->kind;
     try {
         o.wait_mode = wait == "spin" ? drv::WaitMode::spin : drv::WaitMode::sleep;
         o.on_loss = on_loss == "stop" ? OnLoss::stop : OnLoss::hold;
@@ -156,29 +224,35 @@ int main(int argc, char** argv) {
     // The bus budget, before the bus is opened: a rate the bus cannot carry is refused (exit 2)
     // with the numbers, instead of running with replies lost in every cycle.
     const std::size_t modules = o.expected_modules > 0 ? o.expected_modules : o.robot ? o.robot->modules.size() : 0;
-    double mbit = link_speed_mbit;
-    if (mbit <= 0.0) {
-        std::ifstream f("/sys/class/net/" + interface + "/speed");
-        long v = 0;
-        if (f >> v && v > 0) mbit = static_cast<double>(v);
+    bool bad_bitrate = false;
+    const std::optional<proto::Bus> budget = budget_bus(*bus, link_speed_mbit, can_bitrate, why, bad_bitrate);
+    if (bad_bitrate) {
+        spdlog::error("{}", why);
+        return 2;
     }
     if (modules == 0) {
         spdlog::info("no module count before discovery (no --robot, no --modules): the bus budget is not checked");
-    } else if (mbit <= 0.0) {
-        spdlog::warn("{}: the kernel reports no link speed: the bus budget is not checked (give --link-speed MBIT)",
-                     interface);
-    } else if (const auto why = master::bus_cannot_carry(proto::Bus{proto::BusKind::eth, mbit * 1e6, mbit * 1e6},
-                                                         o.profile, modules, o.rate_hz, o.a_deadline_fraction,
-                                                         o.c_deadline_fraction)) {
-        spdlog::error("the bus cannot carry this cycle: {}{}", *why,
-                      link_speed_mbit > 0.0 ? "" : " (the speed is what the kernel reports for " + interface +
-                                                       "; --link-speed sets the real one)");
+    } else if (!budget) {
+        spdlog::warn("the bus budget is not checked: {}", why);
+    } else if (const auto no = master::bus_cannot_carry(*budget, o.profile, modules, o.rate_hz, o.a_deadline_fraction,
+                                                        o.c_deadline_fraction)) {
+        const bool told = bus->kind == drv::BusKind::eth ? link_speed_mbit > 0.0 : !can_bitrate.empty();
+        spdlog::error("the bus cannot carry this cycle: {}{}", *no,
+                      told ? "" : " (the rates are what the kernel reports for " + bus->interface + "; " +
+                                      (bus->kind == drv::BusKind::eth ? "--link-speed" : "--can-bitrate") +
+                                      " sets the real ones)");
         return 2;
     }
     try {
+        if (bus->kind == drv::BusKind::can) {
+            // The master's station: the 4 functions modules send on (docs/protocol.md §6.3).
+            const auto can = drv::open_can_station(bus->interface, drv::kCanMasterStation);
+            spdlog::info("bus {}: {}", drv::to_string(*bus), can->mode() == proto::CanMode::fd ? "CAN FD" : "classic CAN");
+            return run_master(o, *can, drv::Address{{}, proto::kCanNodeAll});
+        }
         const proto::ProtocolConfig pc = o.robot ? o.robot->protocol : proto::ProtocolConfig{};
         drv::EthConfig ec;
-        ec.interface = interface;
+        ec.interface = bus->interface;
         ec.ethertype = pc.ethertype;
         ec.group = pc.group_mac;
         ec.rx_ring_frames = o.rx_ring_frames;

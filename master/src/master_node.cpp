@@ -123,9 +123,9 @@ void MasterNode::fail(int code, const std::string& what) {
     error_ = what;
 }
 
-ModuleSlot* MasterNode::slot_of(const drv::MacAddress& mac) {
+ModuleSlot* MasterNode::slot_of(const drv::Address& station) {
     for (auto& s : slots_)
-        if (s.info.mac == mac) return &s;
+        if (s.info.station == station) return &s;
     return nullptr;
 }
 
@@ -172,10 +172,10 @@ void MasterNode::request_chunk(ModuleSlot& s, ModuleInfo& who, std::int64_t now_
     TxFrame* f = tx_.next();
     if (f == nullptr) return fail(1, "too many frames at once");
     const auto offset = static_cast<std::uint32_t>(who.descriptor_text.size());
-    const auto e = proto::encode_descriptor_read_request(f->bytes, {0, 0, kMasterIdle}, o_.profile, who.address,
+    const auto e = proto::encode_descriptor_read_request(f->bytes, {0, 0, kMasterIdle}, o_.profile, who.bus_address,
                                                          {offset, descriptor_chunk_});
     if (!e.ok()) return fail(1, "cannot encode DESCRIPTOR_READ_REQUEST");
-    tx_.commit({who.mac, 0}, e.length);
+    tx_.commit(who.station, e.length);
     ++s.pending.tries;
     s.pending.deadline_ns = after(now_ns, o_.management_timeout_s);
 }
@@ -197,7 +197,7 @@ void MasterNode::assemble_chain(std::int64_t now_ns) {
     std::vector<ModuleInfo> modules;
     for (auto& s : slots_) modules.push_back(std::move(s.info));
     try {
-        assemble(modules, o_.robot);
+        assemble(modules, o_.robot, o_.bus == drv::BusKind::can);
     } catch (const MasterError& e) {
         return fail(e.exit_code(), e.what());
     }
@@ -207,7 +207,7 @@ void MasterNode::assemble_chain(std::int64_t now_ns) {
         ordered[k].state = SlotState::described;
         if (o_.verbose)
             messages_.push_back("address " + std::to_string(ordered[k].info.address) + " = " + ordered[k].info.name + " (" +
-                                drv::to_string(ordered[k].info.mac) + ", serial '" + ordered[k].info.serial + "')");
+                                drv::to_string(ordered[k].info.station) + ", serial '" + ordered[k].info.serial + "')");
     }
     slots_ = std::move(ordered);
     // A session id that differs from the last run's, so stale frames of that run are rejected.
@@ -234,10 +234,10 @@ void MasterNode::assemble_chain(std::int64_t now_ns) {
 void MasterNode::send_reset(ModuleSlot& s, const ModuleInfo& who, std::int64_t now_ns) {
     TxFrame* f = tx_.next();
     if (f == nullptr) return fail(1, "too many frames at once");
-    const auto e = proto::encode_state_command(f->bytes, {0, rt_->session, kMasterIdle}, o_.profile, who.address,
+    const auto e = proto::encode_state_command(f->bytes, {0, rt_->session, kMasterIdle}, o_.profile, who.bus_address,
                                                proto::StateCommandCode::reset);
     if (!e.ok()) return fail(1, "cannot encode RESET");
-    tx_.commit({who.mac, 0}, e.length);
+    tx_.commit(who.station, e.length);
     s.resetting = true;
     ++s.pending.tries;
     s.pending.deadline_ns = after(now_ns, o_.management_timeout_s);
@@ -253,9 +253,9 @@ void MasterNode::send_configure(ModuleSlot& s, const ModuleInfo& who, std::int64
     if (f == nullptr) return fail(1, "too many frames at once");
     const auto rate = static_cast<std::uint32_t>(std::llround(o_.rate_hz));
     const proto::Configure cfg{who.address, rt_->proto.profile, rt_->session, rate, rt_->proto.scales};
-    const auto e = proto::encode_configure(f->bytes, {0, 0, kMasterIdle}, o_.profile, proto::kUnconfigured, cfg);
+    const auto e = proto::encode_configure(f->bytes, {0, 0, kMasterIdle}, o_.profile, who.bus_address, cfg);
     if (!e.ok()) return fail(1, "cannot encode CONFIGURE");
-    tx_.commit({who.mac, 0}, e.length);
+    tx_.commit(who.station, e.length);
     ++s.pending.tries;
     s.pending.deadline_ns = after(now_ns, o_.management_timeout_s);
 }
@@ -301,7 +301,7 @@ std::vector<std::string> MasterNode::unacknowledged() const {
 }
 
 // Management replies: discovery, descriptor chunks, configure and state-command answers.
-void MasterNode::on_management(const proto::MessageView& v, const drv::MacAddress& source, std::int64_t now_ns) {
+void MasterNode::on_management(const proto::MessageView& v, const drv::Address& source, std::int64_t now_ns) {
     MasterCounters& c = rt_ ? rt_->counters : startup_counters_;
     switch (v.header.type) {
         case MsgType::discovery_reply: {
@@ -312,7 +312,8 @@ void MasterNode::on_management(const proto::MessageView& v, const drv::MacAddres
             ModuleSlot s;
             s.info.name.assign(d.value.body.name.data(), proto::fixed_text_length(d.value.body.name));
             s.info.serial.assign(d.value.body.serial.data(), proto::fixed_text_length(d.value.body.serial));
-            s.info.mac = source;
+            s.info.station = source;
+            s.info.bus_address = d.value.header.address;
             s.info.state_at_discovery = d.value.body.state;
             s.state = SlotState::discovered;
             slots_.push_back(std::move(s));
@@ -386,7 +387,7 @@ void MasterNode::on_management(const proto::MessageView& v, const drv::MacAddres
 
 // ---------------------------------------------------------------- events
 
-NodeStep MasterNode::handle(std::span<const std::uint8_t> message, const drv::MacAddress& source, std::int64_t now_ns) {
+NodeStep MasterNode::handle(std::span<const std::uint8_t> message, const drv::Address& source, std::int64_t now_ns) {
     tx_.clear();
     MasterCounters& c = rt_ ? rt_->counters : startup_counters_;
     ++c.frames;

@@ -107,17 +107,17 @@ void MasterNode::vacate(std::size_t k, SlotState why, const std::string& reason,
 
 // ---------------------------------------------------------------- offers
 
-void MasterNode::on_recovery(const proto::MessageView& v, const drv::MacAddress& source, std::int64_t now_ns) {
+void MasterNode::on_recovery(const proto::MessageView& v, const drv::Address& source, std::int64_t now_ns) {
     MasterCounters& c = rt_->counters;
     switch (v.header.type) {
         case MsgType::discovery_reply: {
             const auto d = proto::decode_discovery_reply(v);
             if (!d.ok()) { ++c.rejected_frames; return; }
-            return offer(d.value.body, source, now_ns);
+            return offer(d.value, source, now_ns);
         }
         case MsgType::descriptor_read_reply: {
             auto it = std::find_if(slots_.begin(), slots_.end(), [&](const ModuleSlot& s) {
-                return s.recovery == Recovery::reading && s.spare.mac == source;
+                return s.recovery == Recovery::reading && s.spare.station == source;
             });
             if (it == slots_.end()) return;
             const auto d = proto::decode_descriptor_read_reply(v);
@@ -138,7 +138,7 @@ void MasterNode::on_recovery(const proto::MessageView& v, const drv::MacAddress&
             for (std::size_t k = 0; k < slots_.size(); ++k) {
                 ModuleSlot& s = slots_[k];
                 // The candidate's answers to RESET and CONFIGURE.
-                if (s.recovery != Recovery::none && s.spare.mac == source && s.pending.open()) {
+                if (s.recovery != Recovery::none && s.spare.station == source && s.pending.open()) {
                     if (s.recovery == Recovery::resetting && body.reason == proto::ReportReason::state_command_reply) {
                         if (body.result != proto::ReportResult::accepted)
                             return refuse(s, "it refused RESET (fault bits " + proto::fault_text(body.fault_bits) + ")",
@@ -161,7 +161,7 @@ void MasterNode::on_recovery(const proto::MessageView& v, const drv::MacAddress&
                         return refuse(s, "it rejected CONFIGURE (address " + std::to_string(s.info.address) + ")", now_ns);
                     }
                 }
-                if (s.vacant() || s.info.mac != source) continue;
+                if (s.vacant() || s.info.station != source) continue;
                 // A module in place: its answer to the resume's ENABLE, or a fault.
                 if (body.state == proto::ModuleState::fault || body.reason == proto::ReportReason::fault_raised) {
                     vacate(k, SlotState::faulted, "reported a fault (fault bits " + proto::fault_text(body.fault_bits) + ")",
@@ -185,10 +185,11 @@ void MasterNode::on_recovery(const proto::MessageView& v, const drv::MacAddress&
 
 // A DISCOVERY_REPLY while held: present modules answer too; a module that is not one of them
 // is offered for a vacant position, the one of its name, else the only one vacant.
-void MasterNode::offer(const proto::DiscoveryReply& d, const drv::MacAddress& source, std::int64_t now_ns) {
+void MasterNode::offer(const proto::Management<proto::DiscoveryReply>& m, const drv::Address& source, std::int64_t now_ns) {
+    const proto::DiscoveryReply& d = m.body;
     if (phase_ != MasterPhase::held) return;
     for (const auto& s : slots_)
-        if (!s.vacant() && s.info.mac == source) return;
+        if (!s.vacant() && s.info.station == source) return;
     const std::string name(d.name.data(), proto::fixed_text_length(d.name));
     const std::string serial(d.serial.data(), proto::fixed_text_length(d.serial));
     for (const auto& r : refused_)
@@ -213,11 +214,21 @@ void MasterNode::offer(const proto::DiscoveryReply& d, const drv::MacAddress& so
     }
     ModuleSlot& s = *target;
     if (s.recovery != Recovery::none) return;  // one offer at a time per position
+    // On CAN a module answers only on its own node id: one set for another position cannot take this one.
+    if (o_.bus == drv::BusKind::can && m.header.address != s.info.address) {
+        messages_.push_back("module '" + name + "' (" + drv::to_string(source) + ", serial '" + serial +
+                            "') answered for position " + position(s) + ", but its CAN node id is " +
+                            std::to_string(m.header.address) + ": start its vdc-moduled with --node-id " +
+                            std::to_string(s.info.address) + " to take it");
+        refused_.emplace_back(source, serial);
+        return;
+    }
     s.spare = ModuleInfo{};
     s.spare.name = name;
     s.spare.serial = serial;
-    s.spare.mac = source;
+    s.spare.station = source;
     s.spare.address = s.info.address;
+    s.spare.bus_address = m.header.address;
     s.spare.state_at_discovery = d.state;
     s.descriptor_total = 0;
     s.pending = {};
@@ -261,7 +272,7 @@ void MasterNode::spare_configured(ModuleSlot& s, std::int64_t now_ns) {
     MasterRuntime& m = *rt_;
     const auto k = static_cast<std::size_t>(&s - slots_.data());
     const std::string before = s.info.serial;
-    const bool itself = s.spare.mac == s.info.mac && s.spare.serial == s.info.serial;
+    const bool itself = s.spare.station == s.info.station && s.spare.serial == s.info.serial;
     const bool dynamics = !differences(s.info.descriptor, s.spare.descriptor).empty();
     const std::string name = s.info.name;  // the position keeps its name
     s.info = std::move(s.spare);
@@ -271,7 +282,7 @@ void MasterNode::spare_configured(ModuleSlot& s, std::int64_t now_ns) {
     s.recovery = Recovery::none;
     s.resetting = false;
     s.pending = {};
-    m.mac[k] = s.info.mac;
+    m.station[k] = s.info.station;
     // The misses counted while the position was vacant are not the new module's: without this
     // the next held cycle would find it silent for the whole vacancy and vacate it again.
     m.a_replies.forget_misses(k);
@@ -300,7 +311,7 @@ void MasterNode::spare_configured(ModuleSlot& s, std::int64_t now_ns) {
 
 void MasterNode::refuse(ModuleSlot& s, const std::string& why, std::int64_t now_ns, const FieldDifference* field) {
     const auto k = static_cast<int>(&s - slots_.data());
-    const std::string what = "module '" + s.spare.name + "' (" + drv::to_string(s.spare.mac) + ", serial '" +
+    const std::string what = "module '" + s.spare.name + "' (" + drv::to_string(s.spare.station) + ", serial '" +
                              s.spare.serial + "') refused for position " + position(s) + ": " + why;
     record(RecoveryKind::replacement_refused, k, what, now_ns);
     if (field) {
@@ -310,7 +321,7 @@ void MasterNode::refuse(ModuleSlot& s, const std::string& why, std::int64_t now_
     }
     events_.back().serial_after = s.spare.serial;
     messages_.push_back(what + "; the arm stays held");
-    refused_.emplace_back(s.spare.mac, s.spare.serial);
+    refused_.emplace_back(s.spare.station, s.spare.serial);
     s.spare = ModuleInfo{};
     s.recovery = Recovery::none;
     s.resetting = false;

@@ -128,7 +128,7 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
         const drv::Status s = transport.receive(rx, deadline, info);
         const std::int64_t now = rt::now_ns();
         const bool frame = s == drv::Status::ok || s == drv::Status::truncated;
-        if (frame) send(node->handle(std::span<const std::uint8_t>(rx.data(), info.length), info.source.mac, now));
+        if (frame) send(node->handle(std::span<const std::uint8_t>(rx.data(), info.length), info.source, now));
         past_deadline = frame && now >= deadline ? past_deadline + 1 : 0;
         if (!frame || past_deadline > kMaxQueuedPastDeadline) {
             past_deadline = 0;

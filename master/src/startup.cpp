@@ -9,7 +9,7 @@
 #include "vdcbus/robot/robot_file.hpp"
 
 namespace vdc::master {
-std::string label(const ModuleInfo& m) { return m.name + " (" + drv::to_string(m.mac) + ")"; }
+std::string label(const ModuleInfo& m) { return m.name + " (" + drv::to_string(m.station) + ")"; }
 
 
 const char* to_string(Controller c) {
@@ -44,12 +44,13 @@ bool natural_less(const std::string& a, const std::string& b) {
     return a.size() - i < b.size() - j;
 }
 
-void assemble(std::vector<ModuleInfo>& modules, const std::optional<RobotDescription>& robot) {
+void assemble(std::vector<ModuleInfo>& modules, const std::optional<RobotDescription>& robot,
+              bool bus_fixes_addresses) {
     for (std::size_t i = 0; i < modules.size(); ++i)
         for (std::size_t j = i + 1; j < modules.size(); ++j)
             if (modules[i].name == modules[j].name)
-                throw MasterError(1, "two modules are named '" + modules[i].name + "': " + drv::to_string(modules[i].mac) +
-                                         " and " + drv::to_string(modules[j].mac));
+                throw MasterError(1, "two modules are named '" + modules[i].name + "': " + drv::to_string(modules[i].station) +
+                                         " and " + drv::to_string(modules[j].station));
     if (modules.size() > kMaxModules)
         throw MasterError(1, std::to_string(modules.size()) + " modules answered; vdc-master drives at most " +
                                  std::to_string(kMaxModules));
@@ -61,7 +62,7 @@ void assemble(std::vector<ModuleInfo>& modules, const std::optional<RobotDescrip
             if (it == modules.end())
                 throw MasterError(1, "module " + fm.name + " of " + robot->source_file + " did not answer discovery");
             if (auto diff = first_difference(it->descriptor, fm))
-                throw MasterError(1, "module " + fm.name + " (" + drv::to_string(it->mac) + "): descriptor differs from " +
+                throw MasterError(1, "module " + fm.name + " (" + drv::to_string(it->station) + "): descriptor differs from " +
                                          robot->source_file + " at key " + *diff);
             ordered.push_back(*it);
         }
@@ -69,11 +70,23 @@ void assemble(std::vector<ModuleInfo>& modules, const std::optional<RobotDescrip
             if (std::none_of(file.begin(), file.end(), [&](const ModuleDescriptor& d) { return d.name == m.name; }))
                 throw MasterError(1, "module " + label(m) + " is not in " + robot->source_file);
         modules = std::move(ordered);
+    } else if (bus_fixes_addresses) {
+        std::sort(modules.begin(), modules.end(),
+                  [](const ModuleInfo& a, const ModuleInfo& b) { return a.bus_address < b.bus_address; });
     } else {
         std::sort(modules.begin(), modules.end(),
                   [](const ModuleInfo& a, const ModuleInfo& b) { return natural_less(a.name, b.name); });
     }
-    for (std::size_t k = 0; k < modules.size(); ++k) modules[k].address = static_cast<std::uint8_t>(k + 1);
+    for (std::size_t k = 0; k < modules.size(); ++k) {
+        modules[k].address = static_cast<std::uint8_t>(k + 1);
+        // On CAN the position must be the node id the module's identifiers already carry.
+        if (bus_fixes_addresses && modules[k].bus_address != modules[k].address)
+            throw MasterError(1, "module " + label(modules[k]) + " is at position " + std::to_string(k + 1) + " of " +
+                                     (robot ? robot->source_file : std::string("the chain (ordered by node id)")) +
+                                     " but has CAN node id " + std::to_string(modules[k].bus_address) +
+                                     ": start its vdc-moduled with --node-id " + std::to_string(k + 1) +
+                                     " (on CAN a module's node id is its position)");
+    }
 }
 
 std::unique_ptr<MasterRuntime> make_runtime(const MasterOptions& o, const std::vector<ModuleInfo>& modules,
@@ -82,6 +95,7 @@ std::unique_ptr<MasterRuntime> make_runtime(const MasterOptions& o, const std::v
     auto rt = std::make_unique<MasterRuntime>();
     rt->group = group;
     rt->max_message_bytes = max_message_bytes;
+    rt->one_package_per_message = o.bus == drv::BusKind::can;
     if (o.robot) rt->proto = o.robot->protocol;
     rt->proto.profile = o.profile;
     rt->session = session;
@@ -94,7 +108,7 @@ std::unique_ptr<MasterRuntime> make_runtime(const MasterOptions& o, const std::v
     std::vector<ModuleKinematics> kin;
     std::vector<ModuleDescriptor> desc;
     for (std::size_t k = 0; k < modules.size(); ++k) {
-        rt->mac[k] = modules[k].mac;
+        rt->station[k] = modules[k].station;
         kin.push_back(kinematics_of(modules[k].descriptor));
         desc.push_back(modules[k].descriptor);
     }

@@ -1,6 +1,7 @@
 // vdc-moduled: the I/O edge around one or more ModuleNodes. For each hosted module it opens
-// the raw-Ethernet transport (the bus group and EtherType of docs/protocol.md §2; in the
-// interface's network namespace when --netns is given) and the joint hardware its --joint URI
+// its bus: raw Ethernet (the bus group and EtherType of docs/protocol.md §2) or SocketCAN (the
+// module's node id and identifiers of §6), in the interface's network namespace when --netns
+// is given, and the joint hardware its --joint URI
 // names (drv::make_joint: sim:, plugin:, and drivers registered in this binary), then runs ONE
 // real-time thread (ModuleHost: one wait over every socket → ModuleNode → replies), while the
 // main thread drains the nodes' transition rings into spdlog and waits for signals (and builds
@@ -19,6 +20,8 @@
 #include <string>
 #include <thread>
 
+#include "vdcbus/drivers/bus_spec.hpp"
+#include "vdcbus/drivers/can_message_transport.hpp"
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/drivers/netns.hpp"
 #include "vdcbus/drivers/joint_factory.hpp"
@@ -38,7 +41,8 @@ using namespace vdc::moduled;
 using json = nlohmann::ordered_json;
 
 struct Options {
-    std::vector<std::string> modules, interfaces, netns, joints;
+    std::vector<std::string> modules, interfaces, buses, netns, joints;
+    std::vector<unsigned> node_ids;
     std::string robot, spare_robot, controller = "vdc", serial, log, json;
     unsigned watchdog_periods = NodeOptions{}.watchdog_periods;
     int priority = 80;
@@ -188,24 +192,39 @@ HostedNode open_node(const RobotDescription& robot, const Options& o, unsigned k
     } catch (const std::exception& e) {
         throw std::runtime_error("module " + descriptor.name + ": " + e.what());
     }
-    drv::EthConfig ec;
-    ec.interface = pick(o.interfaces, i, count, k);
-    ec.ethertype = robot.protocol.ethertype;
-    ec.group = robot.protocol.group_mac;
-    ec.min_mtu = kMaxReplyBytes;
-    ec.read_first = false;         // the host waits (epoll) before it reads
-    ec.kernel_timestamps = false;  // the node times frames with rt::now_ns() itself
-    ec.rx_ring_frames = o.rx_ring_frames;
+    std::string why;
+    const std::optional<drv::BusSpec> bus = drv::parse_bus_spec(pick(o.buses, i, count, k), why);
+    if (!bus) throw BadUsage("--bus " + why);
+    h.bus = drv::to_string(*bus);
+    // On CAN the module's node id is its address from power-on (docs/protocol.md §6.2): its
+    // position K unless --node-id says otherwise; the master checks it against the chain.
+    const unsigned node = o.node_ids.empty() ? k : o.node_ids.size() == 1 ? o.node_ids[0] : o.node_ids[i];
+    if (bus->kind == drv::BusKind::can && (node < 1 || node > proto::kCanMaxNode))
+        throw BadUsage("module " + descriptor.name + ": CAN node id " + std::to_string(node) + ": allowed 1-" +
+                       std::to_string(proto::kCanMaxNode) + " (--node-id; the default is the module's index K)");
+    auto open = [&]() -> std::unique_ptr<drv::Transport> {
+        if (bus->kind == drv::BusKind::can) return drv::open_can_station(bus->interface, node);
+        drv::EthConfig ec;
+        ec.interface = bus->interface;
+        ec.ethertype = robot.protocol.ethertype;
+        ec.group = robot.protocol.group_mac;
+        ec.min_mtu = kMaxReplyBytes;
+        ec.read_first = false;         // the host waits (epoll) before it reads
+        ec.kernel_timestamps = false;  // the node times frames with rt::now_ns() itself
+        ec.rx_ring_frames = o.rx_ring_frames;
+        return std::make_unique<drv::EthTransport>(ec);
+    };
     try {
         if (o.netns.empty()) {
-            h.transport = std::make_unique<drv::EthTransport>(ec);
+            h.transport = open();
         } else {
             const drv::NetnsScope in(pick(o.netns, i, count, k));
-            h.transport = std::make_unique<drv::EthTransport>(ec);
+            h.transport = open();
         }
     } catch (const std::exception& e) {
         throw std::runtime_error("module " + descriptor.name + ": " + e.what());
     }
+    if (bus->kind == drv::BusKind::can) h.recipe.options.fixed_address = static_cast<std::uint8_t>(node);
     h.recipe.gains = robot.control;
     h.recipe.options.controller = o.controller == "torque" ? ControllerMode::torque : ControllerMode::vdc;
     h.recipe.options.watchdog_periods = o.watchdog_periods;
@@ -240,10 +259,17 @@ int main(int argc, char** argv) {
                    "1-based index K of the module in the robot file; repeatable, also as a list or range "
                    "(--module 3, --module 1-12, --module 1,4,7)")
         ->required();
-    app.add_option("--interface", o.interfaces,
-                   "network interface of the bus (raw Ethernet, needs CAP_NET_RAW): one for every module ({K} in "
-                   "the name becomes the module's index), or one per module in --module order")
-        ->required();
+    auto* bus_opt = app.add_option(
+        "--bus", o.buses,
+        "the bus: eth:IFACE (raw Ethernet, needs CAP_NET_RAW) or can:IFACE (SocketCAN: CAN FD on an interface of "
+        "MTU 72, classic CAN on MTU 16; docs/protocol.md section 6): one for every module ({K} in the name becomes "
+        "the module's index), or one per module in --module order");
+    auto* if_opt = app.add_option("--interface", o.interfaces, "the same as --bus eth:IFACE");
+    bus_opt->excludes(if_opt);
+    app.add_option("--node-id", o.node_ids,
+                   "CAN only: the module's node id, which is its address on CAN (the master requires it to be the "
+                   "module's position in the chain): one for every module or one per module (default: K)")
+        ->check(CLI::Range(1u, static_cast<unsigned>(proto::kCanMaxNode)));
     app.add_option("--netns", o.netns,
                    "open the interface inside this network namespace (`ip netns` name or path, needs "
                    "CAP_SYS_ADMIN): one for every module ({K} becomes the index) or one per module")
@@ -323,7 +349,18 @@ int main(int argc, char** argv) {
                 check_descriptor(spare, o.spare_robot, k);
             }
         }
-        check_per_module("--interface", o.interfaces, ks.size());
+        if (o.buses.empty() && o.interfaces.empty()) throw BadUsage("the bus is required: --bus eth:IFACE|can:IFACE");
+        for (const auto& i : o.interfaces) o.buses.push_back("eth:" + i);
+        check_per_module("--bus", o.buses, ks.size());
+        const auto on_can = [](const std::string& b) { return b.rfind("can:", 0) == 0; };
+        if (std::any_of(o.buses.begin(), o.buses.end(), on_can) && !std::all_of(o.buses.begin(), o.buses.end(), on_can))
+            throw BadUsage("--bus: the hosted modules are on one kind of bus (all eth: or all can:)");
+        if (o.node_ids.size() == 1 && ks.size() > 1)
+            throw BadUsage("--node-id: one node id for " + std::to_string(ks.size()) +
+                           " modules; node ids are unique on a bus (leave it out: module K is node K)");
+        if (o.node_ids.size() > 1 && o.node_ids.size() != ks.size())
+            throw BadUsage("--node-id: " + std::to_string(o.node_ids.size()) + " given for " +
+                           std::to_string(ks.size()) + " modules (one for all, or one per module)");
         check_per_module("--netns", o.netns, ks.size());
         check_per_module("--joint", o.joints, ks.size());
         if (ks.size() > 1 && !o.json.empty() && o.json.find("{K}") == std::string::npos)
@@ -348,15 +385,15 @@ int main(int argc, char** argv) {
     }
     for (std::size_t i = 0; i < nodes.size(); ++i) {
         const HostedNode& h = nodes[i];
-        spdlog::info("module {} (K={}) on {} (MAC {}), joint {}, controller {}, watchdog {} periods", h.name, h.module,
-                     dynamic_cast<const drv::EthTransport&>(*h.transport).config().interface,
-                     drv::to_string(h.transport->local_address().mac), pick(o.joints, i, nodes.size(), h.module),
+        spdlog::info("module {} (K={}) on {} ({}), joint {}, controller {}, watchdog {} periods", h.name, h.module, h.bus,
+                     drv::to_string(h.transport->local_address()), pick(o.joints, i, nodes.size(), h.module),
                      o.controller, o.watchdog_periods);
     }
 
     HostOptions hopt;
     hopt.spin_ns = static_cast<std::int64_t>(o.spin_us) * 1000;
-    hopt.min_payload = proto::kEthMinPayload;
+    // Ethernet pads every frame to its minimum payload; CAN frames go as they are.
+    hopt.min_payload = o.buses[0].rfind("eth:", 0) == 0 ? proto::kEthMinPayload : 0;
     std::unique_ptr<ModuleHost> host;
     try {
         host = std::make_unique<ModuleHost>(std::move(nodes), hopt);

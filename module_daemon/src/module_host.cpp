@@ -106,7 +106,7 @@ void ModuleHost::send(std::size_t i, std::size_t n, const drv::Address& sender) 
 // Every frame queued for node i: handle it, send its replies.
 void ModuleHost::serve(std::size_t i, std::int64_t& last_frame_ns) noexcept {
     HostedNode& h = nodes_[i];
-    const drv::MacAddress own = h.transport->local_address().mac;
+    const drv::Address own = h.transport->local_address();  // its MAC, or its CAN node id
     for (;;) {
         drv::Received r;
         const drv::Status st = h.transport->try_receive(rx_, r);
@@ -115,8 +115,8 @@ void ModuleHost::serve(std::size_t i, std::int64_t& last_frame_ns) noexcept {
         const std::int64_t now = rt::now_ns();
         last_frame_ns = now;
         ++c_.frames;
-        const bool unicast = r.destination.mac == own;
-        const bool from_master = h.node->session() != 0 && r.source.mac == h.master.mac;
+        const bool unicast = r.destination == own;
+        const bool from_master = h.node->session() != 0 && r.source == h.master;
         const HandleResult res = h.node->handle({rx_.data(), r.length}, now, unicast, out_, from_master);
         if (res.accepted_configure) h.master = r.source;
         send(i, res.replies, r.source);

@@ -46,6 +46,7 @@ ModuleNode::ModuleNode(const ModuleDescriptor& descriptor, const ControlGains& g
       model_(make_module_model(descriptor, gains)),
       data_(make_module_data(model_, 1e-3, 100.0)) {
     if (options_.watchdog_periods == 0) options_.watchdog_periods = 1;
+    if (options_.fixed_address != 0) address_ = options_.fixed_address;
     // Safe power-on state whatever the hardware was left in.
     if (at_start == JointAtStart::make_safe) torque_off();
 }
@@ -161,7 +162,7 @@ void ModuleNode::on_descriptor_read(const proto::MessageView& msg, bool unicast,
 
 void ModuleNode::on_configure(const proto::MessageView& msg, bool unicast, std::int64_t now, HandleResult& r,
                               Out& out) {
-    if (!unicast) {  // docs/protocol.md §5.3: CONFIGURE goes to the module's own MAC
+    if (!unicast) {  // docs/protocol.md §5.3: CONFIGURE goes to the module's own MAC (or CAN node id)
         ++c_.not_addressed;
         return;
     }
@@ -178,7 +179,8 @@ void ModuleNode::on_configure(const proto::MessageView& msg, bool unicast, std::
     const proto::Configure& v = d.value.body;
     const std::uint8_t need =
         v.profile == proto::Profile::compact16 ? proto::kProfileCompact16Bit : proto::kProfileFull32Bit;
-    if ((options_.profiles & need) == 0) {
+    const bool wrong_address = options_.fixed_address != 0 && v.address != options_.fixed_address;
+    if ((options_.profiles & need) == 0 || wrong_address) {
         ++c_.management_rejected;
         log({false, sm_.state(), sm_.state()}, Event::configure, now, proto::ReportResult::rejected_invalid);
         status_report(proto::ReportReason::configure_reply, proto::ReportResult::rejected_invalid, true, out);

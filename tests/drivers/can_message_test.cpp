@@ -11,6 +11,7 @@
 
 #include "vdcbus/drivers/can_message_transport.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
+#include "vdcbus/protocol/management.hpp"
 
 using namespace vdc;
 using namespace vdc::drv;
@@ -91,16 +92,16 @@ struct Pair {
         const std::size_t frame = mode == p::CanMode::fd ? 64 : 8;
         auto m = std::make_unique<BusEnd>(bus, 0, frame);
         module_end = m.get();
-        module = std::make_unique<CanMessageTransport>(std::move(m), mode);
+        module = std::make_unique<CanMessageTransport>(std::move(m), mode, 3);
         master = std::make_unique<CanMessageTransport>(std::make_unique<BusEnd>(bus, 1, frame), mode);
     }
 };
 
 }  // namespace
 
-// A message crosses intact and names its sender by the identifier (function A_REPLY, node 3);
-// on classic CAN it takes ceil(len / 7) frames.
-TEST(CanMessageTransport, MessageCrossesSegmentedWithItsIdentifierAsSource) {
+// A message crosses intact and names its sender by the identifier's station (A_REPLY of node 3:
+// node 3, to the master); on classic CAN it takes ceil(len / 7) frames.
+TEST(CanMessageTransport, MessageCrossesSegmentedWithItsStationAsSource) {
     for (const p::CanMode mode : {p::CanMode::classic, p::CanMode::fd}) {
         Pair t(mode);
         const auto msg = a_reply(3, 0.25);
@@ -110,7 +111,8 @@ TEST(CanMessageTransport, MessageCrossesSegmentedWithItsIdentifierAsSource) {
         std::array<std::uint8_t, 1024> buf{};
         Received r;
         ASSERT_EQ(t.master->receive(buf, rt::now_ns(), r), Status::ok);
-        EXPECT_EQ(r.source.can_id, p::can_id(p::CanFunction::a_reply, 3));
+        EXPECT_EQ(r.source, (Address{{}, 3}));
+        EXPECT_EQ(r.destination, (Address{{}, kCanMasterStation}));
         ASSERT_GE(r.length, msg.size());  // FD pads the last frame; the decoder ignores the tail
         EXPECT_TRUE(std::equal(msg.begin(), msg.end(), buf.begin()));
         const auto d = p::decode_a_reply(std::span(buf).first(r.length), p::ProtocolConfig{});
@@ -119,6 +121,27 @@ TEST(CanMessageTransport, MessageCrossesSegmentedWithItsIdentifierAsSource) {
         EXPECT_EQ(t.master->message_counters().messages_received, 1u);
         EXPECT_EQ(t.master->try_receive(buf, r), Status::timed_out);
     }
+}
+
+// The other direction: a B for module 3 comes from the master's station to node 3, whatever
+// the function (a state command to node 3 names the same two stations).
+TEST(CanMessageTransport, MastersMessagesComeFromTheMasterStationToTheNode) {
+    Pair t(p::CanMode::fd);
+    EXPECT_EQ(t.module->local_address(), (Address{{}, 3}));
+    EXPECT_EQ(t.master->local_address(), (Address{{}, kCanMasterStation}));
+    std::array<vdc::CommB, 1> one{};
+    std::array<std::uint8_t, 256> b{};
+    const p::Encoded e = p::encode_b(b, p::ProtocolConfig{}, {7, 9, 0}, 3, one);
+    ASSERT_TRUE(e.ok());
+    ASSERT_EQ(t.master->send({}, std::span(b).first(e.length)), Status::ok);
+    EXPECT_EQ(t.bus.queues[0].front().id, p::can_id(p::CanFunction::b, 3));
+    std::array<std::uint8_t, 1024> buf{};
+    Received r;
+    ASSERT_EQ(t.module->receive(buf, rt::now_ns(), r), Status::ok);
+    EXPECT_EQ(r.source, (Address{{}, kCanMasterStation}));
+    EXPECT_EQ(r.destination, (Address{{}, 3}));
+    EXPECT_EQ(to_string(r.source), "CAN master");
+    EXPECT_EQ(to_string(r.destination), "CAN node 3");
 }
 
 // A module that answers as another (its message says address 2, its frames go on node 3's
@@ -184,8 +207,32 @@ TEST(CanMessageTransport, InterleavedSendersBothComplete) {
     std::vector<std::uint32_t> from;
     while (master.try_receive(buf, r) == Status::ok) from.push_back(r.source.can_id);
     ASSERT_EQ(from.size(), 2u);
-    EXPECT_EQ(from[0], p::can_id(p::CanFunction::a_reply, 1));
-    EXPECT_EQ(from[1], p::can_id(p::CanFunction::a_reply, 2));
+    EXPECT_EQ(from[0], 1u);
+    EXPECT_EQ(from[1], 2u);
+}
+
+// Every message up to max_payload() crosses CAN FD whole, however its last frame is padded:
+// the reassembler keeps that padding (up to 15 bytes), so a 1024-byte slot takes at most 1009
+// message bytes. Descriptor replies of 940..1009 bytes cover every last-frame length.
+TEST(CanMessageTransport, EveryMessageUpToMaxPayloadCrossesCanFd) {
+    Pair t(p::CanMode::fd);
+    ASSERT_EQ(t.master->max_payload(), 1009u);
+    const std::vector<std::uint8_t> text(1024, 'x');
+    std::array<std::uint8_t, 2048> msg{};
+    std::array<std::uint8_t, 1024> buf{};
+    for (std::size_t m = t.master->max_payload() - 69; m <= t.master->max_payload(); ++m) {
+        const std::size_t chunk = m - p::message_length(10);
+        const p::Encoded e = p::encode_descriptor_read_reply(msg, {0, 0, 0}, p::Profile::compact16, 3,
+                                                             {0, 1024, std::span(text).first(chunk)});
+        ASSERT_TRUE(e.ok());
+        ASSERT_EQ(e.length, m);
+        ASSERT_EQ(t.module->send({}, std::span(msg).first(m)), Status::ok) << m;
+        Received r;
+        ASSERT_EQ(t.master->receive(buf, rt::now_ns(), r), Status::ok) << m << " bytes";
+        EXPECT_TRUE(std::equal(msg.begin(), msg.begin() + static_cast<std::ptrdiff_t>(m), buf.begin())) << m;
+    }
+    EXPECT_EQ(t.master->message_counters().segment_errors, 0u);
+    EXPECT_EQ(t.module->send({}, std::vector<std::uint8_t>(t.master->max_payload() + 1)), Status::too_large);
 }
 
 // What cannot go on one identifier is refused, not sent in part: a B for two modules, a

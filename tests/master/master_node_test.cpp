@@ -53,7 +53,7 @@ TEST(MasterNode, StartUpDiscoversDescribesConfiguresAndEnablesEveryModule) {
         const ModuleSlot& s = arm.node->slots()[k];
         EXPECT_EQ(s.info.name, r.modules[k].name);
         EXPECT_EQ(s.info.address, k + 1);
-        EXPECT_EQ(s.info.mac, test::module_mac(k));
+        EXPECT_EQ(s.info.station, (drv::Address{test::module_mac(k), 0}));
         EXPECT_EQ(s.info.serial, "SN" + std::to_string(k + 1));
         EXPECT_EQ(s.state, SlotState::enabled);
         EXPECT_EQ(state_of(arm, k), static_cast<int>(moduled::State::enabled));

@@ -204,7 +204,7 @@ public:
     }
     // Put a message on the bus as if `source` had sent it to the master at now + latency.
     void inject_to_master(std::span<const std::uint8_t> bytes, const drv::MacAddress& source, std::int64_t delay_ns = 0) {
-        push(now + latency_ns + delay_ns, {-1, std::vector<std::uint8_t>(bytes.begin(), bytes.end()), source, true});
+        push(now + latency_ns + delay_ns, {-1, std::vector<std::uint8_t>(bytes.begin(), bytes.end()), {source, 0}, true});
     }
 
     Plant plant;
@@ -226,7 +226,7 @@ private:
     struct Delivery {
         int to;  // -1: the master; k: module k
         std::vector<std::uint8_t> bytes;
-        drv::MacAddress source;
+        drv::Address source;
         bool unicast;
     };
 
@@ -242,7 +242,7 @@ private:
             for (std::size_t k = 0; k < modules.size(); ++k) {
                 if (faults[k].unplugged) continue;
                 const bool unicast = f.to.mac == module_mac(k);
-                if (unicast || f.to.mac == group_.mac) push(now + latency_ns, {static_cast<int>(k), bytes, kMasterMac, unicast});
+                if (unicast || f.to.mac == group_.mac) push(now + latency_ns, {static_cast<int>(k), bytes, {kMasterMac, 0}, unicast});
             }
         }
     }
@@ -254,8 +254,8 @@ private:
             const std::vector<std::uint8_t> bytes(out[i].bytes.begin(),
                                                   out[i].bytes.begin() + static_cast<std::ptrdiff_t>(out[i].length));
             const drv::MacAddress src = f.wrong_source ? drv::MacAddress{0x02, 0, 0, 0, 0x0e, 0x0e} : module_mac(k);
-            push(now + latency_ns + f.extra_delay_ns, {-1, bytes, src, true});
-            if (f.duplicate) push(now + latency_ns + f.extra_delay_ns + 1'000, {-1, bytes, src, true});
+            push(now + latency_ns + f.extra_delay_ns, {-1, bytes, {src, 0}, true});
+            if (f.duplicate) push(now + latency_ns + f.extra_delay_ns + 1'000, {-1, bytes, {src, 0}, true});
         }
     }
 
@@ -292,7 +292,7 @@ private:
                 const auto k = static_cast<std::size_t>(d.to);
                 sync_joint(k, [&] {
                     // The module's edge knows its master's MAC from the CONFIGURE it accepted.
-                    const bool from_master = d.source == kMasterMac && modules[k]->session() != 0;
+                    const bool from_master = d.source.mac == kMasterMac && modules[k]->session() != 0;
                     const auto r = modules[k]->handle(d.bytes, now, d.unicast, replies_, from_master);
                     deliver_from_module(k, replies_, r.replies);
                     const std::size_t t = modules[k]->tick(now, replies_);

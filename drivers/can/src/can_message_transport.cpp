@@ -1,5 +1,7 @@
 #include "vdcbus/drivers/can_message_transport.hpp"
 
+#include "vdcbus/drivers/can_transport.hpp"
+
 #include <algorithm>
 #include <cstring>
 
@@ -7,8 +9,8 @@ namespace vdc::drv {
 
 namespace p = vdc::proto;
 
-CanMessageTransport::CanMessageTransport(std::unique_ptr<Transport> frames, p::CanMode mode)
-    : frames_(std::move(frames)), mode_(mode) {
+CanMessageTransport::CanMessageTransport(std::unique_ptr<Transport> frames, p::CanMode mode, std::uint32_t station)
+    : frames_(std::move(frames)), mode_(mode), station_(station) {
     if (!frames_) throw TransportError(TransportError::Kind::invalid_config, EINVAL, "CanMessageTransport: no frame transport");
     const std::size_t need = mode_ == p::CanMode::fd ? p::kCanFdData : p::kCanClassicData;
     if (frames_->max_payload() < need)
@@ -18,8 +20,11 @@ CanMessageTransport::CanMessageTransport(std::unique_ptr<Transport> frames, p::C
                                  std::to_string(need));
 }
 
+// On FD the last segment is padded up to a valid CAN FD length (at most 15 bytes: 49 → 64),
+// and the reassembler keeps the padding, so the message itself must leave room for it.
 std::size_t CanMessageTransport::max_payload() const noexcept {
-    return mode_ == p::CanMode::fd ? p::CanReassembler::kSlotBytes : p::kMaxSegments * (p::kCanClassicData - 1);
+    return mode_ == p::CanMode::fd ? p::CanReassembler::kSlotBytes - kFdPaddingMax
+                                   : p::kMaxSegments * (p::kCanClassicData - 1);
 }
 
 Status CanMessageTransport::send(const Address&, std::span<const std::uint8_t> message) noexcept {
@@ -75,8 +80,11 @@ Status CanMessageTransport::take(const Received& r, std::span<std::uint8_t> buff
     out = r;
     out.length = n;
     out.wire_length = res.message.size();
-    out.source = Address{{}, res.id};
-    out.destination = Address{};
+    // Stations, not identifiers: the master's functions all name the master, a module's all its node.
+    const std::uint32_t node = p::can_id_node(res.id);
+    const bool from_master = p::can_id_from_master(res.id);
+    out.source = Address{{}, from_master ? kCanMasterStation : node};
+    out.destination = Address{{}, from_master ? node : kCanMasterStation};
     ++mc_.messages_received;
     return n < res.message.size() ? Status::truncated : Status::ok;
 }
@@ -112,6 +120,33 @@ Counters CanMessageTransport::counters() noexcept {
     c.sent = mc_.messages_sent;
     c.received = mc_.messages_received;
     return c;
+}
+
+std::unique_ptr<CanMessageTransport> open_can_station(const std::string& interface, std::uint32_t station) {
+    CanConfig cfg;
+    cfg.interface = interface;
+    cfg.fd = true;
+    cfg.bitrate_switch = true;
+    if (station == kCanMasterStation) {
+        for (const p::CanFilter& f : p::can_filters_for_master()) cfg.filters.push_back({f.id, f.mask});
+    } else {
+        if (station < 1 || station > p::kCanMaxNode)
+            throw TransportError(TransportError::Kind::invalid_config, EINVAL,
+                                 "CAN node id " + std::to_string(station) + " on " + interface +
+                                     ": allowed 1-" + std::to_string(p::kCanMaxNode));
+        for (const p::CanFilter& f : p::can_filters_for_module(static_cast<std::uint8_t>(station)))
+            cfg.filters.push_back({f.id, f.mask});
+    }
+    std::unique_ptr<CanTransport> frames;
+    try {
+        frames = std::make_unique<CanTransport>(cfg);
+    } catch (const TransportError& e) {
+        if (e.kind() != TransportError::Kind::not_fd_capable) throw;
+        cfg.fd = cfg.bitrate_switch = false;  // a classic CAN interface (MTU 16)
+        frames = std::make_unique<CanTransport>(cfg);
+    }
+    const p::CanMode mode = cfg.fd ? p::CanMode::fd : p::CanMode::classic;
+    return std::make_unique<CanMessageTransport>(std::move(frames), mode, station);
 }
 
 }  // namespace vdc::drv

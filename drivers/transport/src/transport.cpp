@@ -23,6 +23,13 @@ std::string to_string(const MacAddress& m) {
     return buf;
 }
 
+std::string to_string(const Address& a) {
+    if (a.mac != MacAddress{}) return to_string(a.mac);
+    if (a.can_id == kCanMasterStation) return "CAN master";
+    if (a.can_id == 0x7F) return "CAN all nodes";
+    return "CAN node " + std::to_string(a.can_id);
+}
+
 const char* to_string(Status s) noexcept {
     switch (s) {
         case Status::ok: return "ok";

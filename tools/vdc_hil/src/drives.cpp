@@ -50,17 +50,22 @@ DriveScalingUsed drive_scaling_for(const ModuleDescriptor& m) {
     return d;
 }
 
-void check_vcan_available(pid_t owner) {
+void check_vcan_available(pid_t owner, const std::string& option) {
     (void)run_command({"modprobe", "-q", "vcan"});
     (void)run_command({"modprobe", "-q", "can-raw"});
     const std::string probe = drive_can_link(owner, 0);
     const CommandResult r = run_command({"ip", "link", "add", "dev", probe, "type", "vcan"});
     if (!r.status.ok())
         throw std::runtime_error(
-            "--drives cia402: this kernel cannot make a vcan (virtual SocketCAN) link (`ip link add dev " + probe +
+            option + ": this kernel cannot make a vcan (virtual SocketCAN) link (`ip link add dev " + probe +
             " type vcan`: " + r.output.substr(0, r.output.find('\n')) +
-            "); run it in User-Mode Linux: tools/uml/run-in-uml.sh --can -- build/bin/vdc-hil --drives cia402 ...");
+            "); run it in User-Mode Linux: tools/uml/run-in-uml.sh --can -- build/bin/vdc-hil " + option + " ...");
     (void)run_command({"ip", "link", "del", "dev", probe});
+}
+
+void add_vcan(const std::string& link, int mtu) {
+    run_checked({"ip", "link", "add", "dev", link, "type", "vcan"});
+    run_checked({"ip", "link", "set", link, "mtu", std::to_string(mtu), "up"});
 }
 
 Drives::Drives(DriveOptions o, const std::vector<ModuleDescriptor>& modules) : o_(std::move(o)) {
@@ -82,9 +87,8 @@ void Drives::start() {
     for (int k = 1; k <= n; ++k) {
         // Classic CAN (mtu 16): Cia402Joint and vdc-drive-sim speak classic frames only.
         const std::string link = drive_can_link(o_.owner, k);
-        run_checked({"ip", "link", "add", "dev", link, "type", "vcan"});
-        links_.push_back(link);
-        run_checked({"ip", "link", "set", link, "mtu", "16", "up"});
+        links_.push_back(link);  // deleted by stop() even if setting it up fails
+        add_vcan(link, 16);
     }
     for (int k = 1; k <= n; ++k) {
         const DriveScalingUsed& s = scaling_[static_cast<std::size_t>(k - 1)];

@@ -35,8 +35,11 @@ struct DriveScalingUsed {
 DriveScalingUsed drive_scaling_for(const ModuleDescriptor& m);
 
 // Throws std::runtime_error (what failed, and to run it in User-Mode Linux) unless this kernel
-// can make a vcan link: a probe link of the run's scheme is created and deleted.
-void check_vcan_available(pid_t owner);
+// can make a vcan link: a probe link of the run's scheme is created and deleted. `option` is
+// what asked for it (--drives cia402, --bus can).
+void check_vcan_available(pid_t owner, const std::string& option);
+// A vcan link of this run, up with `mtu` (16 classic, 72 CAN FD); throws naming the command.
+void add_vcan(const std::string& link, int mtu);
 
 struct DriveOptions {
     pid_t owner = 0;

@@ -24,6 +24,7 @@
 #include "recovery.hpp"
 #include "summary.hpp"
 #include "topology.hpp"
+#include "vdcbus/protocol/budget.hpp"
 #include "vdcbus/drivers/shared_segment.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 #include "vdcbus/rt/clock.hpp"
@@ -112,7 +113,18 @@ private:
     int n_ = 0;
     RobotDescription robot_;
     std::vector<std::string> names_;
-    std::unique_ptr<Topology> topo_;
+    std::unique_ptr<Topology> topo_;  // --bus eth
+    std::string can_link_;            // --bus can: the arm's vcan, once created
+    // The bus option of vdc-master and vdc-moduled, and where they run (a namespace on Ethernet).
+    std::string bus_arg() const {
+        return o_.bus == "can" ? "can:" + arm_can_link(self_) : std::string("eth:") + bus_interface;
+    }
+    std::vector<std::string> master_side(std::vector<std::string> argv) const {
+        return topo_ ? in_namespace(topo_->master_ns(), std::move(argv)) : argv;
+    }
+    std::vector<std::string> module_side(int k, std::vector<std::string> argv) const {
+        return topo_ ? in_namespace(topo_->module_ns(k), std::move(argv)) : argv;
+    }
     std::unique_ptr<Drives> drives_;  // --drives cia402
     std::unique_ptr<Child> sim_, master_;
     std::vector<std::unique_ptr<Child>> awake_;  // --keep-cpus-awake busy loops
@@ -217,12 +229,15 @@ void Run::prepare() {
     }
     if (!o_.on_loss.empty() && o_.on_loss != "hold" && o_.on_loss != "stop")
         throw BadInput("--on-loss " + o_.on_loss + ": allowed: hold, stop");
+    if (o_.bus != "eth" && o_.bus != "can") throw BadInput("--bus " + o_.bus + ": allowed: eth, can");
+    if (o_.bus == "can" && !proto::parse_bus("canfd:" + o_.can_bitrate).ok())
+        throw BadInput("--can-bitrate " + o_.can_bitrate + ": allowed ARB/DATA with ARB <= 1M and ARB <= DATA <= 12M, e.g. 1M/5M or 500k/2M");
 
     removed_debris_ = remove_stale_debris();
     for (const auto& r : removed_debris_) log("removed stale debris of an earlier run: " + r);
-    if (o_.drives == "cia402") {
+    if (o_.drives == "cia402" || o_.bus == "can") {
         try {
-            check_vcan_available(self_);
+            check_vcan_available(self_, o_.bus == "can" ? "--bus can" : "--drives cia402");
         } catch (const std::exception& e) {
             throw BadInput(e.what());
         }
@@ -290,9 +305,16 @@ void Run::measure_bus_floor(const RobotDescription& robot) {
 }
 
 void Run::start_processes() {
-    topo_ = std::make_unique<Topology>(self_, o_.bridge, n_);
-    log("bus: bridge " + o_.bridge + ", namespaces " + topo_->master_ns() + " (master), " + topo_->module_ns(1) +
-        ".." + topo_->module_ns(n_) + " (modules); watch it with: tcpdump -i " + o_.bridge + " ether proto 0x88b5");
+    if (o_.bus == "can") {
+        can_link_ = arm_can_link(self_);
+        add_vcan(can_link_, 72);  // CAN FD
+        log("bus: CAN FD vcan " + can_link_ + " in the root namespace (master and modules); watch it with: candump " +
+            can_link_ + " or vdc-dump -i " + can_link_);
+    } else {
+        topo_ = std::make_unique<Topology>(self_, o_.bridge, n_);
+        log("bus: bridge " + o_.bridge + ", namespaces " + topo_->master_ns() + " (master), " + topo_->module_ns(1) +
+            ".." + topo_->module_ns(n_) + " (modules); watch it with: tcpdump -i " + o_.bridge + " ether proto 0x88b5");
+    }
 
     const std::string shm = shm_name(self_);
     if (o_.keep_cpus_awake) {
@@ -311,7 +333,8 @@ void Run::start_processes() {
         }
         log("keeping " + std::to_string(cpus) + " CPUs awake (a SCHED_IDLE busy loop on each)");
     }
-    if (o_.floor_cycles > 0) measure_bus_floor(robot_);
+    if (o_.floor_cycles > 0 && topo_) measure_bus_floor(robot_);
+    if (o_.floor_cycles > 0 && !topo_) floor_error_ = "the floor is measured on the Ethernet bus only";
     if (stop_.load()) return;
     // The arm runs SCHED_FIFO (--sim-priority, default 60) below the daemons (70) and the
     // master (80): in real time it only has to step once a period, while a reply delayed by
@@ -363,11 +386,14 @@ void Run::start_processes() {
     if (o_.drives == "cia402") start_drives();
 
     if (o_.daemons == "shared") {
-        // One process in the root namespace; it opens node K's socket inside vdcP-kK itself.
-        std::vector<std::string> argv{bin("vdc-moduled"), "--module", "1-" + std::to_string(n_), "--interface",
-                                      bus_interface, "--netns", run_prefix(self_) + "-k{K}", "--cpu",
-                                      std::to_string(o_.host_cpu), "--spin-us", std::to_string(o_.host_spin_us),
+        // One process in the root namespace; on Ethernet it opens node K's socket inside vdcP-kK itself.
+        std::vector<std::string> argv{bin("vdc-moduled"), "--module", "1-" + std::to_string(n_), "--bus", bus_arg(),
+                                      "--cpu", std::to_string(o_.host_cpu), "--spin-us", std::to_string(o_.host_spin_us),
                                       "--log", work("modules.log"), "--json", work("module-{K}.json")};
+        if (topo_) {
+            argv.push_back("--netns");
+            argv.push_back(run_prefix(self_) + "-k{K}");
+        }
         if (!spare_robot_path_.empty()) {
             argv.push_back("--spare-robot");
             argv.push_back(spare_robot_path_);
@@ -462,7 +488,7 @@ void Run::wait_for_drive_joints() {
 
 std::vector<std::string> Run::master_command(double duration_s, const std::string& json_path,
                                              const std::string& csv_path) const {
-    std::vector<std::string> argv{bin("vdc-master"), "--interface", bus_interface, "--robot", robot_path_, "--rate",
+    std::vector<std::string> argv{bin("vdc-master"), "--bus", bus_arg(), "--robot", robot_path_, "--rate",
                                   fmt(o_.rate_hz), "--duration", fmt(duration_s), "--profile", o_.profile,
                                   "--controller", o_.controller, "--trajectory", o_.trajectory, "--priority",
                                   std::to_string(o_.master_priority), "--cpu", std::to_string(o_.master_cpu), "--wait",
@@ -475,7 +501,11 @@ std::vector<std::string> Run::master_command(double duration_s, const std::strin
     }
     if (o_.auto_resume) argv.push_back("--auto-resume");
     for (const std::string& a : {std::string("--json"), json_path, std::string("--log"), csv_path}) argv.push_back(a);
-    return in_namespace(topo_->master_ns(), argv);
+    if (o_.bus == "can") {
+        argv.push_back("--can-bitrate");
+        argv.push_back(o_.can_bitrate);
+    }
+    return master_side(argv);
 }
 
 std::vector<std::string> Run::daemon_common(const std::string& robot) const {
@@ -490,7 +520,7 @@ std::vector<std::string> Run::daemon_common(const std::string& robot) const {
 std::unique_ptr<Child> Run::per_module_daemon(int k, const std::string& robot, const std::string& serial,
                                               const std::string& tag) const {
     const std::string kk = std::to_string(k);
-    std::vector<std::string> argv{bin("vdc-moduled"), "--interface", bus_interface, "--module", kk, "--log",
+    std::vector<std::string> argv{bin("vdc-moduled"), "--bus", bus_arg(), "--module", kk, "--log",
                                   work("module-" + kk + tag + ".log"), "--json", work("module-" + kk + ".json")};
     for (auto& a : daemon_common(robot)) argv.push_back(std::move(a));
     if (!serial.empty()) {
@@ -499,7 +529,7 @@ std::unique_ptr<Child> Run::per_module_daemon(int k, const std::string& robot, c
     }
     return std::make_unique<Child>("vdc-moduled module " + kk + " (" + module_name(k) + ")" +
                                        (tag.empty() ? std::string() : ", spare " + serial),
-                                   in_namespace(topo_->module_ns(k), argv), work("module-" + kk + tag + ".out"));
+                                   module_side(k, argv), work("module-" + kk + tag + ".out"));
 }
 
 // A per-module daemon that a swap SIGKILLed and whose spare is not started yet.
@@ -980,6 +1010,12 @@ void Run::teardown(json& report) {
     if (topo_) problems = topo_->teardown();
     problems.insert(problems.end(), drive_problems_.begin(), drive_problems_.end());
     topo_.reset();
+    if (!can_link_.empty()) {
+        const CommandResult r = run_command({"ip", "link", "del", "dev", can_link_});
+        if (!r.status.ok() && fs::exists(fs::path("/sys/class/net") / can_link_))
+            problems.push_back("ip link del " + can_link_ + ": " + r.output);
+        can_link_.clear();
+    }
     std::error_code ec;
     fs::remove("/dev/shm/" + shm_name(self_), ec);  // the arm unlinks it itself unless it was killed
     const Leftovers left = scan_leftovers(self_);

@@ -130,6 +130,16 @@ int main(int argc, char** argv) {
                    "vcan, e.g. in User-Mode Linux: tools/uml/run-in-uml.sh)")
         ->check(CLI::IsMember({"sim", "cia402"}))
         ->capture_default_str();
+    app.add_option("--bus", o.bus,
+                   "eth: a veth/bridge bus, one network namespace per module and one for the master; can: one CAN "
+                   "FD vcan bus in the root namespace for all of them (the protocol's CAN mapping; needs vcan, e.g. "
+                   "in User-Mode Linux: tools/uml/run-in-uml.sh --can)")
+        ->check(CLI::IsMember({"eth", "can"}))
+        ->capture_default_str();
+    app.add_option("--can-bitrate", o.can_bitrate,
+                   "--bus can: the CAN FD bit rates (ARB/DATA) the master checks the cycle's budget against "
+                   "(vdc-master --can-bitrate; vdc-budget --bus canfd:ARB/DATA)")
+        ->capture_default_str();
     app.add_option("--host-cpu", o.host_cpu, "The shared module host's CPU (vdc-moduled --cpu; -1 = none)")
         ->check(CLI::Range(-1, 1023))
         ->capture_default_str();

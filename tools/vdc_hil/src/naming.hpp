@@ -6,6 +6,7 @@
 //   in each ns  vdcbus0                     (the other veth end: the daemon's --interface)
 //   shm         /dev/shm/vdc<pid>-arm       (the virtual arm's segment)
 //   vcan        vdc<pid>c<K>                (module K's CAN bus with --drives cia402; 13 chars at most)
+//   vcan        vdc<pid>cb                  (the arm's bus with --bus can)
 //   bridge      --bridge NAME (default vdcbr0), marked with the link alias "vdc-hil:<pid>"
 #pragma once
 #include <optional>
@@ -23,6 +24,7 @@ std::string master_host_link(pid_t pid);
 std::string module_host_link(pid_t pid, int k);
 std::string shm_name(pid_t pid);
 std::string drive_can_link(pid_t pid, int k);
+std::string arm_can_link(pid_t pid);
 std::string bridge_alias(pid_t pid);
 
 // The creator pid of a name of this scheme (namespace, root link or shm), nullopt if the name

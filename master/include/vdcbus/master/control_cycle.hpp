@@ -23,7 +23,7 @@ void begin_cycle(MasterRuntime& m, std::int64_t now_ns, TxQueue& tx) noexcept;
 
 // Sort one checked message into this cycle. Returns true when it completed the exchange the
 // cycle is collecting (every module answered): the caller closes that exchange at once.
-bool accept_reply(MasterRuntime& m, const proto::MessageView& v, const drv::MacAddress& source) noexcept;
+bool accept_reply(MasterRuntime& m, const proto::MessageView& v, const drv::Address& source) noexcept;
 
 // Close the A exchange (every reply in, or its deadline). The outcome's stop is set when a
 // module is lost or faulted; the cycle then ends without B or D.

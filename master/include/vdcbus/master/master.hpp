@@ -12,6 +12,7 @@
 
 #include "vdcbus/core/master_law.hpp"
 #include "vdcbus/core/signal_recreation.hpp"
+#include "vdcbus/drivers/bus_spec.hpp"
 #include "vdcbus/drivers/transport.hpp"
 #include "vdcbus/master/baseline_laws.hpp"
 #include "vdcbus/master/cycle_record.hpp"
@@ -67,6 +68,12 @@ struct MasterOptions {
     // the ring faster than replies come and sleeps again mid-burst (bench_transport_rtt: a
     // 12-reply burst 1.42-1.54 × slower than recvmsg); with --wait spin it pays (0.86-0.93 ×).
     std::size_t rx_ring_frames = 0;
+    // The kind of bus (the edge opens it; the node only follows its rules). On CAN
+    // (docs/protocol.md §6): a module's address is its node id, set at installation
+    // (vdc-moduled --node-id), because its identifiers carry it from power-on, so the master
+    // checks the chain against the node ids (and orders it by them without a robot file)
+    // instead of assigning addresses; and B and D carry one package each, one identifier per module.
+    drv::BusKind bus = drv::BusKind::eth;
     // Start-up.
     std::optional<RobotDescription> robot;  // --robot: order and check the modules against it
     std::size_t expected_modules = 0;       // --modules (0: the robot file's count, or whatever answers)
@@ -121,6 +128,7 @@ enum class CyclePhase : std::uint8_t { idle, a, c };
 struct MasterRuntime {
     drv::Address group{};
     std::size_t max_message_bytes = 1500;  // the transport's largest payload: B and D split by it
+    bool one_package_per_message = false;  // CAN: a B and a D per module (MasterOptions::bus)
     proto::ProtocolConfig proto;
     std::uint16_t session = 1;
     Controller controller = Controller::vdc;
@@ -129,7 +137,7 @@ struct MasterRuntime {
     std::int64_t period_ns = 1'000'000;
     std::int64_t a_budget_ns = 350'000;
     std::int64_t c_budget_ns = 800'000;
-    std::array<drv::MacAddress, kMaxModules> mac{};
+    std::array<drv::Address, kMaxModules> station{};  // who answers for each position (MAC, or CAN node)
 
     ChainModel chain;
     ChainData chain_data;

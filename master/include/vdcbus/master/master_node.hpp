@@ -63,7 +63,7 @@ public:
     // One received message (the bytes after the transport's header) from `source`. Only what
     // the frame itself completes happens here (e.g. the last A reply closes A); expired
     // deadlines are tick()'s, so the edge hands over every queued frame first.
-    NodeStep handle(std::span<const std::uint8_t> message, const drv::MacAddress& source, std::int64_t now_ns);
+    NodeStep handle(std::span<const std::uint8_t> message, const drv::Address& source, std::int64_t now_ns);
     // The deadline passed (or the edge woke for another reason): time-driven steps.
     NodeStep tick(std::int64_t now_ns);
     // From ready: ENABLE every module; running follows once all accepted.
@@ -111,7 +111,7 @@ private:
     NodeStep step_result();
     void advance(std::int64_t now_ns);
     void fail(int code, const std::string& what);
-    void on_management(const proto::MessageView& v, const drv::MacAddress& source, std::int64_t now_ns);
+    void on_management(const proto::MessageView& v, const drv::Address& source, std::int64_t now_ns);
     void send_discovery(std::int64_t now_ns);
     void finish_discovery(std::int64_t now_ns);
     void request_chunk(ModuleSlot& s, ModuleInfo& who, std::int64_t now_ns);
@@ -124,8 +124,8 @@ private:
     // Recovery (master_recovery.cpp).
     void begin_hold(const CycleOutcome& why, std::int64_t now_ns);
     void vacate(std::size_t k, SlotState why, const std::string& reason, std::int64_t now_ns);
-    void on_recovery(const proto::MessageView& v, const drv::MacAddress& source, std::int64_t now_ns);
-    void offer(const proto::DiscoveryReply& d, const drv::MacAddress& source, std::int64_t now_ns);
+    void on_recovery(const proto::MessageView& v, const drv::Address& source, std::int64_t now_ns);
+    void offer(const proto::Management<proto::DiscoveryReply>& m, const drv::Address& source, std::int64_t now_ns);
     void spare_described(ModuleSlot& s, std::int64_t now_ns);
     void spare_configured(ModuleSlot& s, std::int64_t now_ns);
     void refuse(ModuleSlot& s, const std::string& why, std::int64_t now_ns, const FieldDifference* field = nullptr);
@@ -136,7 +136,7 @@ private:
     std::int64_t recovery_deadline_ns() const noexcept;
     void end_exchange(bool a, std::int64_t now_ns);
     void after_cycle(const CycleOutcome& out, std::int64_t now_ns);
-    ModuleSlot* slot_of(const drv::MacAddress& mac);
+    ModuleSlot* slot_of(const drv::Address& station);
 
     MasterOptions o_;
     drv::Address group_;
@@ -163,7 +163,7 @@ private:
     bool ended_held_ = false;
     std::int64_t rediscover_ns_ = std::numeric_limits<std::int64_t>::max();
     std::vector<RecoveryEvent> events_;
-    std::vector<std::pair<drv::MacAddress, std::string>> refused_;  // (MAC, serial) offers refused
+    std::vector<std::pair<drv::Address, std::string>> refused_;  // (station, serial) offers refused
 };
 
 }  // namespace vdc::master

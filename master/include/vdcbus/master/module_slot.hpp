@@ -29,8 +29,12 @@ const char* to_string(SlotState s);
 struct ModuleInfo {
     std::string name;
     std::string serial;
-    drv::MacAddress mac{};
+    // Who it is on the bus: its MAC on Ethernet, its node id on CAN (drivers/transport.hpp).
+    drv::Address station{};
     std::uint8_t address = 0;  // chain position 1..n once assembled
+    // The address it answered discovery with, which management before CONFIGURE is addressed
+    // to: 0 for an unconfigured module on Ethernet; on CAN always its node id (docs/protocol.md §6.2).
+    std::uint8_t bus_address = 0;
     std::string descriptor_text;
     ModuleDescriptor descriptor;
     // What it said it was in its DISCOVERY_REPLY: a module left in fault by a master that died

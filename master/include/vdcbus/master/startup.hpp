@@ -12,10 +12,12 @@
 
 namespace vdc::master {
 
-// Order the modules (robot file order, else natural sort of names: m1 < m2 < m10), check
-// them against the robot file if any, and assign addresses 1..n. Throws MasterError(1)
-// naming the module and the first differing key.
-void assemble(std::vector<ModuleInfo>& modules, const std::optional<RobotDescription>& robot);
+// Order the modules (robot file order, else natural sort of names: m1 < m2 < m10, or on a bus
+// that fixes addresses the node ids), check them against the robot file if any, and assign
+// addresses 1..n (on such a bus: check that each module's node id is its position). Throws
+// MasterError(1) naming the module and the first differing key, or the node id to set.
+void assemble(std::vector<ModuleInfo>& modules, const std::optional<RobotDescription>& robot,
+              bool bus_fixes_addresses = false);
 
 // Natural order of names: digit runs compare as numbers.
 bool natural_less(const std::string& a, const std::string& b);

@@ -41,6 +41,7 @@ namespace vdc::moduled {
 struct HostedNode {
     std::string name;                              // the module's name (logs, JSON)
     unsigned module = 0;                           // 1-based index K in the robot file
+    std::string bus;                               // "eth:IFACE" or "can:IFACE" (logs, JSON)
     std::unique_ptr<const std::string> descriptor_text;  // NodeIdentity::descriptor_text points here
     std::unique_ptr<drv::JointHardware> joint;
     std::unique_ptr<drv::Transport> transport;

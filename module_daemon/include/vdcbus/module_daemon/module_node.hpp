@@ -64,6 +64,10 @@ struct NodeOptions {
     unsigned watchdog_periods = 50;
     std::uint8_t profiles = proto::kProfileCompact16Bit | proto::kProfileFull32Bit;
     double recreation_cutoff_hz = 100.0;  // low-pass of q̇ and d/dt V_r re-creation (lowered to rate/4)
+    // The address the bus fixes (0: none, the master assigns it). On CAN a module's node id is
+    // its address from power-on: its identifiers carry it before any CONFIGURE, so a CONFIGURE
+    // naming another address is rejected (docs/protocol.md §6.2).
+    std::uint8_t fixed_address = 0;
 };
 
 // Every reason a frame was used or dropped, since start-up.

@@ -53,6 +53,11 @@ constexpr std::uint32_t can_id(CanFunction f, std::uint8_t node) {
 }
 constexpr std::uint8_t can_id_node(std::uint32_t id) { return static_cast<std::uint8_t>(id & 0x7Fu); }
 constexpr std::uint8_t can_id_function(std::uint32_t id) { return static_cast<std::uint8_t>((id >> 7) & 0x0Fu); }
+// Who sends on an identifier (§6.2): the master sends functions 0, 2, 3, 4 and 7, a module the rest.
+constexpr bool can_id_from_master(std::uint32_t id) {
+    const std::uint8_t f = can_id_function(id);
+    return f == 0 || f == 2 || f == 3 || f == 4 || f == 7;
+}
 // The identifier a vdc message goes out on (from its header's type and address). The view
 // form takes decode_message's result and does not compute the CRC again.
 Decoded<std::uint32_t> can_id_for_message(const MessageView& msg);

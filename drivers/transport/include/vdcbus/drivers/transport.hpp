@@ -26,13 +26,22 @@ inline constexpr MacAddress kBroadcastMac{0xff, 0xff, 0xff, 0xff, 0xff, 0xff};
 constexpr bool is_group(const MacAddress& m) noexcept { return (m[0] & 0x01) != 0; }
 std::string to_string(const MacAddress& m);
 
-// Where a frame goes to / came from. Ethernet-like transports use `mac`; SocketCAN uses
-// `can_id` in Linux's encoding (11-bit id, or 29-bit id | CAN_EFF_FLAG).
+// Where a frame goes to / came from. Ethernet-like transports use `mac`. On CAN, `can_id` is
+// the frame's identifier in Linux's encoding (11-bit id, or 29-bit id | CAN_EFF_FLAG) for the
+// frame transport (CanTransport), and the sender's or receiver's *station* for the message
+// transport above it (CanMessageTransport): a module's node id 1-126, kCanNodeAll for every
+// module, kCanMasterStation for the master. Either way an Address names one station, so the
+// master and the module daemon compare it the same on both buses.
 struct Address {
     MacAddress mac{};
     std::uint32_t can_id = 0;
     friend bool operator==(const Address&, const Address&) = default;
 };
+// The master's station on CAN: it has no node id (each master function is its own
+// identifier), so a value outside the 7-bit node range stands for it.
+inline constexpr std::uint32_t kCanMasterStation = 0x80;
+// A station in words: the MAC on Ethernet, "CAN node 3" or "CAN master" on CAN.
+std::string to_string(const Address& a);
 
 // Per-frame outcome.
 enum class Status : std::uint8_t {
