@@ -165,6 +165,7 @@ nlohmann::ordered_json summary_object(const RunSummary& s) {
         {"tracking_rms_second_half_rad", s.tracking_rms_second},
         {"controller", s.controller},
         {"profile", s.profile},
+        {"bus", s.bus},
         {"stopped_reason", text_or_null(s.stopped_reason)},
         {"lost_module", text_or_null(s.lost_module)},
         {"master_side",

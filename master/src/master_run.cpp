@@ -41,6 +41,7 @@ RunSummary summarize(const MasterNode& node, const MasterOptions& o, LogWriter* 
     s.rate_hz = o.rate_hz;
     s.controller = to_string(o.controller);
     s.profile = std::string(proto::to_string(o.profile));
+    s.bus = o.bus == drv::BusKind::can ? "can" : "eth";
     for (const auto& m : node.slots()) s.module_names.push_back(m.info.name);
     if (log) log->finish(s);
     s.duration_s = static_cast<double>(s.cycles) / o.rate_hz;

@@ -31,6 +31,7 @@ set_tests_properties(canopen.can PROPERTIES LABELS can SKIP_RETURN_CODE 77 TIMEO
 # UML boot; vdc-hil finds its programs beside itself. CsvTable (vdc_hil_lib) reads the logs.
 add_executable(test_canopen_arm arm_can_test.cpp)
 target_link_libraries(test_canopen_arm PRIVATE vdc_hil_lib nlohmann_json::nlohmann_json GTest::gtest_main)
+target_include_directories(test_canopen_arm PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)
 target_compile_definitions(test_canopen_arm PRIVATE VDC_HIL="$<TARGET_FILE:vdc-hil>"
                            VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_canopen_arm vdc-hil vdc-sim-arm vdc-moduled vdc-master vdc-drive-sim)

@@ -40,3 +40,15 @@ gtest_discover_tests(test_hil_plot TEST_PREFIX "unit." PROPERTIES LABELS unit)
 add_executable(test_hil_recovery fault_plan_test.cpp recovery_test.cpp)
 target_link_libraries(test_hil_recovery PRIVATE vdc_hil_lib GTest::gtest_main)
 gtest_discover_tests(test_hil_recovery TEST_PREFIX "unit." PROPERTIES LABELS unit)
+
+# The arm over CAN FD (vdc-hil --bus can) against the same run on Ethernet, both in one guest:
+# natively where the kernel has vcan, else in User-Mode Linux (tools/uml/run-can-tests.sh),
+# where a failed guest fails the test; 77 (skipped) only when neither exists.
+add_executable(test_hil_can arm_over_can_test.cpp)
+target_link_libraries(test_hil_can PRIVATE vdc_hil_lib nlohmann_json::nlohmann_json GTest::gtest_main)
+target_include_directories(test_hil_can PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)
+target_compile_definitions(test_hil_can PRIVATE VDC_HIL="$<TARGET_FILE:vdc-hil>" VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(test_hil_can vdc-hil vdc-sim-arm vdc-moduled vdc-master)
+add_test(NAME hil.arm_over_can COMMAND ${PROJECT_SOURCE_DIR}/tools/uml/run-can-tests.sh $<TARGET_FILE:test_hil_can>)
+set_tests_properties(hil.arm_over_can PROPERTIES LABELS hil SKIP_RETURN_CODE 77 TIMEOUT 400 RUN_SERIAL TRUE
+                     ENVIRONMENT "VDC_UML_TIMEOUT=360")

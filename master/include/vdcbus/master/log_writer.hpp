@@ -32,6 +32,7 @@ struct RunSummary {
     std::vector<std::string> module_names;
     double tracking_rms = 0, tracking_max = 0, tracking_rms_first = 0, tracking_rms_second = 0;
     std::string controller, profile;
+    std::string bus;  // "eth" or "can"
     std::optional<std::string> stopped_reason;
     std::optional<std::string> lost_module;
     std::uint64_t late_replies = 0;

@@ -1,0 +1,76 @@
+// The arm over CAN FD (label hil): vdc-hil --bus can, the master and every module daemon on one
+// vcan in the root namespace, against vdc-hil --bus eth (the veth/bridge bus) with the same robot
+// at the same rate, both in the same User-Mode Linux guest (this machine's kernel has no vcan;
+// tools/uml/run-can-tests.sh runs it natively where the kernel has one).
+//
+// 25 Hz, lock-step arm: in the guest every system call goes through the host (~40 us, the clock
+// included), so one wake-up of a daemon costs about a millisecond of its one CPU; at 50 Hz the
+// Ethernet run (veth, bridge, a namespace per station) lost replies in most cycles and was held,
+// while 25 Hz leaves both buses room. The budget allows far more on a real CAN FD 1M/5M bus
+// (vdc-budget --bus canfd:1M/5M: 3 modules up to 600 Hz within 80 % of the period); what is
+// checked here is the CAN path, not the guest's speed.
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include "uml_hil.hpp"
+
+using namespace vdc::test;
+
+namespace {
+
+const std::string kSource = VDCBUS_SOURCE_DIR;
+
+HilRun run_on(const std::string& bus) {
+    return run_hil("bus-" + bus,
+                   {"--bus", bus, "--robot", kSource + "/tests/canopen/geared3.yaml", "--duration", "5",
+                    "--trajectory", "standard"},
+                   "25");
+}
+
+}  // namespace
+
+// Three modules on the standard trajectory for 5 s: tracking within 3x the Ethernet run's,
+// teardown clean (the vcan removed), and on CAN each module at the address its node id gives
+// (module K is node K), one B and one D a cycle each, nothing refused by the identity check.
+TEST(ArmOverCan, ThreeModulesTrackWithinThreeTimesTheEthernetRun) {
+    ensure_dev_shm();
+    load_uml_net_modules();
+    const HilRun eth = run_on("eth");
+    ASSERT_TRUE(clean_exit(eth)) << describe(eth);
+    const HilRun can = run_on("can");
+    ASSERT_TRUE(clean_exit(can)) << describe(can);
+
+    const CsvTable eth_log = CsvTable::read(eth.logs + "/master.csv");
+    const CsvTable can_log = CsvTable::read(can.logs + "/master.csv");
+    // The guest stalls now and then for 0.1-0.5 s; the cycles within 10 periods of a lost reply
+    // show the stall, not the bus. 125 cycles each; a run that lost most to stalls says nothing.
+    const std::vector<std::size_t> eth_rows = stall_free_rows(eth_log, 10), can_rows = stall_free_rows(can_log, 10);
+    ASSERT_GE(eth_rows.size(), 75u) << describe(eth);
+    ASSERT_GE(can_rows.size(), 75u) << describe(can);
+    const double eth_rms = tracking_rms(eth_log, eth_rows, 3), can_rms = tracking_rms(can_log, can_rows, 3);
+    std::printf("[ figures  ] 3 modules, 25 Hz, 5 s: Ethernet RMS %.3g rad on %zu stall-free cycles (all: %.3g), "
+                "CAN FD RMS %.3g on %zu (all: %.3g): ratio %.2f; comm p50 %.0f / %.0f us\n",
+                eth_rms, eth_rows.size(), eth.report["tracking_rms_rad"].get<double>(), can_rms, can_rows.size(),
+                can.report["tracking_rms_rad"].get<double>(), can_rms / eth_rms,
+                eth.report["comm_us"]["p50"].get<double>(), can.report["comm_us"]["p50"].get<double>());
+    EXPECT_LE(can_rms, 3.0 * eth_rms);
+
+    // On CAN: module K answered as node K (its address), and the master kept every reply it got
+    // (a reply on another node's identifier would be dropped by the transport and show as lost).
+    const auto cycles = can.report["cycles"].get<long>();
+    ASSERT_GE(cycles, 100);
+    for (int k = 1; k <= 3; ++k) {
+        const json& d = can.report["module_diagnostics"][k - 1];
+        ASSERT_TRUE(d.is_object()) << can.report["module_diagnostics"].dump();
+        EXPECT_EQ(d["address"].get<int>(), k) << d.dump();
+        // One B and one D per cycle for this module, each its own message on CAN.
+        const json& c = d["counters"];
+        EXPECT_GE(c["b_received"].get<long>(), cycles - 20) << c.dump();
+        EXPECT_GE(c["d_received"].get<long>(), cycles - 20) << c.dump();
+        EXPECT_EQ(c["not_addressed"].get<long>(), 0) << "the kernel's filters pass a module only its own frames: "
+                                                     << c.dump();
+    }
+    EXPECT_EQ(can.report["lost_replies"]["total"].get<long>() <= cycles / 10, true) << describe(can);
+}
