@@ -1,7 +1,7 @@
 # Driver tests. unit: loopback semantics and construction errors. veth: EthTransport on veth
 # pairs and a bridge in network namespaces (root). can: CanTransport on vcan, natively or inside
 # User-Mode Linux (tools/uml/run-can-tests.sh).
-add_executable(test_drivers_unit loopback_test.cpp transport_errors_test.cpp can_message_test.cpp)
+add_executable(test_drivers_unit loopback_test.cpp transport_errors_test.cpp can_message_test.cpp bus_spec_test.cpp)
 target_link_libraries(test_drivers_unit PRIVATE vdc_transport vdc_eth vdc_can vdc_protocol GTest::gtest_main)
 gtest_discover_tests(test_drivers_unit TEST_PREFIX "drivers." PROPERTIES LABELS unit)
 
@@ -12,6 +12,9 @@ gtest_discover_tests(test_drivers_veth TEST_PREFIX "drivers." PROPERTIES LABELS 
 add_executable(test_drivers_can can_test.cpp)
 # vdc_protocol: the identifier scheme, filters and segmentation/reassembly (protocol/can.hpp).
 target_link_libraries(test_drivers_can PRIVATE vdc_can vdc_protocol GTest::gtest_main)
+target_compile_definitions(test_drivers_can PRIVATE VDC_MASTER_BIN="$<TARGET_FILE:vdc-master>"
+                           VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(test_drivers_can vdc-master)
 # One CTest test runs the whole gtest binary on vcan: natively when the host kernel has vcan,
 # else inside UML; 77 (skipped) only when neither exists.
 add_test(NAME drivers.can

@@ -7,6 +7,7 @@
 #include <linux/can/raw.h>
 #include <net/if.h>
 #include <sys/socket.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <array>
@@ -14,8 +15,11 @@
 #include <cstring>
 #include <memory>
 #include <string>
+#include <tuple>
+#include <utility>
 #include <vector>
 
+#include "vdcbus/drivers/can_bitrate.hpp"
 #include "vdcbus/drivers/can_message_transport.hpp"
 #include "vdcbus/drivers/can_transport.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
@@ -362,20 +366,20 @@ TEST(CanWithProtocol, ModuleFiltersPassOnlyItsOwnAndBroadcastIdentifiers) {
     EXPECT_EQ(module1.receive(buf, vdc::rt::now_ns() + kSilence, r), Status::timed_out);
 }
 
-// Whole vdc messages on the bus (CanMessageTransport over SocketCAN): the master's broadcast A
-// request reaches three modules through their filters; each answers with its A reply, which
-// the master receives through its own filters, named by the identifier (function A_REPLY, the
-// module's node), decodable, the FD padding ignored. A fourth endpoint answering as module 2 on
-// module 3's identifier is dropped.
+// Whole vdc messages on the bus (CanMessageTransport over SocketCAN, opened as the programs
+// open it: open_can_station, FD or classic as the interface's MTU says, the station's
+// filters): the master's broadcast A request reaches three modules through their filters;
+// each answers with its A reply, which the master receives through its own filters, named by
+// the station (the module's node), decodable, the FD padding ignored. A fourth endpoint
+// answering as module 2 on module 3's identifier is dropped.
 void messages_over_socketcan(bool fd) {
     const proto::CanMode mode = fd ? proto::CanMode::fd : proto::CanMode::classic;
-    const auto frames = [&](std::vector<CanFilter> f) {
-        return std::make_unique<CanTransport>(fd ? fd_cfg(std::move(f)) : classic_cfg(std::move(f)));
-    };
-    CanMessageTransport master(frames(to_driver(proto::can_filters_for_master())), mode);
+    const std::string iface = fd ? kFdIf : kClassicIf;
+    const auto master_end = open_can_station(iface, kCanMasterStation);
+    CanMessageTransport& master = *master_end;
+    ASSERT_EQ(master.mode(), mode);
     std::vector<std::unique_ptr<CanMessageTransport>> modules;
-    for (std::uint8_t k = 1; k <= 3; ++k)
-        modules.push_back(std::make_unique<CanMessageTransport>(frames(to_driver(proto::can_filters_for_module(k))), mode));
+    for (std::uint8_t k = 1; k <= 3; ++k) modules.push_back(open_can_station(iface, k));
     const proto::ProtocolConfig cfg;
     std::array<std::uint8_t, 256> tx{};
     const proto::Encoded req = proto::encode_a_request(tx, cfg, {42, 7, proto::kBroadcast}, 1, 3);
@@ -385,7 +389,8 @@ void messages_over_socketcan(bool fd) {
     Received r;
     for (std::uint8_t k = 1; k <= 3; ++k) {
         ASSERT_EQ(modules[k - 1]->receive(buf, vdc::rt::now_ns() + 500 * kMs, r), Status::ok) << "module " << int(k);
-        EXPECT_EQ(r.source.can_id, proto::can_id(proto::CanFunction::a_request, proto::kCanNodeAll));
+        EXPECT_EQ(r.source, (Address{{}, kCanMasterStation}));
+        EXPECT_EQ(r.destination, (Address{{}, proto::kCanNodeAll}));
         const auto m = proto::decode_message(std::span(buf).first(r.length));
         ASSERT_TRUE(m.ok());
         EXPECT_EQ(m.value.header.cycle, 42u);
@@ -407,7 +412,7 @@ void messages_over_socketcan(bool fd) {
 
     for (std::uint8_t k = 1; k <= 3; ++k) {
         ASSERT_EQ(master.receive(buf, vdc::rt::now_ns() + 500 * kMs, r), Status::ok) << "reply " << int(k);
-        EXPECT_EQ(r.source.can_id, proto::can_id(proto::CanFunction::a_reply, k));
+        EXPECT_EQ(r.source, (Address{{}, k}));
         const auto d = proto::decode_a_reply(std::span(buf).first(r.length), cfg);
         ASSERT_TRUE(d.ok()) << proto::to_string(d.error);
         EXPECT_EQ(d.value.address, k);
@@ -420,3 +425,42 @@ void messages_over_socketcan(bool fd) {
 
 TEST(CanWithProtocol, WholeMessagesOverSocketCanFd) { messages_over_socketcan(true); }
 TEST(CanWithProtocol, WholeMessagesOverSocketCanClassic) { messages_over_socketcan(false); }
+
+// A node id outside 1-126 cannot be a station; a vcan has no bit timing for the budget check.
+TEST(CanWithProtocol, StationsAndBitRatesOfTheInterface) {
+    EXPECT_THROW(open_can_station(kFdIf, 0), TransportError);
+    EXPECT_THROW(open_can_station(kFdIf, 127), TransportError);
+    EXPECT_FALSE(read_can_bitrates(kFdIf));
+    EXPECT_FALSE(read_can_bitrates("lo"));
+    EXPECT_FALSE(read_can_bitrates("vdc-no-such-if"));
+}
+
+namespace {
+std::pair<int, std::string> master_cli(const std::string& args) {
+    std::string out;
+    FILE* f = popen((std::string(VDC_MASTER_BIN) + " " + args + " 2>&1").c_str(), "r");
+    if (f == nullptr) return {-1, "popen failed"};
+    char buf[1024];
+    while (std::fgets(buf, sizeof buf, f)) out += buf;
+    const int st = pclose(f);
+    return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
+}
+}  // namespace
+
+// vdc-master --bus can: the budget check on CAN FD at the given bit rates refuses 6 modules at
+// 1 kHz (2163 us of wire for 4 modules already) with exit 2 and the largest count that fits,
+// before the bus is opened; a data rate on a classic interface is a usage error; without
+// --can-bitrate on a vcan the check is skipped with a warning that says what to give.
+TEST(CanWithProtocol, VdcMasterChecksTheCanBudget) {
+    const std::string rest = " --robot " + std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml --duration 1";
+    auto [code, out] = master_cli("--bus can:" + kFdIf + " --can-bitrate 1M/5M --rate 1000" + rest);
+    EXPECT_EQ(code, 2) << out;
+    EXPECT_NE(out.find("the bus cannot carry this cycle: 6 modules at 1000 Hz"), std::string::npos) << out;
+    EXPECT_NE(out.find("canfd:1000000/5000000"), std::string::npos) << out;
+    std::tie(code, out) = master_cli("--bus can:" + kClassicIf + " --can-bitrate 1M/5M --rate 100" + rest);
+    EXPECT_EQ(code, 2) << out;
+    EXPECT_NE(out.find("RATE <= 1M for classic CAN"), std::string::npos) << out;
+    std::tie(code, out) = master_cli("--bus can:" + kFdIf + " --rate 1000 --discovery-attempts 1" + rest);
+    EXPECT_EQ(code, 1) << out;  // no module answers here
+    EXPECT_NE(out.find("give --can-bitrate ARB/DATA"), std::string::npos) << out;
+}

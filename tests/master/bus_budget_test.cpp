@@ -6,6 +6,8 @@
 
 #include <cstdio>
 #include <string>
+#include <tuple>
+#include <utility>
 
 #include "vdcbus/master/bus_budget.hpp"
 
@@ -65,4 +67,35 @@ TEST(BusBudget, VdcMasterRefusesTheRateWithExit2BeforeOpeningTheBus) {
     EXPECT_NE(out.find("the bus cannot carry this cycle: 6 modules at 1000 Hz"), std::string::npos) << out;
     EXPECT_NE(out.find("at most 3 modules fit"), std::string::npos) << out;
     EXPECT_EQ(out.find("vdc-no-such-if: no such"), std::string::npos) << "the bus was opened first: " << out;
+}
+
+namespace {
+// vdc-master with `args`: its exit status and what it printed.
+std::pair<int, std::string> master_cli(const std::string& args) {
+    const std::string cmd = std::string(VDC_MASTER_BIN) + " " + args + " 2>&1";
+    std::string out;
+    FILE* f = popen(cmd.c_str(), "r");
+    if (f == nullptr) return {-1, "popen failed"};
+    char buf[1024];
+    while (std::fgets(buf, sizeof buf, f)) out += buf;
+    const int st = pclose(f);
+    return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
+}
+}  // namespace
+
+// The bus is one option: a missing or unknown one is a usage error (2) naming what is allowed;
+// --interface is --bus eth:; a CAN interface that does not exist fails at the bus (1), by name.
+TEST(BusBudget, VdcMasterTakesTheBusAsOneOption) {
+    const std::string rest = " --robot " + std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml --rate 100 --duration 1";
+    auto [code, out] = master_cli(rest);
+    EXPECT_EQ(code, 2) << out;
+    EXPECT_NE(out.find("the bus is required: --bus eth:IFACE|can:IFACE"), std::string::npos) << out;
+    std::tie(code, out) = master_cli("--bus usb:ttyACM0" + rest);
+    EXPECT_EQ(code, 2) << out;
+    EXPECT_NE(out.find("allowed eth:IFACE (raw Ethernet) or can:IFACE"), std::string::npos) << out;
+    std::tie(code, out) = master_cli("--bus eth:a --interface b" + rest);
+    EXPECT_EQ(code, 2) << out;
+    std::tie(code, out) = master_cli("--bus can:vdcnocan0 --can-bitrate 1M/5M" + rest);
+    EXPECT_EQ(code, 1) << out;
+    EXPECT_NE(out.find("vdcnocan0"), std::string::npos) << out;
 }

@@ -86,7 +86,7 @@ struct Rig {
     std::int64_t now = 1'000'000'000;
 
     explicit Rig(ControllerMode mode = ControllerMode::vdc, p::Profile profile = p::Profile::full32,
-                 unsigned watchdog = 3, ControlGains gains = ControlGains{}) {
+                 unsigned watchdog = 3, ControlGains gains = ControlGains{}, std::uint8_t fixed_address = 0) {
         master.cfg.profile = profile;
         NodeIdentity id;
         id.name = p::fixed_text<32>(desc.name.c_str());
@@ -96,6 +96,7 @@ struct Rig {
         NodeOptions o;
         o.controller = mode;
         o.watchdog_periods = watchdog;
+        o.fixed_address = fixed_address;
         node = std::make_unique<ModuleNode>(desc, gains, id, o, joint, &log);
     }
     std::size_t send(const Frame& f, bool unicast = false) {
@@ -158,6 +159,28 @@ TEST(ModuleNode, DiscoveryReplyCarriesNameAndHash) {
     const std::string yaml = module_to_yaml(r.desc);
     crypto_generichash(expect.data(), 32, reinterpret_cast<const unsigned char*>(yaml.data()), yaml.size(), nullptr, 0);
     EXPECT_EQ(d.value.body.descriptor_hash, expect);
+}
+
+// On CAN the node id is the module's address from power-on (its identifiers carry it before any
+// CONFIGURE): discovery answers as it, a CONFIGURE naming another address is refused with a
+// report (the module stays unconfigured at its node id), one naming it is accepted.
+TEST(ModuleNode, OnCanTheNodeIdIsTheAddressFromPowerOn) {
+    Rig r(ControllerMode::vdc, p::Profile::full32, 3, ControlGains{}, 1);
+    EXPECT_EQ(r.node->address(), 1);
+    ASSERT_EQ(r.send(r.master.discovery()), 1u);
+    const auto d = p::decode_discovery_reply(r.reply(0));
+    ASSERT_TRUE(d.ok());
+    EXPECT_EQ(d.value.header.address, 1);
+    EXPECT_EQ(d.value.body.state, p::ModuleState::unconfigured);
+    ASSERT_EQ(r.send(r.master.configure(2), true), 1u);
+    EXPECT_EQ(status_of(r.reply(0)).result, p::ReportResult::rejected_invalid);
+    EXPECT_EQ(r.node->address(), 1);
+    EXPECT_EQ(r.node->session(), 0);
+    EXPECT_EQ(r.node->counters().management_rejected, 1u);
+    ASSERT_EQ(r.send(r.master.configure(1), true), 1u);
+    EXPECT_EQ(status_of(r.reply(0)).result, p::ReportResult::accepted);
+    EXPECT_EQ(r.node->state(), State::configured);
+    EXPECT_EQ(r.node->session(), r.master.session);
 }
 
 TEST(ModuleNode, DescriptorReadReassemblesTheDescriptor) {
