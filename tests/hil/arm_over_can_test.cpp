@@ -7,7 +7,7 @@
 // included), so one wake-up of a daemon costs about a millisecond of its one CPU; at 50 Hz the
 // Ethernet run (veth, bridge, a namespace per station) lost replies in most cycles and was held,
 // while 25 Hz leaves both buses room. The budget allows far more on a real CAN FD 1M/5M bus
-// (vdc-budget --bus canfd:1M/5M: 3 modules up to 600 Hz within 80 % of the period); what is
+// (vdc-budget --bus canfd:1M/5M: 3 modules up to 486 Hz within 80 % of the period); what is
 // checked here is the CAN path, not the guest's speed.
 #include <gtest/gtest.h>
 
