@@ -74,3 +74,24 @@ TEST(ArmOverCan, ThreeModulesTrackWithinThreeTimesTheEthernetRun) {
     }
     EXPECT_EQ(can.report["lost_replies"]["total"].get<long>() <= cycles / 10, true) << describe(can);
 }
+
+// Hot swap on CAN: module 2's node is replaced at 3 s by a spare (the same node id: on CAN a
+// spare takes its position's id), which the held master reads, checks and configures into
+// the session, and the arm resumes. Tracking after the resume within 2x before (the same
+// bound as the Ethernet swap test); the spare's serial is the one reported.
+TEST(ArmOverCan, ASwappedModuleIsReplacedOnItsNodeIdAndTheArmResumes) {
+    ensure_dev_shm();
+    const HilRun r = run_hil("bus-can-swap",
+                             {"--bus", "can", "--robot", kSource + "/tests/canopen/geared3.yaml", "--duration", "10",
+                              "--swap-module", "2@3:1"},
+                             "25");
+    ASSERT_TRUE(clean_exit(r)) << describe(r);
+    ASSERT_EQ(r.report["recovery"].size(), 1u) << r.report["recovery"].dump();
+    const json& s = r.report["recovery"][0];
+    EXPECT_EQ(s["replacement"], "accepted") << s.dump();
+    EXPECT_EQ(s["serial_after"], "m2-r1") << s.dump();
+    const double before = s["tracking_rms_before_rad"].get<double>(), after = s["tracking_rms_after_rad"].get<double>();
+    std::printf("[ figures  ] CAN swap: held %.3f s, tracking RMS before %.3g after %.3g rad\n",
+                s["time_held_s"].get<double>(), before, after);
+    EXPECT_LE(after, 2.0 * before) << s.dump();
+}
