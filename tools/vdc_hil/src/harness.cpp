@@ -116,6 +116,8 @@ private:
     std::unique_ptr<Topology> topo_;  // --bus eth
     std::string can_link_;            // --bus can: the arm's vcan, once created
     // The bus option of vdc-master and vdc-moduled, and where they run (a namespace on Ethernet).
+    // --can-bitrate ARB/DATA is a CAN FD bus, RATE alone a classic one (vdc-budget's canfd:/can:).
+    bool can_fd() const { return o_.can_bitrate.find('/') != std::string::npos; }
     std::string bus_arg() const {
         return o_.bus == "can" ? "can:" + arm_can_link(self_) : std::string("eth:") + bus_interface;
     }
@@ -230,8 +232,10 @@ void Run::prepare() {
     if (!o_.on_loss.empty() && o_.on_loss != "hold" && o_.on_loss != "stop")
         throw BadInput("--on-loss " + o_.on_loss + ": allowed: hold, stop");
     if (o_.bus != "eth" && o_.bus != "can") throw BadInput("--bus " + o_.bus + ": allowed: eth, can");
-    if (o_.bus == "can" && !proto::parse_bus("canfd:" + o_.can_bitrate).ok())
-        throw BadInput("--can-bitrate " + o_.can_bitrate + ": allowed ARB/DATA with ARB <= 1M and ARB <= DATA <= 12M, e.g. 1M/5M or 500k/2M");
+    if (o_.bus == "can" && !proto::parse_bus((can_fd() ? "canfd:" : "can:") + o_.can_bitrate).ok())
+        throw BadInput("--can-bitrate " + o_.can_bitrate +
+                       ": allowed ARB/DATA for CAN FD (ARB <= 1M, ARB <= DATA <= 12M, e.g. 1M/5M) or RATE for "
+                       "classic CAN (<= 1M, e.g. 500k)");
 
     removed_debris_ = remove_stale_debris();
     for (const auto& r : removed_debris_) log("removed stale debris of an earlier run: " + r);
@@ -307,9 +311,10 @@ void Run::measure_bus_floor(const RobotDescription& robot) {
 void Run::start_processes() {
     if (o_.bus == "can") {
         can_link_ = arm_can_link(self_);
-        add_vcan(can_link_, 72);  // CAN FD
-        log("bus: CAN FD vcan " + can_link_ + " in the root namespace (master and modules); watch it with: candump " +
-            can_link_ + " or vdc-dump -i " + can_link_);
+        add_vcan(can_link_, can_fd() ? 72 : 16);
+        log(std::string("bus: ") + (can_fd() ? "CAN FD" : "classic CAN") + " vcan " + can_link_ +
+            " in the root namespace (master and modules); watch it with: candump " + can_link_ + " or vdc-dump -i " +
+            can_link_);
     } else {
         topo_ = std::make_unique<Topology>(self_, o_.bridge, n_);
         log("bus: bridge " + o_.bridge + ", namespaces " + topo_->master_ns() + " (master), " + topo_->module_ns(1) +

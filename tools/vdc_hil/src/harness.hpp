@@ -43,10 +43,10 @@ struct HilOptions {
     // sim: each module's joint is SimulatedJoint on the arm's segment; cia402: a simulated
     // CiA 402 drive on a vcan bus per module in between (drives.hpp; needs vcan: UML).
     std::string drives = "sim";
-    // eth: the veth/bridge bus, one namespace per station; can: one CAN FD vcan (MTU 72) in the
-    // root namespace for the master and every module (needs vcan: UML), the arm's identifiers
-    // and segmentation of docs/protocol.md section 6. can_bitrate is the bus the master checks
-    // its budget against (a vcan has no bit rate of its own).
+    // eth: the veth/bridge bus, one namespace per station; can: one vcan in the root namespace
+    // for the master and every module (needs vcan: UML), the arm's identifiers and segmentation
+    // of docs/protocol.md section 6. can_bitrate is the bus the master checks its budget against
+    // (a vcan has no bit rate of its own): ARB/DATA a CAN FD vcan (MTU 72), RATE a classic one (16).
     std::string bus = "eth";
     std::string can_bitrate = "1M/5M";
     int host_cpu = 0;     // the shared host's CPU (vdc-moduled --cpu); -1 = none

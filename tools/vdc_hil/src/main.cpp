@@ -137,8 +137,9 @@ int main(int argc, char** argv) {
         ->check(CLI::IsMember({"eth", "can"}))
         ->capture_default_str();
     app.add_option("--can-bitrate", o.can_bitrate,
-                   "--bus can: the CAN FD bit rates (ARB/DATA) the master checks the cycle's budget against "
-                   "(vdc-master --can-bitrate; vdc-budget --bus canfd:ARB/DATA)")
+                   "--bus can: the bit rates the master checks the cycle's budget against (vdc-master "
+                   "--can-bitrate): ARB/DATA makes the vcan CAN FD (MTU 72, vdc-budget --bus canfd:ARB/DATA), RATE "
+                   "alone classic CAN (MTU 16, vdc-budget --bus can:RATE)")
         ->capture_default_str();
     app.add_option("--host-cpu", o.host_cpu, "The shared module host's CPU (vdc-moduled --cpu; -1 = none)")
         ->check(CLI::Range(-1, 1023))
