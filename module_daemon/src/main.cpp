@@ -95,6 +95,8 @@ json node_json(const HostedNode& h, bool open, std::uint32_t replacements, const
     return json{
         {"module", h.name},
         {"module_index", h.module},
+        {"bus", h.bus},
+        {"station", drv::to_string(h.transport->local_address())},
         {"controller", o.controller},
         {"state", to_string(d.state)},
         {"fault_bits", d.fault_bits},
