@@ -1,5 +1,6 @@
-# vdc-dump CLI tests (unit: synthetic captures, no privileges), the Wireshark dissector
-# check with tshark (unit; skipped when tshark is absent) and live capture on veth (veth, root).
+# vdc-dump CLI tests (unit: synthetic Ethernet and CAN captures, no privileges), the Wireshark
+# dissector check with tshark (unit; skipped when tshark is absent), live capture on veth (veth,
+# root) and on vcan (can).
 if(TARGET vdc-dump)
   find_package(nlohmann_json 3 REQUIRED)
   find_package(PkgConfig REQUIRED)
@@ -7,7 +8,8 @@ if(TARGET vdc-dump)
   set(_labels_dump_cli_test unit)
   set(_labels_tshark_dissector_test unit)
   set(_labels_live_capture_test veth)
-  foreach(t dump_cli_test tshark_dissector_test live_capture_test)
+  set(_labels_can_dump_test unit)
+  foreach(t dump_cli_test tshark_dissector_test live_capture_test can_dump_test)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}.cpp)
       add_executable(${t} ${t}.cpp)
       target_link_libraries(${t} PRIVATE vdc_protocol vdc_robot PkgConfig::PCAP_T nlohmann_json::nlohmann_json GTest::gtest_main)
@@ -17,6 +19,18 @@ if(TARGET vdc-dump)
       gtest_discover_tests(${t} PROPERTIES LABELS ${_labels_${t}} DISCOVERY_TIMEOUT 60)
     endif()
   endforeach()
+endif()
+
+# vdc-dump live on vcan (label can): through tools/uml/run-can-tests.sh, natively when the kernel
+# has vcan, else inside User-Mode Linux; 77 (skipped) only when neither exists. One CTest test
+# runs the whole gtest binary (the FD and the classic interface).
+if(TARGET vdc-dump AND TARGET vdc_can)
+  add_executable(test_dump_can can_live_test.cpp)
+  target_link_libraries(test_dump_can PRIVATE vdc_can vdc_protocol nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_compile_definitions(test_dump_can PRIVATE VDC_DUMP_BIN="$<TARGET_FILE:vdc-dump>")
+  add_dependencies(test_dump_can vdc-dump)
+  add_test(NAME dump.can COMMAND ${PROJECT_SOURCE_DIR}/tools/uml/run-can-tests.sh $<TARGET_FILE:test_dump_can>)
+  set_tests_properties(dump.can PROPERTIES LABELS can SKIP_RETURN_CODE 77 TIMEOUT 180 RUN_SERIAL TRUE)
 endif()
 
 # HIL capture test: needs vdc-hil (tools/vdc_hil) and the programs it starts.

@@ -1,7 +1,10 @@
 // The Lua dissector (tools/wireshark/vdcbus.lua) under tshark decodes the same synthetic
 // capture as vdc-dump: per frame, type, cycle, address, CRC verdict and payload values equal
 // vdc-dump --json's; the bit-flipped frame carries the CRC expert info and the saturated D
-// the saturation expert info. Skipped when tshark is not installed.
+// the saturation expert info. On CAN FD (DLT_CAN_SOCKETCAN) it reassembles a segmented
+// message and shows it on its last segment's packet with the values vdc-dump gives, and marks
+// a message on another module's identifier and a segment without its start. Skipped when
+// tshark is not installed.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -9,6 +12,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "can_scenario.hpp"
 #include "run_tool.hpp"
 #include "scenario.hpp"
 
@@ -49,8 +53,8 @@ protected:
     void TearDown() override {
         if (!dir_.empty()) fs::remove_all(dir_);
     }
-    RunResult tshark(std::vector<std::string> extra) {
-        std::vector<std::string> a{"tshark", "-n", "-X", "lua_script:" + lua_, "-r", cap_};
+    RunResult tshark(std::vector<std::string> extra, const std::string& file = "") {
+        std::vector<std::string> a{"tshark", "-n", "-X", "lua_script:" + lua_, "-r", file.empty() ? cap_ : file};
         a.insert(a.end(), extra.begin(), extra.end());
         return run_tool(a);
     }
@@ -175,6 +179,118 @@ TEST_F(Tshark, PcapngGivesTheSameSummary) {
     ASSERT_EQ(a.exit_code, 0) << a.err;
     ASSERT_EQ(b.exit_code, 0) << b.err;
     EXPECT_EQ(json::parse(a.out), json::parse(b.out));
+}
+
+// CAN FD: a full32 B (116 bytes: 2 segments) with a single-frame A reply of another module
+// between its segments, a D on another module's identifier, and the second segment of a B whose
+// first segment is missing.
+TEST_F(Tshark, CanFdSegmentedMessageIsReassembled) {
+    using namespace vdc::proto;
+    ProtocolConfig full;
+    full.profile = Profile::full32;
+    const ProtocolConfig compact;
+    const MessageContext ctx{300, 0x55, 2, {}};
+    std::vector<std::uint8_t> buf(1024);
+    std::vector<CanFrame> seg(kMaxSegments);
+    std::vector<CanFrameRec> frames;
+    std::int64_t t = kCanT0;
+    auto segment = [&](const Encoded& e, std::uint32_t id) {
+        EXPECT_TRUE(e.ok());
+        const Encoded s = can_segment(std::span(buf).first(e.length), id, CanMode::fd, seg);
+        EXPECT_TRUE(s.ok());
+        return std::vector<CanFrame>(seg.begin(), seg.begin() + static_cast<long>(s.length));
+    };
+    auto add = [&](const CanFrame& f) {
+        CanFrameRec r;
+        r.ts_ns = (t += 10'000);
+        r.frame = f;
+        r.raw_id = f.id;
+        frames.push_back(r);
+    };
+    vdc::CommB b;
+    b.velocity << 0.1, -0.2, 0.3, 0.4, -0.5, 0.6;
+    b.required_velocity << 0.11, -0.21, 0.31, 0.41, -0.51, 0.61;
+    b.required_joint_velocity = 0.75;
+    b.gravity_up << 0.0, 0.0, 9.81;
+    b.required_acceleration << 1.5, -2.5, 3.5, -4.5, 5.5, -6.5;
+    b.required_joint_acceleration = -7.25;
+    b.has_required_acceleration = true;
+    const vdc::CommB one[1] = {b};
+    const auto b_segs = segment(encode_b(buf, full, ctx, 2, one), can_id(CanFunction::b, 2));
+    ASSERT_EQ(b_segs.size(), 2u);
+    vdc::CommA a;
+    a.joint_position = 0.625;
+    const auto a_segs = segment(encode_a_reply(buf, compact, ctx, 1, kPkgEnabled, a), can_id(CanFunction::a_reply, 1));
+    ASSERT_EQ(a_segs.size(), 1u);
+    vdc::CommD d;
+    d.projection_torque = 1.25;
+    const vdc::CommD dd[1] = {d};
+    const auto liar = segment(encode_d(buf, compact, ctx, 3, dd), can_id(CanFunction::d, 2));  // module 3's D on node 2
+    const auto headless = segment(encode_b(buf, full, ctx, 3, one), can_id(CanFunction::b, 3));
+    add(b_segs[0]);    // frame 1
+    add(a_segs[0]);    // frame 2
+    add(b_segs[1]);    // frame 3: the B is complete here
+    add(liar[0]);      // frame 4
+    add(headless[1]);  // frame 5: segment 1 without segment 0
+    const std::string p = (dir_ / "can.pcap").string();
+    write_can_pcap(p, frames, 227);
+
+    const RunResult t1 = tshark({"-Y", "vdcbus.type", "-T", "fields", "-E", "separator=/t", "-e", "frame.number", "-e",
+                                 "vdcbus.type", "-e", "vdcbus.cycle", "-e", "vdcbus.can.id", "-e", "vdcbus.can.segments",
+                                 "-e", "vdcbus.b.qdot_r", "-e", "vdcbus.b.dvr_x", "-e", "vdcbus.b.qddot_r", "-e",
+                                 "vdcbus.b.w_z", "-e", "vdcbus.a.q", "-e", "vdcbus.d.torque", "-e", "vdcbus.can.identity_ok"},
+                                p);
+    ASSERT_EQ(t1.exit_code, 0) << t1.err;
+    std::vector<std::vector<std::string>> rows;
+    for (const auto& line : split(t1.out, '\n'))
+        if (!line.empty()) rows.push_back(split(line, '\t'));
+    ASSERT_EQ(rows.size(), 3u) << t1.out;
+    // The B on frame 3 (its LAST segment), reassembled from frames 1 and 3.
+    EXPECT_EQ(rows[0][0], "2");
+    EXPECT_EQ(std::stoi(rows[0][1], nullptr, 16), 0x02);
+    EXPECT_EQ(rows[1][0], "3");
+    EXPECT_EQ(std::stoi(rows[1][1], nullptr, 16), 0x03);
+    EXPECT_EQ(rows[1][2], "300");
+    EXPECT_EQ(std::stoi(rows[1][3], nullptr, 16), 0x182);  // function 3, node 2
+    EXPECT_EQ(rows[1][4], "2");
+    EXPECT_EQ(rows[2][0], "4");
+    EXPECT_EQ(rows[2][11], "0") << "module 3's D on node 2's identifier";
+    EXPECT_EQ(rows[1][11], "1");
+    // The values are vdc-dump's for the same capture (full32: the float as sent).
+    const RunResult dj = run_tool({VDC_DUMP_BIN, "-r", p, "--json"});
+    ASSERT_EQ(dj.exit_code, 0) << dj.err;
+    std::vector<json> msgs;
+    for (const auto& line : split(dj.out, '\n'))
+        if (!line.empty()) msgs.push_back(json::parse(line));
+    ASSERT_EQ(msgs.size(), 4u) << dj.out;  // A reply, B, D, the segment error
+    const json& jb = msgs[1]["packages"][0];
+    EXPECT_EQ(msgs[1]["segments"], 2);
+    expect_same(std::stod(rows[1][5]), jb["required_joint_velocity_rad_s"].get<double>(), "qdot_r");
+    expect_same(std::stod(rows[1][6]), jb["required_acceleration_linear_m_s2"][0].get<double>(), "dvr_x");
+    expect_same(std::stod(rows[1][7]), jb["required_joint_acceleration_rad_s2"].get<double>(), "qddot_r");
+    expect_same(std::stod(rows[1][8]), jb["velocity_angular_rad_s"][2].get<double>(), "w_z");
+    EXPECT_NEAR(std::stod(rows[1][7]), -7.25, 1e-6);
+    expect_same(std::stod(rows[0][9]), msgs[0]["packages"][0]["joint_position_rad"].get<double>(), "q");
+    expect_same(std::stod(rows[2][10]), msgs[2]["packages"][0]["projection_torque_Nm"].get<double>(), "torque");
+    EXPECT_EQ(msgs[2]["identity_ok"], false);
+    EXPECT_EQ(msgs[3]["error"], "segment_without_start");
+
+    const RunResult ex = tshark({"-Y", "vdcbus.can.identity || vdcbus.can.segment_error", "-T", "fields", "-e",
+                                 "frame.number", "-e", "_ws.expert.message"},
+                                p);
+    ASSERT_EQ(ex.exit_code, 0) << ex.err;
+    const auto el = split(ex.out, '\n');
+    ASSERT_GE(el.size(), 2u) << ex.out;
+    EXPECT_EQ(split(el[0], '\t')[0], "4");
+    EXPECT_NE(el[0].find("belong on 0x103"), std::string::npos) << el[0];  // D, node 3
+    EXPECT_EQ(split(el[1], '\t')[0], "5");
+    EXPECT_NE(el[1].find("segment_without_start"), std::string::npos) << el[1];
+    // The field tree on the last segment's packet is the Ethernet one: a package subtree.
+    const RunResult v = tshark({"-Y", "frame.number == 3", "-V"}, p);
+    ASSERT_EQ(v.exit_code, 0) << v.err;
+    EXPECT_NE(v.out.find("Package B, module 2"), std::string::npos) << v.out;
+    EXPECT_NE(v.out.find("Segments of this message: 2"), std::string::npos) << v.out;
+    EXPECT_NE(v.out.find("qddot_kr required joint acceleration (rad/s^2): -7.25"), std::string::npos) << v.out;
 }
 
 }  // namespace

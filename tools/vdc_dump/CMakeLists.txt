@@ -1,9 +1,9 @@
-# vdc-dump: libpcap capture decoder and cycle statistics (docs/debugging.md). Decoding is the
-# protocol library's; this folder only frames, prints and counts.
+# vdc-dump: libpcap capture decoder and cycle statistics (docs/debugging.md). Decoding and CAN
+# reassembly are the protocol library's; this folder only frames, prints and counts.
 find_package(nlohmann_json 3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
-add_library(vdc_dump_core STATIC src/frame.cpp src/summary.cpp src/output.cpp)
+add_library(vdc_dump_core STATIC src/frame.cpp src/can_link.cpp src/candump.cpp src/summary.cpp src/output.cpp)
 target_include_directories(vdc_dump_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(vdc_dump_core PUBLIC vdc_protocol vdc_support)
 add_executable(vdc-dump src/main.cpp)

@@ -1,5 +1,10 @@
 -- vdcbus wire protocol v1 dissector for Wireshark / tshark (Lua 5.2, Wireshark >= 3.6).
--- Specification: docs/protocol.md. Registered on EtherType 0x88B5 (preference "ethertype").
+-- Specification: docs/protocol.md. Registered on EtherType 0x88B5 (preference "ethertype") and,
+-- for CAN and CAN FD (SocketCAN captures, candump logs), in the "can.id" table on the
+-- protocol's identifiers function << 7 | node, functions 0-8 (0x000-0x47F; preference "can").
+-- On CAN the segments (1-byte header: bit 7 LAST, bits 0-6 index) are reassembled per
+-- identifier in capture order on the first pass, and the whole message is decoded, with the
+-- same field tree as on Ethernet, on the packet of its LAST segment.
 -- Every header and payload field is a ProtoField; compact16 fixed point is decoded to
 -- physical values with the full scales in the preferences (defaults: docs/protocol.md 4.2,
 -- vdc::proto::WireScales). The CRC-32C is recomputed here (table driven) and a mismatch is
@@ -71,7 +76,20 @@ f("tag", ProtoField.bytes("vdcbus.tag", "Authentication tag"))
 f("crc", ProtoField.uint32("vdcbus.crc", "CRC-32C", base.HEX))
 f("crc_computed", ProtoField.uint32("vdcbus.crc.computed", "CRC-32C computed", base.HEX))
 f("crc_ok", ProtoField.bool("vdcbus.crc_ok", "CRC OK"))
-f("padding", ProtoField.bytes("vdcbus.padding", "Ethernet padding"))
+f("padding", ProtoField.bytes("vdcbus.padding", "Padding (Ethernet, or CAN FD length rounding)"))
+-- CAN (docs/protocol.md 6)
+f("can_seg", ProtoField.none("vdcbus.can.segment", "vdcbus CAN segment"))
+f("can_seg_index", ProtoField.uint8("vdcbus.can.segment.index", "Segment index", base.DEC, nil, 0x7F))
+f("can_seg_last", ProtoField.bool("vdcbus.can.segment.last", "LAST", 8, nil, 0x80))
+f("can_seg_data", ProtoField.bytes("vdcbus.can.segment.data", "Segment data"))
+f("can_reassembled_in", ProtoField.framenum("vdcbus.can.reassembled_in", "Message reassembled in frame"))
+f("can_segments", ProtoField.uint8("vdcbus.can.segments", "Segments of this message"))
+f("can_segment_frame", ProtoField.framenum("vdcbus.can.segment_frame", "Segment in frame"))
+f("can_id", ProtoField.uint16("vdcbus.can.id", "CAN identifier", base.HEX))
+f("can_function", ProtoField.uint8("vdcbus.can.function", "CAN function", base.DEC))
+f("can_node", ProtoField.uint8("vdcbus.can.node", "CAN node", base.DEC))
+f("can_expected_id", ProtoField.uint16("vdcbus.can.expected_id", "Identifier of this message's type and address", base.HEX))
+f("can_identity_ok", ProtoField.bool("vdcbus.can.identity_ok", "Sent on its own identifier"))
 -- cyclic
 f("first", ProtoField.uint8("vdcbus.first", "First module"))
 f("count", ProtoField.uint8("vdcbus.count", "Module count"))
@@ -137,7 +155,9 @@ local ex_crc = ProtoExpert.new("vdcbus.crc.bad", "CRC-32C mismatch", expert.grou
 local ex_sat = ProtoExpert.new("vdcbus.saturated", "Value saturated at full scale", expert.group.PROTOCOL, expert.severity.WARN)
 local ex_fault = ProtoExpert.new("vdcbus.fault", "FAULT flag set", expert.group.RESPONSE_CODE, expert.severity.WARN)
 local ex_bad = ProtoExpert.new("vdcbus.malformed", "Malformed vdcbus message", expert.group.MALFORMED, expert.severity.ERROR)
-vdc.experts = { ex_crc, ex_sat, ex_fault, ex_bad }
+local ex_seg = ProtoExpert.new("vdcbus.can.segment_error", "CAN segment error (message lost)", expert.group.SEQUENCE, expert.severity.ERROR)
+local ex_identity = ProtoExpert.new("vdcbus.can.identity", "Message on another station's CAN identifier", expert.group.PROTOCOL, expert.severity.ERROR)
+vdc.experts = { ex_crc, ex_sat, ex_fault, ex_bad, ex_seg, ex_identity }
 
 ---------------------------------------------------------------------------------------------
 -- Preferences: the compact16 full scales (doubles, as text) and the EtherType.
@@ -151,6 +171,8 @@ for i, n in ipairs(scale_names) do
         "compact16 full scale S of " .. n .. " (robot file protocol: scales); code = round(v / S * max)")
 end
 vdc.prefs.ethertype = Pref.uint("EtherType", 0x88B5, "EtherType of the bus (ProtocolConfig::ethertype)")
+vdc.prefs.can = Pref.bool("Dissect CAN identifiers 0x000-0x47F", true,
+    "Decode 11-bit CAN frames with functions 0-8 (id = function << 7 | node) as vdcbus segments")
 
 local function scale(n)
     local v = tonumber(vdc.prefs["scale_" .. n])
@@ -290,10 +312,36 @@ local function dissect_management(tree, buf, p0, plen, mtype)
     return nil
 end
 
-function vdc.dissector(buf, pinfo, root)
+-- The CAN identifier a message goes out on (docs/protocol.md 6.2), or nil and why not.
+local can_function_of = {
+    [0x15] = 0, [0x16] = 1, [0x05] = 2, [0x03] = 3, [0x01] = 4, [0x02] = 5, [0x04] = 6,
+    [0x10] = 7, [0x12] = 7, [0x14] = 7, [0x11] = 8, [0x13] = 8,
+}
+local function can_id_for_message(buf, mtype, address, plen)
+    if (mtype == 0x03 or mtype == 0x05) and plen >= 2 then
+        if buf(17, 1):uint() ~= 1 then return nil, "bad_module_count: a CAN B/D message carries one package" end
+        address = buf(16, 1):uint()
+    end
+    local node
+    if address == 0xFF then node = 0x7F
+    elseif address <= 126 then node = address
+    else return nil, "bad_address: address " .. address .. " has no CAN node" end
+    return bit32.bor(bit32.lshift(can_function_of[mtype], 7), node), nil
+end
+
+-- One whole vdc message (an Ethernet payload, or the segments of one CAN message joined).
+-- `can`: nil on Ethernet, else { id = identifier, frames = { frame numbers of its segments } }.
+local function dissect_message(buf, pinfo, root, can)
     local n = buf:len()
     pinfo.cols.protocol = "VDCBUS"
     local tree = root:add(vdc, buf())
+    if can then
+        tree:add(F.can_id, can.id):set_generated()
+        tree:add(F.can_function, bit32.rshift(can.id, 7)):set_generated()
+        tree:add(F.can_node, bit32.band(can.id, 0x7F)):set_generated()
+        tree:add(F.can_segments, #can.frames):set_generated()
+        for _, fn in ipairs(can.frames) do tree:add(F.can_segment_frame, fn):set_generated() end
+    end
     if n < 16 then
         tree:add_proto_expert_info(ex_bad, "shorter than the 16-byte header (short_buffer)")
         pinfo.cols.info = "vdcbus: short frame"
@@ -354,6 +402,20 @@ function vdc.dissector(buf, pinfo, root)
         return n  -- the payload is not trustworthy: not decoded, as the reference decoder does
     end
     tree:append_text(", " .. profile_names[profile])
+    if can then
+        -- The identifier is the sender's identity: a message whose own type and address give
+        -- another one was sent by a station that is not who it claims (the receivers drop it).
+        local want, why = can_id_for_message(buf, mtype, address, plen)
+        local same = want ~= nil and want == can.id
+        tree:add(F.can_identity_ok, same):set_generated()
+        if want then tree:add(F.can_expected_id, want):set_generated() end
+        if not same then
+            local text = want and string.format("on 0x%03x, but its type and address belong on 0x%03x", can.id, want)
+                or string.format("on 0x%03x: %s", can.id, why)
+            tree:add_proto_expert_info(ex_identity, "identity mismatch " .. text)
+            pinfo.cols.info:append(" [IDENTITY MISMATCH]")
+        end
+    end
     local err
     if exchange_of[mtype] then
         err = dissect_cyclic(tree, buf, 16, plen, mtype, profile, address, pinfo)
@@ -364,12 +426,113 @@ function vdc.dissector(buf, pinfo, root)
     return n
 end
 
+---------------------------------------------------------------------------------------------
+-- CAN: reassembly per identifier, in capture order (docs/protocol.md 6.4). Wireshark hands
+-- each frame's data here; the first pass (pinfo.visited false) joins the segments and keeps,
+-- per frame number, what the segment was and, on a LAST segment, the whole message. Later
+-- passes (and the GUI) only read that back.
+local can_id_field = Field.new("can.id")
+local kSlotBytes = 1024  -- the reassembler's slot (CanReassembler::kSlotBytes)
+local partial = {}   -- identifier -> { bytes = ByteArray, next = index, frames = { numbers } }
+local segments = {}  -- frame number -> { index, last, err, reassembled_in }
+local messages = {}  -- frame number of a LAST segment -> { bytes = ByteArray, frames = { numbers } }
+
+function vdc.init()
+    partial, segments, messages = {}, {}, {}
+end
+
+local function dissect_can(buf, pinfo, root, id)
+    local n = buf:len()
+    if not pinfo.visited then
+        local s = {}
+        if n < 1 then
+            s.err = "empty frame: no segment header"
+        else
+            local hdr = buf(0, 1):uint()
+            s.index, s.last = bit32.band(hdr, 0x7F), bit32.band(hdr, 0x80) ~= 0
+            local p = partial[id]
+            if s.index == 0 then
+                if p then
+                    s.err = string.format("lost_last_segment: the message of frame %d (%d segments) on this identifier never got its last segment",
+                        p.frames[1], #p.frames)
+                end
+                p = { bytes = ByteArray.new(), next = 0, frames = {} }
+                partial[id] = p
+            elseif p == nil then
+                s.err = "segment_without_start: index " .. s.index .. " with no index 0 before it"
+            elseif s.index ~= p.next then
+                s.err = string.format("segment_out_of_order: index %d, expected %d (message of frame %d lost)", s.index, p.next, p.frames[1])
+                partial[id] = nil
+                p = nil
+            end
+            if p then
+                if n > 1 then p.bytes:append(buf(1, n - 1):bytes()) end
+                p.next = s.index + 1
+                p.frames[#p.frames + 1] = pinfo.number
+                if p.bytes:len() > kSlotBytes or p.next >= 128 then
+                    s.err = "too_long: more than " .. kSlotBytes .. " bytes or 128 segments"
+                    partial[id] = nil
+                elseif s.last then
+                    messages[pinfo.number] = p
+                    for _, fn in ipairs(p.frames) do
+                        if segments[fn] then segments[fn].reassembled_in = pinfo.number end
+                    end
+                    s.reassembled_in = pinfo.number
+                    partial[id] = nil
+                end
+            end
+        end
+        segments[pinfo.number] = s
+    end
+    local s = segments[pinfo.number] or {}
+    local st = root:add(F.can_seg, buf())
+    st:set_text(string.format("vdcbus CAN segment, id 0x%03x (function %d, node %d)", id, bit32.rshift(id, 7), bit32.band(id, 0x7F)))
+    if n >= 1 then
+        st:add(F.can_seg_index, buf(0, 1))
+        st:add(F.can_seg_last, buf(0, 1))
+        if n > 1 then st:add(F.can_seg_data, buf(1, n - 1)) end
+        st:append_text(string.format(", index %d%s", s.index or 0, s.last and ", LAST" or ""))
+    end
+    if s.reassembled_in then st:add(F.can_reassembled_in, s.reassembled_in):set_generated() end
+    pinfo.cols.protocol = "VDCBUS"
+    if s.err then
+        st:add_proto_expert_info(ex_seg, s.err)
+        pinfo.cols.info = string.format("vdcbus segment error on 0x%03x: %s", id, s.err)
+    end
+    local m = messages[pinfo.number]
+    if m then
+        local tvb = m.bytes:tvb("Reassembled vdc message")
+        dissect_message(tvb, pinfo, root, { id = id, frames = m.frames })
+    elseif not s.err then
+        pinfo.cols.info = string.format("vdcbus segment %d on 0x%03x%s", s.index or 0, id,
+            s.reassembled_in and (" (message in frame " .. s.reassembled_in .. ")") or "")
+    end
+    return n
+end
+
+function vdc.dissector(buf, pinfo, root)
+    local cid = can_id_field()
+    if cid then return dissect_can(buf, pinfo, root, cid.value) end
+    return dissect_message(buf, pinfo, root, nil)
+end
+
 local registered_ethertype = nil
+local registered_can = false
 local function register()
     local t = DissectorTable.get("ethertype")
     if registered_ethertype ~= nil then t:remove(registered_ethertype, vdc) end
     registered_ethertype = vdc.prefs.ethertype
     t:add(registered_ethertype, vdc)
+    -- 11-bit identifiers of functions 0-8 (STATE_COMMAND ... DISCOVERY/DESCRIPTOR replies).
+    local ok, can = pcall(DissectorTable.get, "can.id")
+    if ok and can then
+        if vdc.prefs.can ~= registered_can then
+            for id = 0, 8 * 128 + 127 do
+                if vdc.prefs.can then can:add(id, vdc) else can:remove(id, vdc) end
+            end
+            registered_can = vdc.prefs.can
+        end
+    end
 end
 function vdc.prefs_changed() register() end
 register()

@@ -123,25 +123,22 @@ bool from_master(MsgType t) {
     }
 }
 
-DecodedFrame decode_frame(std::span<const std::uint8_t> bytes, std::size_t wire_length, std::int64_t timestamp_ns,
-                          std::uint16_t ethertype, const proto::WireScales& scales) {
-    DecodedFrame f;
-    f.timestamp_ns = timestamp_ns;
-    f.captured = bytes.size();
-    f.wire_length = wire_length;
-    const auto eth = proto::parse_eth_header(bytes, ethertype);
-    if (eth.error == Error::short_buffer) {
-        f.error = eth.error;
-        return f;
+const char* segment_error_name(SegmentError e) {
+    switch (e) {
+        case SegmentError::none: return "none";
+        case SegmentError::out_of_order: return "segment_out_of_order";
+        case SegmentError::without_start: return "segment_without_start";
+        case SegmentError::lost_last_segment: return "lost_last_segment";
+        case SegmentError::too_long: return "too_long";
+        case SegmentError::no_slot: return "no_slot";
+        case SegmentError::empty_frame: return "empty_frame";
+        case SegmentError::unfinished_at_end: return "unfinished_at_end";
     }
-    f.ethernet_ok = true;
-    f.eth = eth.value;
-    if (!eth.ok()) {
-        f.error = eth.error;
-        return f;
-    }
+    return "unknown";
+}
+
+void decode_vdc_message(DecodedFrame& f, std::span<const std::uint8_t> msg, const proto::WireScales& scales) {
     f.is_vdc = true;
-    const std::span<const std::uint8_t> msg = proto::eth_payload(bytes);
     const auto m = proto::decode_message(msg);
     f.error = m.error;
     f.header = m.value.header;
@@ -153,12 +150,11 @@ DecodedFrame decode_frame(std::span<const std::uint8_t> bytes, std::size_t wire_
     // profile, tag, total length, CRC, payload. Only errors past the CRC mean it was checked.
     f.crc_checked = m.ok() || m.error == Error::bad_crc;
     f.crc_ok = m.ok();
-    if (!m.ok()) return f;
+    if (!m.ok()) return;
 
     proto::ProtocolConfig cfg;
     cfg.profile = f.header.profile;  // decode whatever profile the sender used
     cfg.scales = scales;
-    cfg.ethertype = ethertype;
     switch (f.header.type) {
         case MsgType::a_request:
         case MsgType::a_reply:
@@ -167,6 +163,27 @@ DecodedFrame decode_frame(std::span<const std::uint8_t> bytes, std::size_t wire_
         case MsgType::d: decode_cyclic(f, m.value, cfg); break;
         default: decode_management(f, m.value); break;
     }
+}
+
+DecodedFrame decode_frame(std::span<const std::uint8_t> bytes, std::size_t wire_length, std::int64_t timestamp_ns,
+                          std::uint16_t ethertype, const proto::WireScales& scales) {
+    DecodedFrame f;
+    f.timestamp_ns = timestamp_ns;
+    f.captured = bytes.size();
+    f.wire_length = wire_length;
+    f.link = Link::ethernet;
+    const auto eth = proto::parse_eth_header(bytes, ethertype);
+    if (eth.error == Error::short_buffer) {
+        f.error = eth.error;
+        return f;
+    }
+    f.ethernet_ok = true;
+    f.eth = eth.value;
+    if (!eth.ok()) {
+        f.error = eth.error;
+        return f;
+    }
+    decode_vdc_message(f, proto::eth_payload(bytes), scales);
     return f;
 }
 

@@ -1,14 +1,20 @@
-// vdc-dump: decode vdcbus traffic live (libpcap) or from a pcap/pcapng file with the
-// protocol library's decoders, print every message with physical values, or rebuild the
-// cycles and report timing, loss and errors (--summary). Exit 0 ok, 2 bad input or usage.
+// vdc-dump: decode vdcbus traffic live (libpcap) or from a pcap/pcapng file or a candump log
+// with the protocol library's decoders, print every message with physical values, or rebuild
+// the cycles and report timing, loss and errors (--summary). The link layer (Ethernet, or CAN
+// with segment reassembly) is a thin edge; every message then takes the same path.
+// Exit 0 ok, 2 bad input or usage.
 #include <CLI/CLI.hpp>
 #include <pcap/pcap.h>
 
 #include <csignal>
 #include <cstdio>
 #include <iostream>
+#include <memory>
+#include <vector>
 #include <string>
 
+#include "can_link.hpp"
+#include "candump.hpp"
 #include "frame.hpp"
 #include "output.hpp"
 #include "summary.hpp"
@@ -40,26 +46,56 @@ bool parse_ethertype(const std::string& s, std::uint16_t& out) {
     }
 }
 
+// What the capture's link type makes of a record.
+enum class Source { ethernet, can };
+
+struct LinkChoice {
+    Source source = Source::ethernet;
+    vdc::dump::CanLinkType can = vdc::dump::CanLinkType::socketcan;
+};
+
+bool choose_link(int dlt, LinkChoice& out) {
+    switch (dlt) {
+        case DLT_EN10MB: out = {Source::ethernet, {}}; return true;
+        case vdc::dump::kDltCanSocketcan: out = {Source::can, vdc::dump::CanLinkType::socketcan}; return true;
+        case vdc::dump::kDltLinuxSll: out = {Source::can, vdc::dump::CanLinkType::sll}; return true;
+        case vdc::dump::kDltLinuxSll2: out = {Source::can, vdc::dump::CanLinkType::sll2}; return true;
+        default: return false;
+    }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
     CLI::App app{
-        "vdc-dump: decode vdcbus frames (docs/protocol.md) live from an interface or from a pcap/pcapng file, "
-        "with the protocol library's decoders. Prints one line (or block) per message with physical values and "
-        "units, or one JSON object per line (--json); --summary rebuilds every cycle (A request -> A replies -> B "
-        "-> C replies -> D, keyed by the cycle counter) and reports communication time, reply latencies, lost, "
-        "duplicate, out-of-order and corrupt messages per module. Exit status: 0 ok, 2 bad input or usage. "
+        "vdc-dump: decode vdcbus messages (docs/protocol.md) live from an interface, from a pcap/pcapng file or "
+        "from a candump log, with the protocol library's decoders. Ethernet (EtherType 0x88B5) and CAN / CAN FD "
+        "(SocketCAN; the link type is read from the capture: DLT_CAN_SOCKETCAN, or DLT_LINUX_SLL/SLL2 as "
+        "'tcpdump -i any' writes) are both understood; CAN segments are reassembled per identifier and a message "
+        "on an identifier that is not its own is reported (identity mismatch). Prints one line (or block) per "
+        "message with physical values and units, or one JSON object per line (--json); --summary rebuilds every "
+        "cycle (A request -> A replies -> B -> C replies -> D, keyed by the cycle counter) and reports "
+        "communication time, reply latencies, lost, duplicate, out-of-order and corrupt messages per module, and "
+        "on CAN segment errors and identity mismatches. Exit status: 0 ok, 2 bad input or usage. "
         "See docs/debugging.md."};
-    std::string iface, rfile, wfile, robot, ethertype_text;
+    std::string iface, rfile, cfile, wfile, robot, ethertype_text;
     long long count = -1;
     bool json = false, summary = false;
     auto* i_opt = app.add_option("-i,--interface", iface,
-                                 "capture live on this interface (needs CAP_NET_RAW/root); BPF filter "
-                                 "'ether proto <ethertype>'");
-    auto* r_opt = app.add_option("-r,--read", rfile, "read a capture file (pcap or pcapng, Ethernet link type)");
-    i_opt->excludes(r_opt);
-    r_opt->excludes(i_opt);
-    app.add_option("-w,--write", wfile, "also write every frame read or captured to this pcap file");
+                                 "capture live on this interface (needs CAP_NET_RAW/root): Ethernet with the BPF "
+                                 "filter 'ether proto <ethertype>', or a SocketCAN interface (can0, vcan0; no filter)");
+    auto* r_opt = app.add_option("-r,--read", rfile,
+                                 "read a capture file (pcap or pcapng; Ethernet, DLT_CAN_SOCKETCAN, or DLT_LINUX_SLL/"
+                                 "SLL2 with CAN frames)");
+    auto* c_opt = app.add_option("--candump", cfile,
+                                 "read a candump log (can-utils 'candump -l' file or 'candump -L' output: "
+                                 "'(SECONDS.MICROS) IF ID#DATA', CAN FD 'ID##FDATA')");
+    i_opt->excludes(r_opt, c_opt);
+    r_opt->excludes(i_opt, c_opt);
+    c_opt->excludes(i_opt, r_opt);
+    app.add_option("-w,--write", wfile,
+                   "also write every frame read or captured to this pcap file (a candump log is written as "
+                   "DLT_CAN_SOCKETCAN)");
     app.add_option("-c,--count", count, "stop after this many frames")->check(CLI::PositiveNumber);
     app.add_flag("--json", json, "one JSON object per line per message; with --summary, one summary object");
     app.add_flag("--summary", summary, "rebuild the cycles and print timing and error statistics instead of messages");
@@ -91,7 +127,7 @@ int main(int argc, char** argv) {
         return rc == 0 ? 0 : 2;
     }
     vdc::support::make_program_logger("vdc-dump");
-    if (iface.empty() && rfile.empty()) return fail("give -i INTERFACE or -r FILE (see --help)");
+    if (iface.empty() && rfile.empty() && cfile.empty()) return fail("give -i INTERFACE, -r FILE or --candump LOG (see --help)");
 
     vdc::proto::ProtocolConfig cfg;
     if (!robot.empty()) {
@@ -106,33 +142,58 @@ int main(int argc, char** argv) {
 
     char errbuf[PCAP_ERRBUF_SIZE] = {};
     pcap_t* h = nullptr;
-    const std::string source = iface.empty() ? rfile : iface;
-    if (!rfile.empty()) {
+    LinkChoice link{Source::can, vdc::dump::CanLinkType::socketcan};
+    std::unique_ptr<vdc::dump::CandumpReader> log;
+    const std::string source = !iface.empty() ? iface : !rfile.empty() ? rfile : cfile;
+    if (!cfile.empty()) {
+        log = std::make_unique<vdc::dump::CandumpReader>(cfile);
+        if (!log->ok()) return fail(log->error());
+        // For -w only: the log's frames go out as SocketCAN records.
+        h = pcap_open_dead_with_tstamp_precision(vdc::dump::kDltCanSocketcan, 65535, PCAP_TSTAMP_PRECISION_NANO);
+        if (!h) return fail("pcap_open_dead failed");
+    } else if (!rfile.empty()) {
         h = pcap_open_offline_with_tstamp_precision(rfile.c_str(), PCAP_TSTAMP_PRECISION_NANO, errbuf);
         if (!h) return fail(rfile + ": " + errbuf);
     } else {
-        h = pcap_create(iface.c_str(), errbuf);
+        auto open_live = [&](int snaplen) -> pcap_t* {
+            pcap_t* p = pcap_create(iface.c_str(), errbuf);
+            if (!p) return nullptr;
+            pcap_set_snaplen(p, snaplen);
+            pcap_set_promisc(p, 1);
+            pcap_set_immediate_mode(p, 1);
+            pcap_set_timeout(p, 100);
+            pcap_set_tstamp_precision(p, PCAP_TSTAMP_PRECISION_NANO);  // falls back to us if unsupported
+            if (pcap_activate(p) < 0) {
+                std::snprintf(errbuf, sizeof errbuf, "%s", pcap_geterr(p));
+                pcap_close(p);
+                return nullptr;
+            }
+            return p;
+        };
+        h = open_live(65535);
         if (!h) return fail(iface + ": " + errbuf);
-        pcap_set_snaplen(h, 65535);
-        pcap_set_promisc(h, 1);
-        pcap_set_immediate_mode(h, 1);
-        pcap_set_timeout(h, 100);
-        pcap_set_tstamp_precision(h, PCAP_TSTAMP_PRECISION_NANO);  // falls back to us if unsupported
-        const int rc = pcap_activate(h);
-        if (rc < 0) {
-            const std::string e = pcap_geterr(h);
+        // A SocketCAN record is at most 72 bytes. In immediate mode libpcap's ring has one slot
+        // per snaplen-sized frame, so 65535 leaves room for only a few dozen frames: a burst of
+        // CAN frames (every segment is one) would be dropped while we print. Reopen smaller.
+        if (pcap_datalink(h) == vdc::dump::kDltCanSocketcan) {
             pcap_close(h);
-            return fail(iface + ": " + e);
+            h = open_live(256);
+            if (!h) return fail(iface + ": " + errbuf);
         }
     }
-    const int dlt = pcap_datalink(h);
-    if (dlt != DLT_EN10MB) {
-        const char* name = pcap_datalink_val_to_name(dlt);
-        pcap_close(h);
-        return fail(source + ": link type " + std::to_string(dlt) + " (" + (name ? name : "?") +
-                    ") is not Ethernet (DLT_EN10MB); vdcbus frames are raw Ethernet");
+    if (!log) {
+        const int dlt = pcap_datalink(h);
+        if (!choose_link(dlt, link)) {
+            const char* name = pcap_datalink_val_to_name(dlt);
+            pcap_close(h);
+            return fail(source + ": link type " + std::to_string(dlt) + " (" + (name ? name : "?") +
+                        ") is not Ethernet (DLT_EN10MB) nor CAN (DLT_CAN_SOCKETCAN, DLT_LINUX_SLL, DLT_LINUX_SLL2); "
+                        "vdcbus frames are raw Ethernet or SocketCAN");
+        }
     }
-    if (!iface.empty()) {
+    // Live Ethernet: only the bus's EtherType. SocketCAN and the "any" device get no filter: an
+    // Ethernet filter does not apply there, and the CAN edge tells vdc identifiers from others.
+    if (!iface.empty() && link.source == Source::ethernet) {
         char expr[64];
         std::snprintf(expr, sizeof expr, "ether proto 0x%04x", cfg.ethertype);
         bpf_program prog{};
@@ -153,14 +214,58 @@ int main(int argc, char** argv) {
         }
     }
     const bool nano = pcap_get_tstamp_precision(h) == PCAP_TSTAMP_PRECISION_NANO;
-    g_handle = h;
+    if (!log) g_handle = h;
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
 
     vdc::dump::CycleTracker tracker(deadlines);
+    vdc::dump::CanMessageStream can_stream(cfg.scales);
+    std::vector<vdc::dump::DecodedFrame> events;
+    // Every event of either link goes the same way: into the summary, or printed.
+    auto emit = [&](const vdc::dump::DecodedFrame& f) {
+        if (summary) {
+            tracker.add(f);
+        } else if (json) {
+            // Other EtherTypes and other CAN frames are left out of JSON (shown in text).
+            const bool other = f.link == vdc::dump::Link::can ? f.can.event == vdc::dump::CanEvent::not_vdc
+                                                              : (f.ethernet_ok && !f.is_vdc);
+            if (!other) std::cout << vdc::support::json_line(vdc::dump::frame_json(f)) << '\n';
+        } else {
+            std::cout << vdc::dump::frame_text(f) << '\n';
+        }
+    };
+    auto take_can = [&](const vdc::dump::CanRecord& r) {
+        events.clear();
+        can_stream.push(r, events);
+        for (const auto& f : events) emit(f);
+    };
     int rc = 0;
     long long n = 0;
+    std::int64_t last_ts = 0;
     while (count < 0 || n < count) {
+        if (log) {
+            vdc::dump::CanRecord r;
+            const auto next = log->next(r);
+            if (next == vdc::dump::CandumpReader::Next::end) break;
+            if (next == vdc::dump::CandumpReader::Next::error) {
+                spdlog::error("{} (after {} frames)", log->error(), n);
+                rc = 2;
+                break;
+            }
+            ++n;
+            tracker.record();
+            last_ts = r.timestamp_ns;
+            if (dumper) {
+                const std::vector<std::uint8_t> rec = vdc::dump::socketcan_record(r);
+                pcap_pkthdr ph{};
+                ph.ts.tv_sec = static_cast<time_t>(r.timestamp_ns / 1000000000);
+                ph.ts.tv_usec = static_cast<suseconds_t>(r.timestamp_ns % 1000000000);  // ns: the dumper's precision
+                ph.caplen = ph.len = static_cast<bpf_u_int32>(rec.size());
+                pcap_dump(reinterpret_cast<u_char*>(dumper), &ph, rec.data());
+            }
+            take_can(r);
+            continue;
+        }
         pcap_pkthdr* hdr = nullptr;
         const u_char* data = nullptr;
         const int r = pcap_next_ex(h, &hdr, &data);
@@ -173,20 +278,38 @@ int main(int argc, char** argv) {
             break;
         }
         ++n;
+        tracker.record();
         if (dumper) pcap_dump(reinterpret_cast<u_char*>(dumper), hdr, data);
         const std::int64_t ts = static_cast<std::int64_t>(hdr->ts.tv_sec) * 1000000000 +
                                 static_cast<std::int64_t>(hdr->ts.tv_usec) * (nano ? 1 : 1000);
-        const auto f = vdc::dump::decode_frame({data, hdr->caplen}, hdr->len, ts, cfg.ethertype, cfg.scales);
-        if (summary) {
-            tracker.add(f);
-        } else if (json) {
-            if (f.is_vdc || !f.ethernet_ok) std::cout << vdc::support::json_line(vdc::dump::frame_json(f)) << '\n';
+        last_ts = ts;
+        if (link.source == Source::ethernet) {
+            emit(vdc::dump::decode_frame({data, hdr->caplen}, hdr->len, ts, cfg.ethertype, cfg.scales));
         } else {
-            std::cout << vdc::dump::frame_text(f) << '\n';
+            vdc::dump::CanRecord cr;
+            std::string why;
+            if (vdc::dump::parse_can_record(link.can, {data, hdr->caplen}, ts, cr, why)) {
+                take_can(cr);
+            } else {
+                // Not a CAN frame (another protocol on the "any" device, a cut record): other traffic.
+                vdc::dump::DecodedFrame o;
+                o.timestamp_ns = ts;
+                o.link = vdc::dump::Link::can;
+                o.captured = hdr->caplen;
+                o.wire_length = hdr->len;
+                o.can.event = vdc::dump::CanEvent::not_vdc;
+                if (!summary && !json) std::cout << vdc::dump::timestamp_text(ts) << " not a CAN frame: " << why << '\n';
+                else if (summary) tracker.add(o);
+            }
         }
         if (!iface.empty()) std::cout.flush();
     }
     g_handle = nullptr;
+    if (link.source == Source::can) {
+        events.clear();
+        can_stream.finish(last_ts, events);
+        for (const auto& f : events) emit(f);
+    }
     if (dumper) pcap_dump_close(dumper);
     pcap_close(h);
     if (summary) {

@@ -1,5 +1,7 @@
 #include "output.hpp"
 
+#include "can_link.hpp"
+
 #include <algorithm>
 #include <cinttypes>
 #include <cstdio>
@@ -21,6 +23,35 @@ std::string timestamp(std::int64_t ns) {
     const std::int64_t sec = ns / 1000000000, frac = ns % 1000000000;
     std::snprintf(s, sizeof s, "%" PRId64 ".%09" PRId64, sec, frac < 0 ? -frac : frac);
     return s;
+}
+
+std::string hex_id(std::uint32_t id, bool extended) {
+    char s[16];
+    std::snprintf(s, sizeof s, extended ? "0x%08x" : "0x%03x", id);
+    return s;
+}
+
+const char* can_function_name(std::uint8_t f) {
+    static const char* const names[] = {"STATE_COMMAND", "STATUS_REPORT", "D", "B", "A_REQUEST",
+                                        "A_REPLY", "C_REPLY", "MGMT_REQUEST", "MGMT_REPLY"};
+    return f < 9 ? names[f] : "?";
+}
+
+// "can 0x105 (A_REPLY, node 5, 4 segments, FD BRS)": the identifier is the sender's identity.
+std::string can_identity_text(const DecodedFrame& f) {
+    const CanInfo& c = f.can;
+    const bool ext = (c.raw_id & kCanEffFlag) != 0;
+    std::string s = "can " + hex_id(c.id, ext);
+    if (c.event == CanEvent::not_vdc) return s;
+    char b[128];
+    std::snprintf(b, sizeof b, " (%s, node %u", can_function_name(proto::can_id_function(c.id)), proto::can_id_node(c.id));
+    s += b;
+    if (c.segments != 1) {
+        std::snprintf(b, sizeof b, ", %zu segments", c.segments);
+        s += b;
+    }
+    if (c.fd) s += (c.fd_flags & kCanFdBrs) ? ", FD BRS" : ", FD";
+    return s + ")";
 }
 
 template <class V>
@@ -184,11 +215,44 @@ ordered_json management_json(const DecodedFrame& f) {
 
 }  // namespace
 
+std::string timestamp_text(std::int64_t ns) { return timestamp(ns); }
+
 ordered_json frame_json(const DecodedFrame& f) {
     ordered_json j;
     j["ts"] = timestamp(f.timestamp_ns);
+    j["link"] = f.link == Link::can ? "can" : "ethernet";
     j["captured"] = f.captured;
     j["length"] = f.wire_length;
+    if (f.link == Link::can) {
+        const CanInfo& c = f.can;
+        const bool ext = (c.raw_id & kCanEffFlag) != 0;
+        j["can_id"] = hex_id(c.id, ext);
+        j["event"] = c.event == CanEvent::message ? "message" : c.event == CanEvent::not_vdc ? "not_vdc" : "segment_error";
+        if (c.event == CanEvent::not_vdc) {
+            j["extended"] = ext;
+            j["remote"] = (c.raw_id & kCanRtrFlag) != 0;
+            j["error_frame"] = (c.raw_id & kCanErrFlag) != 0;
+            j["fd"] = c.fd;
+            return j;
+        }
+        j["can_function"] = proto::can_id_function(c.id);
+        j["can_node"] = proto::can_id_node(c.id);
+        j["fd"] = c.fd;
+        j["brs"] = (c.fd_flags & kCanFdBrs) != 0;
+        j["segments"] = c.segments;
+        j["first_segment_ts"] = timestamp(c.first_segment_ns);
+        if (c.event == CanEvent::segment_error) {
+            j["error"] = segment_error_name(c.segment_error);
+            j["segment_index"] = c.segment_index;
+            j["message_lost"] = c.message_lost;
+            return j;
+        }
+        j["identity_ok"] = c.identity_checked ? ordered_json(c.identity_ok) : ordered_json(nullptr);
+        if (c.identity_checked && !c.identity_ok) {
+            if (c.identity_error == proto::Error::ok) j["expected_can_id"] = hex_id(c.expected_id, false);
+            else j["identity_error"] = std::string(proto::to_string(c.identity_error));
+        }
+    }
     if (f.ethernet_ok) {
         j["src"] = mac(f.eth.src);
         j["dst"] = mac(f.eth.dst);
@@ -235,19 +299,50 @@ ordered_json frame_json(const DecodedFrame& f) {
 std::string frame_text(const DecodedFrame& f) {
     char b[512];
     std::string s = timestamp(f.timestamp_ns);
-    if (!f.ethernet_ok) {
-        std::snprintf(b, sizeof b, " runt frame (%zu bytes): %s", f.captured, std::string(proto::to_string(f.error)).c_str());
-        return s + b;
-    }
-    s += " " + mac(f.eth.src) + " > " + mac(f.eth.dst);
-    if (!f.is_vdc) {
-        std::snprintf(b, sizeof b, " ethertype 0x%04x, not vdc (%zu bytes)", f.eth.ethertype, f.wire_length);
-        return s + b;
-    }
-    if (!f.header_read) {
-        std::snprintf(b, sizeof b, " vdc message too short (%zu bytes after the Ethernet header): %s",
-                      f.captured - proto::kEthHeaderBytes, std::string(proto::to_string(f.error)).c_str());
-        return s + b;
+    if (f.link == Link::can) {
+        const CanInfo& c = f.can;
+        s += " " + can_identity_text(f);
+        if (c.event == CanEvent::not_vdc) {
+            const char* what = (c.raw_id & kCanErrFlag)   ? "error frame"
+                               : (c.raw_id & kCanRtrFlag) ? "remote frame"
+                               : (c.raw_id & kCanEffFlag) ? "extended frame"
+                                                          : "function beyond 8";
+            std::snprintf(b, sizeof b, " %s, not vdc (%zu bytes)", what, f.wire_length);
+            return s + b;
+        }
+        if (c.event == CanEvent::segment_error) {
+            if (c.segment_error == SegmentError::unfinished_at_end) {
+                std::snprintf(b, sizeof b, " capture ended inside a message (%zu segments since %s)", c.segments,
+                              timestamp(c.first_segment_ns).c_str());
+            } else if (c.segment_error == SegmentError::lost_last_segment) {
+                std::snprintf(b, sizeof b, " SEGMENT ERROR lost_last_segment: a new message started; the one since %s "
+                              "(%zu segments) never got its last segment: lost", timestamp(c.first_segment_ns).c_str(), c.segments);
+            } else {
+                std::snprintf(b, sizeof b, " SEGMENT ERROR %s at index %u%s", segment_error_name(c.segment_error),
+                              c.segment_index, c.message_lost ? ": message lost" : " (rest of a message already lost)");
+            }
+            return s + b;
+        }
+        if (!f.header_read) {
+            std::snprintf(b, sizeof b, " vdc message too short (%zu bytes reassembled): %s", f.captured,
+                          std::string(proto::to_string(f.error)).c_str());
+            return s + b;
+        }
+    } else {
+        if (!f.ethernet_ok) {
+            std::snprintf(b, sizeof b, " runt frame (%zu bytes): %s", f.captured, std::string(proto::to_string(f.error)).c_str());
+            return s + b;
+        }
+        s += " " + mac(f.eth.src) + " > " + mac(f.eth.dst);
+        if (!f.is_vdc) {
+            std::snprintf(b, sizeof b, " ethertype 0x%04x, not vdc (%zu bytes)", f.eth.ethertype, f.wire_length);
+            return s + b;
+        }
+        if (!f.header_read) {
+            std::snprintf(b, sizeof b, " vdc message too short (%zu bytes after the Ethernet header): %s",
+                          f.captured - proto::kEthHeaderBytes, std::string(proto::to_string(f.error)).c_str());
+            return s + b;
+        }
     }
     const proto::Header& h = f.header;
     const bool m = f.type_known && from_master(h.type);
@@ -263,6 +358,15 @@ std::string frame_text(const DecodedFrame& f) {
     if (f.error != proto::Error::ok) s += " error " + std::string(proto::to_string(f.error));
     if (f.captured < f.wire_length) {
         std::snprintf(b, sizeof b, " (record cut: %zu of %zu bytes)", f.captured, f.wire_length);
+        s += b;
+    }
+    if (f.link == Link::can && f.can.identity_checked && !f.can.identity_ok) {
+        if (f.can.identity_error == proto::Error::ok)
+            std::snprintf(b, sizeof b, " IDENTITY MISMATCH: its type and address belong on 0x%03x (dropped by the receiver)",
+                          f.can.expected_id);
+        else
+            std::snprintf(b, sizeof b, " IDENTITY MISMATCH: no CAN identifier for it (%s; dropped by the receiver)",
+                          std::string(proto::to_string(f.can.identity_error)).c_str());
         s += b;
     }
     if (!f.crc_ok) return s;
@@ -348,6 +452,11 @@ ordered_json summary_json(const Summary& s) {
         mj["crc_errors"] = m.crc_errors;
         mj["decode_errors"] = m.decode_errors;
         mj["saturated_packages"] = m.saturated;
+        if (s.can) {
+            mj["identity_mismatch"] = m.identity_mismatch;
+            mj["segment_errors"] = m.segment_errors;
+            mj["messages_lost_in_segments"] = m.messages_lost;
+        }
         mj["reply_latency_us"] = pct_json(m.a_latency_us);
         mj["c_reply_latency_us"] = pct_json(m.c_latency_us);
         mods[std::to_string(a)] = mj;
@@ -362,6 +471,27 @@ ordered_json summary_json(const Summary& s) {
                                {"out_of_order", s.master.out_of_order}, {"crc_errors", s.master.crc_errors},
                                {"decode_errors", s.master.decode_errors}, {"missing_b", s.master.missing_b},
                                {"missing_d", s.master.missing_d}};
+    if (s.can) {
+        j["master"]["identity_mismatch"] = s.master.identity_mismatch;
+        j["master"]["segment_errors"] = s.master.segment_errors;
+        j["master"]["messages_lost_in_segments"] = s.master.messages_lost;
+        const CanStats& c = s.can_stats;
+        j["can"] = ordered_json{{"messages", c.messages},
+                                {"segments", c.segments},
+                                {"multi_segment_messages", c.multi_segment_messages},
+                                {"not_vdc_frames", c.not_vdc_frames},
+                                {"segment_errors", c.segment_errors},
+                                {"segment_out_of_order", c.out_of_order},
+                                {"segment_without_start", c.without_start},
+                                {"lost_last_segment", c.lost_last_segment},
+                                {"too_long", c.too_long},
+                                {"no_slot", c.no_slot},
+                                {"empty_frames", c.empty_frames},
+                                {"messages_lost", c.messages_lost},
+                                {"unfinished_at_end", c.unfinished_at_end},
+                                {"identity_mismatch", c.identity_mismatch}};
+    }
+    j["link"] = s.can ? "can" : "ethernet";
     j["lost_replies"] = lost;
     j["duplicates"] = dup + s.master.duplicate;
     j["crc_errors"] = crc + s.master.crc_errors;
@@ -422,6 +552,18 @@ std::string summary_text(const Summary& s) {
                   s.complete_cycles, s.incomplete_cycles);
     o += b;
     o += "communication time: " + pct_text(s.comm_us) + "\n";
+    if (s.can) {
+        const CanStats& c = s.can_stats;
+        std::snprintf(b, sizeof b,
+                      "CAN: %" PRIu64 " messages in %" PRIu64 " segments (%" PRIu64 " segmented), %" PRIu64
+                      " other frames; segment errors %" PRIu64 " (out of order %" PRIu64 ", without start %" PRIu64
+                      ", lost last segment %" PRIu64 ", too long %" PRIu64 ", no slot %" PRIu64 ", empty %" PRIu64
+                      "), messages lost %" PRIu64 ", unfinished at the end %" PRIu64 ", identity mismatch %" PRIu64 "\n",
+                      c.messages, c.segments, c.multi_segment_messages, c.not_vdc_frames, c.segment_errors, c.out_of_order,
+                      c.without_start, c.lost_last_segment, c.too_long, c.no_slot, c.empty_frames, c.messages_lost,
+                      c.unfinished_at_end, c.identity_mismatch);
+        o += b;
+    }
     std::snprintf(b, sizeof b,
                   "master: %" PRIu64 " A requests, %" PRIu64 " B, %" PRIu64 " D frames; duplicate %" PRIu64
                   ", out of order %" PRIu64 ", CRC errors %" PRIu64 ", decode errors %" PRIu64 ", missing B %" PRIu64
@@ -439,6 +581,12 @@ std::string summary_text(const Summary& s) {
                       m.decode_errors, pct_text(m.a_latency_us).c_str());
         o += b;
         o += "        C reply latency: " + pct_text(m.c_latency_us) + "\n";
+        if (s.can && (m.identity_mismatch || m.segment_errors || m.messages_lost)) {
+            std::snprintf(b, sizeof b,
+                          "        CAN: identity mismatch %" PRIu64 ", segment errors %" PRIu64 ", messages lost in segments %" PRIu64 "\n",
+                          m.identity_mismatch, m.segment_errors, m.messages_lost);
+            o += b;
+        }
     }
     o += "\n" + histogram("communication time histogram:", s.comm_us);
     for (const auto& [a, m] : s.modules) {

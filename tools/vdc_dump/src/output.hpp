@@ -10,6 +10,9 @@
 
 namespace vdc::dump {
 
+// "SECONDS.NANOSECONDS", as in every line.
+std::string timestamp_text(std::int64_t ns);
+
 nlohmann::ordered_json frame_json(const DecodedFrame& f);
 std::string frame_text(const DecodedFrame& f);
 

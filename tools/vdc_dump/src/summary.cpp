@@ -1,5 +1,6 @@
 #include "summary.hpp"
 
+#include "vdcbus/protocol/can.hpp"
 #include "vdcbus/support/percentile.hpp"
 
 #include <algorithm>
@@ -40,8 +41,58 @@ void CycleTracker::note_newest(std::uint32_t c) {
     have_newest_ = true;
 }
 
+bool CycleTracker::add_can(const DecodedFrame& f) {
+    s_.can = true;
+    CanStats& c = s_.can_stats;
+    // Who sent on this identifier: the master for its functions, else the module of the node.
+    auto attribute = [&](std::uint64_t ModuleStats::*m, std::uint64_t MasterStats::*ms) {
+        if (proto::can_id_from_master(f.can.id)) ++(s_.master.*ms);
+        else ++(s_.modules[proto::can_id_node(f.can.id)].*m);
+    };
+    switch (f.can.event) {
+        case CanEvent::not_vdc:
+            ++c.not_vdc_frames;
+            ++s_.other_frames;
+            return false;
+        case CanEvent::segment_error:
+            if (f.can.segment_error == SegmentError::unfinished_at_end) {
+                ++c.unfinished_at_end;  // the capture, not the bus, cut it
+                return false;
+            }
+            ++c.segment_errors;
+            attribute(&ModuleStats::segment_errors, &MasterStats::segment_errors);
+            switch (f.can.segment_error) {
+                case SegmentError::out_of_order: ++c.out_of_order; break;
+                case SegmentError::without_start: ++c.without_start; break;
+                case SegmentError::lost_last_segment: ++c.lost_last_segment; break;
+                case SegmentError::too_long: ++c.too_long; break;
+                case SegmentError::no_slot: ++c.no_slot; break;
+                case SegmentError::empty_frame: ++c.empty_frames; break;
+                default: break;
+            }
+            if (f.can.message_lost) {
+                ++c.messages_lost;
+                attribute(&ModuleStats::messages_lost, &MasterStats::messages_lost);
+            }
+            return false;
+        case CanEvent::message: break;
+    }
+    ++c.messages;
+    c.segments += f.can.segments;
+    if (f.can.segments > 1) ++c.multi_segment_messages;
+    if (f.can.identity_checked && !f.can.identity_ok) {
+        // Sent by another station than it claims: the CAN transport drops it, so the master
+        // and the modules never use it.
+        ++c.identity_mismatch;
+        attribute(&ModuleStats::identity_mismatch, &MasterStats::identity_mismatch);
+        ++s_.vdc_messages;
+        return false;
+    }
+    return true;
+}
+
 void CycleTracker::add(const DecodedFrame& f) {
-    ++s_.frames;
+    if (f.link == Link::can && !add_can(f)) return;
     if (!f.is_vdc) {
         ++s_.other_frames;
         return;
@@ -111,7 +162,9 @@ void CycleTracker::add(const DecodedFrame& f) {
                     sl.d_ns = ts;
                 }
             }
-            (t == MsgType::b ? cy.last_b_ns : cy.last_d_ns) = ts;
+            // On CAN every module has its own B and D message: the phase ends at the last one.
+            std::int64_t& last_ns = t == MsgType::b ? cy.last_b_ns : cy.last_d_ns;
+            last_ns = std::max(last_ns, ts);
             std::int64_t& first_ns = t == MsgType::b ? cy.first_b_ns : cy.first_d_ns;
             if (first_ns < 0) first_ns = ts;
         }

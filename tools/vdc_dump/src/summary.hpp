@@ -31,6 +31,10 @@ struct ModuleStats {
     std::uint64_t crc_errors = 0;     // frames from this module that failed the CRC (address as read)
     std::uint64_t decode_errors = 0;  // CRC fine, payload rejected (bad_length, bad_address, ...)
     std::uint64_t saturated = 0;      // packages with the SATURATED bit (to or from the module)
+    // CAN only, attributed by the identifier (the sender's identity), not by what a message says:
+    std::uint64_t identity_mismatch = 0;  // a message on this module's identifier that is not its own: dropped
+    std::uint64_t segment_errors = 0;     // frames on its identifiers the reassembler refused
+    std::uint64_t messages_lost = 0;      // its messages dropped by the reassembler (a segment lost)
     std::vector<double> a_latency_us;  // A reply − A request
     std::vector<double> c_latency_us;  // C reply − the B frame carrying its package
 };
@@ -40,6 +44,21 @@ struct MasterStats {
     std::uint64_t duplicate = 0, out_of_order = 0, crc_errors = 0, decode_errors = 0;
     std::uint64_t missing_b = 0;  // asked module with no B package in its cycle
     std::uint64_t missing_d = 0;  // asked module with no D package in its cycle
+    std::uint64_t identity_mismatch = 0, segment_errors = 0, messages_lost = 0;  // CAN, as ModuleStats
+};
+
+// CAN captures: reassembly and identity (docs/protocol.md §6).
+struct CanStats {
+    std::uint64_t messages = 0;               // complete messages on vdc identifiers
+    std::uint64_t segments = 0;               // frames those messages took
+    std::uint64_t multi_segment_messages = 0;
+    std::uint64_t not_vdc_frames = 0;         // extended, remote, error frames, functions > 8
+    std::uint64_t segment_errors = 0;         // every refused frame and every lost last segment
+    std::uint64_t out_of_order = 0, without_start = 0, lost_last_segment = 0, too_long = 0, no_slot = 0,
+                  empty_frames = 0;
+    std::uint64_t messages_lost = 0;          // messages the reassembler dropped (one per lost message)
+    std::uint64_t unfinished_at_end = 0;      // identifiers inside a message when the capture ended
+    std::uint64_t identity_mismatch = 0;      // complete, intact, but not a message of their identifier
 };
 
 struct CycleReport {
@@ -54,6 +73,8 @@ struct CycleReport {
 };
 
 struct Summary {
+    bool can = false;                  // the capture was CAN (CanStats and identifiers apply)
+    CanStats can_stats;
     std::uint64_t frames = 0;          // records in the capture
     std::uint64_t other_frames = 0;    // not Ethernet or another EtherType
     std::uint64_t vdc_messages = 0;
@@ -79,6 +100,8 @@ public:
     };
     CycleTracker() = default;
     explicit CycleTracker(const Deadlines& d) : dl_(d) {}
+    void record() { ++s_.frames; }  // one record of the capture (a frame: Ethernet or CAN)
+    // One event of the link edge: an Ethernet frame, or a CAN message, segment error or other frame.
     void add(const DecodedFrame& f);
     Summary finish();
 
@@ -95,6 +118,7 @@ private:
         std::map<std::uint32_t, int> seen;  // (type << 8 | address-or-first) → copies
     };
     Cycle& cycle(std::uint32_t c);
+    bool add_can(const DecodedFrame& f);  // false: the event ends here (not a usable message)
     bool stale(std::uint32_t c) const { return have_newest_ && proto::cycle_newer(newest_, c); }
     void note_newest(std::uint32_t c);
 
