@@ -36,15 +36,22 @@ endif()
 # HIL capture test: needs vdc-hil (tools/vdc_hil) and the programs it starts.
 if(TARGET vdc-dump AND TARGET vdc-hil)
   add_executable(hil_capture_test hil_capture_test.cpp)
-  target_link_libraries(hil_capture_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_link_libraries(hil_capture_test PRIVATE vdc_hil_lib nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_include_directories(hil_capture_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)
   target_compile_definitions(hil_capture_test PRIVATE VDC_DUMP_BIN="$<TARGET_FILE:vdc-dump>"
-    VDC_HIL_BIN="$<TARGET_FILE:vdc-hil>")
+    VDC_HIL_BIN="$<TARGET_FILE:vdc-hil>" VDC_HIL="$<TARGET_FILE:vdc-hil>" VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(hil_capture_test vdc-dump vdc-hil)
   foreach(dep vdc-master vdc-moduled vdc-sim-arm)
     if(TARGET ${dep})
       add_dependencies(hil_capture_test ${dep})
     endif()
   endforeach()
-  gtest_discover_tests(hil_capture_test PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 300 DISCOVERY_TIMEOUT 60)
+  # On Ethernet natively; the CAN capture (vdc-hil --bus can) through tools/uml/run-can-tests.sh.
+  gtest_discover_tests(hil_capture_test TEST_FILTER "DumpHil.*" PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 300
+                       DISCOVERY_TIMEOUT 60)
+  add_test(NAME dump.hil_can COMMAND ${PROJECT_SOURCE_DIR}/tools/uml/run-can-tests.sh $<TARGET_FILE:hil_capture_test>
+           --gtest_filter=DumpHilCan.*)
+  set_tests_properties(dump.hil_can PROPERTIES LABELS hil SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE
+                       ENVIRONMENT "VDC_UML_TIMEOUT=240")
 endif()
 

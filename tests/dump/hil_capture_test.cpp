@@ -17,63 +17,71 @@
 #include <set>
 #include <thread>
 
+#include "background.hpp"
 #include "run_tool.hpp"
+#include "uml_hil.hpp"
 
 namespace fs = std::filesystem;
 using namespace vdc::dumptest;
 using nlohmann::json;
+using vdc::test::ensure_dev_shm;
 
 namespace {
 
-pid_t spawn_bg(const std::vector<std::string>& argv, const std::string& log) {
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&fa, 1, 2);
-    std::vector<char*> args;
-    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    pid_t pid = -1;
-    if (posix_spawnp(&pid, args[0], &fa, nullptr, args.data(), environ) != 0) pid = -1;
-    posix_spawn_file_actions_destroy(&fa);
-    return pid;
-}
-
-// Waits up to `timeout` for pid; true if it exited (status in *st).
-bool wait_for(pid_t pid, std::chrono::milliseconds timeout, int* st) {
-    const auto end = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < end) {
-        if (::waitpid(pid, st, WNOHANG) == pid) return true;
-        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+// Waits until vdc-hil (`hil`) has brought `link` up; what went wrong otherwise.
+std::string wait_for_link(pid_t hil, const std::string& link, const std::string& hil_log) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (!link_up(link)) {
+        int st = 0;
+        if (::waitpid(hil, &st, WNOHANG) == hil) return "vdc-hil ended before " + link + " appeared:\n" + slurp(hil_log);
+        if (std::chrono::steady_clock::now() > end) return link + " never came up";
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
-    return false;
+    return "";
 }
 
-// The interface exists and is administratively up (/sys/class/net/IF/flags has IFF_UP).
-bool link_up(const std::string& name) {
-    std::ifstream f("/sys/class/net/" + name + "/flags");
-    unsigned long flags = 0;
-    return f >> std::hex >> flags && (flags & IFF_UP) != 0;
-}
-
-// Whatever happens in the test, the child processes end and the temp dir goes.
-struct Cleanup {
-    std::vector<pid_t> pids;
-    fs::path dir;
-    ~Cleanup() {
-        for (pid_t p : pids) {
-            int st = 0;
-            if (p > 0 && ::waitpid(p, &st, WNOHANG) == 0) {
-                ::kill(p, SIGTERM);  // vdc-hil tears its namespaces and bridge down on SIGTERM
-                if (!wait_for(p, std::chrono::seconds(30), &st)) {
-                    ::kill(p, SIGKILL);
-                    ::waitpid(p, &st, 0);
-                }
-            }
-        }
-        if (!dir.empty()) fs::remove_all(dir);
+// What a capture's `vdc-dump --summary --json` must share with the master's own summary of the
+// same run: every cycle the master ran, each with its A request, none corrupt, and each
+// module's lost replies.
+void expect_summary_agrees(const json& master, const json& s, std::size_t modules) {
+    const long cycles = master["cycles"].get<long>();
+    // Every cycle the master ran is in the capture, each with its A request, none corrupt.
+    EXPECT_EQ(s["cycles"].get<long>(), cycles);
+    EXPECT_EQ(s["master"]["a_requests"].get<long>(), cycles);
+    std::set<std::uint32_t> seen;
+    for (const json& pc : s["per_cycle"]) {
+        seen.insert(pc["cycle"].get<std::uint32_t>());
+        EXPECT_FALSE(pc.contains("cut_by_capture_end")) << "cycle " << pc["cycle"];
     }
-};
+    ASSERT_EQ(seen.size(), static_cast<std::size_t>(cycles));
+    EXPECT_EQ(*seen.rbegin() - *seen.begin() + 1, static_cast<std::uint32_t>(cycles)) << "cycles are consecutive";
+    EXPECT_EQ(s["crc_errors"], 0);
+    // Loss: the master counts a reply lost when it is missing at its phase's deadline; the
+    // capture sees that as a reply that never came, came after the next phase's frame (the
+    // master sends B/D only after the deadline) or after A request + deadline (the master's
+    // wake-up precedes its A request). So every capture-lost reply is master-lost; the
+    // converse can miss only replies captured just before A request + deadline, within the
+    // wake-up → send latency (near_deadline, margin 50 us). Usually the counts are equal.
+    const json& names = master["module_names"];
+    ASSERT_EQ(names.size(), modules);
+    long near_total = 0;
+    for (std::size_t k = 0; k < names.size(); ++k) {
+        const std::string name = names[k].get<std::string>();
+        const long want = master["lost_replies"]["per_module"].value(name, 0L);
+        const json& mod = s["modules"][std::to_string(k + 1)];
+        const long got = mod["lost"].get<long>(), near = mod["near_deadline"].get<long>();
+        near_total += near;
+        EXPECT_LE(got, want) << name << ": the capture shows a loss the master did not count";
+        EXPECT_LE(want - got, near) << name << ": master lost " << want << ", capture " << got << ", near deadline " << near;
+    }
+    std::cout << "lost replies: master " << master["lost_replies"]["total"] << ", capture " << s["lost_replies"]
+              << " (near deadline " << near_total << ")\n";
+    const long complete = s["complete_cycles"].get<long>();
+    EXPECT_LE(complete, cycles);
+    if (master["lost_replies"]["total"].get<long>() == 0) EXPECT_EQ(complete, cycles);
+    std::cout << "master comm_us p50 " << master["comm_us"]["p50"] << ", capture comm_us p50 " << s["comm_us"]["p50"]
+              << "; complete cycles " << complete << " of " << cycles << "\n";
+}
 
 TEST(DumpHil, TcpdumpCaptureOfAHilRunAgreesWithTheMaster) {
     if (::geteuid() != 0) GTEST_SKIP() << "needs root (vdc-hil namespaces, bridge, tcpdump)";
@@ -90,18 +98,9 @@ TEST(DumpHil, TcpdumpCaptureOfAHilRunAgreesWithTheMaster) {
     c.pids.push_back(hil);
     // Start the capture as soon as the bridge exists: vdc-hil starts the master only after
     // the arm and the daemons are up (hundreds of ms later).
+    const std::string why = wait_for_link(hil, bridge, (c.dir / "hil.log").string());
+    ASSERT_TRUE(why.empty()) << why;
     int st = 0;
-    bool hil_done = false;
-    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-    while (!link_up(bridge) && std::chrono::steady_clock::now() < end) {
-        if (::waitpid(hil, &st, WNOHANG) == hil) {
-            hil_done = true;
-            break;
-        }
-        std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    }
-    ASSERT_FALSE(hil_done) << "vdc-hil ended before its bridge appeared:\n" << slurp((c.dir / "hil.log").string());
-    ASSERT_TRUE(link_up(bridge)) << "bridge " << bridge << " never came up";
     const pid_t tcpdump = spawn_bg({"tcpdump", "--immediate-mode", "-U", "-B", "65536", "-Z", "root", "-i", bridge, "-w", cap, "ether",
                                     "proto", "0x88b5"},
                                    (c.dir / "tcpdump.log").string());
@@ -130,43 +129,87 @@ TEST(DumpHil, TcpdumpCaptureOfAHilRunAgreesWithTheMaster) {
     const RunResult d = run_tool({VDC_DUMP_BIN, "-r", cap, "--summary", "--json", "--a-deadline-us", "350",
                                   "--c-deadline-us", "800"});
     ASSERT_EQ(d.exit_code, 0) << d.err << "\n" << slurp((c.dir / "tcpdump.log").string());
-    const json s = json::parse(d.out);
-    // Every cycle the master ran is in the capture, each with its A request, none corrupt.
-    EXPECT_EQ(s["cycles"].get<long>(), cycles);
-    EXPECT_EQ(s["master"]["a_requests"].get<long>(), cycles);
-    std::set<std::uint32_t> seen;
-    for (const json& pc : s["per_cycle"]) {
-        seen.insert(pc["cycle"].get<std::uint32_t>());
-        EXPECT_FALSE(pc.contains("cut_by_capture_end")) << "cycle " << pc["cycle"];
+    expect_summary_agrees(master, json::parse(d.out), 3);
+}
+
+// The same on CAN FD (vdc-hil --bus can, label can: inside User-Mode Linux here), captured
+// twice by tools of the field: `candump -l` (can-utils) and tcpdump on the vcan (a
+// DLT_CAN_SOCKETCAN pcap). vdc-dump reads both, reassembles the segments and rebuilds the
+// same cycles as the master, with its lost replies per module; the two captures agree. Module
+// 2 is swapped at 1 s, so the run has losses to count (measured: master 108, both captures
+// 108). 25 Hz, 6 s: in the guest every frame costs each capturer a wake-up (~1 ms of its CPU).
+TEST(DumpHilCan, CandumpLogAndPcapOfACanRunAgreeWithTheMaster) {
+    ASSERT_EQ(::geteuid(), 0) << "needs root (vcan, SCHED_FIFO)";
+    ensure_dev_shm();
+    Cleanup c;
+    c.dir = fs::temp_directory_path() / ("vdc_dump_hil_can_" + std::to_string(::getpid()));
+    fs::create_directories(c.dir);
+    const std::string hil_json = (c.dir / "hil.json").string(), cap = (c.dir / "can.pcap").string();
+    std::vector<std::string> argv{VDC_HIL_BIN, "--bus", "can", "--robot",
+                                  std::string(VDCBUS_SOURCE_DIR) + "/tests/canopen/geared3.yaml", "--rate", "25",
+                                  "--duration", "6", "--clock", "lockstep", "--floor-cycles", "0", "--swap-module",
+                                  "2@1:1", "--auto-resume", "--json", hil_json, "--quiet"};
+    if (::sysconf(_SC_NPROCESSORS_ONLN) < 2)
+        for (const char* a : {"--sim-cpu", "0", "--master-cpu", "0", "--host-cpu", "0", "--host-spin-us", "0"})
+            argv.push_back(a);
+    const pid_t hil = spawn_bg(argv, (c.dir / "hil.log").string());
+    ASSERT_GT(hil, 0);
+    c.pids.push_back(hil);
+    const std::string link = "vdc" + std::to_string(hil) + "cb";  // the run's vcan (tools/vdc_hil/src/naming.hpp)
+    const std::string why = wait_for_link(hil, link, (c.dir / "hil.log").string());
+    ASSERT_TRUE(why.empty()) << why;
+    // A CAN record is at most 72 bytes: a small snap length keeps libpcap's buffer for many.
+    const pid_t tcpdump = spawn_bg({"tcpdump", "--immediate-mode", "-U", "-s", "128", "-B", "8192", "-Z", "root", "-i",
+                                    link, "-w", cap},
+                                   (c.dir / "tcpdump.log").string());
+    ASSERT_GT(tcpdump, 0);
+    c.pids.insert(c.pids.begin(), tcpdump);
+    const pid_t candump = spawn_bg({"sh", "-c", "cd " + c.dir.string() + " && exec candump -l " + link},
+                                   (c.dir / "candump.out").string());
+    ASSERT_GT(candump, 0);
+    c.pids.insert(c.pids.begin(), candump);
+    int st = 0;
+    ASSERT_TRUE(wait_for(hil, std::chrono::seconds(150), &st)) << "vdc-hil did not finish";
+    // Both end when the vcan is deleted at teardown (ENODEV); SIGINT otherwise, after they had
+    // time to read what is queued (the guest's one CPU runs them late).
+    for (const pid_t p : {tcpdump, candump}) {
+        int pst = 0;
+        if (!wait_for(p, std::chrono::seconds(3), &pst)) {
+            ::kill(p, SIGINT);
+            wait_for(p, std::chrono::seconds(5), &pst);
+        }
     }
-    ASSERT_EQ(seen.size(), static_cast<std::size_t>(cycles));
-    EXPECT_EQ(*seen.rbegin() - *seen.begin() + 1, static_cast<std::uint32_t>(cycles)) << "cycles are consecutive";
-    EXPECT_EQ(s["crc_errors"], 0);
-    // Loss: the master counts a reply lost when it is missing at its phase's deadline; the
-    // capture sees that as a reply that never came, came after the next phase's frame (the
-    // master sends B/D only after the deadline) or after A request + deadline (the master's
-    // wake-up precedes its A request). So every capture-lost reply is master-lost; the
-    // converse can miss only replies captured just before A request + deadline, within the
-    // wake-up → send latency (near_deadline, margin 50 us). Usually the counts are equal.
-    const json& names = master["module_names"];
-    ASSERT_EQ(names.size(), 3u);
-    long near_total = 0;
-    for (std::size_t k = 0; k < names.size(); ++k) {
-        const std::string name = names[k].get<std::string>();
-        const long want = master["lost_replies"]["per_module"].value(name, 0L);
-        const json& mod = s["modules"][std::to_string(k + 1)];
-        const long got = mod["lost"].get<long>(), near = mod["near_deadline"].get<long>();
-        near_total += near;
-        EXPECT_LE(got, want) << name << ": the capture shows a loss the master did not count";
-        EXPECT_LE(want - got, near) << name << ": master lost " << want << ", capture " << got << ", near deadline " << near;
-    }
-    std::cout << "lost replies: master " << master["lost_replies"]["total"] << ", capture " << s["lost_replies"]
-              << " (near deadline " << near_total << ")\n";
-    const long complete = s["complete_cycles"].get<long>();
-    EXPECT_LE(complete, cycles);
-    if (master["lost_replies"]["total"].get<long>() == 0) EXPECT_EQ(complete, cycles);
-    std::cout << "master comm_us p50 " << master["comm_us"]["p50"] << ", capture comm_us p50 " << s["comm_us"]["p50"]
-              << "; complete cycles " << complete << " of " << cycles << "\n";
+    const std::string tlog = slurp((c.dir / "tcpdump.log").string());
+    EXPECT_NE(tlog.find("\n0 packets dropped by kernel"), std::string::npos) << tlog;
+    std::ifstream jf(hil_json);
+    ASSERT_TRUE(jf.good()) << "no JSON from vdc-hil:\n" << slurp((c.dir / "hil.log").string());
+    const json master = json::parse(jf);
+    ASSERT_TRUE(master["failure"].is_null()) << master["failure"] << "\n" << slurp((c.dir / "hil.log").string());
+    ASSERT_GE(master["cycles"].get<long>(), 30);
+    std::string log;
+    for (const auto& e : fs::directory_iterator(c.dir))
+        if (e.path().filename().string().rfind("candump-", 0) == 0) log = e.path().string();
+    ASSERT_FALSE(log.empty()) << "candump wrote no log: " << slurp((c.dir / "candump.out").string());
+
+    // Deadlines as the master's defaults at 25 Hz: A 0.35, C 0.8 of the 40 ms period.
+    const std::vector<std::string> deadlines{"--summary", "--json", "--a-deadline-us", "14000", "--c-deadline-us", "32000"};
+    auto summary_of = [&](const std::vector<std::string>& input) {
+        std::vector<std::string> a{VDC_DUMP_BIN};
+        a.insert(a.end(), input.begin(), input.end());
+        a.insert(a.end(), deadlines.begin(), deadlines.end());
+        const RunResult d = run_tool(a);
+        EXPECT_EQ(d.exit_code, 0) << d.err;
+        return d.exit_code == 0 ? json::parse(d.out) : json::object();
+    };
+    const json from_pcap = summary_of({"-r", cap});
+    const json from_log = summary_of({"--candump", log});
+    std::cout << "pcap:\n";
+    expect_summary_agrees(master, from_pcap, 3);
+    std::cout << "candump -l log:\n";
+    expect_summary_agrees(master, from_log, 3);
+    EXPECT_EQ(from_pcap["link"], "can");
+    EXPECT_EQ(from_pcap["lost_replies"], from_log["lost_replies"]);
+    EXPECT_EQ(from_pcap["complete_cycles"], from_log["complete_cycles"]);
 }
 
 }  // namespace
