@@ -14,6 +14,8 @@
 #include <fcntl.h>
 #include <filesystem>
 #include <fstream>
+#include <algorithm>
+#include <iterator>
 #include <set>
 #include <thread>
 
@@ -136,8 +138,10 @@ TEST(DumpHil, TcpdumpCaptureOfAHilRunAgreesWithTheMaster) {
 // twice by tools of the field: `candump -l` (can-utils) and tcpdump on the vcan (a
 // DLT_CAN_SOCKETCAN pcap). vdc-dump reads both, reassembles the segments and rebuilds the
 // same cycles as the master, with its lost replies per module; the two captures agree. Module
-// 2 is swapped at 1 s, so the run has losses to count (measured: master 108, both captures
-// 108). 25 Hz, 6 s: in the guest every frame costs each capturer a wake-up (~1 ms of its CPU).
+// 2's daemon (one per module here) is stopped for 0.4 s mid-run (SIGSTOP, SIGCONT), so the run
+// has losses to count, fewer than --hold-cycles: the arm is never held (a hold and a resume
+// count cycles by the master's own rules, which a capture cannot see). 25 Hz, 6 s: in the guest
+// every frame costs each capturer a wake-up (~1 ms of its CPU).
 TEST(DumpHilCan, CandumpLogAndPcapOfACanRunAgreeWithTheMaster) {
     ASSERT_EQ(::geteuid(), 0) << "needs root (vcan, SCHED_FIFO)";
     ensure_dev_shm();
@@ -147,8 +151,9 @@ TEST(DumpHilCan, CandumpLogAndPcapOfACanRunAgreeWithTheMaster) {
     const std::string hil_json = (c.dir / "hil.json").string(), cap = (c.dir / "can.pcap").string();
     std::vector<std::string> argv{VDC_HIL_BIN, "--bus", "can", "--robot",
                                   std::string(VDCBUS_SOURCE_DIR) + "/tests/canopen/geared3.yaml", "--rate", "25",
-                                  "--duration", "6", "--clock", "lockstep", "--floor-cycles", "0", "--swap-module",
-                                  "2@1:1", "--auto-resume", "--json", hil_json, "--quiet"};
+                                  "--duration", "6", "--clock", "lockstep", "--floor-cycles", "0", "--daemons",
+                                  "per-module", "--keep-logs", (c.dir / "logs").string(), "--json", hil_json,
+                                  "--quiet"};
     if (::sysconf(_SC_NPROCESSORS_ONLN) < 2)
         for (const char* a : {"--sim-cpu", "0", "--master-cpu", "0", "--host-cpu", "0", "--host-spin-us", "0"})
             argv.push_back(a);
@@ -168,6 +173,21 @@ TEST(DumpHilCan, CandumpLogAndPcapOfACanRunAgreeWithTheMaster) {
                                    (c.dir / "candump.out").string());
     ASSERT_GT(candump, 0);
     c.pids.insert(c.pids.begin(), candump);
+    // 40 cycles into the run (the master's CSV), module 2's daemon stops answering for 0.4 s.
+    const auto csv_rows = [&] {
+        std::ifstream f(c.dir / "logs" / "master.csv");
+        return std::count(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>(), '\n');
+    };
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (csv_rows() < 41 && std::chrono::steady_clock::now() < until)
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    ASSERT_GE(csv_rows(), 41) << "the master did not run 40 cycles:\n" << slurp((c.dir / "hil.log").string());
+    const RunResult pg = run_tool({"pgrep", "-f", "vdc-moduled --bus can:" + link + " --module 2 "});
+    const pid_t daemon2 = static_cast<pid_t>(std::atol(pg.out.c_str()));
+    ASSERT_GT(daemon2, 0) << "no daemon of module 2: " << pg.out << pg.err;
+    ::kill(daemon2, SIGSTOP);
+    std::this_thread::sleep_for(std::chrono::milliseconds(400));
+    ::kill(daemon2, SIGCONT);
     int st = 0;
     ASSERT_TRUE(wait_for(hil, std::chrono::seconds(150), &st)) << "vdc-hil did not finish";
     // Both end when the vcan is deleted at teardown (ENODEV); SIGINT otherwise, after they had
@@ -185,7 +205,9 @@ TEST(DumpHilCan, CandumpLogAndPcapOfACanRunAgreeWithTheMaster) {
     ASSERT_TRUE(jf.good()) << "no JSON from vdc-hil:\n" << slurp((c.dir / "hil.log").string());
     const json master = json::parse(jf);
     ASSERT_TRUE(master["failure"].is_null()) << master["failure"] << "\n" << slurp((c.dir / "hil.log").string());
-    ASSERT_GE(master["cycles"].get<long>(), 30);
+    ASSERT_GE(master["cycles"].get<long>(), 100);
+    EXPECT_EQ(master["held_cycles"].get<long>(), 0) << "the pause held the arm";
+    EXPECT_GE(master["lost_replies"]["per_module"]["m2"].get<long>(), 4) << "the pause cost module 2 no reply";
     std::string log;
     for (const auto& e : fs::directory_iterator(c.dir))
         if (e.path().filename().string().rfind("candump-", 0) == 0) log = e.path().string();
