@@ -204,20 +204,15 @@ TEST(ArmCan, ThreeModulesTrackWithinThreeTimesTheSimJoints) {
     const HilRun can = run_hil("m3-cia402", with("cia402"), "25");
     ASSERT_TRUE(clean_exit(can)) << describe(can);
 
-    const CsvTable sim_log = CsvTable::read(sim.logs + "/master.csv");
-    const CsvTable can_log = CsvTable::read(can.logs + "/master.csv");
-    const std::vector<std::size_t> sim_rows = stall_free_rows(sim_log, 10), can_rows = stall_free_rows(can_log, 10);
     // 200 cycles each; a run that lost most of them to stalls says nothing about the drives.
-    ASSERT_GE(sim_rows.size(), 120u) << describe(sim);
-    ASSERT_GE(can_rows.size(), 120u) << describe(can);
-    const double sim_rms = tracking_rms(sim_log, sim_rows, 3), can_rms = tracking_rms(can_log, can_rows, 3);
-    std::vector<std::size_t> all_sim(sim_log.rows()), all_can(can_log.rows());
-    for (std::size_t i = 0; i < all_sim.size(); ++i) all_sim[i] = i;
-    for (std::size_t i = 0; i < all_can.size(); ++i) all_can[i] = i;
+    const StallFreeTracking st = stall_free_tracking(sim, 3), ct = stall_free_tracking(can, 3);
+    ASSERT_GE(st.rows, 120u) << describe(sim);
+    ASSERT_GE(ct.rows, 120u) << describe(can);
+    const double sim_rms = st.rms, can_rms = ct.rms;
     std::printf("[ figures  ] 3 modules, 25 Hz: sim joints RMS %.3g rad on %zu stall-free cycles (%.3g on all %zu), "
                 "CiA 402 drives RMS %.3g on %zu (%.3g on all %zu): ratio %.2f\n",
-                sim_rms, sim_rows.size(), tracking_rms(sim_log, all_sim, 3), all_sim.size(), can_rms, can_rows.size(),
-                tracking_rms(can_log, all_can, 3), all_can.size(), can_rms / sim_rms);
+                sim_rms, st.rows, sim.report["tracking_rms_rad"].get<double>(), st.cycles, can_rms, ct.rows,
+                can.report["tracking_rms_rad"].get<double>(), ct.cycles, can_rms / sim_rms);
     EXPECT_LE(can_rms, 3.0 * sim_rms);
     // And every drive ran clean: no fault, no clipped torque, no failed send, no lost sample.
     for (const json& d : can.report["drive_sims"]) {

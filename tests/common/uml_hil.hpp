@@ -120,4 +120,17 @@ inline double tracking_rms(const CsvTable& log, const std::vector<std::size_t>& 
     return rows.empty() ? NAN : std::sqrt(sum / (static_cast<double>(rows.size()) * modules));
 }
 
+// A run's tracking over its stall-free cycles: the guest stalls now and then for 0.1-0.5 s,
+// and the cycles within 10 periods of a lost reply show the stall, not what is tested.
+struct StallFreeTracking {
+    double rms = NAN;       // rad, over the modules and the rows
+    std::size_t rows = 0;   // stall-free cycles
+    std::size_t cycles = 0; // all cycles of the log
+};
+inline StallFreeTracking stall_free_tracking(const HilRun& r, int modules) {
+    const CsvTable log = CsvTable::read(r.logs + "/master.csv");
+    const std::vector<std::size_t> rows = stall_free_rows(log, 10);
+    return {tracking_rms(log, rows, modules), rows.size(), log.rows()};
+}
+
 }  // namespace vdc::test

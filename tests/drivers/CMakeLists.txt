@@ -15,6 +15,7 @@ target_link_libraries(test_drivers_can PRIVATE vdc_can vdc_protocol GTest::gtest
 target_compile_definitions(test_drivers_can PRIVATE VDC_MASTER_BIN="$<TARGET_FILE:vdc-master>"
                            VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_drivers_can vdc-master)
+target_include_directories(test_drivers_can PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)
 # One CTest test runs the whole gtest binary on vcan: natively when the host kernel has vcan,
 # else inside UML; 77 (skipped) only when neither exists.
 add_test(NAME drivers.can

@@ -19,6 +19,7 @@
 #include <utility>
 #include <vector>
 
+#include "command_output.hpp"
 #include "vdcbus/drivers/can_bitrate.hpp"
 #include "vdcbus/drivers/can_message_transport.hpp"
 #include "vdcbus/drivers/can_transport.hpp"
@@ -437,13 +438,7 @@ TEST(CanWithProtocol, StationsAndBitRatesOfTheInterface) {
 
 namespace {
 std::pair<int, std::string> master_cli(const std::string& args) {
-    std::string out;
-    FILE* f = popen((std::string(VDC_MASTER_BIN) + " " + args + " 2>&1").c_str(), "r");
-    if (f == nullptr) return {-1, "popen failed"};
-    char buf[1024];
-    while (std::fgets(buf, sizeof buf, f)) out += buf;
-    const int st = pclose(f);
-    return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
+    return vdc::test::command_output(std::string(VDC_MASTER_BIN) + " " + args);
 }
 }  // namespace
 

@@ -23,18 +23,6 @@ using vdc::proto::CanMode;
 
 namespace {
 
-std::vector<json> json_lines(const std::string& s) {
-    std::vector<json> v;
-    std::size_t pos = 0;
-    while (pos < s.size()) {
-        std::size_t e = s.find('\n', pos);
-        if (e == std::string::npos) e = s.size();
-        if (e > pos) v.push_back(json::parse(s.substr(pos, e - pos)));
-        pos = e + 1;
-    }
-    return v;
-}
-
 std::string hex_id(std::uint32_t id) {
     char b[16];
     std::snprintf(b, sizeof b, "0x%03x", id);

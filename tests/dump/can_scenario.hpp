@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "pcap_write.hpp"
 #include "vdcbus/protocol/can.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
 
@@ -143,14 +144,7 @@ inline std::vector<std::uint8_t> socketcan_bytes(const CanFrameRec& r, bool big_
 // dlt: 227 (DLT_CAN_SOCKETCAN) or 113 (DLT_LINUX_SLL, as tcpdump -i any writes: protocol
 // 0x000C CAN / 0x000D CAN FD, ARPHRD_CAN 280) or 276 (DLT_LINUX_SLL2).
 inline void write_can_pcap(const std::string& path, const std::vector<CanFrameRec>& frames, int dlt) {
-    pcap_t* dead = pcap_open_dead_with_tstamp_precision(dlt, 65535, PCAP_TSTAMP_PRECISION_NANO);
-    if (!dead) throw std::runtime_error("pcap_open_dead failed");
-    pcap_dumper_t* d = pcap_dump_open(dead, path.c_str());
-    if (!d) {
-        pcap_close(dead);
-        throw std::runtime_error("pcap_dump_open " + path);
-    }
-    for (const CanFrameRec& f : frames) {
+    write_pcap_records(path, dlt, frames, [dlt](const CanFrameRec& f) {
         std::vector<std::uint8_t> rec;
         const bool fd = (f.frame.flags & proto::kCanFlagFd) != 0;
         const std::uint16_t proto_ = fd ? 0x000D : 0x000C;
@@ -163,14 +157,8 @@ inline void write_can_pcap(const std::string& path, const std::vector<CanFrameRe
         }
         const auto can = socketcan_bytes(f, dlt == 227);
         rec.insert(rec.end(), can.begin(), can.end());
-        pcap_pkthdr h{};
-        h.ts.tv_sec = static_cast<time_t>(f.ts_ns / 1'000'000'000);
-        h.ts.tv_usec = static_cast<suseconds_t>(f.ts_ns % 1'000'000'000);  // ns: the dumper's precision
-        h.caplen = h.len = static_cast<bpf_u_int32>(rec.size());
-        pcap_dump(reinterpret_cast<u_char*>(d), &h, rec.data());
-    }
-    pcap_dump_close(d);
-    pcap_close(dead);
+        return rec;
+    });
 }
 
 // The frame as candump -l writes it: "(SEC.USEC) IF ID#DATA" or "ID##FDATA" (FD, flags nibble).

@@ -49,18 +49,6 @@ protected:
     std::vector<Frame> frames_;
 };
 
-std::vector<json> json_lines(const std::string& s) {
-    std::vector<json> v;
-    std::size_t pos = 0;
-    while (pos < s.size()) {
-        std::size_t e = s.find('\n', pos);
-        if (e == std::string::npos) e = s.size();
-        if (e > pos) v.push_back(json::parse(s.substr(pos, e - pos)));
-        pos = e + 1;
-    }
-    return v;
-}
-
 TEST_F(DumpCli, SummaryCountsMatchTheScenarioExactly) {
     const RunResult r = dump({"-r", good_, "--summary", "--json"});
     ASSERT_EQ(r.exit_code, 0) << r.err;

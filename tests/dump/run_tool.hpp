@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -24,6 +25,19 @@ inline std::string slurp(const std::string& path) {
     std::stringstream s;
     s << f.rdbuf();
     return s.str();
+}
+
+// One JSON value per line (vdc-dump --json's per-message output).
+inline std::vector<nlohmann::json> json_lines(const std::string& s) {
+    std::vector<nlohmann::json> v;
+    std::size_t pos = 0;
+    while (pos < s.size()) {
+        std::size_t e = s.find('\n', pos);
+        if (e == std::string::npos) e = s.size();
+        if (e > pos) v.push_back(nlohmann::json::parse(s.substr(pos, e - pos)));
+        pos = e + 1;
+    }
+    return v;
 }
 
 inline RunResult run_tool(const std::vector<std::string>& argv) {

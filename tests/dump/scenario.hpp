@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "pcap_write.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/protocol/ethernet.hpp"
 
@@ -136,22 +137,7 @@ inline std::vector<Frame> make_scenario() {
 
 // Write frames to a pcap file with libpcap (link type `dlt`, nanosecond timestamps).
 inline void write_pcap(const std::string& path, const std::vector<Frame>& frames, int dlt = DLT_EN10MB) {
-    pcap_t* dead = pcap_open_dead_with_tstamp_precision(dlt, 65535, PCAP_TSTAMP_PRECISION_NANO);
-    if (!dead) throw std::runtime_error("pcap_open_dead failed");
-    pcap_dumper_t* d = pcap_dump_open(dead, path.c_str());
-    if (!d) {
-        pcap_close(dead);
-        throw std::runtime_error("pcap_dump_open " + path);
-    }
-    for (const Frame& f : frames) {
-        pcap_pkthdr h{};
-        h.ts.tv_sec = static_cast<time_t>(f.ts_ns / 1'000'000'000);
-        h.ts.tv_usec = static_cast<suseconds_t>(f.ts_ns % 1'000'000'000);  // ns: the dumper's precision
-        h.caplen = h.len = static_cast<bpf_u_int32>(f.bytes.size());
-        pcap_dump(reinterpret_cast<u_char*>(d), &h, f.bytes.data());
-    }
-    pcap_dump_close(d);
-    pcap_close(dead);
+    write_pcap_records(path, dlt, frames, [](const Frame& f) { return f.bytes; });
 }
 
 }  // namespace vdc::dumptest

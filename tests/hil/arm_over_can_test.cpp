@@ -42,17 +42,14 @@ TEST(ArmOverCan, ThreeModulesTrackWithinThreeTimesTheEthernetRun) {
     const HilRun can = run_on("can");
     ASSERT_TRUE(clean_exit(can)) << describe(can);
 
-    const CsvTable eth_log = CsvTable::read(eth.logs + "/master.csv");
-    const CsvTable can_log = CsvTable::read(can.logs + "/master.csv");
-    // The guest stalls now and then for 0.1-0.5 s; the cycles within 10 periods of a lost reply
-    // show the stall, not the bus. 125 cycles each; a run that lost most to stalls says nothing.
-    const std::vector<std::size_t> eth_rows = stall_free_rows(eth_log, 10), can_rows = stall_free_rows(can_log, 10);
-    ASSERT_GE(eth_rows.size(), 75u) << describe(eth);
-    ASSERT_GE(can_rows.size(), 75u) << describe(can);
-    const double eth_rms = tracking_rms(eth_log, eth_rows, 3), can_rms = tracking_rms(can_log, can_rows, 3);
+    // 125 cycles each; a run that lost most of them to the guest's stalls says nothing.
+    const StallFreeTracking e = stall_free_tracking(eth, 3), c = stall_free_tracking(can, 3);
+    ASSERT_GE(e.rows, 75u) << describe(eth);
+    ASSERT_GE(c.rows, 75u) << describe(can);
+    const double eth_rms = e.rms, can_rms = c.rms;
     std::printf("[ figures  ] 3 modules, 25 Hz, 5 s: Ethernet RMS %.3g rad on %zu stall-free cycles (all: %.3g), "
                 "CAN FD RMS %.3g on %zu (all: %.3g): ratio %.2f; comm p50 %.0f / %.0f us\n",
-                eth_rms, eth_rows.size(), eth.report["tracking_rms_rad"].get<double>(), can_rms, can_rows.size(),
+                eth_rms, e.rows, eth.report["tracking_rms_rad"].get<double>(), can_rms, c.rows,
                 can.report["tracking_rms_rad"].get<double>(), can_rms / eth_rms,
                 eth.report["comm_us"]["p50"].get<double>(), can.report["comm_us"]["p50"].get<double>());
     EXPECT_LE(can_rms, 3.0 * eth_rms);

@@ -9,6 +9,7 @@
 #include <tuple>
 #include <utility>
 
+#include "command_output.hpp"
 #include "vdcbus/master/bus_budget.hpp"
 
 using namespace vdc;
@@ -72,14 +73,7 @@ TEST(BusBudget, VdcMasterRefusesTheRateWithExit2BeforeOpeningTheBus) {
 namespace {
 // vdc-master with `args`: its exit status and what it printed.
 std::pair<int, std::string> master_cli(const std::string& args) {
-    const std::string cmd = std::string(VDC_MASTER_BIN) + " " + args + " 2>&1";
-    std::string out;
-    FILE* f = popen(cmd.c_str(), "r");
-    if (f == nullptr) return {-1, "popen failed"};
-    char buf[1024];
-    while (std::fgets(buf, sizeof buf, f)) out += buf;
-    const int st = pclose(f);
-    return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
+    return vdc::test::command_output(std::string(VDC_MASTER_BIN) + " " + args);
 }
 }  // namespace
 
