@@ -66,15 +66,25 @@ HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int6
         count_decode_error(m.error);
     } else {
         const proto::MessageView& v = m.value;
-        switch (v.header.type) {
-            case proto::MsgType::discovery_request: on_discovery(v, out); break;
-            case proto::MsgType::descriptor_read_request: on_descriptor_read(v, unicast, out); break;
-            case proto::MsgType::configure: on_configure(v, unicast, now_ns, r, out); break;
-            case proto::MsgType::state_command: on_state_command(v, unicast && from_master, now_ns, out); break;
-            case proto::MsgType::a_request: on_a_request(v, now_ns, out); break;
-            case proto::MsgType::b: on_b(v, out); break;
-            case proto::MsgType::d: on_d(v, now_ns, out); break;
-            default: ++c_.not_addressed; break;  // module → master traffic of other modules
+        // Once configured, commands come only from the station whose CONFIGURE was accepted
+        // (the edge says which: `from_master`), whatever session id they carry: a session id
+        // is read off the wire by anyone. Discovery and descriptor reads change nothing.
+        const bool command = v.header.type == proto::MsgType::state_command ||
+                             v.header.type == proto::MsgType::a_request || v.header.type == proto::MsgType::b ||
+                             v.header.type == proto::MsgType::d;
+        if (command && session_ != 0 && !from_master) {
+            ++c_.foreign_source;
+        } else {
+            switch (v.header.type) {
+                case proto::MsgType::discovery_request: on_discovery(v, out); break;
+                case proto::MsgType::descriptor_read_request: on_descriptor_read(v, unicast, out); break;
+                case proto::MsgType::configure: on_configure(v, unicast, from_master, now_ns, r, out); break;
+                case proto::MsgType::state_command: on_state_command(v, unicast, now_ns, out); break;
+                case proto::MsgType::a_request: on_a_request(v, now_ns, out); break;
+                case proto::MsgType::b: on_b(v, out); break;
+                case proto::MsgType::d: on_d(v, now_ns, out); break;
+                default: ++c_.not_addressed; break;  // module → master traffic of other modules
+            }
         }
     }
     check_joint_faults(now_ns, out);
@@ -160,10 +170,18 @@ void ModuleNode::on_descriptor_read(const proto::MessageView& msg, bool unicast,
     }
 }
 
-void ModuleNode::on_configure(const proto::MessageView& msg, bool unicast, std::int64_t now, HandleResult& r,
-                              Out& out) {
+void ModuleNode::on_configure(const proto::MessageView& msg, bool unicast, bool from_master, std::int64_t now,
+                              HandleResult& r, Out& out) {
     if (!unicast) {  // docs/protocol.md §5.3: CONFIGURE goes to the module's own MAC (or CAN node id)
         ++c_.not_addressed;
+        return;
+    }
+    // Another master may take the node over only once its session has ended (docs/protocol.md §5.3).
+    if (owned_ && !from_master) {
+        ++c_.configure_refused_owned;
+        ++c_.management_rejected;
+        log({false, sm_.state(), sm_.state()}, Event::configure, now, proto::ReportResult::rejected_state);
+        status_report(proto::ReportReason::configure_reply, proto::ReportResult::rejected_state, true, out);
         return;
     }
     const auto d = proto::decode_configure(msg);
@@ -194,6 +212,8 @@ void ModuleNode::on_configure(const proto::MessageView& msg, bool unicast, std::
     }
     address_ = v.address;
     session_ = v.session;
+    owned_ = true;
+    cycle_known_ = false;  // a new configuration starts its own count
     cfg_.profile = v.profile;
     cfg_.scales = v.scales;
     rate_hz_ = v.cycle_rate_hz;
@@ -211,7 +231,7 @@ void ModuleNode::on_configure(const proto::MessageView& msg, bool unicast, std::
     status_report(proto::ReportReason::configure_reply, proto::ReportResult::accepted, true, out);
 }
 
-void ModuleNode::on_state_command(const proto::MessageView& msg, bool takeover_allowed, std::int64_t now, Out& out) {
+void ModuleNode::on_state_command(const proto::MessageView& msg, bool unicast, std::int64_t now, Out& out) {
     const auto d = proto::decode_state_command(msg);
     if (!d.ok()) {
         count_decode_error(d.error);
@@ -223,11 +243,12 @@ void ModuleNode::on_state_command(const proto::MessageView& msg, bool takeover_a
         ++c_.not_addressed;
         return;
     }
-    // Stop is obeyed whatever its session (the safe direction); everything else must come
-    // from the master that configured us. The one exception is a takeover: RESET in fault,
-    // unicast from that master's MAC, of a new session (the master was restarted; its old
-    // session died with it). Faults only clear; the new master must still CONFIGURE.
-    const bool takeover = cmd == proto::StateCommandCode::reset && takeover_allowed && sm_.state() == State::fault;
+    // Only the owning master's station gets here once configured (handle). Stop is obeyed
+    // whatever its session (the safe direction: a restarted master on that station can stop
+    // the arm); everything else must carry our session. The one exception is a takeover: RESET
+    // in fault, unicast, of a new session (the master was restarted; its old session died with
+    // it). Faults only clear; the new master must still CONFIGURE.
+    const bool takeover = cmd == proto::StateCommandCode::reset && unicast && session_ != 0 && sm_.state() == State::fault;
     if (cmd != proto::StateCommandCode::stop && h.session != session_ && !takeover) {
         ++c_.wrong_session;
         return;
@@ -267,6 +288,9 @@ void ModuleNode::on_state_command(const proto::MessageView& msg, bool takeover_a
             result = proto::ReportResult::rejected_state;
         } else {
             if (before == State::enabled && t.to == State::configured) torque_off();
+            // Its master's STOP or RESET ends the session's hold on the node; its ENABLE renews it.
+            if (e == Event::stop || e == Event::reset) owned_ = false;
+            if (e == Event::enable) owned_ = true;
         }
     } else {
         log({false, sm_.state(), sm_.state()}, e, now, result);
@@ -297,6 +321,20 @@ void ModuleNode::on_a_request(const proto::MessageView& msg, std::int64_t now, O
         ++c_.not_addressed;
         return;
     }
+    // Freshness (FSoE black channel): within a configuration the cycle only moves forward, and
+    // by at most the watchdog's periods: a node that missed more has faulted anyway, so a
+    // counter further ahead is not its master's next cycle. A refused request moves nothing.
+    if (cycle_known_) {
+        if (!proto::cycle_newer(a.header.cycle, cycle_)) {
+            ++c_.cycle_not_newer;
+            return;
+        }
+        if (a.header.cycle - cycle_ > options_.watchdog_periods) {
+            ++c_.cycle_beyond_window;
+            return;
+        }
+    }
+    cycle_known_ = true;
     ++c_.a_requests;
     // A new period: B and D must now carry this cycle (FSoE black channel: repetition,
     // reordering and delay are found by the counter).
@@ -449,6 +487,7 @@ void ModuleNode::on_d(const proto::MessageView& msg, std::int64_t now, Out& out)
 void ModuleNode::check_watchdog(std::int64_t now, Out& out) {
     if (sm_.state() != State::enabled || now < watchdog_deadline_ns_) return;
     ++c_.watchdog_trips;
+    owned_ = false;  // its master is silent: the session has ended
     raise_fault(proto::fault::cycle_watchdog, now, out);
 }
 

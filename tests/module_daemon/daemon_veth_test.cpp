@@ -4,6 +4,9 @@
 // watchdog's torque-off are read straight from shared memory.
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <linux/if_packet.h>
+#include <net/if.h>
+#include <sys/socket.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -315,4 +318,131 @@ TEST(ModuleDaemonVeth, SigrtminReplacesModuleTwoWithTheSpare) {
     EXPECT_EQ(j2["host"]["replaced_nodes"], 1);
     EXPECT_EQ(j2["counters"]["torque_commands"], 0);  // the spare's counters start at zero
     std::system(("rm -rf " + dir).c_str());
+}
+
+namespace {
+
+// Another station on the bus: whole Ethernet frames with a source MAC of its own, sent from an
+// AF_PACKET socket on the test's end of the veth (what a laptop on the switch can do).
+struct Rogue {
+    int fd = -1;
+    int ifindex = 0;
+    drv::MacAddress mac{0x02, 0x00, 0x00, 0x00, 0x0e, 0x0e};
+    explicit Rogue(const std::string& iface) {
+        fd = ::socket(AF_PACKET, SOCK_RAW, 0);
+        ifindex = static_cast<int>(if_nametoindex(iface.c_str()));
+    }
+    ~Rogue() {
+        if (fd >= 0) ::close(fd);
+    }
+    void send(const drv::MacAddress& dst, std::span<const std::uint8_t> message) {
+        std::array<std::uint8_t, p::kEthMaxFrame> frame{};
+        std::copy(message.begin(), message.end(), frame.begin() + p::kEthHeaderBytes);
+        const p::Encoded n = p::finish_eth_frame(frame, {dst, mac, p::ProtocolConfig{}.ethertype}, message.size());
+        ASSERT_TRUE(n.ok());
+        sockaddr_ll to{};
+        to.sll_family = AF_PACKET;
+        to.sll_ifindex = ifindex;
+        to.sll_halen = 6;
+        std::copy(dst.begin(), dst.end(), to.sll_addr);
+        ASSERT_EQ(::sendto(fd, frame.data(), n.length, 0, reinterpret_cast<const sockaddr*>(&to), sizeof to),
+                  static_cast<ssize_t>(n.length));
+    }
+};
+
+}  // namespace
+
+// The black channel's rules on the real transport, without keys: another station on the bus
+// sends a D for the current cycle before the master's, a broadcast STOP, a CONFIGURE into its
+// own session and a RESET with the session id it read; a replay of an old cycle's A and D
+// comes even with the master's own MAC. None of it moves the joint or the state, and the
+// daemon counts each by reason (--json).
+TEST(ModuleDaemonVeth, AnotherStationCannotReplayStopOrTakeOverTheModule) {
+    if (::geteuid() != 0) GTEST_FAIL() << "needs root (veth pair, AF_PACKET)";
+    VethPair veth("r");
+    ASSERT_TRUE(veth.ok) << "cannot create veth pair " << veth.a << "/" << veth.b;
+    const std::string shm = "vdcmdrogue" + std::to_string(::getpid());
+    auto seg = drv::sim::SharedSegment::create(shm, 6, 1e-2, drv::sim::ClockMode::realtime);
+    seg.segment().header.running.store(1);
+    auto& slot = seg.segment().slots[0];
+    const vdc::test::SimHeartbeat heartbeat(seg);
+    const std::string json_path = "/tmp/vdcmdrogue" + std::to_string(::getpid()) + ".json";
+    Daemon d({VDC_MODULED_BIN, "--interface", veth.a, "--robot", std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml",
+              "--module", "1", "--joint", "sim:" + shm, "--controller", "torque", "--priority", "0", "--json",
+              json_path});
+    ASSERT_GT(d.pid, 0);
+    drv::EthConfig ec;
+    ec.interface = veth.b;
+    ec.group = p::ProtocolConfig{}.group_mac;
+    Bus bus(ec);
+    Rogue rogue(veth.b);
+    ASSERT_GE(rogue.fd, 0);
+    const drv::MacAddress group = *ec.group;
+    drv::Address module{};
+    std::span<const std::uint8_t> reply;
+    for (int i = 0; i < 50 && reply.empty(); ++i) {
+        bus.send(group, p::encode_discovery_request(bus.tx, {0, 0, 1, {}}, p::Profile::full32));
+        reply = bus.wait_for(p::MsgType::discovery_reply, 100, &module);
+    }
+    ASSERT_FALSE(reply.empty()) << "no DISCOVERY_REPLY from vdc-moduled";
+    // 100 Hz: the 50-period watchdog is 0.5 s, far beyond this machine's stalls.
+    const std::uint16_t session = 0x2323;
+    p::Configure c;
+    c.address = 1;
+    c.profile = p::Profile::full32;
+    c.session = session;
+    c.cycle_rate_hz = 100;
+    bus.send(module.mac, p::encode_configure(bus.tx, {0, 0, 1, {}}, p::Profile::full32, 0, c));
+    ASSERT_FALSE(bus.wait_for(p::MsgType::status_report, 1000).empty());
+    bus.send(group, p::encode_state_command(bus.tx, {0, session, 1, {}}, p::Profile::full32, 1,
+                                           p::StateCommandCode::enable));
+    ASSERT_FALSE(bus.wait_for(p::MsgType::status_report, 1000).empty());
+    ASSERT_EQ(slot.enabled.load(), 1u);
+
+    std::array<std::uint8_t, 256> buf{};
+    const auto encoded = [&](const p::Encoded& e) { return std::vector<std::uint8_t>(buf.begin(), buf.begin() + e.length); };
+    const CommD master_d{1.5}, forged_d{9.0};
+    std::vector<std::uint8_t> old_a, old_d;
+    for (std::uint32_t k = 1; k <= 10; ++k) {
+        bus.send(group, p::encode_a_request(bus.tx, bus.cfg, {k, session, 2, {}}, 1, 1));
+        ASSERT_FALSE(bus.wait_for(p::MsgType::a_reply, 500).empty()) << "no A_REPLY in cycle " << k;
+        if (k == 3) {
+            old_a = encoded(p::encode_a_request(buf, bus.cfg, {k, session, 2, {}}, 1, 1));
+            old_d = encoded(p::encode_d(buf, bus.cfg, {k, session, 2, {}}, 1, std::span<const CommD>(&forged_d, 1)));
+        }
+        // The rogue's D for this cycle goes first; the master's follows.
+        rogue.send(group, encoded(p::encode_d(buf, bus.cfg, {k, session, 2, {}}, 1, std::span<const CommD>(&forged_d, 1))));
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        bus.send(group, p::encode_d(bus.tx, bus.cfg, {k, session, 2, {}}, 1, std::span<const CommD>(&master_d, 1)));
+        std::this_thread::sleep_for(std::chrono::milliseconds(8));
+        EXPECT_EQ(slot.torque.load(), 1.5) << "cycle " << k;
+    }
+    // A replay of cycle 3 with the master's own MAC: not newer, refused.
+    std::copy(old_a.begin(), old_a.end(), bus.tx.begin());
+    bus.send(group, p::Encoded{old_a.size()});
+    std::copy(old_d.begin(), old_d.end(), bus.tx.begin());
+    bus.send(group, p::Encoded{old_d.size()});
+    // STOP from another station, session 0; CONFIGURE into its own session; RESET with ours.
+    rogue.send(group, encoded(p::encode_state_command(buf, {0, 0, 1, {}}, p::Profile::full32, p::kBroadcast,
+                                                      p::StateCommandCode::stop)));
+    p::Configure takeover = c;
+    takeover.session = 0x0BAD;
+    rogue.send(module.mac, encoded(p::encode_configure(buf, {0, 0, 1, {}}, p::Profile::full32, 1, takeover)));
+    rogue.send(module.mac, encoded(p::encode_state_command(buf, {0, session, 1, {}}, p::Profile::full32, 1,
+                                                           p::StateCommandCode::reset)));
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    EXPECT_EQ(slot.enabled.load(), 1u) << "another station stopped the module";
+    EXPECT_EQ(slot.torque.load(), 1.5);
+    // Still the master's: its next cycle runs.
+    bus.send(group, p::encode_a_request(bus.tx, bus.cfg, {11, session, 2, {}}, 1, 1));
+    EXPECT_FALSE(bus.wait_for(p::MsgType::a_reply, 500).empty());
+    EXPECT_EQ(d.stop(), 0);
+    const auto j = nlohmann::json::parse(read_text(json_path));
+    std::remove(json_path.c_str());
+    const auto& cnt = j["counters"];
+    EXPECT_EQ(j["session"].get<int>(), session) << cnt.dump();
+    EXPECT_EQ(cnt["foreign_source"].get<long>(), 12) << cnt.dump();  // 10 D, the STOP, the RESET
+    EXPECT_EQ(cnt["configure_refused_owned"].get<long>(), 1) << cnt.dump();
+    EXPECT_EQ(cnt["cycle_not_newer"].get<long>(), 1) << cnt.dump();
+    EXPECT_EQ(cnt["torque_commands"].get<long>(), 10) << cnt.dump();
 }

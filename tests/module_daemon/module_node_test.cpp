@@ -99,8 +99,13 @@ struct Rig {
         o.fixed_address = fixed_address;
         node = std::make_unique<ModuleNode>(desc, gains, id, o, joint, &log);
     }
+    // From the rig's master (the station whose CONFIGURE the node accepts).
     std::size_t send(const Frame& f, bool unicast = false) {
-        return node->handle(f, now, unicast, out).replies;
+        return node->handle(f, now, unicast, out, true).replies;
+    }
+    // The same bytes from another station on the bus (a rogue, or another master).
+    std::size_t send_from_other(const Frame& f, bool unicast = false) {
+        return node->handle(f, now, unicast, out, false).replies;
     }
     std::span<const std::uint8_t> reply(std::size_t i) const { return {out[i].bytes.data(), out[i].length}; }
 
@@ -490,10 +495,12 @@ TEST(ModuleNode, TakeoverResetNeedsFaultUnicastAndTheMastersMac) {
     ASSERT_EQ(r.node->tick(r.now + 10'000'000, r.out), 1u);  // the watchdog: fault
     ASSERT_EQ(r.node->state(), State::fault);
     const auto wrong_before = r.node->counters().wrong_session;
+    const auto foreign_before = r.node->counters().foreign_source;
     // From another MAC, or to the group: ignored.
     EXPECT_EQ(r.node->handle(r.master.command(p::StateCommandCode::reset), r.now, true, r.out, false).replies, 0u);
     EXPECT_EQ(r.node->handle(r.master.command(p::StateCommandCode::reset), r.now, false, r.out, true).replies, 0u);
-    EXPECT_EQ(r.node->counters().wrong_session, wrong_before + 2);
+    EXPECT_EQ(r.node->counters().foreign_source, foreign_before + 1);
+    EXPECT_EQ(r.node->counters().wrong_session, wrong_before + 1);
     EXPECT_EQ(r.node->state(), State::fault);
     // Unicast from the master's MAC: accepted; the new master then configures its session.
     ASSERT_EQ(r.node->handle(r.master.command(p::StateCommandCode::reset), r.now, true, r.out, true).replies, 1u);
@@ -505,6 +512,88 @@ TEST(ModuleNode, TakeoverResetNeedsFaultUnicastAndTheMastersMac) {
     EXPECT_EQ(r.node->session(), r.master.session);
     ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::enable)), 1u);
     EXPECT_EQ(r.node->state(), State::enabled);
+}
+
+// The black channel's rules, without keys: within a configuration the A cycle only moves
+// forward and by at most the watchdog's periods; a replayed cycle (an old A, B, D again), a
+// repeated A and a far-future one are refused and move nothing, and the next real cycle runs.
+TEST(ModuleNode, ReplayedAndFarFutureCyclesAreRefused) {
+    Rig r(ControllerMode::torque, p::Profile::full32, 50);
+    r.bring_up();
+    ++r.master.cycle;
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    const Frame old_a = r.master.a_request(), old_d = r.master.d(3.0);
+    EXPECT_EQ(r.send(old_d), 0u);
+    EXPECT_EQ(r.joint.commands, 1);
+    r.master.cycle += 5;
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    EXPECT_EQ(r.send(r.master.d(1.0)), 0u);
+    EXPECT_EQ(r.joint.commands, 2);
+    // The replay: the old A is not newer, so its D finds no open cycle of its number.
+    EXPECT_EQ(r.send(old_a), 0u);
+    EXPECT_EQ(r.send(old_d), 0u);
+    EXPECT_EQ(r.joint.commands, 2);
+    EXPECT_FLOAT_EQ(r.joint.torque, 1.0f);
+    // The same A again, and one 51 cycles ahead (the watchdog is 50 periods): refused.
+    EXPECT_EQ(r.send(r.master.a_request()), 0u);
+    const std::uint32_t now_cycle = r.master.cycle;
+    r.master.cycle = now_cycle + 51;
+    EXPECT_EQ(r.send(r.master.a_request()), 0u);
+    EXPECT_EQ(r.send(r.master.d(2.0)), 0u);
+    EXPECT_EQ(r.joint.commands, 2);
+    EXPECT_EQ(r.node->counters().cycle_not_newer, 2u);
+    EXPECT_EQ(r.node->counters().cycle_beyond_window, 1u);
+    // The real next cycle (50 ahead is still inside) runs as if nothing had come.
+    r.master.cycle = now_cycle + 50;
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    EXPECT_EQ(r.send(r.master.d(0.5)), 0u);
+    EXPECT_EQ(r.joint.commands, 3);
+    // A new configuration starts its own count: an older cycle is fine after CONFIGURE.
+    ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::stop, p::kBroadcast)), 1u);
+    ASSERT_EQ(r.send(r.master.configure(1), true), 1u);
+    r.master.cycle = 7;
+    EXPECT_EQ(r.send(r.master.a_request()), 1u);
+}
+
+// Ownership, without keys: once configured, the node takes commands only from the station
+// whose CONFIGURE it accepted. Another station's D, broadcast STOP, and RESET with the right
+// session id (read off the wire) are dropped and counted; its CONFIGURE is refused while the
+// session owns the node, and accepted once the owner has STOPped it.
+TEST(ModuleNode, CommandsComeOnlyFromTheOwningMaster) {
+    Rig r(ControllerMode::torque, p::Profile::full32, 50);
+    r.bring_up();
+    ++r.master.cycle;
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    EXPECT_EQ(r.send_from_other(r.master.d(9.0)), 0u);  // a forged D for this cycle, sent first
+    EXPECT_EQ(r.joint.commands, 0);
+    EXPECT_EQ(r.send(r.master.d(1.0)), 0u);  // the master's own D still acts
+    EXPECT_EQ(r.joint.commands, 1);
+    EXPECT_FLOAT_EQ(r.joint.torque, 1.0f);
+    EXPECT_EQ(r.send_from_other(r.master.command(p::StateCommandCode::stop, p::kBroadcast)), 0u);
+    EXPECT_EQ(r.node->state(), State::enabled);
+    ++r.master.cycle;
+    EXPECT_EQ(r.send_from_other(r.master.a_request()), 0u);
+    EXPECT_EQ(r.node->counters().foreign_source, 3u);
+    // Takeover attempt while configured: STOP by the owner first, CONFIGURE from another.
+    Master rogue = r.master;
+    rogue.session = 0x0BAD;
+    ASSERT_EQ(r.node->tick(r.now + 100'000'000, r.out), 1u);  // the owner is silent: watchdog, fault
+    ASSERT_EQ(r.node->state(), State::fault);
+    EXPECT_EQ(r.send_from_other(r.master.command(p::StateCommandCode::reset), true), 0u);  // RESET with the session id
+    EXPECT_EQ(r.node->state(), State::fault);
+    EXPECT_EQ(r.node->counters().foreign_source, 4u);
+    // The owner's RESET (back to configured, still its session), then its CONFIGURE: owned again.
+    ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::reset), true), 1u);
+    ASSERT_EQ(r.send(r.master.configure(1), true), 1u);
+    ASSERT_EQ(r.send_from_other(rogue.configure(1), true), 1u);
+    EXPECT_EQ(status_of(r.reply(0)).result, p::ReportResult::rejected_state);
+    EXPECT_EQ(r.node->session(), r.master.session);
+    EXPECT_EQ(r.node->counters().configure_refused_owned, 1u);
+    // The owner STOPs: its session ends, and another master may now configure the node.
+    ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::stop, p::kBroadcast)), 1u);
+    ASSERT_EQ(r.send_from_other(rogue.configure(1), true), 1u);
+    EXPECT_EQ(status_of(r.reply(0)).result, p::ReportResult::accepted);
+    EXPECT_EQ(r.node->session(), rogue.session);
 }
 
 TEST(ModuleNode, PositionLimitAndJointFaultRaiseFault) {
@@ -566,7 +655,7 @@ TEST(ModuleNode, CycleAllocatesNothingAfterStartUp) {
     for (int k = 0; k < 1000; ++k) {
         r.now += 1'000'000;
         for (int j = 0; j < 3; ++j)
-            replies += r.node->handle(frames[static_cast<std::size_t>(3 * k + j)], r.now, false, r.out).replies;
+            replies += r.node->handle(frames[static_cast<std::size_t>(3 * k + j)], r.now, false, r.out, true).replies;
         replies += r.node->tick(r.now, r.out);
     }
     EXPECT_EQ(guard.allocations(), 0u);
@@ -798,7 +887,9 @@ TEST(ModuleNode, BrakeReleasedWithTheFirstTorqueNotAtEnable) {
     NodeIdentity id;
     id.descriptor_text = {reinterpret_cast<const std::uint8_t*>(text.data()), text.size()};
     ModuleNode node(r.desc, ControlGains{}, id, NodeOptions{ControllerMode::torque}, joint);
-    const auto send = [&](const Frame& f, bool unicast = false) { return node.handle(f, r.now, unicast, r.out).replies; };
+    const auto send = [&](const Frame& f, bool unicast = false) {
+        return node.handle(f, r.now, unicast, r.out, true).replies;
+    };
     ASSERT_EQ(send(r.master.configure(1), true), 1u);
     joint.calls.clear();
     ASSERT_EQ(send(r.master.command(p::StateCommandCode::enable)), 1u);

@@ -89,6 +89,11 @@ struct NodeCounters {
     std::uint64_t joint_read_failures = 0;
     std::uint64_t missed_command_reports = 0;  // the drive applied zero once (late command)
     std::uint64_t management_rejected = 0;
+    // The black channel's rules (docs/module-daemon.md "Freshness and ownership"), by reason:
+    std::uint64_t foreign_source = 0;           // a command (A, B, D, state) not from the owning master's station
+    std::uint64_t configure_refused_owned = 0;  // CONFIGURE from another station while a session owns the node
+    std::uint64_t cycle_not_newer = 0;          // an A request whose cycle is not after the last (replay, repeat)
+    std::uint64_t cycle_beyond_window = 0;      // an A request too far ahead (more than the watchdog's periods)
     std::uint64_t replies_dropped = 0;    // more replies than the caller gave buffers for
 };
 
@@ -180,8 +185,9 @@ private:
     // Each takes the view handle() got from decode_message (its CRC already checked, once).
     void on_discovery(const proto::MessageView& msg, Out& out);
     void on_descriptor_read(const proto::MessageView& msg, bool unicast, Out& out);
-    void on_configure(const proto::MessageView& msg, bool unicast, std::int64_t now, HandleResult& r, Out& out);
-    void on_state_command(const proto::MessageView& msg, bool takeover_allowed, std::int64_t now, Out& out);
+    void on_configure(const proto::MessageView& msg, bool unicast, bool from_master, std::int64_t now,
+                      HandleResult& r, Out& out);
+    void on_state_command(const proto::MessageView& msg, bool unicast, std::int64_t now, Out& out);
     void on_a_request(const proto::MessageView& msg, std::int64_t now, Out& out);
     void on_b(const proto::MessageView& msg, Out& out);
     void on_d(const proto::MessageView& msg, std::int64_t now, Out& out);
@@ -219,6 +225,11 @@ private:
     std::uint32_t fault_bits_ = 0;
     std::int64_t watchdog_deadline_ns_ = std::numeric_limits<std::int64_t>::max();
 
+    // Ownership: the session of the accepted CONFIGURE owns the node until its watchdog trips
+    // or its master STOPs or RESETs it; only then may another station CONFIGURE.
+    bool owned_ = false;
+    // Freshness: the last accepted A cycle of this configuration (none yet: any cycle starts it).
+    bool cycle_known_ = false;
     // Cycle tracking: the A cycle opens a period; B and D must carry it (once each).
     bool have_cycle_ = false;
     std::uint32_t cycle_ = 0;
