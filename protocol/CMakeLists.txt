@@ -3,7 +3,10 @@
 file(GLOB _proto_src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(vdc_protocol STATIC ${_proto_src})
 target_include_directories(vdc_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(vdc_protocol PUBLIC vdc_core)
+# libsodium: the keyed BLAKE2b of the authentication tag (auth.hpp).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SODIUM_P REQUIRED IMPORTED_TARGET libsodium)
+target_link_libraries(vdc_protocol PUBLIC vdc_core PRIVATE PkgConfig::SODIUM_P)
 target_include_directories(vdc_protocol PRIVATE ${PROJECT_SOURCE_DIR}/rt/include)  # support/bit_names.hpp
 set_target_properties(vdc_protocol PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(VDCBUS_FUZZ)

@@ -1,14 +1,18 @@
 // One libFuzzer target for every decoder, each in both forms (byte span and MessageView), which
 // must agree. The first byte picks what the rest is fed to:
 // 0/1 cyclic decoders (compact16/full32), 2 management decoders, 3 an Ethernet frame,
-// 4 a stream of CAN frames into the reassembler, 5 the common header and CAN id mapping.
+// 4 a stream of CAN frames into the reassembler, 5 the common header and CAN id mapping,
+// 6 the keyed tag: any message checks without a fault, and one tagged here and then altered
+// (CRC made right again) never checks, so it never reaches the payload decoders.
 #include <array>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <span>
 
+#include "vdcbus/protocol/auth.hpp"
 #include "vdcbus/protocol/can.hpp"
+#include "vdcbus/protocol/crc32c.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/protocol/ethernet.hpp"
 #include "vdcbus/protocol/management.hpp"
@@ -171,12 +175,38 @@ void can_stream(std::span<const std::uint8_t> s) {
     }
 }
 
+
+void authenticated(std::span<const std::uint8_t> in) {
+    AuthKey key;
+    key.id = 2;
+    key.bytes.fill(0xA5);
+    const std::array<std::uint8_t, 6> sender{0x02, 0x76, 0x64, 0x63, 0x00, 0xfe};
+    const auto m = decode_message(in);
+    if (!m.ok()) return;
+    const AuthCheck c = check_auth_tag(m.value, in, key, sender);
+    check(c != AuthCheck::ok || m.value.tag.size() == kAuthTagBytes);
+    if (m.value.header.tag_length != 0 || m.value.length + kAuthTagBytes > 2048) return;
+    std::array<std::uint8_t, 2048> buf{};
+    std::memcpy(buf.data(), in.data(), m.value.length);
+    const Encoded t = add_auth_tag(buf, m.value.length, key, sender);
+    check(t.ok());
+    const auto tagged = decode_message(std::span(buf).first(t.length));
+    check(tagged.ok() && check_auth_tag(tagged.value, std::span(buf).first(t.length), key, sender) == AuthCheck::ok);
+    // Alter one byte before the CRC (chosen by the input), then make the CRC right again.
+    const std::size_t at = in.empty() ? 0 : in[in.size() - 1] % (t.length - 4);
+    buf[at] ^= static_cast<std::uint8_t>(1u << (in.size() % 8));
+    const std::uint32_t crc = crc32c(std::span(buf).first(t.length - 4));
+    for (int i = 0; i < 4; ++i) buf[t.length - 4 + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(crc >> (24 - 8 * i));
+    const auto altered = decode_message(std::span(buf).first(t.length));
+    if (altered.ok()) check(check_auth_tag(altered.value, std::span(buf).first(t.length), key, sender) != AuthCheck::ok);
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     if (size < 1) return 0;
     const std::span<const std::uint8_t> rest(data + 1, size - 1);
-    switch (data[0] % 6) {
+    switch (data[0] % 7) {
         case 0: cyclic(rest, Profile::compact16); break;
         case 1: cyclic(rest, Profile::full32); break;
         case 2: management(rest); break;
@@ -206,6 +236,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             }
             break;
         }
+        case 6: authenticated(rest); break;
     }
     return 0;
 }

@@ -31,7 +31,7 @@ int main(int argc, char** argv) {
             in = false;
             std::vector<unsigned char> bytes;
             for (std::size_t i = 0; i + 1 < digits.size(); i += 2) bytes.push_back(std::stoul(digits.substr(i, 2), nullptr, 16));
-            for (unsigned char sel = 0; sel < 6; ++sel) {
+            for (unsigned char sel = 0; sel < 7; ++sel) {
                 std::ofstream out(std::string(argv[2]) + "/" + name + "_" + std::to_string(sel), std::ios::binary);
                 out.put(static_cast<char>(sel));
                 out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "vdcbus/protocol/auth.hpp"
 #include "vdcbus/protocol/can.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/protocol/ethernet.hpp"
@@ -136,6 +137,13 @@ const std::array<CommD, 2> kD{CommD{2.5}, CommD{-0.75}};
 const std::uint8_t kTag[8] = {0xA1, 0xA2, 0xA3, 0xA4, 0xA5, 0xA6, 0xA7, 0xA8};
 const char kDescriptorChunk[] = "name: elbow\n";
 const MacAddress kMasterMac{0x02, 0x00, 0x00, 0x00, 0x00, 0x01};
+// §10's key: id 1, bytes 00 01 … 1f.
+AuthKey doc_key() {
+    AuthKey k;
+    k.id = 1;
+    for (std::size_t i = 0; i < k.bytes.size(); ++i) k.bytes[i] = static_cast<std::uint8_t>(i);
+    return k;
+}
 
 ProtocolConfig cfg(Profile p) {
     ProtocolConfig c;
@@ -172,6 +180,10 @@ std::map<std::string, Bytes> encoded() {
     const auto f32 = cfg(Profile::full32);
     std::map<std::string, Bytes> m;
     m["a_request"] = run([&](auto o) { return encode_a_request(o, c16, kMaster, 1, 2); });
+    m["a_request_auth"] = run([&](auto o) {
+        const Encoded e = encode_a_request(o, c16, kMaster, 1, 2);
+        return add_auth_tag(o, e.length, doc_key(), kMasterMac);
+    });
     m["a_reply_compact16"] = run([&](auto o) { return encode_a_reply(o, c16, kModule, 2, kPkgEnabled, CommA{1.0, false, 0}); });
     m["b_compact16"] = run([&](auto o) { const auto b = b_values(); return encode_b(o, c16, kMaster, 1, b); });
     m["c_reply_compact16"] = run([&](auto o) { return encode_c_reply(o, c16, kModule, 1, kPkgEnabled, kC); });
@@ -338,4 +350,28 @@ TEST(Golden, JointTorqueDIsTheDocumentedD) {
     const auto t = decode_d_joint_torque_for(doc().hex.at("d_compact16"), c16, 1);
     ASSERT_TRUE(t.ok());
     EXPECT_NEAR(t.value.value.joint_torque, 2.5, half(c16.scales.torque));
+}
+
+// The tagged A_REQUEST of §10 checks with its key and its sender, and with nothing else.
+TEST(Golden, DocumentedTagChecksOnlyWithItsKeyAndSender) {
+    const Bytes& b = doc().hex.at("a_request_auth");
+    const auto m = decode_message(b);
+    ASSERT_TRUE(m.ok());
+    EXPECT_EQ(key_id_of(m.value.header), 1);
+    EXPECT_EQ(check_auth_tag(m.value, b, doc_key(), kMasterMac), AuthCheck::ok);
+    AuthKey other = doc_key();
+    other.bytes[31] ^= 1;
+    EXPECT_EQ(check_auth_tag(m.value, b, other, kMasterMac), AuthCheck::bad_tag);
+    const MacAddress rogue{0x02, 0x00, 0x00, 0x00, 0x0e, 0x0e};
+    EXPECT_EQ(check_auth_tag(m.value, b, doc_key(), rogue), AuthCheck::bad_tag);
+    other = doc_key();
+    other.id = 2;
+    EXPECT_EQ(check_auth_tag(m.value, b, other, kMasterMac), AuthCheck::wrong_key_id);
+    const auto plain = decode_message(doc().hex.at("a_request"));
+    ASSERT_TRUE(plain.ok());
+    EXPECT_EQ(check_auth_tag(plain.value, doc().hex.at("a_request"), doc_key(), kMasterMac), AuthCheck::no_tag);
+    const auto opaque = decode_message(doc().hex.at("state_command_tagged"));  // 8 opaque bytes
+    ASSERT_TRUE(opaque.ok());
+    EXPECT_EQ(check_auth_tag(opaque.value, doc().hex.at("state_command_tagged"), AuthKey{}, kMasterMac),
+              AuthCheck::wrong_length);
 }
