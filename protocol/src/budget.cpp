@@ -56,11 +56,12 @@ struct Cycle {
 };
 
 // Encode one cycle's messages with neutral values and account for each.
-Cycle cycle_load(const Bus& bus, Profile profile, std::size_t n) {
+Cycle cycle_load(const Bus& bus, Profile profile, std::size_t n, std::size_t tag_bytes) {
     Cycle c;
     ProtocolConfig cfg;
     cfg.profile = profile;
-    const MessageContext ctx{};
+    static const std::array<std::uint8_t, 255> kTag{};  // every message carries a tag of this length
+    const MessageContext ctx{0, 0, 0, std::span<const std::uint8_t>(kTag.data(), tag_bytes)};
     std::array<std::uint8_t, kEthMaxPayload> buf{};
     const bool can = bus.kind != BusKind::eth;
     c.package_bytes = {package_bytes(Exchange::A, profile), package_bytes(Exchange::B, profile),
@@ -90,8 +91,8 @@ Cycle cycle_load(const Bus& bus, Profile profile, std::size_t n) {
         }
     }
     if (!can) {  // B and D split across frames past the MTU
-        const std::size_t per_b = max_packages_per_message(Exchange::B, profile, 0, kEthMaxPayload);
-        const std::size_t per_d = max_packages_per_message(Exchange::D, profile, 0, kEthMaxPayload);
+        const std::size_t per_b = max_packages_per_message(Exchange::B, profile, tag_bytes, kEthMaxPayload);
+        const std::size_t per_d = max_packages_per_message(Exchange::D, profile, tag_bytes, kEthMaxPayload);
         for (std::size_t first = 1; first <= n; first += per_b) {
             const std::size_t cnt = n - first + 1 < per_b ? n - first + 1 : per_b;
             const Encoded b = encode_b(buf, cfg, ctx, static_cast<std::uint8_t>(first), std::span<const CommB>(b_all.data(), cnt));
@@ -165,8 +166,10 @@ double can_frame_us(const Bus& bus, std::size_t data_bytes, bool fd) {
     return (static_cast<double>(b.nominal) / bus.bitrate + static_cast<double>(b.data) / bus.data_bitrate) * 1e6;
 }
 
-Decoded<Budget> compute_budget(const Bus& bus, Profile profile, std::size_t modules, double rate_hz, double share_limit) {
+Decoded<Budget> compute_budget(const Bus& bus, Profile profile, std::size_t modules, double rate_hz, double share_limit,
+                               std::size_t tag_bytes) {
     Decoded<Budget> r;
+    if (tag_bytes > 255) { r.error = Error::bad_tag; return r; }
     const std::size_t max_n = bus.kind == BusKind::eth ? kMaxModuleAddress : kCanMaxNode;
     if (modules < 1 || modules > max_n) { r.error = Error::bad_module_count; return r; }
     if (!std::isfinite(rate_hz) || rate_hz <= 0 || !std::isfinite(share_limit) || share_limit <= 0 || share_limit > 1 ||
@@ -174,7 +177,7 @@ Decoded<Budget> compute_budget(const Bus& bus, Profile profile, std::size_t modu
         r.error = Error::bad_field;
         return r;
     }
-    const Cycle c = cycle_load(bus, profile, modules);
+    const Cycle c = cycle_load(bus, profile, modules, tag_bytes);
     if (c.error != Error::ok) { r.error = c.error; return r; }
     Budget& b = r.value;
     b.bus = bus;
@@ -182,6 +185,7 @@ Decoded<Budget> compute_budget(const Bus& bus, Profile profile, std::size_t modu
     b.modules = modules;
     b.rate_hz = rate_hz;
     b.share_limit = share_limit;
+    b.tag_bytes = tag_bytes;
     b.package_bytes = c.package_bytes;
     b.a_request = c.a_request;
     b.a_reply = c.a_reply;
@@ -201,7 +205,7 @@ Decoded<Budget> compute_budget(const Bus& bus, Profile profile, std::size_t modu
     // Wire time grows with n, so scan up until the cycle no longer fits.
     const double budget_us = share_limit * b.period_us;
     for (std::size_t n = 1; n <= max_n; ++n) {
-        if (total_us(cycle_load(bus, profile, n)) > budget_us) break;
+        if (total_us(cycle_load(bus, profile, n, tag_bytes)) > budget_us) break;
         b.max_modules_at_rate = n;
     }
     return r;

@@ -1,6 +1,7 @@
 // vdc-budget arithmetic against hand-worked numbers (the working is in the comments).
 #include <gtest/gtest.h>
 
+#include "vdcbus/protocol/auth.hpp"
 #include "vdcbus/protocol/budget.hpp"
 
 using namespace vdc::proto;
@@ -113,4 +114,27 @@ TEST(Budget, BadInput) {
     EXPECT_EQ(compute_budget(parse_bus("eth100").value, Profile::compact16, 0, 1000).error, Error::bad_module_count);
     EXPECT_EQ(compute_budget(parse_bus("can:1M").value, Profile::compact16, 127, 1000).error, Error::bad_module_count);
     EXPECT_EQ(compute_budget(parse_bus("eth100").value, Profile::compact16, 2, -1).error, Error::bad_field);
+}
+
+// The keyed tag's 16 bytes in every message (--auth-tag 16): on CAN FD each module's B (56
+// bytes, §6.1) no longer fits one 64-byte frame with its segment byte (56 + 16 + 1 > 64), so
+// 12 modules take 12 frames more; on Ethernet every message grows by 16 bytes at most (the
+// short ones only fill their padding), so the cycle grows by at most 27 × 16 byte times.
+TEST(Budget, AuthTagBytesAreCounted) {
+    const auto fd = parse_bus("canfd:1M/5M").value;
+    const auto c0 = compute_budget(fd, Profile::compact16, 12, 100.0, 1.0, 0);
+    const auto c16 = compute_budget(fd, Profile::compact16, 12, 100.0, 1.0, kAuthTagBytes);
+    ASSERT_TRUE(c0.ok() && c16.ok());
+    EXPECT_EQ(c16.value.tag_bytes, 16u);
+    EXPECT_EQ(c16.value.frames_per_cycle, c0.value.frames_per_cycle + 12);
+    EXPECT_EQ(c16.value.b.frames, 24u);
+    EXPECT_GT(c16.value.wire_us_per_cycle, c0.value.wire_us_per_cycle);
+    const auto eth = parse_bus("eth100").value;
+    const auto e0 = compute_budget(eth, Profile::compact16, 12, 1000.0, 1.0, 0);
+    const auto e16 = compute_budget(eth, Profile::compact16, 12, 1000.0, 1.0, kAuthTagBytes);
+    ASSERT_TRUE(e0.ok() && e16.ok());
+    EXPECT_EQ(e16.value.frames_per_cycle, e0.value.frames_per_cycle);
+    EXPECT_GT(e16.value.frame_bytes_per_cycle, e0.value.frame_bytes_per_cycle);
+    EXPECT_LE(e16.value.frame_bytes_per_cycle, e0.value.frame_bytes_per_cycle + 16 * e0.value.frames_per_cycle);
+    EXPECT_EQ(compute_budget(eth, Profile::compact16, 12, 1000.0, 1.0, 256).error, Error::bad_tag);
 }

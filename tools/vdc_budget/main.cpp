@@ -27,6 +27,7 @@ nlohmann::ordered_json budget_object(const Budget& b) {
         {"modules", b.modules},
         {"rate_hz", b.rate_hz},
         {"share_limit", b.share_limit},
+        {"tag_bytes", b.tag_bytes},
         {"package_bytes",
          {{"A", b.package_bytes[0]}, {"B", b.package_bytes[1]}, {"C", b.package_bytes[2]}, {"D", b.package_bytes[3]}}},
         {"exchanges",
@@ -45,8 +46,9 @@ nlohmann::ordered_json budget_object(const Budget& b) {
 }
 
 void print_text(const Budget& b) {
-    std::printf("bus %s, profile %s, %zu modules at %.1f Hz (period %.1f us, bus share limit %.2f)\n",
-                to_string(b.bus).c_str(), std::string(to_string(b.profile)).c_str(), b.modules, b.rate_hz, b.period_us, b.share_limit);
+    std::printf("bus %s, profile %s, %zu modules at %.1f Hz (period %.1f us, bus share limit %.2f, tag %zu bytes)\n",
+                to_string(b.bus).c_str(), std::string(to_string(b.profile)).c_str(), b.modules, b.rate_hz, b.period_us,
+                b.share_limit, b.tag_bytes);
     std::printf("package bytes per module: A %zu, B %zu, C %zu, D %zu (B triggers C: no C request)\n",
                 b.package_bytes[0], b.package_bytes[1], b.package_bytes[2], b.package_bytes[3]);
     std::printf("%-10s %7s %12s %12s\n", "exchange", "frames", "frame bytes", "wire us");
@@ -94,6 +96,11 @@ int main(int argc, char** argv) {
     app.add_option("--share", share, "fraction of the period the bus may use for the four exchanges (0 < share <= 1)")
         ->check(CLI::Range(0.0, 1.0))
         ->capture_default_str();
+    std::size_t tag_bytes = 0;
+    app.add_option("--auth-tag", tag_bytes,
+                   "bytes of authentication tag every message carries (16: the keyed tag of docs/protocol.md 3.6; 0 none)")
+        ->check(CLI::Range(0, 255))
+        ->capture_default_str();
     app.add_flag("--json", json, "print one JSON object instead of text");
     app.add_flag("--paper", paper,
                  "print the seed's bit-rate arithmetic (8 bits x 40 bytes x 4 packages x n / 200 us) next to the "
@@ -117,7 +124,7 @@ int main(int argc, char** argv) {
         return 2;
     }
     const Profile profile = *parse_profile(profile_text);  // CLI::IsMember checked it
-    const Decoded<Budget> b = compute_budget(bus.value, profile, modules, rate, share);
+    const Decoded<Budget> b = compute_budget(bus.value, profile, modules, rate, share, tag_bytes);
     if (!b.ok()) {
         spdlog::error("cannot compute the budget: {}", to_string(b.error));
         return 1;

@@ -68,6 +68,7 @@ struct Budget {
     std::size_t modules = 0;
     double rate_hz = 0.0;
     double share_limit = 1.0;
+    std::size_t tag_bytes = 0;  // the authentication tag every message carries (16 keyed, §3.6)
     std::array<std::size_t, 4> package_bytes{};  // A, B, C, D: one module's package
     ExchangeLoad a_request, a_reply, b, c_reply, d;
     std::size_t frames_per_cycle = 0;
@@ -81,9 +82,10 @@ struct Budget {
 };
 
 // One cycle's load for n modules (1 … 254; 1 … 126 on CAN) at rate_hz with share_limit of
-// the period available to the bus. Errors: bad_module_count, bad_field (rate, share, bus).
+// the period available to the bus, every message carrying a tag of tag_bytes. Errors:
+// bad_module_count, bad_field (rate, share, bus), bad_tag (more than 255 bytes).
 Decoded<Budget> compute_budget(const Bus& bus, Profile profile, std::size_t modules, double rate_hz,
-                               double share_limit = 1.0);
+                               double share_limit = 1.0, std::size_t tag_bytes = 0);
 
 // The seed's arithmetic (Section IV-B): 8 bits × 40 bytes × 4 packages × n / window.
 constexpr double paper_bitrate(std::size_t modules, double window_s) { return 8.0 * 40 * 4 * modules / window_s; }
