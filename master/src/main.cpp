@@ -11,6 +11,7 @@
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/master/bus_budget.hpp"
 #include "vdcbus/master/master_run.hpp"
+#include "vdcbus/robot/key_file.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 #include "vdcbus/support/program_log.hpp"
 
@@ -80,6 +81,7 @@ int main(int argc, char** argv) {
                  "2 bad command line or config. See docs/master.md."};
     MasterOptions o;
     std::string wait = "sleep";
+    std::string auth, auth_key;
     std::string bus_text, interface, can_bitrate, robot_file, profile = "compact16", controller = "vdc", trajectory = "standard",
                 interpolation = "cubic";
     auto* bus_opt = app.add_option("--bus", bus_text,
@@ -87,6 +89,13 @@ int main(int argc, char** argv) {
                                    "on an interface of MTU 72, classic CAN on MTU 16; docs/protocol.md section 6)");
     auto* if_opt = app.add_option("--interface", interface, "the same as --bus eth:IFACE");
     bus_opt->excludes(if_opt);
+    app.add_option("--auth", auth,
+                   "off: frames carry no tag; required: every frame is tagged with the bus key and every frame "
+                   "received must carry its sender's valid tag (default: required when --auth-key is given, else "
+                   "off; docs/security.md)")
+        ->check(CLI::IsMember({"off", "required"}));
+    app.add_option("--auth-key", auth_key,
+                   "the bus key file (YAML key_id and key; mode 0600, owned by the user running the master)");
     app.add_option("--can-bitrate", can_bitrate,
                    "CAN bit rates for the bus budget check, ARB/DATA for CAN FD (1M/5M) or RATE for classic CAN "
                    "(500k): default what the kernel has set on the interface (a vcan has none)");
@@ -203,6 +212,12 @@ int main(int argc, char** argv) {
             return 2;
         }
         if (!robot_file.empty()) o.robot = load_robot_file(robot_file);
+        if (auth.empty()) auth = auth_key.empty() ? "off" : "required";
+        if (auth == "required" && auth_key.empty()) {
+            spdlog::error("--auth required needs the bus key: --auth-key FILE (docs/security.md)");
+            return 2;
+        }
+        if (auth == "required") o.auth = load_bus_key(auth_key);
     } catch (const std::exception& e) {
         spdlog::error("{}", e.what());
         return 2;
@@ -247,6 +262,7 @@ int main(int argc, char** argv) {
         if (bus->kind == drv::BusKind::can) {
             // The master's station: the 4 functions modules send on (docs/protocol.md §6.3).
             const auto can = drv::open_can_station(bus->interface, drv::kCanMasterStation);
+            o.identity = drv::station_bytes(can->local_address());
             spdlog::info("bus {}: {}", drv::to_string(*bus), can->mode() == proto::CanMode::fd ? "CAN FD" : "classic CAN");
             return run_master(o, *can, drv::Address{{}, proto::kCanNodeAll});
         }
@@ -257,6 +273,7 @@ int main(int argc, char** argv) {
         ec.group = pc.group_mac;
         ec.rx_ring_frames = o.rx_ring_frames;
         drv::EthTransport eth(ec);
+        o.identity = drv::station_bytes(eth.local_address());
         return run_master(o, eth, drv::Address{pc.group_mac, 0});
     } catch (const drv::TransportError& e) {
         spdlog::error("{}", e.what());

@@ -64,7 +64,10 @@ const char* to_string(MasterPhase p) {
 }
 
 MasterNode::MasterNode(const MasterOptions& o, const drv::Address& group, std::size_t max_message_bytes)
-    : o_(o), group_(group), max_message_bytes_(std::min(max_message_bytes, kFrameBytes)) {
+    : o_(o),
+      group_(group),
+      // With a key every message carries 16 tag bytes: the encoders get that much less.
+      max_message_bytes_(std::min(max_message_bytes, kFrameBytes) - (o.auth ? proto::kAuthTagBytes : 0)) {
     if (!(o_.rate_hz >= 1.0 && o_.rate_hz <= proto::kMaxCycleRateHz))
         throw MasterError(2, "--rate must be in [1, 100000] Hz");
     if (!(o_.a_deadline_fraction > 0.0 && o_.a_deadline_fraction < o_.c_deadline_fraction && o_.c_deadline_fraction < 1.0))
@@ -115,7 +118,15 @@ std::int64_t MasterNode::next_deadline_ns() const noexcept {
     return kNever;
 }
 
-NodeStep MasterNode::step_result() { return NodeStep{tx_.frames(), next_deadline_ns()}; }
+// Every frame of this call leaves tagged when there is a key (the encoders left room for it).
+NodeStep MasterNode::step_result() {
+    if (o_.auth)
+        for (TxFrame& f : tx_.frames()) {
+            const proto::Encoded e = proto::add_auth_tag(f.bytes, f.length, *o_.auth, o_.identity.span());
+            if (e.ok()) f.length = e.length;
+        }
+    return NodeStep{std::as_const(tx_).frames(), next_deadline_ns()};
+}
 
 void MasterNode::fail(int code, const std::string& what) {
     phase_ = MasterPhase::failed;
@@ -154,10 +165,19 @@ void MasterNode::finish_discovery(std::int64_t now_ns) {
                             " module(s) answered");
     const bool enough = expected_ == 0 ? !slots_.empty() : slots_.size() >= expected_;
     if (!enough && attempt_ < std::max(1, o_.discovery_attempts)) return send_discovery(now_ns);
+    // Answers refused for their tag are the usual reason with a key: say so.
+    const MasterCounters& c = startup_counters_;
+    const std::string auth_hint =
+        c.auth_no_tag > 0 ? "; " + std::to_string(c.auth_no_tag) + " answer(s) came without a tag: their vdc-moduled "
+                                                                    "runs without the bus key (--auth-key)"
+        : c.auth_bad_tag + c.auth_wrong_key > 0
+            ? "; " + std::to_string(c.auth_bad_tag + c.auth_wrong_key) +
+                  " answer(s) came tagged with another key: give every program the same bus key file"
+            : std::string();
     if (expected_ != 0 && slots_.size() != expected_)
         return fail(1, "discovery: " + std::to_string(slots_.size()) + " module(s) answered, expected " +
-                           std::to_string(expected_) + " (check the daemons, the interface and --modules)");
-    if (slots_.empty()) return fail(1, "discovery: no module answered on the bus");
+                           std::to_string(expected_) + " (check the daemons, the interface and --modules)" + auth_hint);
+    if (slots_.empty()) return fail(1, "discovery: no module answered on the bus" + auth_hint);
     if (slots_.size() > kMaxModules)
         return fail(1, std::to_string(slots_.size()) + " modules answered; vdc-master drives at most " +
                            std::to_string(kMaxModules));
@@ -393,8 +413,14 @@ NodeStep MasterNode::handle(std::span<const std::uint8_t> message, const drv::Ad
     ++c.frames;
     // The CRC and the header are checked once here; the typed decoders take the checked view.
     const auto v = proto::decode_message(message);
-    if (!v.ok()) {
+    const proto::AuthCheck auth = !v.ok() || !o_.auth ? proto::AuthCheck::ok
+                                                      : proto::check_auth_tag(v.value, message, *o_.auth,
+                                                                              drv::station_bytes(source).span());
+    if (!v.ok() || auth != proto::AuthCheck::ok) {
         ++c.rejected_frames;
+        if (auth == proto::AuthCheck::no_tag) ++c.auth_no_tag;
+        if (auth == proto::AuthCheck::wrong_key_id || auth == proto::AuthCheck::wrong_length) ++c.auth_wrong_key;
+        if (auth == proto::AuthCheck::bad_tag) ++c.auth_bad_tag;
         if (phase_ == MasterPhase::running) ++rt_->rec.rejected_frames;
     } else if (phase_ == MasterPhase::running) {
         if (accept_reply(*rt_, v.value, source)) end_exchange(rt_->phase == CyclePhase::a, now_ns);

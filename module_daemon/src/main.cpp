@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <atomic>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 #include <string>
@@ -29,6 +30,7 @@
 #include "vdcbus/module_daemon/module_host.hpp"
 #include "vdcbus/module_daemon/module_list.hpp"
 #include "vdcbus/protocol/ethernet.hpp"
+#include "vdcbus/robot/key_file.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 #include "vdcbus/rt/realtime.hpp"
 #include "vdcbus/support/json_output.hpp"
@@ -43,6 +45,8 @@ using json = nlohmann::ordered_json;
 struct Options {
     std::vector<std::string> modules, interfaces, buses, netns, joints;
     std::vector<unsigned> node_ids;
+    std::string auth, auth_key;              // --auth off|required, --auth-key FILE
+    std::optional<proto::AuthKey> key;       // loaded from auth_key when auth is required
     std::string robot, spare_robot, controller = "vdc", serial, log, json;
     unsigned watchdog_periods = NodeOptions{}.watchdog_periods;
     int priority = 80;
@@ -96,6 +100,7 @@ json node_json(const HostedNode& h, bool open, std::uint32_t replacements, const
         {"module", h.name},
         {"module_index", h.module},
         {"bus", h.bus},
+        {"auth", o.key ? "required" : "off"},
         {"station", drv::to_string(h.transport->local_address())},
         {"controller", o.controller},
         {"state", to_string(d.state)},
@@ -135,6 +140,9 @@ json node_json(const HostedNode& h, bool open, std::uint32_t replacements, const
           {"configure_refused_owned", c.configure_refused_owned},
           {"cycle_not_newer", c.cycle_not_newer},
           {"cycle_beyond_window", c.cycle_beyond_window},
+          {"auth_no_tag", c.auth_no_tag},
+          {"auth_wrong_key", c.auth_wrong_key},
+          {"auth_bad_tag", c.auth_bad_tag},
           {"not_addressed", c.not_addressed},
           {"ignored_in_state", c.ignored_in_state},
           {"watchdog_trips", c.watchdog_trips},
@@ -231,6 +239,12 @@ HostedNode open_node(const RobotDescription& robot, const Options& o, unsigned k
         throw std::runtime_error("module " + descriptor.name + ": " + e.what());
     }
     if (bus->kind == drv::BusKind::can) h.recipe.options.fixed_address = static_cast<std::uint8_t>(node);
+    if (o.key) {  // every frame tagged and checked, with this node's station as its identity
+        const drv::StationBytes me = drv::station_bytes(h.transport->local_address());
+        h.recipe.options.auth = o.key;
+        h.recipe.options.identity = me.bytes;
+        h.recipe.options.identity_size = me.size;
+    }
     h.recipe.gains = robot.control;
     h.recipe.options.controller = o.controller == "torque" ? ControllerMode::torque : ControllerMode::vdc;
     h.recipe.options.watchdog_periods = o.watchdog_periods;
@@ -322,6 +336,13 @@ int main(int argc, char** argv) {
                    "always sleep; for a host pinned to a CPU of its own, docs/module-daemon.md)")
         ->check(CLI::Range(0u, 100000u))
         ->capture_default_str();
+    app.add_option("--auth", o.auth,
+                   "off: frames carry no tag; required: every frame must carry a valid keyed tag of its sender, "
+                   "and every reply is tagged (default: required when --auth-key is given, else off; "
+                   "docs/security.md)")
+        ->check(CLI::IsMember({"off", "required"}));
+    app.add_option("--auth-key", o.auth_key,
+                   "the bus key file (YAML key_id and key; mode 0600, owned by the user running the daemon)");
     app.add_option("--log", o.log, "also write the log to this file");
     app.add_option("--json", o.json,
                    "write diagnostics at exit: state, counters, parameter estimates (with several modules the "
@@ -356,6 +377,10 @@ int main(int argc, char** argv) {
             }
         }
         if (o.buses.empty() && o.interfaces.empty()) throw BadUsage("the bus is required: --bus eth:IFACE|can:IFACE");
+        if (o.auth.empty()) o.auth = o.auth_key.empty() ? "off" : "required";
+        if (o.auth == "required" && o.auth_key.empty())
+            throw BadUsage("--auth required needs the bus key: --auth-key FILE (docs/security.md)");
+        if (o.auth == "required") o.key = load_bus_key(o.auth_key);
         for (const auto& i : o.interfaces) o.buses.push_back("eth:" + i);
         check_per_module("--bus", o.buses, ks.size());
         const auto on_can = [](const std::string& b) { return b.rfind("can:", 0) == 0; };

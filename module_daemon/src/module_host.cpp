@@ -117,7 +117,8 @@ void ModuleHost::serve(std::size_t i, std::int64_t& last_frame_ns) noexcept {
         ++c_.frames;
         const bool unicast = r.destination == own;
         const bool from_master = h.node->session() != 0 && r.source == h.master;
-        const HandleResult res = h.node->handle({rx_.data(), r.length}, now, unicast, out_, from_master);
+        const HandleResult res =
+            h.node->handle({rx_.data(), r.length}, now, unicast, out_, from_master, drv::station_bytes(r.source).span());
         if (res.accepted_configure) h.master = r.source;
         send(i, res.replies, r.source);
     }

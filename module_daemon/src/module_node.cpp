@@ -54,7 +54,8 @@ ModuleNode::ModuleNode(const ModuleDescriptor& descriptor, const ControlGains& g
 // ---------------------------------------------------------------- dispatch
 
 HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int64_t now_ns, bool unicast,
-                                std::span<ReplyFrame> frames, bool from_master) noexcept {
+                                std::span<ReplyFrame> frames, bool from_master,
+                                std::span<const std::uint8_t> sender) noexcept {
     HandleResult r;
     Out out{frames, 0};
     ++c_.frames;
@@ -72,7 +73,9 @@ HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int6
         const bool command = v.header.type == proto::MsgType::state_command ||
                              v.header.type == proto::MsgType::a_request || v.header.type == proto::MsgType::b ||
                              v.header.type == proto::MsgType::d;
-        if (command && session_ != 0 && !from_master) {
+        if (!authentic(v, message, sender)) {
+            // refused before anything of it is used (counted by reason)
+        } else if (command && session_ != 0 && !from_master) {
             ++c_.foreign_source;
         } else {
             switch (v.header.type) {
@@ -88,8 +91,32 @@ HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int6
         }
     }
     check_joint_faults(now_ns, out);
+    tag_replies(out);
     r.replies = out.n;
     return r;
+}
+
+bool ModuleNode::authentic(const proto::MessageView& m, std::span<const std::uint8_t> message,
+                           std::span<const std::uint8_t> sender) noexcept {
+    if (!options_.auth) return true;
+    switch (proto::check_auth_tag(m, message, *options_.auth, sender)) {
+        case proto::AuthCheck::ok: return true;
+        case proto::AuthCheck::no_tag: ++c_.auth_no_tag; return false;
+        case proto::AuthCheck::wrong_key_id:
+        case proto::AuthCheck::wrong_length: ++c_.auth_wrong_key; return false;
+        case proto::AuthCheck::bad_tag: ++c_.auth_bad_tag; return false;
+    }
+    return false;
+}
+
+void ModuleNode::tag_replies(Out& out) noexcept {
+    if (!options_.auth) return;
+    const std::span<const std::uint8_t> me(options_.identity.data(), options_.identity_size);
+    for (std::size_t i = 0; i < out.n; ++i) {
+        ReplyFrame& f = out.frames[i];
+        const proto::Encoded e = proto::add_auth_tag(f.bytes, f.length, *options_.auth, me);
+        if (e.ok()) f.length = e.length;  // cannot fail: every reply is a whole message with room for the tag
+    }
 }
 
 std::size_t ModuleNode::tick(std::int64_t now_ns, std::span<ReplyFrame> frames) noexcept {
@@ -97,6 +124,7 @@ std::size_t ModuleNode::tick(std::int64_t now_ns, std::span<ReplyFrame> frames) 
     joint_.poll(false);
     check_watchdog(now_ns, out);
     check_joint_faults(now_ns, out);
+    tag_replies(out);
     return out.n;
 }
 

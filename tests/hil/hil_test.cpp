@@ -232,6 +232,29 @@ TEST_F(Hil, TwelveModulesOneKilohertzCompletes) {
     EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
 }
 
+// --auth required: vdc-hil makes the run's bus key, the master and every module tag every
+// frame and check every frame they receive. The run completes and tracks as without tags
+// (3 modules, 1 kHz, 3 s, the standard trajectory: the same 10 % of A bound as the short run),
+// every module ran with the key, and none refused a frame of the run for its tag (a master
+// refusing the modules' tags would have lost them: the run would have failed).
+TEST_F(Hil, WithTheBusKeyEveryFrameIsTaggedAndTheArmTracks) {
+    HilRun r = run_hil("auth", {"--modules", "3", "--rate", "1000", "--duration", "3", "--auth", "required"});
+    ASSERT_TRUE(r.status.ok()) << r.status.text() << "\n" << r.output;
+    ASSERT_TRUE(r.report.is_object()) << r.output;
+    EXPECT_TRUE(r.report["failure"].is_null()) << r.report["failure"];
+    EXPECT_EQ(r.report["auth"], "required");
+    EXPECT_LT(r.report["tracking_rms_rad"].get<double>(), 0.10 * 0.1);
+    ASSERT_EQ(r.report["module_diagnostics"].size(), 3u);
+    for (const json& m : r.report["module_diagnostics"]) {
+        EXPECT_EQ(m["auth"], "required") << m.dump();
+        const json& c = m["counters"];
+        EXPECT_EQ(c["auth_no_tag"].get<long>() + c["auth_wrong_key"].get<long>() + c["auth_bad_tag"].get<long>(), 0)
+            << c.dump();
+        EXPECT_GE(c["torque_commands"].get<double>(), 0.9 * r.report["cycles"].get<double>()) << c.dump();
+    }
+    EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
+}
+
 // The master is SIGKILLed 1 s into the run: every module's watchdog must switch its torque off
 // within its watchdog time, measured by the virtual arm (last torque command → zero applied).
 TEST_F(Hil, KilledMasterModulesDropTorqueWithinWatchdog) {

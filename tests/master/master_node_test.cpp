@@ -65,6 +65,24 @@ TEST(MasterNode, StartUpDiscoversDescribesConfiguresAndEnablesEveryModule) {
     EXPECT_EQ(messages.front(), "discovery attempt 1: 6 module(s) answered");
 }
 
+// A master with the bus key and modules without it: every answer comes untagged and is
+// refused before it is used; the start-up fails saying why, not just how many answered.
+TEST(MasterNode, WithAKeyUntaggedAnswersAreRefusedAndTheFailureSaysWhy) {
+    const RobotDescription r = demo(3);
+    master::MasterOptions o = options(r);
+    o.auth = proto::AuthKey{};
+    o.auth->bytes.fill(0x33);
+    o.identity = drv::station_bytes(drv::Address{test::kMasterMac, 0});
+    test::VirtualArm arm(r, o);
+    EXPECT_EQ(arm.start_up(), MasterPhase::failed);
+    EXPECT_EQ(arm.node->exit_code(), 1);
+    EXPECT_NE(arm.node->error().find("answer(s) came without a tag: their vdc-moduled runs without the bus key"),
+              std::string::npos)
+        << arm.node->error();
+    EXPECT_GE(arm.node->counters().auth_no_tag, 3u);
+    EXPECT_EQ(arm.node->slots().size(), 0u);
+}
+
 TEST(MasterNode, ModuleThatNeverAnswersFailsDiscoveryAndNamesTheCount) {
     const RobotDescription r = demo(3);
     test::VirtualArm arm(r, options(r));

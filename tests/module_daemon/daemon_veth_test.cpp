@@ -35,6 +35,8 @@
 #include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/protocol/ethernet.hpp"
 #include "vdcbus/protocol/management.hpp"
+#include "vdcbus/protocol/auth.hpp"
+#include "vdcbus/robot/key_file.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 
 using namespace vdc;
@@ -444,5 +446,91 @@ TEST(ModuleDaemonVeth, AnotherStationCannotReplayStopOrTakeOverTheModule) {
     EXPECT_EQ(cnt["foreign_source"].get<long>(), 12) << cnt.dump();  // 10 D, the STOP, the RESET
     EXPECT_EQ(cnt["configure_refused_owned"].get<long>(), 1) << cnt.dump();
     EXPECT_EQ(cnt["cycle_not_newer"].get<long>(), 1) << cnt.dump();
+    EXPECT_EQ(cnt["torque_commands"].get<long>(), 10) << cnt.dump();
+}
+
+// With the bus key (--auth-key), a station that sends with the master's own MAC and session
+// (what the freshness and ownership rules cannot tell apart) still commands nothing: its D
+// without a tag, or tagged with a key of its own, is refused before it is decoded, and the
+// master's tagged D acts every cycle. The module's replies carry its tag.
+TEST(ModuleDaemonVeth, WithTheBusKeyAForgerWithTheMastersMacCommandsNothing) {
+    if (::geteuid() != 0) GTEST_FAIL() << "needs root (veth pair, AF_PACKET)";
+    VethPair veth("k");
+    ASSERT_TRUE(veth.ok) << "cannot create veth pair " << veth.a << "/" << veth.b;
+    const std::string shm = "vdcmdkey" + std::to_string(::getpid());
+    auto seg = drv::sim::SharedSegment::create(shm, 6, 1e-2, drv::sim::ClockMode::realtime);
+    seg.segment().header.running.store(1);
+    auto& slot = seg.segment().slots[0];
+    const vdc::test::SimHeartbeat heartbeat(seg);
+    const std::string base = "/tmp/vdcmdkey" + std::to_string(::getpid());
+    const std::string key_path = base + ".key", json_path = base + ".json";
+    std::remove(key_path.c_str());
+    write_new_bus_key(key_path, 1);
+    const p::AuthKey key = load_bus_key(key_path);
+    Daemon d({VDC_MODULED_BIN, "--interface", veth.a, "--robot", std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml",
+              "--module", "1", "--joint", "sim:" + shm, "--controller", "torque", "--priority", "0", "--auth-key",
+              key_path, "--json", json_path});
+    ASSERT_GT(d.pid, 0);
+    drv::EthConfig ec;
+    ec.interface = veth.b;
+    ec.group = p::ProtocolConfig{}.group_mac;
+    Bus bus(ec);
+    const drv::MacAddress master_mac = bus.eth.local_address().mac;
+    Rogue forger(veth.b);
+    ASSERT_GE(forger.fd, 0);
+    forger.mac = master_mac;  // spoofed
+    p::AuthKey forger_key = key;
+    forger_key.bytes[7] ^= 0x5A;
+    const drv::MacAddress group = *ec.group;
+    // The test's master tags what it sends, as vdc-master does with a key.
+    const auto send = [&](const drv::MacAddress& to, const p::Encoded& e) {
+        ASSERT_TRUE(e.ok());
+        bus.send(to, p::add_auth_tag(bus.tx, e.length, key, master_mac));
+    };
+    drv::Address module{};
+    std::span<const std::uint8_t> reply;
+    for (int i = 0; i < 50 && reply.empty(); ++i) {
+        send(group, p::encode_discovery_request(bus.tx, {0, 0, 1, {}}, p::Profile::full32));
+        reply = bus.wait_for(p::MsgType::discovery_reply, 100, &module);
+    }
+    ASSERT_FALSE(reply.empty()) << "no DISCOVERY_REPLY from vdc-moduled";
+    const auto rv = p::decode_message(reply);
+    ASSERT_TRUE(rv.ok());
+    EXPECT_EQ(p::check_auth_tag(rv.value, reply, key, module.mac), p::AuthCheck::ok);
+    const std::uint16_t session = 0x2424;
+    p::Configure c;
+    c.address = 1;
+    c.profile = p::Profile::full32;
+    c.session = session;
+    c.cycle_rate_hz = 100;
+    send(module.mac, p::encode_configure(bus.tx, {0, 0, 1, {}}, p::Profile::full32, 0, c));
+    ASSERT_FALSE(bus.wait_for(p::MsgType::status_report, 1000).empty());
+    send(group, p::encode_state_command(bus.tx, {0, session, 1, {}}, p::Profile::full32, 1, p::StateCommandCode::enable));
+    ASSERT_FALSE(bus.wait_for(p::MsgType::status_report, 1000).empty());
+    ASSERT_EQ(slot.enabled.load(), 1u);
+
+    std::array<std::uint8_t, 256> buf{};
+    const CommD master_d{1.5}, forged_d{9.0};
+    for (std::uint32_t k = 1; k <= 10; ++k) {
+        send(group, p::encode_a_request(bus.tx, bus.cfg, {k, session, 2, {}}, 1, 1));
+        ASSERT_FALSE(bus.wait_for(p::MsgType::a_reply, 500).empty()) << "no A_REPLY in cycle " << k;
+        // The forger's D for this cycle, first without a tag, then with its own key.
+        p::Encoded e = p::encode_d(buf, bus.cfg, {k, session, 2, {}}, 1, std::span<const CommD>(&forged_d, 1));
+        forger.send(group, std::span(buf).first(e.length));
+        e = p::add_auth_tag(buf, e.length, forger_key, master_mac);
+        forger.send(group, std::span(buf).first(e.length));
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        send(group, p::encode_d(bus.tx, bus.cfg, {k, session, 2, {}}, 1, std::span<const CommD>(&master_d, 1)));
+        std::this_thread::sleep_for(std::chrono::milliseconds(8));
+        EXPECT_EQ(slot.torque.load(), 1.5) << "cycle " << k;
+    }
+    EXPECT_EQ(d.stop(), 0);
+    const auto j = nlohmann::json::parse(read_text(json_path));
+    std::remove(json_path.c_str());
+    std::remove(key_path.c_str());
+    const auto& cnt = j["counters"];
+    EXPECT_EQ(j["auth"], "required");
+    EXPECT_EQ(cnt["auth_no_tag"].get<long>(), 10) << cnt.dump();
+    EXPECT_EQ(cnt["auth_bad_tag"].get<long>(), 10) << cnt.dump();
     EXPECT_EQ(cnt["torque_commands"].get<long>(), 10) << cnt.dump();
 }

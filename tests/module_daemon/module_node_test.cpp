@@ -913,3 +913,59 @@ TEST(ModuleNode, BrakeReleasedWithTheFirstTorqueNotAtEnable) {
     EXPECT_EQ(send(r.master.d(1.0)), 0u);
     EXPECT_EQ(joint.calls, (std::vector<std::string>{"enable", "torque", "brake off"}));
 }
+
+// With a key: a frame is used only with its sender's valid tag (untagged, forged with another
+// key, or tagged as another sender: refused and counted before anything of it is used), and
+// every reply carries the node's own tag. A station that spoofs the master's MAC but has no
+// key cannot command a torque.
+TEST(ModuleNode, WithAKeyOnlyTheMastersTaggedFramesAreUsed) {
+    Rig r(ControllerMode::torque);
+    p::AuthKey key;
+    key.id = 1;
+    key.bytes.fill(0x42);
+    p::AuthKey forger = key;
+    forger.bytes[0] ^= 0xFF;
+    const std::array<std::uint8_t, 6> master_mac{0x02, 0, 0, 0, 0, 0xfe}, module_mac{0x02, 0, 0, 0, 1, 1};
+    NodeOptions o{ControllerMode::torque};
+    o.watchdog_periods = 50;
+    o.auth = key;
+    o.identity = module_mac;
+    o.identity_size = 6;
+    NodeIdentity id;
+    id.name = p::fixed_text<32>(r.desc.name.c_str());
+    id.descriptor_text = {reinterpret_cast<const std::uint8_t*>(r.text.data()), r.text.size()};
+    ModuleNode node(r.desc, ControlGains{}, id, o, r.joint);
+    const auto tagged = [&](Frame f, const p::AuthKey& k) {
+        f.resize(f.size() + p::kAuthTagBytes);
+        const p::Encoded e = p::add_auth_tag(f, f.size() - p::kAuthTagBytes, k, master_mac);
+        EXPECT_TRUE(e.ok());
+        f.resize(e.length);
+        return f;
+    };
+    const auto send = [&](const Frame& f, bool unicast = false) {
+        return node.handle(f, r.now, unicast, r.out, true, master_mac).replies;
+    };
+    EXPECT_EQ(send(r.master.discovery()), 0u);
+    EXPECT_EQ(node.counters().auth_no_tag, 1u);
+    ASSERT_EQ(send(tagged(r.master.discovery(), key)), 1u);
+    const std::span<const std::uint8_t> reply(r.out[0].bytes.data(), r.out[0].length);
+    const auto rv = p::decode_message(reply);
+    ASSERT_TRUE(rv.ok());
+    EXPECT_EQ(p::check_auth_tag(rv.value, reply, key, module_mac), p::AuthCheck::ok);
+    EXPECT_EQ(p::check_auth_tag(rv.value, reply, key, master_mac), p::AuthCheck::bad_tag);
+    ASSERT_EQ(send(tagged(r.master.configure(1), key), true), 1u);
+    ASSERT_EQ(send(tagged(r.master.command(p::StateCommandCode::enable), key)), 1u);
+    ASSERT_EQ(node.state(), State::enabled);
+    ++r.master.cycle;
+    ASSERT_EQ(send(tagged(r.master.a_request(), key)), 1u);
+    EXPECT_EQ(send(tagged(r.master.d(9.0), forger)), 0u);  // the master's MAC, another key
+    EXPECT_EQ(send(r.master.d(9.0)), 0u);                  // the master's MAC, no tag
+    // Tagged by the master, but arriving as another station's (a relay): refused too.
+    EXPECT_EQ(node.handle(tagged(r.master.d(9.0), key), r.now, false, r.out, true, module_mac).replies, 0u);
+    EXPECT_EQ(r.joint.commands, 0);
+    EXPECT_EQ(send(tagged(r.master.d(1.25), key)), 0u);
+    EXPECT_EQ(r.joint.commands, 1);
+    EXPECT_FLOAT_EQ(r.joint.torque, 1.25f);
+    EXPECT_EQ(node.counters().auth_no_tag, 2u);
+    EXPECT_EQ(node.counters().auth_bad_tag, 2u);
+}

@@ -26,6 +26,7 @@
 #include "topology.hpp"
 #include "vdcbus/protocol/budget.hpp"
 #include "vdcbus/drivers/shared_segment.hpp"
+#include "vdcbus/robot/key_file.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 #include "vdcbus/rt/clock.hpp"
 #include "vdcbus/support/json_output.hpp"
@@ -115,6 +116,7 @@ private:
     std::vector<std::string> names_;
     std::unique_ptr<Topology> topo_;  // --bus eth
     std::string can_link_;            // --bus can: the arm's vcan, once created
+    std::string key_path_;            // --auth required: the run's bus key file
     // The bus option of vdc-master and vdc-moduled, and where they run (a namespace on Ethernet).
     // --can-bitrate ARB/DATA is a CAN FD bus, RATE alone a classic one (vdc-budget's canfd:/can:).
     bool can_fd() const { return o_.can_bitrate.find('/') != std::string::npos; }
@@ -232,6 +234,7 @@ void Run::prepare() {
     if (!o_.on_loss.empty() && o_.on_loss != "hold" && o_.on_loss != "stop")
         throw BadInput("--on-loss " + o_.on_loss + ": allowed: hold, stop");
     if (o_.bus != "eth" && o_.bus != "can") throw BadInput("--bus " + o_.bus + ": allowed: eth, can");
+    if (o_.auth != "off" && o_.auth != "required") throw BadInput("--auth " + o_.auth + ": allowed: off, required");
     if (o_.bus == "can" && !proto::parse_bus((can_fd() ? "canfd:" : "can:") + o_.can_bitrate).ok())
         throw BadInput("--can-bitrate " + o_.can_bitrate +
                        ": allowed ARB/DATA for CAN FD (ARB <= 1M, ARB <= DATA <= 12M, e.g. 1M/5M) or RATE for "
@@ -269,6 +272,10 @@ void Run::prepare() {
         if (!f) throw std::runtime_error("cannot write " + robot_path_);
     } else {
         robot_path_ = fs::absolute(o_.robot_file).string();
+    }
+    if (o_.auth == "required") {
+        key_path_ = work("bus.key");
+        write_new_bus_key(key_path_, 1);  // 0600, this run's only
     }
     daemon_killed_at_.assign(o_.kill_modules.size(), std::nullopt);
     swaps_.assign(o_.swap_modules.size(), SwapState{});
@@ -510,14 +517,22 @@ std::vector<std::string> Run::master_command(double duration_s, const std::strin
         argv.push_back("--can-bitrate");
         argv.push_back(o_.can_bitrate);
     }
+    if (!key_path_.empty())
+        for (const std::string& a : {std::string("--auth"), std::string("required"), std::string("--auth-key"), key_path_})
+            argv.push_back(a);
     return master_side(argv);
 }
 
 std::vector<std::string> Run::daemon_common(const std::string& robot) const {
     const std::string joint_controller = o_.controller == "vdc" ? "vdc" : "torque";
-    return {"--robot", robot, "--joint", drives_ ? drives_->joint_uri() : "sim:" + shm_name(self_), "--controller", joint_controller,
-            "--watchdog-periods", std::to_string(o_.watchdog_periods), "--priority",
-            std::to_string(o_.daemon_priority), "--rx-ring", std::to_string(o_.rx_ring ? 64 : 0)};
+    std::vector<std::string> a{"--robot", robot, "--joint", drives_ ? drives_->joint_uri() : "sim:" + shm_name(self_),
+                               "--controller", joint_controller, "--watchdog-periods", std::to_string(o_.watchdog_periods),
+                               "--priority", std::to_string(o_.daemon_priority), "--rx-ring",
+                               std::to_string(o_.rx_ring ? 64 : 0)};
+    if (!key_path_.empty())
+        for (const std::string& s : {std::string("--auth"), std::string("required"), std::string("--auth-key"), key_path_})
+            a.push_back(s);
+    return a;
 }
 
 // Module K's own daemon in its namespace. `tag` (e.g. "-r1") names the log and output files of
@@ -821,6 +836,8 @@ json Run::collect() {
     report["bridge"] = o_.bridge;
     report["daemons"] = o_.daemons;
     report["drives"] = o_.drives;
+    report["bus"] = o_.bus;
+    report["auth"] = o_.auth;
     if (drives_) report["drive_sims"] = drives_->report();
     report["keep_cpus_awake"] = o_.keep_cpus_awake;
     report["hold_cycles"] = o_.hold_cycles;

@@ -48,6 +48,9 @@ struct HilOptions {
     // of docs/protocol.md section 6. can_bitrate is the bus the master checks its budget against
     // (a vcan has no bit rate of its own): ARB/DATA a CAN FD vcan (MTU 72), RATE a classic one (16).
     std::string bus = "eth";
+    // off: no tags; required: vdc-hil makes a bus key for the run (bus.key in the work
+    // directory, mode 0600) and gives it to the master and every module (docs/security.md).
+    std::string auth = "off";
     std::string can_bitrate = "1M/5M";
     int host_cpu = 0;     // the shared host's CPU (vdc-moduled --cpu); -1 = none
     // vdc-moduled --spin-us of the shared host. 600: the host polls from a burst until the next

@@ -136,6 +136,12 @@ int main(int argc, char** argv) {
                    "in User-Mode Linux: tools/uml/run-in-uml.sh --can)")
         ->check(CLI::IsMember({"eth", "can"}))
         ->capture_default_str();
+    app.add_option("--auth", o.auth,
+                   "off: frames carry no authentication tag; required: vdc-hil makes a bus key for the run and gives "
+                   "it to the master and every module, which then tag every frame and refuse untagged or forged ones "
+                   "(docs/security.md)")
+        ->check(CLI::IsMember({"off", "required"}))
+        ->capture_default_str();
     app.add_option("--can-bitrate", o.can_bitrate,
                    "--bus can: the bit rates the master checks the cycle's budget against (vdc-master "
                    "--can-bitrate): ARB/DATA makes the vcan CAN FD (MTU 72, vdc-budget --bus canfd:ARB/DATA), RATE "

@@ -21,6 +21,7 @@
 #include "vdcbus/master/module_slot.hpp"
 #include "vdcbus/master/reply_tracker.hpp"
 #include "vdcbus/master/trajectory.hpp"
+#include "vdcbus/protocol/auth.hpp"
 #include "vdcbus/protocol/config.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/robot/robot_description.hpp"
@@ -74,6 +75,11 @@ struct MasterOptions {
     // checks the chain against the node ids (and orders it by them without a robot file)
     // instead of assigning addresses; and B and D carry one package each, one identifier per module.
     drv::BusKind bus = drv::BusKind::eth;
+    // Keyed tags (docs/security.md): with a key, every frame sent is tagged with `identity`
+    // (the master's MAC, or its CAN station: the edge fills it in) and every frame received
+    // must carry its sender's valid tag before anything of it is used.
+    std::optional<proto::AuthKey> auth;
+    drv::StationBytes identity;
     // Start-up.
     std::optional<RobotDescription> robot;  // --robot: order and check the modules against it
     std::size_t expected_modules = 0;       // --modules (0: the robot file's count, or whatever answers)

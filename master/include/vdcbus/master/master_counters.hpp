@@ -13,6 +13,10 @@ struct MasterCounters {
     std::uint64_t encode_errors = 0;      // a message that could not be encoded (not sent)
     std::uint64_t send_errors = 0;        // sends the transport refused (the edge reports them)
     std::uint64_t kernel_drops = 0;       // frames the kernel dropped on the master's socket (the edge reads them)
+    // With a key (MasterOptions::auth): frames refused before anything of them was used.
+    std::uint64_t auth_no_tag = 0;
+    std::uint64_t auth_wrong_key = 0;  // another key id, or a tag that is not 16 bytes
+    std::uint64_t auth_bad_tag = 0;
 };
 
 }  // namespace vdc::master

@@ -34,6 +34,7 @@ public:
         ++n_;
     }
     std::span<const TxFrame> frames() const noexcept { return {frames_->data(), n_}; }
+    std::span<TxFrame> frames() noexcept { return {frames_->data(), n_}; }
 
 private:
     std::unique_ptr<std::array<TxFrame, kMaxTxFrames>> frames_;

@@ -14,6 +14,7 @@
 #pragma once
 #include <algorithm>
 #include <array>
+#include <optional>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -26,6 +27,7 @@
 #include "vdcbus/drivers/joint_hardware.hpp"
 #include "vdcbus/module_daemon/state_machine.hpp"
 #include "vdcbus/module_daemon/transition_log.hpp"
+#include "vdcbus/protocol/auth.hpp"
 #include "vdcbus/protocol/config.hpp"
 #include "vdcbus/protocol/management.hpp"
 #include "vdcbus/rt/spsc_ring.hpp"
@@ -68,6 +70,12 @@ struct NodeOptions {
     // its address from power-on: its identifiers carry it before any CONFIGURE, so a CONFIGURE
     // naming another address is rejected (docs/protocol.md §6.2).
     std::uint8_t fixed_address = 0;
+    // Keyed tags (docs/security.md): with a key every received frame must carry a valid tag of
+    // its sender before anything of it is used, and every reply is tagged with `identity`
+    // (this node's MAC, or its CAN station byte: the edge fills it in).
+    std::optional<proto::AuthKey> auth;
+    std::array<std::uint8_t, 6> identity{};
+    std::size_t identity_size = 0;
 };
 
 // Every reason a frame was used or dropped, since start-up.
@@ -94,6 +102,10 @@ struct NodeCounters {
     std::uint64_t configure_refused_owned = 0;  // CONFIGURE from another station while a session owns the node
     std::uint64_t cycle_not_newer = 0;          // an A request whose cycle is not after the last (replay, repeat)
     std::uint64_t cycle_beyond_window = 0;      // an A request too far ahead (more than the watchdog's periods)
+    // With a key (NodeOptions::auth), frames refused before anything of them was used:
+    std::uint64_t auth_no_tag = 0;     // no tag
+    std::uint64_t auth_wrong_key = 0;  // tagged with another key id, or a tag that is not 16 bytes
+    std::uint64_t auth_bad_tag = 0;    // a tag that does not match (forged, altered, another sender's)
     std::uint64_t replies_dropped = 0;    // more replies than the caller gave buffers for
 };
 
@@ -114,7 +126,7 @@ struct NodeDiagnostics {
 };
 
 // Largest message the node sends: DESCRIPTOR_READ_REPLY with a full chunk.
-constexpr std::size_t kMaxReplyBytes = proto::message_length(10 + proto::kMaxDescriptorChunk);
+constexpr std::size_t kMaxReplyBytes = proto::message_length(10 + proto::kMaxDescriptorChunk, proto::kAuthTagBytes);
 // Most replies one call can produce (e.g. watchdog report + A_REPLY + limit fault report).
 constexpr std::size_t kMaxRepliesPerCall = 3;
 
@@ -150,8 +162,11 @@ public:
     // module at once). `from_master`: its source is the MAC of the master whose CONFIGURE this
     // node accepted (the edge remembers it); a RESET of another session is accepted only then,
     // unicast, in fault: a master restarted on the same interface takes over (docs/protocol.md).
+    // `sender`: the frame's source as an authentication tag names it (its MAC, or its CAN
+    // station byte); used only with NodeOptions::auth.
     HandleResult handle(std::span<const std::uint8_t> message, std::int64_t now_ns, bool unicast,
-                        std::span<ReplyFrame> out, bool from_master = false) noexcept;
+                        std::span<ReplyFrame> out, bool from_master = false,
+                        std::span<const std::uint8_t> sender = {}) noexcept;
 
     // Time-driven checks (watchdog, joint faults). Call whenever a receive deadline passes
     // and after each handled frame. Replies are spontaneous (to_sender = false).
@@ -184,6 +199,11 @@ private:
 
     // Each takes the view handle() got from decode_message (its CRC already checked, once).
     void on_discovery(const proto::MessageView& msg, Out& out);
+    // With a key: whether `m` carries its sender's valid tag (counted by reason otherwise), and
+    // the tag on every reply the call produced.
+    bool authentic(const proto::MessageView& m, std::span<const std::uint8_t> message,
+                   std::span<const std::uint8_t> sender) noexcept;
+    void tag_replies(Out& out) noexcept;
     void on_descriptor_read(const proto::MessageView& msg, bool unicast, Out& out);
     void on_configure(const proto::MessageView& msg, bool unicast, bool from_master, std::int64_t now,
                       HandleResult& r, Out& out);

@@ -42,6 +42,17 @@ struct Address {
 inline constexpr std::uint32_t kCanMasterStation = 0x80;
 // A station in words: the MAC on Ethernet, "CAN node 3" or "CAN master" on CAN.
 std::string to_string(const Address& a);
+// The bytes that name a station in an authentication tag (protocol/auth.hpp): its 6-byte MAC
+// on Ethernet, its one station byte on CAN (the node id, or kCanMasterStation).
+struct StationBytes {
+    std::array<std::uint8_t, 6> bytes{};
+    std::size_t size = 0;
+    std::span<const std::uint8_t> span() const noexcept { return {bytes.data(), size}; }
+};
+constexpr StationBytes station_bytes(const Address& a) noexcept {
+    if (a.mac != MacAddress{}) return {a.mac, 6};
+    return {{static_cast<std::uint8_t>(a.can_id), 0, 0, 0, 0, 0}, 1};
+}
 
 // Per-frame outcome.
 enum class Status : std::uint8_t {
