@@ -352,6 +352,85 @@ struct Rogue {
     }
 };
 
+// One module (torque mode, --json) on a veth pair for the attack tests, with the test's master
+// on the other end and an AF_PACKET station beside it. `key`: the daemon gets the bus key and
+// the test's master tags what it sends (send()).
+struct AttackRig {
+    VethPair veth;
+    std::string shm, json_path;
+    std::optional<drv::sim::SharedSegment> seg;
+    std::unique_ptr<vdc::test::SimHeartbeat> heartbeat;
+    std::unique_ptr<Daemon> daemon;
+    std::unique_ptr<Bus> bus;
+    std::unique_ptr<Rogue> rogue;
+    std::optional<p::AuthKey> key;
+    drv::MacAddress group{}, master_mac{};
+    drv::Address module{};
+    const std::uint16_t session;
+
+    AttackRig(const std::string& tag, std::uint16_t session_id, const std::string& key_path = "")
+        : veth(tag), session(session_id) {
+        const std::string base = "/tmp/vdcmd" + tag + std::to_string(::getpid());
+        shm = "vdcmd" + tag + std::to_string(::getpid());
+        json_path = base + ".json";
+        seg.emplace(drv::sim::SharedSegment::create(shm, 6, 1e-2, drv::sim::ClockMode::realtime));
+        seg->segment().header.running.store(1);
+        heartbeat = std::make_unique<vdc::test::SimHeartbeat>(*seg);
+        std::vector<std::string> args{VDC_MODULED_BIN, "--interface", veth.a, "--robot",
+                                      std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml", "--module", "1",
+                                      "--joint", "sim:" + shm, "--controller", "torque", "--priority", "0", "--json",
+                                      json_path};
+        if (!key_path.empty()) {
+            key = load_bus_key(key_path);
+            args.insert(args.end(), {"--auth-key", key_path});
+        }
+        daemon = std::make_unique<Daemon>(args);
+        drv::EthConfig ec;
+        ec.interface = veth.b;
+        ec.group = p::ProtocolConfig{}.group_mac;
+        group = *ec.group;
+        bus = std::make_unique<Bus>(ec);
+        master_mac = bus->eth.local_address().mac;
+        rogue = std::make_unique<Rogue>(veth.b);
+    }
+    ~AttackRig() { std::remove(json_path.c_str()); }
+    drv::sim::ModuleSlot& slot() { return seg->segment().slots[0]; }
+    // The test's master sends what an encoder wrote into bus->tx (tagged when there is a key).
+    void send(const drv::MacAddress& to, const p::Encoded& e) {
+        ASSERT_TRUE(e.ok());
+        bus->send(to, key ? p::add_auth_tag(bus->tx, e.length, *key, master_mac) : e);
+    }
+    // Discovery, CONFIGURE at 100 Hz (the 50-period watchdog is 0.5 s, far beyond this
+    // machine's stalls) and ENABLE; true once the module is enabled.
+    bool bring_up() {
+        std::span<const std::uint8_t> reply;
+        for (int i = 0; i < 50 && reply.empty(); ++i) {
+            send(group, p::encode_discovery_request(bus->tx, {0, 0, 1, {}}, p::Profile::full32));
+            reply = bus->wait_for(p::MsgType::discovery_reply, 100, &module);
+        }
+        if (reply.empty()) return false;
+        if (key) {  // the module's answer carries its own tag
+            const auto v = p::decode_message(reply);
+            EXPECT_TRUE(v.ok() && p::check_auth_tag(v.value, reply, *key, module.mac) == p::AuthCheck::ok);
+        }
+        p::Configure c;
+        c.address = 1;
+        c.profile = p::Profile::full32;
+        c.session = session;
+        c.cycle_rate_hz = 100;
+        send(module.mac, p::encode_configure(bus->tx, {0, 0, 1, {}}, p::Profile::full32, 0, c));
+        if (bus->wait_for(p::MsgType::status_report, 1000).empty()) return false;
+        send(group, p::encode_state_command(bus->tx, {0, session, 1, {}}, p::Profile::full32, 1,
+                                            p::StateCommandCode::enable));
+        return !bus->wait_for(p::MsgType::status_report, 1000).empty() && slot().enabled.load() == 1u;
+    }
+    // The daemon's --json after it stopped.
+    nlohmann::json stop_and_report() {
+        EXPECT_EQ(daemon->stop(), 0);
+        return nlohmann::json::parse(read_text(json_path));
+    }
+};
+
 }  // namespace
 
 // The black channel's rules on the real transport, without keys: another station on the bus
@@ -361,46 +440,21 @@ struct Rogue {
 // daemon counts each by reason (--json).
 TEST(ModuleDaemonVeth, AnotherStationCannotReplayStopOrTakeOverTheModule) {
     if (::geteuid() != 0) GTEST_FAIL() << "needs root (veth pair, AF_PACKET)";
-    VethPair veth("r");
-    ASSERT_TRUE(veth.ok) << "cannot create veth pair " << veth.a << "/" << veth.b;
-    const std::string shm = "vdcmdrogue" + std::to_string(::getpid());
-    auto seg = drv::sim::SharedSegment::create(shm, 6, 1e-2, drv::sim::ClockMode::realtime);
-    seg.segment().header.running.store(1);
-    auto& slot = seg.segment().slots[0];
-    const vdc::test::SimHeartbeat heartbeat(seg);
-    const std::string json_path = "/tmp/vdcmdrogue" + std::to_string(::getpid()) + ".json";
-    Daemon d({VDC_MODULED_BIN, "--interface", veth.a, "--robot", std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml",
-              "--module", "1", "--joint", "sim:" + shm, "--controller", "torque", "--priority", "0", "--json",
-              json_path});
-    ASSERT_GT(d.pid, 0);
-    drv::EthConfig ec;
-    ec.interface = veth.b;
-    ec.group = p::ProtocolConfig{}.group_mac;
-    Bus bus(ec);
-    Rogue rogue(veth.b);
-    ASSERT_GE(rogue.fd, 0);
-    const drv::MacAddress group = *ec.group;
-    drv::Address module{};
-    std::span<const std::uint8_t> reply;
-    for (int i = 0; i < 50 && reply.empty(); ++i) {
-        bus.send(group, p::encode_discovery_request(bus.tx, {0, 0, 1, {}}, p::Profile::full32));
-        reply = bus.wait_for(p::MsgType::discovery_reply, 100, &module);
-    }
-    ASSERT_FALSE(reply.empty()) << "no DISCOVERY_REPLY from vdc-moduled";
-    // 100 Hz: the 50-period watchdog is 0.5 s, far beyond this machine's stalls.
-    const std::uint16_t session = 0x2323;
+    AttackRig t("r", 0x2323);
+    ASSERT_TRUE(t.veth.ok) << "cannot create veth pair " << t.veth.a << "/" << t.veth.b;
+    ASSERT_GE(t.rogue->fd, 0);
+    ASSERT_TRUE(t.bring_up()) << "vdc-moduled did not come up";
+    Bus& bus = *t.bus;
+    Rogue& rogue = *t.rogue;
+    auto& slot = t.slot();
+    const drv::MacAddress group = t.group;
+    const drv::Address module = t.module;
+    const std::uint16_t session = t.session;
     p::Configure c;
     c.address = 1;
     c.profile = p::Profile::full32;
     c.session = session;
     c.cycle_rate_hz = 100;
-    bus.send(module.mac, p::encode_configure(bus.tx, {0, 0, 1, {}}, p::Profile::full32, 0, c));
-    ASSERT_FALSE(bus.wait_for(p::MsgType::status_report, 1000).empty());
-    bus.send(group, p::encode_state_command(bus.tx, {0, session, 1, {}}, p::Profile::full32, 1,
-                                           p::StateCommandCode::enable));
-    ASSERT_FALSE(bus.wait_for(p::MsgType::status_report, 1000).empty());
-    ASSERT_EQ(slot.enabled.load(), 1u);
-
     std::array<std::uint8_t, 256> buf{};
     const auto encoded = [&](const p::Encoded& e) { return std::vector<std::uint8_t>(buf.begin(), buf.begin() + e.length); };
     const CommD master_d{1.5}, forged_d{9.0};
@@ -438,9 +492,7 @@ TEST(ModuleDaemonVeth, AnotherStationCannotReplayStopOrTakeOverTheModule) {
     // Still the master's: its next cycle runs.
     bus.send(group, p::encode_a_request(bus.tx, bus.cfg, {11, session, 2, {}}, 1, 1));
     EXPECT_FALSE(bus.wait_for(p::MsgType::a_reply, 500).empty());
-    EXPECT_EQ(d.stop(), 0);
-    const auto j = nlohmann::json::parse(read_text(json_path));
-    std::remove(json_path.c_str());
+    const auto j = t.stop_and_report();
     const auto& cnt = j["counters"];
     EXPECT_EQ(j["session"].get<int>(), session) << cnt.dump();
     EXPECT_EQ(cnt["foreign_source"].get<long>(), 12) << cnt.dump();  // 10 D, the STOP, the RESET
@@ -455,60 +507,24 @@ TEST(ModuleDaemonVeth, AnotherStationCannotReplayStopOrTakeOverTheModule) {
 // master's tagged D acts every cycle. The module's replies carry its tag.
 TEST(ModuleDaemonVeth, WithTheBusKeyAForgerWithTheMastersMacCommandsNothing) {
     if (::geteuid() != 0) GTEST_FAIL() << "needs root (veth pair, AF_PACKET)";
-    VethPair veth("k");
-    ASSERT_TRUE(veth.ok) << "cannot create veth pair " << veth.a << "/" << veth.b;
-    const std::string shm = "vdcmdkey" + std::to_string(::getpid());
-    auto seg = drv::sim::SharedSegment::create(shm, 6, 1e-2, drv::sim::ClockMode::realtime);
-    seg.segment().header.running.store(1);
-    auto& slot = seg.segment().slots[0];
-    const vdc::test::SimHeartbeat heartbeat(seg);
-    const std::string base = "/tmp/vdcmdkey" + std::to_string(::getpid());
-    const std::string key_path = base + ".key", json_path = base + ".json";
+    const std::string key_path = "/tmp/vdcmdkey" + std::to_string(::getpid()) + ".key";
     std::remove(key_path.c_str());
     write_new_bus_key(key_path, 1);
-    const p::AuthKey key = load_bus_key(key_path);
-    Daemon d({VDC_MODULED_BIN, "--interface", veth.a, "--robot", std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml",
-              "--module", "1", "--joint", "sim:" + shm, "--controller", "torque", "--priority", "0", "--auth-key",
-              key_path, "--json", json_path});
-    ASSERT_GT(d.pid, 0);
-    drv::EthConfig ec;
-    ec.interface = veth.b;
-    ec.group = p::ProtocolConfig{}.group_mac;
-    Bus bus(ec);
-    const drv::MacAddress master_mac = bus.eth.local_address().mac;
-    Rogue forger(veth.b);
+    AttackRig t("k", 0x2424, key_path);
+    ASSERT_TRUE(t.veth.ok) << "cannot create veth pair " << t.veth.a << "/" << t.veth.b;
+    Rogue& forger = *t.rogue;
     ASSERT_GE(forger.fd, 0);
-    forger.mac = master_mac;  // spoofed
-    p::AuthKey forger_key = key;
+    forger.mac = t.master_mac;  // spoofed
+    const bool up = t.bring_up();
+    std::remove(key_path.c_str());  // both ends have read it by now
+    ASSERT_TRUE(up) << "vdc-moduled did not come up";
+    p::AuthKey forger_key = *t.key;
     forger_key.bytes[7] ^= 0x5A;
-    const drv::MacAddress group = *ec.group;
-    // The test's master tags what it sends, as vdc-master does with a key.
-    const auto send = [&](const drv::MacAddress& to, const p::Encoded& e) {
-        ASSERT_TRUE(e.ok());
-        bus.send(to, p::add_auth_tag(bus.tx, e.length, key, master_mac));
-    };
-    drv::Address module{};
-    std::span<const std::uint8_t> reply;
-    for (int i = 0; i < 50 && reply.empty(); ++i) {
-        send(group, p::encode_discovery_request(bus.tx, {0, 0, 1, {}}, p::Profile::full32));
-        reply = bus.wait_for(p::MsgType::discovery_reply, 100, &module);
-    }
-    ASSERT_FALSE(reply.empty()) << "no DISCOVERY_REPLY from vdc-moduled";
-    const auto rv = p::decode_message(reply);
-    ASSERT_TRUE(rv.ok());
-    EXPECT_EQ(p::check_auth_tag(rv.value, reply, key, module.mac), p::AuthCheck::ok);
-    const std::uint16_t session = 0x2424;
-    p::Configure c;
-    c.address = 1;
-    c.profile = p::Profile::full32;
-    c.session = session;
-    c.cycle_rate_hz = 100;
-    send(module.mac, p::encode_configure(bus.tx, {0, 0, 1, {}}, p::Profile::full32, 0, c));
-    ASSERT_FALSE(bus.wait_for(p::MsgType::status_report, 1000).empty());
-    send(group, p::encode_state_command(bus.tx, {0, session, 1, {}}, p::Profile::full32, 1, p::StateCommandCode::enable));
-    ASSERT_FALSE(bus.wait_for(p::MsgType::status_report, 1000).empty());
-    ASSERT_EQ(slot.enabled.load(), 1u);
-
+    Bus& bus = *t.bus;
+    auto& slot = t.slot();
+    const drv::MacAddress group = t.group, master_mac = t.master_mac;
+    const std::uint16_t session = t.session;
+    const auto send = [&](const drv::MacAddress& to, const p::Encoded& e) { t.send(to, e); };
     std::array<std::uint8_t, 256> buf{};
     const CommD master_d{1.5}, forged_d{9.0};
     for (std::uint32_t k = 1; k <= 10; ++k) {
@@ -524,10 +540,7 @@ TEST(ModuleDaemonVeth, WithTheBusKeyAForgerWithTheMastersMacCommandsNothing) {
         std::this_thread::sleep_for(std::chrono::milliseconds(8));
         EXPECT_EQ(slot.torque.load(), 1.5) << "cycle " << k;
     }
-    EXPECT_EQ(d.stop(), 0);
-    const auto j = nlohmann::json::parse(read_text(json_path));
-    std::remove(json_path.c_str());
-    std::remove(key_path.c_str());
+    const auto j = t.stop_and_report();
     const auto& cnt = j["counters"];
     EXPECT_EQ(j["auth"], "required");
     EXPECT_EQ(cnt["auth_no_tag"].get<long>(), 10) << cnt.dump();
