@@ -65,6 +65,49 @@ TEST(MasterNode, StartUpDiscoversDescribesConfiguresAndEnablesEveryModule) {
     EXPECT_EQ(messages.front(), "discovery attempt 1: 6 module(s) answered");
 }
 
+// The bus key on the master and every module: start-up and the cycles run as without it
+// (every frame tagged both ways), and an A reply forged for module 2 with its MAC, for the
+// current cycle and session, is refused for its tag, untagged or tagged with another key,
+// and never counts as the module's (the run goes on, nothing held).
+TEST(MasterNode, WithTheBusKeyEverywhereAForgedReplyIsRefused) {
+    const RobotDescription r = demo(3);
+    master::MasterOptions o = options(r);
+    o.auth = proto::AuthKey{};
+    o.auth->id = 1;
+    o.auth->bytes.fill(0x5E);
+    o.identity = drv::station_bytes(drv::Address{test::kMasterMac, 0});
+    test::VirtualArm arm(r, o);
+    ASSERT_EQ(arm.start_up(), MasterPhase::running) << arm.node->error();
+    ASSERT_TRUE(arm.run_cycles(50));
+    EXPECT_EQ(arm.node->counters().rejected_frames, 0u);
+    proto::AuthKey forger = *o.auth;
+    forger.bytes[3] ^= 1;
+    for (int i = 0; i < 10; ++i) {
+        std::array<std::uint8_t, 128> buf{};
+        const auto& rt = arm.node->runtime();
+        vdc::CommA fake;
+        fake.joint_position = 1.0;
+        const proto::Encoded e =
+            proto::encode_a_reply(buf, rt.proto, {rt.cycle, rt.session, 4, {}}, 2, 0, fake);
+        ASSERT_TRUE(e.ok());
+        if (i % 2 == 0) {
+            arm.inject_to_master(std::span<const std::uint8_t>(buf.data(), e.length), test::module_mac(1));
+        } else {
+            const proto::Encoded t = proto::add_auth_tag(buf, e.length, forger, test::module_mac(1));
+            ASSERT_TRUE(t.ok());
+            arm.inject_to_master(std::span<const std::uint8_t>(buf.data(), t.length), test::module_mac(1));
+        }
+        ASSERT_TRUE(arm.run_cycles(1));
+    }
+    ASSERT_TRUE(arm.run_cycles(50));
+    EXPECT_EQ(arm.node->phase(), MasterPhase::running);
+    EXPECT_EQ(arm.node->counters().auth_no_tag, 5u);
+    EXPECT_EQ(arm.node->counters().auth_bad_tag, 5u);
+    EXPECT_EQ(arm.node->counters().rejected_frames, 10u);
+    EXPECT_EQ(arm.node->counters().duplicate_replies, 0u) << "a forged reply was taken for the module's";
+    for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(arm.modules[k]->counters().auth_bad_tag + arm.modules[k]->counters().auth_no_tag, 0u);
+}
+
 // A master with the bus key and modules without it: every answer comes untagged and is
 // refused before it is used; the start-up fails saying why, not just how many answered.
 TEST(MasterNode, WithAKeyUntaggedAnswersAreRefusedAndTheFailureSaysWhy) {
@@ -73,7 +116,7 @@ TEST(MasterNode, WithAKeyUntaggedAnswersAreRefusedAndTheFailureSaysWhy) {
     o.auth = proto::AuthKey{};
     o.auth->bytes.fill(0x33);
     o.identity = drv::station_bytes(drv::Address{test::kMasterMac, 0});
-    test::VirtualArm arm(r, o);
+    test::VirtualArm arm(r, o, moduled::ControllerMode::vdc, false);
     EXPECT_EQ(arm.start_up(), MasterPhase::failed);
     EXPECT_EQ(arm.node->exit_code(), 1);
     EXPECT_NE(arm.node->error().find("answer(s) came without a tag: their vdc-moduled runs without the bus key"),

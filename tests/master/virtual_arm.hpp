@@ -112,8 +112,9 @@ inline constexpr drv::MacAddress kMasterMac{0x02, 0x00, 0x00, 0x00, 0x00, 0xfe};
 class VirtualArm {
 public:
     // `robot`: the modules that exist on the bus (their descriptors are what they report).
+    // With a bus key in `o`, the modules get it too unless `modules_have_key` is false.
     VirtualArm(const RobotDescription& robot, const master::MasterOptions& o,
-               moduled::ControllerMode mode = moduled::ControllerMode::vdc)
+               moduled::ControllerMode mode = moduled::ControllerMode::vdc, bool modules_have_key = true)
         : plant(robot), robot_(robot), options_(o), group_{proto::ProtocolConfig{}.group_mac, 0} {
         const std::size_t n = robot.modules.size();
         faults.resize(n);
@@ -130,6 +131,11 @@ public:
             joints.push_back(std::make_unique<FakeJoint>());
             moduled::NodeOptions no;
             no.controller = mode;
+            if (o.auth && modules_have_key) {  // the bus key on every module, each tagging as its own MAC
+                no.auth = o.auth;
+                no.identity = module_mac(k);
+                no.identity_size = 6;
+            }
             modules.push_back(std::make_unique<moduled::ModuleNode>(robot.modules[k], robot.control, identities_.back(), no,
                                                                     *joints[k]));
         }
@@ -293,7 +299,8 @@ private:
                 sync_joint(k, [&] {
                     // The module's edge knows its master's MAC from the CONFIGURE it accepted.
                     const bool from_master = d.source.mac == kMasterMac && modules[k]->session() != 0;
-                    const auto r = modules[k]->handle(d.bytes, now, d.unicast, replies_, from_master);
+                    const auto r = modules[k]->handle(d.bytes, now, d.unicast, replies_, from_master,
+                                                      drv::station_bytes(d.source).span());
                     deliver_from_module(k, replies_, r.replies);
                     const std::size_t t = modules[k]->tick(now, replies_);
                     deliver_from_module(k, replies_, t);
