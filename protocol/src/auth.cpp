@@ -35,12 +35,15 @@ const char* to_string(AuthCheck c) noexcept {
 
 Encoded add_auth_tag(std::span<std::uint8_t> buf, std::size_t length, const AuthKey& key,
                      std::span<const std::uint8_t> sender_identity) {
-    if (length > buf.size()) return {0, 0, Error::buffer_too_small};
-    const Decoded<MessageView> m = decode_message(buf.first(length));
-    if (!m.ok()) return {0, 0, m.error};
-    if (m.value.header.tag_length != 0 || key.id > kMaxKeyId) return {0, 0, Error::bad_tag};
-    const std::size_t body = kHeaderBytes + m.value.header.payload_length;
-    const std::size_t out_len = message_length(m.value.header.payload_length, kAuthTagBytes);
+    // The sender's own encoder just wrote (and sealed) the message: read its lengths from the
+    // header instead of checking the CRC again, which is recomputed below anyway.
+    if (length > buf.size() || length < message_length(0)) return {0, 0, Error::buffer_too_small};
+    if (buf[0] != kVersion) return {0, 0, Error::bad_version};
+    const std::size_t payload = (std::size_t{buf[12]} << 8) | buf[13];
+    if (buf[15] != 0 || (buf[2] & kFlagAuthTag) != 0 || key.id > kMaxKeyId) return {0, 0, Error::bad_tag};
+    if (message_length(payload) != length) return {0, 0, Error::bad_length};
+    const std::size_t body = kHeaderBytes + payload;
+    const std::size_t out_len = message_length(payload, kAuthTagBytes);
     if (buf.size() < out_len) return {0, 0, Error::buffer_too_small};
     buf[2] = static_cast<std::uint8_t>((buf[2] & ~kKeyIdMask) | kFlagAuthTag | (key.id << kKeyIdShift));
     buf[15] = static_cast<std::uint8_t>(kAuthTagBytes);

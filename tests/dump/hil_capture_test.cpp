@@ -139,8 +139,9 @@ TEST(DumpHil, TcpdumpCaptureOfAHilRunAgreesWithTheMaster) {
 // DLT_CAN_SOCKETCAN pcap). vdc-dump reads both, reassembles the segments and rebuilds the
 // same cycles as the master, with its lost replies per module; the two captures agree. Module
 // 2's daemon (one per module here) is stopped for 0.4 s mid-run (SIGSTOP, SIGCONT), so the run
-// has losses to count, fewer than --hold-cycles: the arm is never held (a hold and a resume
-// count cycles by the master's own rules, which a capture cannot see). 25 Hz, 6 s: in the guest
+// has losses to count. The programs run at their shipped defaults; 0.4 s is 10 periods, less
+// than the master's default hold of 50, so the arm is never held (a hold and a resume count
+// cycles by the master's own rules, which a capture cannot see). 25 Hz, 6 s: in the guest
 // every frame costs each capturer a wake-up (~1 ms of its CPU).
 TEST(DumpHilCan, CandumpLogAndPcapOfACanRunAgreeWithTheMaster) {
     ASSERT_EQ(::geteuid(), 0) << "needs root (vcan, SCHED_FIFO)";

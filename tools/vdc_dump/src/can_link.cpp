@@ -124,6 +124,16 @@ DecodedFrame CanMessageStream::event(const CanRecord& r, CanEvent e) const {
     return f;
 }
 
+DecodedFrame CanMessageStream::lost_message(const CanRecord& r, IdState& st) const {
+    DecodedFrame e = event(r, CanEvent::segment_error);
+    e.can.segment_error = SegmentError::lost_last_segment;
+    e.can.segments = st.segments;
+    e.can.first_segment_ns = st.first_ns;
+    e.can.message_lost = true;
+    st.in_progress = false;
+    return e;
+}
+
 void CanMessageStream::push(const CanRecord& r, std::vector<DecodedFrame>& out) {
     if (!is_vdc_identifier(r)) {
         out.push_back(event(r, CanEvent::not_vdc));
@@ -139,16 +149,8 @@ void CanMessageStream::push(const CanRecord& r, std::vector<DecodedFrame>& out) 
     }
     const std::uint8_t index = r.data[0] & 0x7Fu;
     const bool last = (r.data[0] & proto::kSegLast) != 0;
-    if (index == 0 && st.in_progress) {
-        // The reassembler restarts this identifier's slot and counts the unfinished message lost.
-        DecodedFrame e = event(r, CanEvent::segment_error);
-        e.can.segment_error = SegmentError::lost_last_segment;
-        e.can.segments = st.segments;
-        e.can.first_segment_ns = st.first_ns;
-        e.can.message_lost = true;
-        out.push_back(std::move(e));
-        st.in_progress = false;
-    }
+    // The reassembler restarts this identifier's slot and counts the unfinished message lost.
+    if (index == 0 && st.in_progress) out.push_back(lost_message(r, st));
     if (index == 0) st.skipping = false;
 
     proto::CanFrame f;
@@ -164,13 +166,7 @@ void CanMessageStream::push(const CanRecord& r, std::vector<DecodedFrame>& out) 
             if (!os.in_progress) continue;
             CanRecord o = r;
             o.can_id = other;
-            DecodedFrame e = event(o, CanEvent::segment_error);
-            e.can.segment_error = SegmentError::lost_last_segment;
-            e.can.segments = os.segments;
-            e.can.first_segment_ns = os.first_ns;
-            e.can.message_lost = true;
-            out.push_back(std::move(e));
-            os.in_progress = false;
+            out.push_back(lost_message(o, os));
         }
         reasm_.abandon_all();
         res = reasm_.push(f);

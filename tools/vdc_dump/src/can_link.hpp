@@ -82,6 +82,8 @@ private:
         std::size_t segments = 0;
     };
     DecodedFrame event(const CanRecord& r, CanEvent e) const;
+    // The unfinished message of `st` reported lost (its last segment never came), and `st` reset.
+    DecodedFrame lost_message(const CanRecord& r, IdState& st) const;
 
     proto::WireScales scales_;
     proto::CanReassembler reasm_;

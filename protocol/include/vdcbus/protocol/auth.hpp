@@ -32,10 +32,12 @@ struct AuthKey {
 
 constexpr std::uint8_t key_id_of(const Header& h) { return static_cast<std::uint8_t>((h.flags & kKeyIdMask) >> kKeyIdShift); }
 
-// Tag the message of `length` bytes at the start of `buf` (encoded without a tag): sets
-// AUTH_TAG, the key id and tag_length, appends the tag after the payload and recomputes the
-// CRC. Returns the new length (length + 16), or buffer_too_small, bad_tag (it already has a
-// tag, or the key id is above 7) or what decode_message finds wrong with it.
+// Tag the message of `length` bytes at the start of `buf` (an encoder's output, without a
+// tag): sets AUTH_TAG, the key id and tag_length, appends the tag after the payload and
+// recomputes the CRC (the old one is not checked: the caller's own encoder wrote it). Returns
+// the new length (length + 16), or buffer_too_small, bad_version, bad_length (the header's
+// payload length does not give `length`), bad_tag (it already has a tag, or the key id is
+// above 7).
 Encoded add_auth_tag(std::span<std::uint8_t> buf, std::size_t length, const AuthKey& key,
                      std::span<const std::uint8_t> sender_identity);
 
