@@ -196,12 +196,14 @@ TEST(ModuleDaemonVeth, SigrtminReplacesModuleTwoWithTheSpare) {
     seg.segment().header.running.store(1);
     auto& slots = seg.segment().slots;
     const vdc::test::SimHeartbeat heartbeat(seg);
-    // The shipped watchdog (50 periods): module 1 is cycled at its configured 1 kHz by a
-    // CycleDriver while the test manages module 2 (polls of tens of ms, descriptor reads).
+    // The shipped watchdog (50 periods) and real-time priority: module 1 is cycled at its
+    // configured 1 kHz by a CycleDriver while the test manages module 2 (polls of tens of ms,
+    // descriptor reads) and the daemon's main thread builds the spare. Run at SCHED_OTHER
+    // (--priority 0) the host missed module 1's A in 1-5 of ~20 cycles in 2 of ~30 runs (one in
+    // CI); at its default priority its thread is not delayed by the main thread's work.
     Daemon d({VDC_MODULED_BIN, "--module", "1-2", "--interface", v1.a, "--interface", v2.a, "--robot",
               std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml", "--spare-robot", dir + "/spare.yaml", "--joint",
-              "sim:" + shm, "--controller", "torque", "--priority", "0", "--log", dir + "/log.txt", "--json",
-              dir + "/m{K}.json"});
+              "sim:" + shm, "--controller", "torque", "--log", dir + "/log.txt", "--json", dir + "/m{K}.json"});
     ASSERT_GT(d.pid, 0);
     std::array<std::unique_ptr<Bus>, 2> bus;
     for (int k = 0; k < 2; ++k) {
