@@ -217,7 +217,10 @@ int main(int argc, char** argv) {
             spdlog::error("--auth required needs the bus key: --auth-key FILE (docs/security.md)");
             return 2;
         }
-        if (auth == "required") o.auth = load_bus_key(auth_key);
+        if (auth == "required") {
+            o.auth = load_bus_key(auth_key);
+            o.session_nonce = random_nonce();  // this run's half of the session keys
+        }
     } catch (const std::exception& e) {
         spdlog::error("{}", e.what());
         return 2;

@@ -121,11 +121,75 @@ std::int64_t MasterNode::next_deadline_ns() const noexcept {
 // Every frame of this call leaves tagged when there is a key (the encoders left room for it).
 NodeStep MasterNode::step_result() {
     if (o_.auth)
-        for (TxFrame& f : tx_.frames()) {
-            const proto::Encoded e = proto::add_auth_tag(f.bytes, f.length, *o_.auth, o_.identity.span());
-            if (e.ok()) f.length = e.length;
-        }
+        for (TxFrame& f : tx_.frames()) tag(f);
     return NodeStep{std::as_const(tx_).frames(), next_deadline_ns()};
+}
+
+void MasterNode::tag(TxFrame& f) noexcept {
+    proto::Header h;
+    h.type = static_cast<MsgType>(f.bytes[1]);
+    h.address = f.bytes[3];
+    const auto id = o_.identity.span();
+    proto::Encoded e{};
+    switch (proto::key_role(h)) {
+        case proto::KeyRole::group:
+            e = proto::add_auth_tag(f.bytes, f.length, keys_.group(), id);
+            break;
+        case proto::KeyRole::module:
+            // A state command to a module of this session; to one that has no key of it yet (a
+            // module left in fault by an earlier master: the takeover RESET) under the bus key,
+            // with our nonce.
+            if (const StationKey* k = keys_.find(f.to)) {
+                e = proto::add_auth_tag(f.bytes, f.length, k->key, id);
+                break;
+            }
+            [[fallthrough]];
+        case proto::KeyRole::bus: {
+            const bool nonce = h.type == MsgType::configure || h.type == MsgType::state_command;
+            e = proto::add_auth_tag(f.bytes, f.length, *o_.auth, id, nonce ? &keys_.master_nonce() : nullptr);
+            break;
+        }
+    }
+    if (e.ok()) f.length = e.length;
+}
+
+bool MasterNode::authentic(const proto::MessageView& v, std::span<const std::uint8_t> message,
+                           const drv::Address& source, MasterCounters& c) noexcept {
+    const proto::KeyRole role = proto::key_role(v.header);
+    StationKey* peer = nullptr;
+    const proto::AuthKey* key = &*o_.auth;
+    if (role == proto::KeyRole::group) {
+        key = &keys_.group();  // no module sends group frames: only a copy of ours would check
+    } else if (role == proto::KeyRole::module) {
+        peer = keys_.find(source);
+        if (peer == nullptr) {
+            ++c.auth_no_session;
+            return false;
+        }
+        key = &peer->key;
+    }
+    switch (proto::check_auth_tag(v, message, *key, drv::station_bytes(source).span())) {
+        case proto::AuthCheck::ok: break;
+        case proto::AuthCheck::no_tag: ++c.auth_no_tag; return false;
+        case proto::AuthCheck::wrong_key_id:
+        case proto::AuthCheck::wrong_length: ++c.auth_wrong_key; return false;
+        case proto::AuthCheck::bad_tag: ++c.auth_bad_tag; return false;
+    }
+    if (v.header.type != MsgType::status_report) return true;
+    if (peer != nullptr) {  // a report in the session: its sequence must move forward
+        if (!proto::cycle_newer(v.header.cycle, peer->sequence)) {
+            ++c.management_not_newer;
+            return false;
+        }
+        peer->sequence = v.header.cycle;
+    } else if (proto::carries_nonce(v) && keys_.started()) {
+        // A module's acceptance of CONFIGURE brings its nonce: from now on its key is known.
+        const auto r = proto::decode_status_report(v);
+        if (r.ok() && r.value.body.reason == proto::ReportReason::configure_reply &&
+            r.value.body.result == proto::ReportResult::accepted)
+            keys_.learn(source, proto::nonce_of(v), v.header.cycle);
+    }
+    return true;
 }
 
 void MasterNode::fail(int code, const std::string& what) {
@@ -236,6 +300,7 @@ void MasterNode::assemble_chain(std::int64_t now_ns) {
     for (const auto& s : slots_) infos.push_back(s.info);
     try {
         rt_ = make_runtime(o_, infos, session, group_, max_message_bytes_);
+        if (o_.auth) keys_.start(*o_.auth, session, o_.session_nonce);
     } catch (const MasterError& e) {
         return fail(e.exit_code(), e.what());
     }
@@ -254,7 +319,7 @@ void MasterNode::assemble_chain(std::int64_t now_ns) {
 void MasterNode::send_reset(ModuleSlot& s, const ModuleInfo& who, std::int64_t now_ns) {
     TxFrame* f = tx_.next();
     if (f == nullptr) return fail(1, "too many frames at once");
-    const auto e = proto::encode_state_command(f->bytes, {0, rt_->session, kMasterIdle}, o_.profile, who.bus_address,
+    const auto e = proto::encode_state_command(f->bytes, {management_cycle(0), rt_->session, kMasterIdle}, o_.profile, who.bus_address,
                                                proto::StateCommandCode::reset);
     if (!e.ok()) return fail(1, "cannot encode RESET");
     tx_.commit(who.station, e.length);
@@ -273,7 +338,8 @@ void MasterNode::send_configure(ModuleSlot& s, const ModuleInfo& who, std::int64
     if (f == nullptr) return fail(1, "too many frames at once");
     const auto rate = static_cast<std::uint32_t>(std::llround(o_.rate_hz));
     const proto::Configure cfg{who.address, rt_->proto.profile, rt_->session, rate, rt_->proto.scales};
-    const auto e = proto::encode_configure(f->bytes, {0, 0, kMasterIdle}, o_.profile, who.bus_address, cfg);
+    const auto e = proto::encode_configure(f->bytes, {management_cycle(0), 0, kMasterIdle}, o_.profile,
+                                           who.bus_address, cfg);
     if (!e.ok()) return fail(1, "cannot encode CONFIGURE");
     tx_.commit(who.station, e.length);
     ++s.pending.tries;
@@ -299,18 +365,25 @@ void MasterNode::send_state_command(proto::StateCommandCode cmd, std::int64_t no
     command_ = cmd;
     for (auto& s : slots_) s.command_result = -1;
     phase_deadline_ns_ = after(now_ns, o_.management_timeout_s);
-    TxFrame* f = tx_.next();
-    if (f == nullptr) {
-        ++rt_->counters.encode_errors;
-        return;
+    // With a key, one command per module under its own key: only the master that has a
+    // module's nonce can ENABLE it into the session (docs/protocol.md §3.7).
+    const std::size_t n = o_.auth ? slots_.size() : 1;
+    for (std::size_t k = 0; k < n; ++k) {
+        const bool group = !o_.auth;
+        TxFrame* f = tx_.next();
+        if (f == nullptr) {
+            ++rt_->counters.encode_errors;
+            return;
+        }
+        const std::uint8_t address = group ? proto::kBroadcast : slots_[k].info.address;
+        const auto e = proto::encode_state_command(f->bytes, {management_cycle(rt_->cycle), rt_->session, kMasterIdle},
+                                                   o_.profile, address, cmd);
+        if (!e.ok()) {
+            ++rt_->counters.encode_errors;
+            return;
+        }
+        tx_.commit(group ? group_ : slots_[k].info.station, e.length);
     }
-    const auto e = proto::encode_state_command(f->bytes, {rt_->cycle, rt_->session, kMasterIdle}, o_.profile,
-                                               proto::kBroadcast, cmd);
-    if (!e.ok()) {
-        ++rt_->counters.encode_errors;
-        return;
-    }
-    tx_.commit(group_, e.length);
 }
 
 std::vector<std::string> MasterNode::unacknowledged() const {
@@ -413,14 +486,8 @@ NodeStep MasterNode::handle(std::span<const std::uint8_t> message, const drv::Ad
     ++c.frames;
     // The CRC and the header are checked once here; the typed decoders take the checked view.
     const auto v = proto::decode_message(message);
-    const proto::AuthCheck auth = !v.ok() || !o_.auth ? proto::AuthCheck::ok
-                                                      : proto::check_auth_tag(v.value, message, *o_.auth,
-                                                                              drv::station_bytes(source).span());
-    if (!v.ok() || auth != proto::AuthCheck::ok) {
+    if (!v.ok() || (o_.auth && !authentic(v.value, message, source, c))) {
         ++c.rejected_frames;
-        if (auth == proto::AuthCheck::no_tag) ++c.auth_no_tag;
-        if (auth == proto::AuthCheck::wrong_key_id || auth == proto::AuthCheck::wrong_length) ++c.auth_wrong_key;
-        if (auth == proto::AuthCheck::bad_tag) ++c.auth_bad_tag;
         if (phase_ == MasterPhase::running) ++rt_->rec.rejected_frames;
     } else if (phase_ == MasterPhase::running) {
         if (accept_reply(*rt_, v.value, source)) end_exchange(rt_->phase == CyclePhase::a, now_ns);

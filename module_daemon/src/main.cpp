@@ -143,6 +143,10 @@ json node_json(const HostedNode& h, bool open, std::uint32_t replacements, const
           {"auth_no_tag", c.auth_no_tag},
           {"auth_wrong_key", c.auth_wrong_key},
           {"auth_bad_tag", c.auth_bad_tag},
+          {"auth_no_session", c.auth_no_session},
+          {"auth_unconfirmed", c.auth_unconfirmed},
+          {"auth_bus_keyed_command", c.auth_bus_keyed_command},
+          {"management_not_newer", c.management_not_newer},
           {"not_addressed", c.not_addressed},
           {"ignored_in_state", c.ignored_in_state},
           {"watchdog_trips", c.watchdog_trips},
@@ -244,6 +248,7 @@ HostedNode open_node(const RobotDescription& robot, const Options& o, unsigned k
         h.recipe.options.auth = o.key;
         h.recipe.options.identity = me.bytes;
         h.recipe.options.identity_size = me.size;
+        h.recipe.options.nonce_seed = random_nonce();
     }
     h.recipe.gains = robot.control;
     h.recipe.options.controller = o.controller == "torque" ? ControllerMode::torque : ControllerMode::vdc;

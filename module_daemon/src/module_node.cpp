@@ -31,6 +31,7 @@ ReplyFrame* ModuleNode::Out::next(bool to_sender) {
     if (n >= frames.size()) return nullptr;
     ReplyFrame* f = &frames[n];
     f->to_sender = to_sender;
+    f->bus_keyed = false;
     f->length = 0;
     return f;
 }
@@ -70,10 +71,15 @@ HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int6
         // Once configured, commands come only from the station whose CONFIGURE was accepted
         // (the edge says which: `from_master`), whatever session id they carry: a session id
         // is read off the wire by anyone. Discovery and descriptor reads change nothing.
-        const bool command = v.header.type == proto::MsgType::state_command ||
-                             v.header.type == proto::MsgType::a_request || v.header.type == proto::MsgType::b ||
-                             v.header.type == proto::MsgType::d;
-        if (!authentic(v, message, sender)) {
+        const auto t = v.header.type;
+        const bool command = t == proto::MsgType::state_command || t == proto::MsgType::a_request ||
+                             t == proto::MsgType::b || t == proto::MsgType::d;
+        const bool to_master = t == proto::MsgType::a_reply || t == proto::MsgType::c_reply ||
+                               t == proto::MsgType::discovery_reply || t == proto::MsgType::descriptor_read_reply ||
+                               t == proto::MsgType::status_report;
+        if (to_master) {
+            ++c_.not_addressed;  // module → master traffic of other modules (a shared medium)
+        } else if (!authentic(v, message, sender)) {
             // refused before anything of it is used (counted by reason)
         } else if (command && session_ != 0 && !from_master) {
             ++c_.foreign_source;
@@ -99,8 +105,25 @@ HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int6
 bool ModuleNode::authentic(const proto::MessageView& m, std::span<const std::uint8_t> message,
                            std::span<const std::uint8_t> sender) noexcept {
     if (!options_.auth) return true;
-    switch (proto::check_auth_tag(m, message, *options_.auth, sender)) {
-        case proto::AuthCheck::ok: return true;
+    // The key comes from the header alone (docs/protocol.md §3.7), before the payload is read.
+    const proto::KeyRole role = proto::key_role(m.header);
+    const proto::AuthKey* key = &*options_.auth;
+    if (role != proto::KeyRole::bus) {
+        if (!session_keys_) {
+            ++c_.auth_no_session;
+            return false;
+        }
+        if (role == proto::KeyRole::group && !confirmed_) {
+            ++c_.auth_unconfirmed;
+            return false;
+        }
+        key = role == proto::KeyRole::group ? &group_key_ : &module_key_;
+    }
+    switch (proto::check_auth_tag(m, message, *key, sender)) {
+        case proto::AuthCheck::ok:
+            // Only the master that got our nonce can tag with our module key: the session is its.
+            if (role == proto::KeyRole::module) confirmed_ = true;
+            return true;
         case proto::AuthCheck::no_tag: ++c_.auth_no_tag; return false;
         case proto::AuthCheck::wrong_key_id:
         case proto::AuthCheck::wrong_length: ++c_.auth_wrong_key; return false;
@@ -114,7 +137,14 @@ void ModuleNode::tag_replies(Out& out) noexcept {
     const std::span<const std::uint8_t> me(options_.identity.data(), options_.identity_size);
     for (std::size_t i = 0; i < out.n; ++i) {
         ReplyFrame& f = out.frames[i];
-        const proto::Encoded e = proto::add_auth_tag(f.bytes, f.length, *options_.auth, me);
+        // Discovery and descriptor replies go under the bus key; A and C replies and reports in
+        // a session under our module key; the reply to CONFIGURE carries our new nonce.
+        const auto type = static_cast<proto::MsgType>(f.bytes[1]);
+        const bool session_keyed = !f.bus_keyed && session_keys_ && type != proto::MsgType::discovery_reply &&
+                                   type != proto::MsgType::descriptor_read_reply;
+        const proto::Encoded e =
+            session_keyed ? proto::add_auth_tag(f.bytes, f.length, module_key_, me)
+                          : proto::add_auth_tag(f.bytes, f.length, *options_.auth, me, f.bus_keyed ? &nonce_ : nullptr);
         if (e.ok()) f.length = e.length;  // cannot fail: every reply is a whole message with room for the tag
     }
 }
@@ -212,6 +242,11 @@ void ModuleNode::on_configure(const proto::MessageView& msg, bool unicast, bool 
         status_report(proto::ReportReason::configure_reply, proto::ReportResult::rejected_state, true, out);
         return;
     }
+    // With the bus key a CONFIGURE carries the master's nonce: without it no session keys.
+    if (options_.auth && !proto::carries_nonce(msg)) {
+        ++c_.auth_wrong_key;
+        return;
+    }
     const auto d = proto::decode_configure(msg);
     if (!d.ok()) {
         count_decode_error(d.error);
@@ -242,6 +277,15 @@ void ModuleNode::on_configure(const proto::MessageView& msg, bool unicast, bool 
     session_ = v.session;
     owned_ = true;
     cycle_known_ = false;  // a new configuration starts its own count
+    if (options_.auth) {  // docs/protocol.md §3.7: a fresh nonce of ours for every session
+        const proto::Nonce master = proto::nonce_of(msg);
+        nonce_ = proto::derive_nonce(options_.nonce_seed, ++nonces_drawn_);
+        group_key_ = proto::derive_group_key(*options_.auth, session_, master);
+        module_key_ = proto::derive_module_key(*options_.auth, session_, master, nonce_);
+        session_keys_ = true;
+        confirmed_ = false;
+        master_sequence_ = msg.header.cycle;
+    }
     cfg_.profile = v.profile;
     cfg_.scales = v.scales;
     rate_hz_ = v.cycle_rate_hz;
@@ -280,6 +324,22 @@ void ModuleNode::on_state_command(const proto::MessageView& msg, bool unicast, s
     if (cmd != proto::StateCommandCode::stop && h.session != session_ && !takeover) {
         ++c_.wrong_session;
         return;
+    }
+    if (options_.auth && session_ != 0) {
+        // In a session only a takeover RESET comes under the bus key (the restarted master has
+        // none of ours); every other command is the session's, with a management sequence that
+        // moves forward, so a captured command of this session cannot be played again.
+        if (proto::key_role(h) == proto::KeyRole::bus) {
+            if (!takeover) {
+                ++c_.auth_bus_keyed_command;
+                return;
+            }
+        } else if (!proto::cycle_newer(h.cycle, master_sequence_)) {
+            ++c_.management_not_newer;
+            return;
+        } else {
+            master_sequence_ = h.cycle;
+        }
     }
     Event e = Event::stop;
     switch (cmd) {
@@ -592,8 +652,12 @@ void ModuleNode::status_report(proto::ReportReason reason, proto::ReportResult r
     if (reason == proto::ReportReason::configure_reply && result != proto::ReportResult::accepted)
         v.fault_bits |= proto::fault::configuration;
     v.saturation_count = saturation_count();
-    const auto e = proto::encode_status_report(f->bytes, {last_sent_cycle_, session_, header_status(), {}},
-                                               cfg_.profile, address_, v);
+    // With a key the header's cycle is our management sequence (docs/protocol.md §3.7), and the
+    // reply to CONFIGURE (or any report outside a session) goes under the bus key with our nonce.
+    f->bus_keyed = reason == proto::ReportReason::configure_reply || !session_keys_;
+    const std::uint32_t cycle = options_.auth ? ++sequence_ : last_sent_cycle_;
+    const auto e = proto::encode_status_report(f->bytes, {cycle, session_, header_status(), {}}, cfg_.profile,
+                                               address_, v);
     if (e.ok()) {
         f->length = e.length;
         ++out.n;

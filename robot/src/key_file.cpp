@@ -10,6 +10,7 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 
 #include "vdcbus/robot/robot_file_error.hpp"
 
@@ -94,6 +95,13 @@ void write_new_bus_key(const std::string& path, std::uint8_t key_id) {
     ::close(fd);
     sodium_memzero(hex.data(), hex.size());
     if (!ok) refuse(path, "file", "could not be written", "a writable directory");
+}
+
+proto::Nonce random_nonce() {
+    if (sodium_init() < 0) throw std::runtime_error("libsodium could not be initialised (sodium_init failed)");
+    proto::Nonce n{};
+    randombytes_buf(n.data(), n.size());
+    return n;
 }
 
 }  // namespace vdc

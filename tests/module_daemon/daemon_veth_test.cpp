@@ -30,6 +30,7 @@
 #include "sim_heartbeat.hpp"
 #include "cycle_driver.hpp"
 #include "daemon_process.hpp"
+#include "session_tagger.hpp"
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/drivers/shared_segment.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
@@ -366,6 +367,7 @@ struct AttackRig {
     std::unique_ptr<Bus> bus;
     std::unique_ptr<Rogue> rogue;
     std::optional<p::AuthKey> key;
+    std::optional<vdc::test::SessionTagger> tagger;  // with a key: tags as vdc-master does
     drv::MacAddress group{}, master_mac{};
     drv::Address module{};
     const std::uint16_t session;
@@ -393,6 +395,13 @@ struct AttackRig {
         group = *ec.group;
         bus = std::make_unique<Bus>(ec);
         master_mac = bus->eth.local_address().mac;
+        if (key) {
+            tagger.emplace();
+            tagger->bus = *key;
+            tagger->master_nonce = random_nonce();
+            tagger->master_id = master_mac;
+            tagger->session = session;
+        }
         rogue = std::make_unique<Rogue>(veth.b);
     }
     ~AttackRig() { std::remove(json_path.c_str()); }
@@ -400,7 +409,7 @@ struct AttackRig {
     // The test's master sends what an encoder wrote into bus->tx (tagged when there is a key).
     void send(const drv::MacAddress& to, const p::Encoded& e) {
         ASSERT_TRUE(e.ok());
-        bus->send(to, key ? p::add_auth_tag(bus->tx, e.length, *key, master_mac) : e);
+        bus->send(to, tagger ? tagger->tag(bus->tx, e.length) : e);
     }
     // Discovery, CONFIGURE at 100 Hz (the 50-period watchdog is 0.5 s, far beyond this
     // machine's stalls) and ENABLE; true once the module is enabled.
@@ -421,9 +430,18 @@ struct AttackRig {
         c.session = session;
         c.cycle_rate_hz = 100;
         send(module.mac, p::encode_configure(bus->tx, {0, 0, 1, {}}, p::Profile::full32, 0, c));
-        if (bus->wait_for(p::MsgType::status_report, 1000).empty()) return false;
-        send(group, p::encode_state_command(bus->tx, {0, session, 1, {}}, p::Profile::full32, 1,
-                                            p::StateCommandCode::enable));
+        reply = bus->wait_for(p::MsgType::status_report, 1000);
+        if (reply.empty()) return false;
+        if (tagger) {
+            // Its acceptance carries its nonce: the session's keys follow, and ENABLE goes to
+            // it alone under its own key, with the next management sequence (docs/protocol.md §3.7).
+            EXPECT_TRUE(tagger->learn(reply, module.mac)) << "no module nonce in the reply to CONFIGURE";
+            send(module.mac, p::encode_state_command(bus->tx, {1, session, 1, {}}, p::Profile::full32, 1,
+                                                     p::StateCommandCode::enable));
+        } else {
+            send(group, p::encode_state_command(bus->tx, {0, session, 1, {}}, p::Profile::full32, 1,
+                                                p::StateCommandCode::enable));
+        }
         return !bus->wait_for(p::MsgType::status_report, 1000).empty() && slot().enabled.load() == 1u;
     }
     // The daemon's --json after it stopped.

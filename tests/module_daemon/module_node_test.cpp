@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "fake_joint.hpp"
+#include "session_tagger.hpp"
 #include "vdcbus/core/in_process_arm.hpp"
 #include "vdcbus/module_daemon/descriptor_identity.hpp"
 #include "vdcbus/module_daemon/module_node.hpp"
@@ -918,54 +919,153 @@ TEST(ModuleNode, BrakeReleasedWithTheFirstTorqueNotAtEnable) {
 // key, or tagged as another sender: refused and counted before anything of it is used), and
 // every reply carries the node's own tag. A station that spoofs the master's MAC but has no
 // key cannot command a torque.
-TEST(ModuleNode, WithAKeyOnlyTheMastersTaggedFramesAreUsed) {
-    Rig r(ControllerMode::torque);
-    p::AuthKey key;
-    key.id = 1;
-    key.bytes.fill(0x42);
-    p::AuthKey forger = key;
-    forger.bytes[0] ^= 0xFF;
+// A node with the bus key, and the test's master holding it too (tests/common/session_tagger.hpp).
+struct KeyedRig {
+    Rig r{ControllerMode::torque};
+    test::SessionTagger master;
+    p::AuthKey forger;
     const std::array<std::uint8_t, 6> master_mac{0x02, 0, 0, 0, 0, 0xfe}, module_mac{0x02, 0, 0, 0, 1, 1};
-    NodeOptions o{ControllerMode::torque};
-    o.watchdog_periods = 50;
-    o.auth = key;
-    o.identity = module_mac;
-    o.identity_size = 6;
-    NodeIdentity id;
-    id.name = p::fixed_text<32>(r.desc.name.c_str());
-    id.descriptor_text = {reinterpret_cast<const std::uint8_t*>(r.text.data()), r.text.size()};
-    ModuleNode node(r.desc, ControlGains{}, id, o, r.joint);
-    const auto tagged = [&](Frame f, const p::AuthKey& k) {
-        f.resize(f.size() + p::kAuthTagBytes);
-        const p::Encoded e = p::add_auth_tag(f, f.size() - p::kAuthTagBytes, k, master_mac);
+    std::unique_ptr<ModuleNode> node;
+
+    KeyedRig() {
+        master.bus.id = 1;
+        master.bus.bytes.fill(0x42);
+        master.master_nonce.fill(0x17);
+        master.master_id = master_mac;
+        master.session = r.master.session;
+        forger = master.bus;
+        forger.bytes[0] ^= 0xFF;
+        NodeOptions o{ControllerMode::torque};
+        o.watchdog_periods = 50;
+        o.auth = master.bus;
+        o.identity = module_mac;
+        o.identity_size = 6;
+        o.nonce_seed.fill(0x99);
+        NodeIdentity id;
+        id.name = p::fixed_text<32>(r.desc.name.c_str());
+        id.descriptor_text = {reinterpret_cast<const std::uint8_t*>(r.text.data()), r.text.size()};
+        node = std::make_unique<ModuleNode>(r.desc, ControlGains{}, id, o, r.joint);
+    }
+    // `f` tagged as vdc-master tags it, or with `key`; `nonce`: the bus key with the master's nonce.
+    Frame tagged(Frame f, const std::optional<p::AuthKey>& key = std::nullopt) const {
+        f.resize(f.size() + p::kNonceBytes + p::kAuthTagBytes);
+        const p::Encoded e = master.tag(f, f.size() - p::kNonceBytes - p::kAuthTagBytes, key);
         EXPECT_TRUE(e.ok());
         f.resize(e.length);
         return f;
-    };
-    const auto send = [&](const Frame& f, bool unicast = false) {
-        return node.handle(f, r.now, unicast, r.out, true, master_mac).replies;
-    };
-    EXPECT_EQ(send(r.master.discovery()), 0u);
-    EXPECT_EQ(node.counters().auth_no_tag, 1u);
-    ASSERT_EQ(send(tagged(r.master.discovery(), key)), 1u);
-    const std::span<const std::uint8_t> reply(r.out[0].bytes.data(), r.out[0].length);
-    const auto rv = p::decode_message(reply);
+    }
+    std::size_t send(const Frame& f, bool unicast = false) {
+        return node->handle(f, r.now, unicast, r.out, true, master_mac).replies;
+    }
+    std::span<const std::uint8_t> reply(std::size_t i = 0) const { return r.reply(i); }
+    // CONFIGURE (the master's sequence: r.master.cycle), learn the module's key; then ENABLE
+    // under it with the next sequence.
+    void bring_up() {
+        ASSERT_EQ(send(tagged(r.master.configure(1)), true), 1u);
+        ASSERT_TRUE(master.learn(reply(), module_mac)) << "the acceptance of CONFIGURE carries the module's nonce";
+        ++r.master.cycle;
+        ASSERT_EQ(send(tagged(r.master.command(p::StateCommandCode::enable)), true), 1u);
+        ASSERT_EQ(node->state(), State::enabled);
+    }
+};
+
+TEST(ModuleNode, WithAKeyOnlyTheMastersTaggedFramesAreUsed) {
+    KeyedRig k;
+    Rig& r = k.r;
+    EXPECT_EQ(k.send(r.master.discovery()), 0u);
+    EXPECT_EQ(k.node->counters().auth_no_tag, 1u);
+    ASSERT_EQ(k.send(k.tagged(r.master.discovery())), 1u);
+    const auto rv = p::decode_message(k.reply());
     ASSERT_TRUE(rv.ok());
-    EXPECT_EQ(p::check_auth_tag(rv.value, reply, key, module_mac), p::AuthCheck::ok);
-    EXPECT_EQ(p::check_auth_tag(rv.value, reply, key, master_mac), p::AuthCheck::bad_tag);
-    ASSERT_EQ(send(tagged(r.master.configure(1), key), true), 1u);
-    ASSERT_EQ(send(tagged(r.master.command(p::StateCommandCode::enable), key)), 1u);
-    ASSERT_EQ(node.state(), State::enabled);
+    EXPECT_EQ(p::check_auth_tag(rv.value, k.reply(), k.master.bus, k.module_mac), p::AuthCheck::ok);
+    EXPECT_EQ(p::check_auth_tag(rv.value, k.reply(), k.master.bus, k.master_mac), p::AuthCheck::bad_tag);
+    // A CONFIGURE under the bus key but without the master's nonce starts no session.
+    Frame no_nonce = r.master.configure(1);
+    no_nonce.resize(no_nonce.size() + p::kAuthTagBytes);
+    ASSERT_TRUE(p::add_auth_tag(no_nonce, no_nonce.size() - p::kAuthTagBytes, k.master.bus, k.master_mac).ok());
+    EXPECT_EQ(k.send(no_nonce, true), 0u);
+    EXPECT_EQ(k.node->counters().auth_wrong_key, 1u);
+    ASSERT_EQ(k.send(k.tagged(r.master.configure(1)), true), 1u);
+    ASSERT_TRUE(k.master.learn(k.reply(), k.module_mac));
+    // Before the master has shown it knows the module's nonce, no group frame counts.
     ++r.master.cycle;
-    ASSERT_EQ(send(tagged(r.master.a_request(), key)), 1u);
-    EXPECT_EQ(send(tagged(r.master.d(9.0), forger)), 0u);  // the master's MAC, another key
-    EXPECT_EQ(send(r.master.d(9.0)), 0u);                  // the master's MAC, no tag
+    EXPECT_EQ(k.send(k.tagged(r.master.a_request())), 0u);
+    EXPECT_EQ(k.node->counters().auth_unconfirmed, 1u);
+    ASSERT_EQ(k.send(k.tagged(r.master.command(p::StateCommandCode::enable)), true), 1u);
+    ASSERT_EQ(k.node->state(), State::enabled);
+    {  // the module's answer goes under its key
+        const auto v = p::decode_message(k.reply());
+        ASSERT_TRUE(v.ok());
+        EXPECT_EQ(p::check_auth_tag(v.value, k.reply(), *k.master.module, k.module_mac), p::AuthCheck::ok);
+        EXPECT_EQ(p::check_auth_tag(v.value, k.reply(), k.master.bus, k.module_mac), p::AuthCheck::bad_tag);
+    }
+    ++r.master.cycle;
+    ASSERT_EQ(k.send(k.tagged(r.master.a_request())), 1u);
+    EXPECT_EQ(k.send(k.tagged(r.master.d(9.0), k.forger)), 0u);      // the master's MAC, another key
+    EXPECT_EQ(k.send(r.master.d(9.0)), 0u);                          // the master's MAC, no tag
+    EXPECT_EQ(k.send(k.tagged(r.master.d(9.0), k.master.bus)), 0u);  // the bus key instead of the session's
     // Tagged by the master, but arriving as another station's (a relay): refused too.
-    EXPECT_EQ(node.handle(tagged(r.master.d(9.0), key), r.now, false, r.out, true, module_mac).replies, 0u);
+    EXPECT_EQ(k.node->handle(k.tagged(r.master.d(9.0)), r.now, false, r.out, true, k.module_mac).replies, 0u);
     EXPECT_EQ(r.joint.commands, 0);
-    EXPECT_EQ(send(tagged(r.master.d(1.25), key)), 0u);
+    EXPECT_EQ(k.send(k.tagged(r.master.d(1.25))), 0u);
     EXPECT_EQ(r.joint.commands, 1);
     EXPECT_FLOAT_EQ(r.joint.torque, 1.25f);
-    EXPECT_EQ(node.counters().auth_no_tag, 2u);
-    EXPECT_EQ(node.counters().auth_bad_tag, 2u);
+    EXPECT_EQ(k.node->counters().auth_no_tag, 2u);
+    EXPECT_EQ(k.node->counters().auth_bad_tag, 3u);
+}
+
+// Within a session every state command carries the master's management sequence: a captured
+// DISABLE or ENABLE played again, or one older than the last, is refused and counted.
+TEST(ModuleNode, WithAKeyAReplayedStateCommandIsRefused) {
+    KeyedRig k;
+    Rig& r = k.r;
+    k.bring_up();
+    const Frame enable = k.tagged(r.master.command(p::StateCommandCode::enable));  // sequence 101, used
+    ++r.master.cycle;
+    const Frame disable = k.tagged(r.master.command(p::StateCommandCode::disable));
+    ASSERT_EQ(k.send(disable, true), 1u);
+    ASSERT_EQ(k.node->state(), State::configured);
+    EXPECT_EQ(k.send(enable, true), 0u);  // a replay of the ENABLE: the arm stays disabled
+    EXPECT_EQ(k.send(disable, true), 0u);  // and of the DISABLE (a duplicate)
+    EXPECT_EQ(k.node->state(), State::configured);
+    EXPECT_EQ(k.node->counters().management_not_newer, 2u);
+    ++r.master.cycle;
+    ASSERT_EQ(k.send(k.tagged(r.master.command(p::StateCommandCode::enable)), true), 1u);  // the master's next
+    EXPECT_EQ(k.node->state(), State::enabled);
+}
+
+// Frames of an earlier session, even the master's own CONFIGURE played again, never start that
+// session again: the module answers a replayed CONFIGURE with a fresh nonce of its own, so the
+// session's ENABLE (under the old module key) and its A and D (under the old group key, before
+// any confirmation) are refused, and nothing moves.
+TEST(ModuleNode, WithAKeyAnEarlierSessionCannotBeReplayed) {
+    KeyedRig k;
+    Rig& r = k.r;
+    const Frame configure = k.tagged(r.master.configure(1));
+    k.bring_up();
+    const Frame enable = k.tagged(r.master.command(p::StateCommandCode::enable));
+    ++r.master.cycle;
+    const Frame a = k.tagged(r.master.a_request());
+    const Frame d = k.tagged(r.master.d(2.0));
+    ASSERT_EQ(k.send(a), 1u);
+    ASSERT_EQ(k.send(d), 0u);
+    ASSERT_EQ(r.joint.commands, 1);
+    ++r.master.cycle;
+    ASSERT_EQ(k.send(k.tagged(r.master.command(p::StateCommandCode::stop)), true), 1u);  // the session ends
+    ASSERT_NE(k.node->state(), State::enabled);
+    const int commands = r.joint.commands;  // the stop's torque off included
+    ASSERT_EQ(k.send(configure, true), 1u);  // the old CONFIGURE, replayed: taken, with a new nonce
+    const auto v = p::decode_message(k.reply());
+    ASSERT_TRUE(v.ok());
+    EXPECT_NE(p::nonce_of(v.value), proto::Nonce{});
+    EXPECT_EQ(k.send(enable, true), 0u);
+    EXPECT_EQ(k.node->counters().auth_bad_tag, 1u);  // the old module key does not check
+    for (int i = 0; i < 3; ++i) {
+        EXPECT_EQ(k.send(a), 0u);
+        EXPECT_EQ(k.send(d), 0u);
+    }
+    EXPECT_EQ(k.node->counters().auth_unconfirmed, 6u);
+    EXPECT_NE(k.node->state(), State::enabled);
+    EXPECT_EQ(r.joint.commands, commands);
+    EXPECT_EQ(r.joint.torque, 0.0f);
 }

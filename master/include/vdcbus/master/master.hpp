@@ -80,6 +80,9 @@ struct MasterOptions {
     // must carry its sender's valid tag before anything of it is used.
     std::optional<proto::AuthKey> auth;
     drv::StationBytes identity;
+    // The master's session nonce (random per run, drawn by the edge): with the module's own,
+    // exchanged at CONFIGURE, it makes the session's keys (docs/protocol.md §3.7).
+    proto::Nonce session_nonce{};
     // Start-up.
     std::optional<RobotDescription> robot;  // --robot: order and check the modules against it
     std::size_t expected_modules = 0;       // --modules (0: the robot file's count, or whatever answers)

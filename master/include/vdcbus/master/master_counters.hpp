@@ -15,8 +15,10 @@ struct MasterCounters {
     std::uint64_t kernel_drops = 0;       // frames the kernel dropped on the master's socket (the edge reads them)
     // With a key (MasterOptions::auth): frames refused before anything of them was used.
     std::uint64_t auth_no_tag = 0;
-    std::uint64_t auth_wrong_key = 0;  // another key id, or a tag that is not 16 bytes
-    std::uint64_t auth_bad_tag = 0;
+    std::uint64_t auth_wrong_key = 0;  // another key id, or a tag of the wrong length
+    std::uint64_t auth_bad_tag = 0;    // forged, altered, another sender's, or an earlier session's
+    std::uint64_t auth_no_session = 0;       // a session-keyed frame from a station with no key of this session
+    std::uint64_t management_not_newer = 0;  // a module's report whose sequence is not after its last (replay, repeat)
 };
 
 }  // namespace vdc::master

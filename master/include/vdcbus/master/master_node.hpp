@@ -24,6 +24,7 @@
 #include "vdcbus/master/descriptor_compare.hpp"
 #include "vdcbus/master/module_slot.hpp"
 #include "vdcbus/master/recovery_event.hpp"
+#include "vdcbus/master/session_keys.hpp"
 #include "vdcbus/master/tx_queue.hpp"
 #include "vdcbus/protocol/management.hpp"
 
@@ -109,6 +110,13 @@ public:
 
 private:
     NodeStep step_result();
+    // With a key: tag `f` with the key its type and destination call for (docs/protocol.md
+    // §3.7), and check a received frame's tag the same way (counted by reason when refused).
+    void tag(TxFrame& f) noexcept;
+    bool authentic(const proto::MessageView& v, std::span<const std::uint8_t> message, const drv::Address& source,
+                   MasterCounters& c) noexcept;
+    // The sequence the next CONFIGURE or STATE_COMMAND carries in `cycle` (with a key), else `cycle`.
+    std::uint32_t management_cycle(std::uint32_t cycle) noexcept { return o_.auth ? keys_.next_sequence() : cycle; }
     void advance(std::int64_t now_ns);
     void fail(int code, const std::string& what);
     void on_management(const proto::MessageView& v, const drv::Address& source, std::int64_t now_ns);
@@ -147,6 +155,7 @@ private:
     std::unique_ptr<MasterRuntime> rt_;
     rt::SpscRing<CycleRecord>* ring_ = nullptr;
     TxQueue tx_;
+    SessionKeys keys_;  // with a key (MasterOptions::auth)
     std::vector<std::string> messages_;
     std::string error_;
     int exit_code_ = 0;

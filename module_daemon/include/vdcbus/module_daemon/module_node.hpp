@@ -70,12 +70,15 @@ struct NodeOptions {
     // its address from power-on: its identifiers carry it before any CONFIGURE, so a CONFIGURE
     // naming another address is rejected (docs/protocol.md §6.2).
     std::uint8_t fixed_address = 0;
-    // Keyed tags (docs/security.md): with a key every received frame must carry a valid tag of
-    // its sender before anything of it is used, and every reply is tagged with `identity`
-    // (this node's MAC, or its CAN station byte: the edge fills it in).
+    // Keyed tags (docs/security.md): with the bus key every received frame must carry a valid
+    // tag of its sender before anything of it is used, and every reply is tagged with
+    // `identity` (this node's MAC, or its CAN station byte: the edge fills it in). Each accepted
+    // CONFIGURE starts session keys from the master's nonce and a fresh one of the node's, made
+    // from `nonce_seed` (random, drawn by the edge at start-up: docs/protocol.md §3.7).
     std::optional<proto::AuthKey> auth;
     std::array<std::uint8_t, 6> identity{};
     std::size_t identity_size = 0;
+    proto::Nonce nonce_seed{};
 };
 
 // Every reason a frame was used or dropped, since start-up.
@@ -105,7 +108,11 @@ struct NodeCounters {
     // With a key (NodeOptions::auth), frames refused before anything of them was used:
     std::uint64_t auth_no_tag = 0;     // no tag
     std::uint64_t auth_wrong_key = 0;  // tagged with another key id, or a tag that is not 16 bytes
-    std::uint64_t auth_bad_tag = 0;    // a tag that does not match (forged, altered, another sender's)
+    std::uint64_t auth_bad_tag = 0;    // a tag that does not match (forged, altered, another sender's, an earlier session's)
+    std::uint64_t auth_no_session = 0;   // a session-keyed frame while the node has no session keys
+    std::uint64_t auth_unconfirmed = 0;  // a group-keyed frame before the master confirmed the session (its ENABLE)
+    std::uint64_t auth_bus_keyed_command = 0;  // a state command under the bus key inside a session (only a takeover RESET may be)
+    std::uint64_t management_not_newer = 0;    // an authenticated state command whose sequence is not after the last (replay, repeat)
     std::uint64_t replies_dropped = 0;    // more replies than the caller gave buffers for
 };
 
@@ -136,6 +143,9 @@ struct ReplyFrame {
     // true: answers the frame just handled (send to its source); false: spontaneous (a
     // fault report): send to the master, i.e. the source of the accepted CONFIGURE.
     bool to_sender = true;
+    // With a key: tagged with the bus key and the node's nonce (the reply to CONFIGURE, and
+    // reports outside a session) instead of by its type's key (docs/protocol.md §3.7).
+    bool bus_keyed = false;
 };
 
 // What the constructor does to the joint. make_safe: torque off, amplifier off, brake on (the
@@ -250,6 +260,17 @@ private:
     bool owned_ = false;
     // Freshness: the last accepted A cycle of this configuration (none yet: any cycle starts it).
     bool cycle_known_ = false;
+    // Session keys (with NodeOptions::auth): derived at each accepted CONFIGURE from the
+    // master's nonce and a fresh one of ours. Group-keyed frames count only once the master has
+    // shown it knows our nonce (a STATE_COMMAND under our module key: its ENABLE), so a replayed
+    // earlier session cannot be started again. State commands carry the master's management
+    // sequence in `cycle`; it must move forward. Our own reports carry ours.
+    bool session_keys_ = false;
+    bool confirmed_ = false;
+    proto::AuthKey group_key_{}, module_key_{};
+    proto::Nonce nonce_{};
+    std::uint64_t nonces_drawn_ = 0;
+    std::uint32_t master_sequence_ = 0, sequence_ = 0;
     // Cycle tracking: the A cycle opens a period; B and D must carry it (once each).
     bool have_cycle_ = false;
     std::uint32_t cycle_ = 0;
