@@ -184,6 +184,35 @@ std::map<std::string, Bytes> encoded() {
         const Encoded e = encode_a_request(o, c16, kMaster, 1, 2);
         return add_auth_tag(o, e.length, doc_key(), kMasterMac);
     });
+    // Session keys (§3.7): the master's nonce A0…AF, module 2's B0…BF.
+    {
+        Nonce nm{}, nk{};
+        for (std::size_t i = 0; i < kNonceBytes; ++i) {
+            nm[i] = static_cast<std::uint8_t>(0xA0 + i);
+            nk[i] = static_cast<std::uint8_t>(0xB0 + i);
+        }
+        const MacAddress module_mac{0x02, 0x00, 0x00, 0x00, 0x00, 0x02};
+        m["configure_auth"] = run([&](auto o) {
+            Configure c;
+            c.address = 2;
+            c.session = 0x1234;
+            const Encoded e = encode_configure(o, {1, 0, 1}, Profile::compact16, kUnconfigured, c);
+            return add_auth_tag(o, e.length, doc_key(), kMasterMac, &nm);
+        });
+        m["configure_accept_auth"] = run([&](auto o) {
+            const StatusReport s{ModuleState::configured, ReportReason::configure_reply, ReportResult::accepted, 0, 0};
+            const Encoded e = encode_status_report(o, {1, 0x1234, 1}, Profile::compact16, 2, s);
+            return add_auth_tag(o, e.length, doc_key(), module_mac, &nk);
+        });
+        const AuthKey g = derive_group_key(doc_key(), 0x1234, nm);
+        const AuthKey mk = derive_module_key(doc_key(), 0x1234, nm, nk);
+        m["session_group_key"] = Bytes(g.bytes.begin(), g.bytes.end());
+        m["session_module_key"] = Bytes(mk.bytes.begin(), mk.bytes.end());
+        m["a_request_session"] = run([&](auto o) {
+            const Encoded e = encode_a_request(o, c16, kMaster, 1, 2);
+            return add_auth_tag(o, e.length, g, kMasterMac);
+        });
+    }
     m["a_reply_compact16"] = run([&](auto o) { return encode_a_reply(o, c16, kModule, 2, kPkgEnabled, CommA{1.0, false, 0}); });
     m["b_compact16"] = run([&](auto o) { const auto b = b_values(); return encode_b(o, c16, kMaster, 1, b); });
     m["c_reply_compact16"] = run([&](auto o) { return encode_c_reply(o, c16, kModule, 1, kPkgEnabled, kC); });
