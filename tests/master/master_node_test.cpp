@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <unistd.h>
 
 #include "virtual_arm.hpp"
@@ -106,6 +107,99 @@ TEST(MasterNode, WithTheBusKeyEverywhereAForgedReplyIsRefused) {
     EXPECT_EQ(arm.node->counters().rejected_frames, 10u);
     EXPECT_EQ(arm.node->counters().duplicate_replies, 0u) << "a forged reply was taken for the module's";
     for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(arm.modules[k]->counters().auth_bad_tag + arm.modules[k]->counters().auth_no_tag, 0u);
+}
+
+namespace {
+master::MasterOptions keyed(master::MasterOptions o, std::uint8_t nonce) {
+    o.auth = proto::AuthKey{};
+    o.auth->id = 1;
+    o.auth->bytes.fill(0x5E);
+    o.identity = drv::station_bytes(drv::Address{test::kMasterMac, 0});
+    o.session_nonce.fill(nonce);
+    return o;
+}
+}  // namespace
+
+// With the bus key, a module's fault report counts only under its session key and with a
+// management sequence after its last: one spoofed with its MAC (untagged, or tagged with
+// another key) and one of its own earlier reports played again are refused, counted, and
+// never hold the arm.
+TEST(MasterNode, WithTheBusKeyASpoofedOrReplayedFaultReportIsRefused) {
+    const RobotDescription r = demo(3);
+    test::VirtualArm arm(r, keyed(options(r), 0x21));
+    std::vector<std::vector<std::uint8_t>> reports;  // module 2's, from start-up
+    arm.on_module_frame = [&](std::size_t k, const std::vector<std::uint8_t>& b) {
+        if (k == 1 && b.size() > 1 && b[1] == static_cast<std::uint8_t>(proto::MsgType::status_report)) reports.push_back(b);
+    };
+    ASSERT_EQ(arm.start_up(), MasterPhase::running) << arm.node->error();
+    arm.on_module_frame = nullptr;
+    ASSERT_EQ(reports.size(), 2u);  // its acceptance of CONFIGURE and of ENABLE
+    ASSERT_TRUE(arm.run_cycles(50));
+    proto::AuthKey forger;
+    forger.id = 1;
+    forger.bytes.fill(0x5F);
+    const auto& rt = arm.node->runtime();
+    for (int i = 0; i < 3; ++i) {
+        std::array<std::uint8_t, 128> buf{};
+        const proto::StatusReport fault{proto::ModuleState::fault, proto::ReportReason::fault_raised,
+                                        proto::ReportResult::accepted, proto::fault::over_temperature, 0};
+        const proto::Encoded e = proto::encode_status_report(buf, {1000u + static_cast<std::uint32_t>(i), rt.session,
+                                                                   4 | proto::kStatusFault, {}},
+                                                             rt.proto.profile, 2, fault);
+        ASSERT_TRUE(e.ok());
+        arm.inject_to_master(std::span<const std::uint8_t>(buf.data(), e.length), test::module_mac(1));
+        const proto::Encoded t = proto::add_auth_tag(buf, e.length, forger, test::module_mac(1));
+        ASSERT_TRUE(t.ok());
+        arm.inject_to_master(std::span<const std::uint8_t>(buf.data(), t.length), test::module_mac(1));
+        arm.inject_to_master(reports[1], test::module_mac(1));  // its ENABLE acceptance again
+        ASSERT_TRUE(arm.run_cycles(1));
+    }
+    ASSERT_TRUE(arm.run_cycles(50));
+    const MasterCounters& c = arm.node->counters();
+    EXPECT_EQ(arm.node->phase(), MasterPhase::running);
+    EXPECT_TRUE(arm.node->events().empty()) << "a refused report held the arm";
+    EXPECT_EQ(c.auth_no_tag, 3u);
+    EXPECT_EQ(c.auth_bad_tag, 3u);
+    EXPECT_EQ(c.management_not_newer, 3u);
+    EXPECT_EQ(c.rejected_frames, 9u);
+}
+
+// Two runs with the same session id (the same virtual start time gives the same id) but their
+// own nonces: module 2's A replies recorded in the first run, played into the second run for
+// the same cycles just before the module's own, check under no key of the second session. The
+// session id and the cycle would have let every one of them through.
+TEST(MasterNode, WithTheBusKeyRepliesOfAnEarlierSessionAreRefused) {
+    const RobotDescription r = demo(3);
+    std::map<std::uint32_t, std::vector<std::uint8_t>> recorded;  // cycle → module 2's A reply
+    std::uint16_t first_session = 0;
+    {
+        test::VirtualArm arm(r, keyed(options(r), 0x31));
+        arm.on_module_frame = [&](std::size_t k, const std::vector<std::uint8_t>& b) {
+            const auto v = proto::decode_message(b);
+            if (k == 1 && v.ok() && v.value.header.type == proto::MsgType::a_reply) recorded[v.value.header.cycle] = b;
+        };
+        ASSERT_EQ(arm.start_up(), MasterPhase::running) << arm.node->error();
+        ASSERT_TRUE(arm.run_cycles(100));
+        first_session = arm.node->runtime().session;
+    }
+    test::VirtualArm arm(r, keyed(options(r), 0x32));
+    std::size_t played = 0;
+    arm.on_master_frame = [&](const master::TxFrame& f) {
+        const auto v = proto::decode_message(f.message());
+        if (!v.ok() || v.value.header.type != proto::MsgType::a_request) return;
+        const auto it = recorded.find(v.value.header.cycle);
+        if (it == recorded.end()) return;
+        arm.inject_to_master(it->second, test::module_mac(1));
+        ++played;
+    };
+    ASSERT_EQ(arm.start_up(), MasterPhase::running) << arm.node->error();
+    ASSERT_EQ(arm.node->runtime().session, first_session);
+    ASSERT_TRUE(arm.run_cycles(100));
+    EXPECT_GE(played, 90u);
+    const MasterCounters& c = arm.node->counters();
+    EXPECT_EQ(c.auth_bad_tag, played);
+    EXPECT_EQ(c.duplicate_replies, 0u) << "a reply of the first run was taken for the module's";
+    EXPECT_EQ(arm.node->phase(), MasterPhase::running);
 }
 
 // A master with the bus key and modules without it: every answer comes untagged and is

@@ -19,11 +19,18 @@ RobotDescription demo(std::size_t n) {
     return replicate_module(load_robot_file(std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml"), n);
 }
 
-MasterOptions options(const RobotDescription& r, double duration_s, bool auto_resume) {
+MasterOptions options(const RobotDescription& r, double duration_s, bool auto_resume, bool keyed = false) {
     MasterOptions o;
     o.robot = r;
     o.duration_s = duration_s;
     o.auto_resume = auto_resume;
+    if (keyed) {  // the bus key on the master and every module (and spare): session keys
+        o.auth = proto::AuthKey{};
+        o.auth->id = 2;
+        o.auth->bytes.fill(0x6B);
+        o.identity = drv::station_bytes(drv::Address{test::kMasterMac, 0});
+        o.session_nonce.fill(0x44);
+    }
     return o;  // vdc-master's defaults otherwise: --on-loss hold, 50 hold cycles, 0.5 s ramp
 }
 
@@ -216,9 +223,11 @@ TEST(Recovery, SpareWithOtherKinematicsIsRefusedNamingTheFieldAndBothValues) {
 // A spare with another serial and other dynamics fits (its dynamics are its own nominal
 // parameters); without --auto-resume the arm waits for the operator, who cannot resume while
 // a position is vacant.
-TEST(Recovery, SpareWithOtherDynamicsIsAcceptedAndTheOperatorResumes) {
+namespace {
+
+void spare_is_accepted_and_the_operator_resumes(bool keyed) {
     const RobotDescription r = demo(3);
-    test::VirtualArm arm(r, options(r, 5.0, false));
+    test::VirtualArm arm(r, options(r, 5.0, false, keyed));
     ASSERT_EQ(arm.start_up(), MasterPhase::running);
     ASSERT_TRUE(arm.run_cycles(500));
     arm.faults[1].unplugged = true;
@@ -249,7 +258,12 @@ TEST(Recovery, SpareWithOtherDynamicsIsAcceptedAndTheOperatorResumes) {
     ASSERT_TRUE(arm.run_cycles(300));
     EXPECT_EQ(arm.node->phase(), MasterPhase::held);
     EXPECT_EQ(arm.modules[1]->state(), moduled::State::configured);
-    EXPECT_EQ(arm.request_resume(), 1u);  // ENABLE, broadcast
+    // ENABLE, broadcast; with the key one per module under its key (the spare's from its nonce).
+    EXPECT_EQ(arm.request_resume(), keyed ? 3u : 1u);
+    // With the key the spare took none of the held arm's A requests (group frames) before the
+    // master confirmed it into the session with that ENABLE; none after.
+    const std::uint64_t unconfirmed = arm.modules[1]->counters().auth_unconfirmed;
+    if (keyed) EXPECT_GT(unconfirmed, 250u);
     ASSERT_TRUE(until_phase(arm, MasterPhase::running, 20));
     ASSERT_TRUE(arm.run_cycles(1000));
     EXPECT_EQ(arm.node->phase(), MasterPhase::running);
@@ -261,13 +275,19 @@ TEST(Recovery, SpareWithOtherDynamicsIsAcceptedAndTheOperatorResumes) {
     arm.run_until([&] { return arm.finished(); }, 10'000'000'000);
     EXPECT_EQ(arm.node->outcome().stop, StopKind::none);
     EXPECT_FALSE(arm.node->ended_held());
+    EXPECT_EQ(arm.node->counters().auth_bad_tag + arm.node->counters().auth_no_session, 0u);
+    for (std::size_t k = 0; k < 3; ++k) {
+        const auto& c = arm.modules[k]->counters();
+        EXPECT_EQ(c.auth_bad_tag + c.auth_no_tag + c.management_not_newer, 0u) << k;
+        EXPECT_EQ(c.auth_unconfirmed, k == 1 ? unconfirmed : 0u) << k;
+    }
 }
 
 // A drive fault stops its module; the module itself is the replacement of itself: RESET clears
 // the latched fault, and the arm resumes.
-TEST(Recovery, FaultedModuleIsResetAndTheArmResumes) {
+void faulted_module_is_reset_and_the_arm_resumes(bool keyed) {
     const RobotDescription r = demo(3);
-    test::VirtualArm arm(r, options(r, 3.0, true));
+    test::VirtualArm arm(r, options(r, 3.0, true, keyed));
     ASSERT_EQ(arm.start_up(), MasterPhase::running);
     ASSERT_TRUE(arm.run_cycles(300));
     arm.joints[2]->fault_bits = drv::fault::over_current;  // latched until RESET clears it
@@ -281,6 +301,19 @@ TEST(Recovery, FaultedModuleIsResetAndTheArmResumes) {
     EXPECT_EQ(arm.joints[2]->fault_bits, 0u);
     ASSERT_TRUE(arm.run_cycles(500));
     EXPECT_EQ(arm.node->phase(), MasterPhase::running);
+}
+
+}  // namespace
+
+TEST(Recovery, SpareWithOtherDynamicsIsAcceptedAndTheOperatorResumes) { spare_is_accepted_and_the_operator_resumes(false); }
+// With the bus key: the spare's CONFIGURE and acceptance bring a new key for its MAC, and the
+// resume's ENABLE, one per module, confirms it into the running session.
+TEST(Recovery, WithTheBusKeyASpareIsKeyedIntoTheSessionAndTheArmResumes) {
+    spare_is_accepted_and_the_operator_resumes(true);
+}
+TEST(Recovery, FaultedModuleIsResetAndTheArmResumes) { faulted_module_is_reset_and_the_arm_resumes(false); }
+TEST(Recovery, WithTheBusKeyAFaultedModuleIsResetUnderItsKeyAndTheArmResumes) {
+    faulted_module_is_reset_and_the_arm_resumes(true);
 }
 
 // --on-loss stop keeps the behaviour scripts rely on: the run ends, nothing is rediscovered.

@@ -115,7 +115,8 @@ public:
     // With a bus key in `o`, the modules get it too unless `modules_have_key` is false.
     VirtualArm(const RobotDescription& robot, const master::MasterOptions& o,
                moduled::ControllerMode mode = moduled::ControllerMode::vdc, bool modules_have_key = true)
-        : plant(robot), robot_(robot), options_(o), group_{proto::ProtocolConfig{}.group_mac, 0} {
+        : plant(robot), robot_(robot), options_(o), modules_have_key_(modules_have_key),
+          group_{proto::ProtocolConfig{}.group_mac, 0} {
         const std::size_t n = robot.modules.size();
         faults.resize(n);
         identities_.reserve(n);  // the nodes keep views of their identity
@@ -131,11 +132,7 @@ public:
             joints.push_back(std::make_unique<FakeJoint>());
             moduled::NodeOptions no;
             no.controller = mode;
-            if (o.auth && modules_have_key) {  // the bus key on every module, each tagging as its own MAC
-                no.auth = o.auth;
-                no.identity = module_mac(k);
-                no.identity_size = 6;
-            }
+            if (o.auth && modules_have_key) give_key(no, k);
             modules.push_back(std::make_unique<moduled::ModuleNode>(robot.modules[k], robot.control, identities_.back(), no,
                                                                     *joints[k]));
         }
@@ -197,6 +194,7 @@ public:
         spare_identities_.push_back(std::make_unique<moduled::NodeIdentity>(id));
         moduled::NodeOptions no;
         no.controller = mode;
+        if (options_.auth && modules_have_key_) give_key(no, k);
         *joints[k] = FakeJoint{};
         modules[k] = std::make_unique<moduled::ModuleNode>(descriptor, robot_.control, *spare_identities_.back(), no,
                                                            *joints[k]);
@@ -224,6 +222,8 @@ public:
     // Called with each frame the master sends (before it is delivered) and with each cycle's
     // start; tests record what crossed the wire.
     std::function<void(const master::TxFrame&)> on_master_frame;
+    // Called with each frame module k sends to the master (before it is delivered).
+    std::function<void(std::size_t, const std::vector<std::uint8_t>&)> on_module_frame;
     // Allocations made inside MasterNode calls once it is running.
     std::uint64_t running_allocations = 0;
     std::uint64_t running_calls = 0;
@@ -260,6 +260,7 @@ private:
             const std::vector<std::uint8_t> bytes(out[i].bytes.begin(),
                                                   out[i].bytes.begin() + static_cast<std::ptrdiff_t>(out[i].length));
             const drv::MacAddress src = f.wrong_source ? drv::MacAddress{0x02, 0, 0, 0, 0x0e, 0x0e} : module_mac(k);
+            if (on_module_frame) on_module_frame(k, bytes);
             push(now + latency_ns + f.extra_delay_ns, {-1, bytes, {src, 0}, true});
             if (f.duplicate) push(now + latency_ns + f.extra_delay_ns + 1'000, {-1, bytes, {src, 0}, true});
         }
@@ -313,8 +314,20 @@ private:
         if (!finished() && node->next_deadline_ns() <= now) deliver_from_master(call_master([&] { return node->tick(now); }));
     }
 
+    // The bus key, tagging as module k's MAC, and a nonce seed of its own (the daemon draws one
+    // at random; here every node, spares included, gets a different one).
+    void give_key(moduled::NodeOptions& no, std::size_t k) {
+        no.auth = options_.auth;
+        no.identity = module_mac(k);
+        no.identity_size = 6;
+        no.nonce_seed.fill(static_cast<std::uint8_t>(++nodes_keyed_));
+        no.nonce_seed[0] = static_cast<std::uint8_t>(k);
+    }
+
     RobotDescription robot_;
     master::MasterOptions options_;
+    bool modules_have_key_ = true;
+    std::size_t nodes_keyed_ = 0;
     drv::Address group_;
     double dt_ = 1e-3;
     std::vector<std::unique_ptr<std::string>> texts_;
