@@ -237,6 +237,10 @@ void MasterNode::finish_discovery(std::int64_t now_ns) {
         : c.auth_bad_tag + c.auth_wrong_key > 0
             ? "; " + std::to_string(c.auth_bad_tag + c.auth_wrong_key) +
                   " answer(s) came tagged with another key: give every program the same bus key file"
+        : !o_.auth && slots_.empty()
+            // A daemon with the key refuses an untagged DISCOVERY and says so in its log.
+            ? "; a vdc-moduled with the bus key answers no master without it: if the modules run with "
+              "--auth-key, give vdc-master the same key"
             : std::string();
     if (expected_ != 0 && slots_.size() != expected_)
         return fail(1, "discovery: " + std::to_string(slots_.size()) + " module(s) answered, expected " +

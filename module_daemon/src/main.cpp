@@ -61,8 +61,28 @@ struct BadUsage : std::runtime_error {
     using std::runtime_error::runtime_error;
 };
 
+// What a refusal for authentication most likely means, and what to do about it.
+const char* auth_hint(AuthNotice a) {
+    switch (a) {
+        case AuthNotice::no_tag:
+            return "frame(s) without a tag refused: does vdc-master run without the bus key? give it the same "
+                   "--auth-key (or a station without the key is sending)";
+        case AuthNotice::wrong_key:
+            return "frame(s) tagged with another key id refused: give every program of the bus the same key file";
+        case AuthNotice::bad_tag:
+            return "frame(s) whose tag does not check refused: another bus key, a forger, or an earlier session's "
+                   "frames (give every program the same key file)";
+        case AuthNotice::tagged_without_key:
+            return "frame(s) carry keyed tags, but this daemon has no bus key and cannot check them: give it "
+                   "--auth-key with the master's key file";
+    }
+    return "?";
+}
+
 void log_transition(const std::string& name, const TransitionRecord& r) {
-    if (r.kind == RecordKind::replaced)
+    if (r.kind == RecordKind::auth)
+        spdlog::warn("{}: {} {} (docs/security.md)", name, r.count, auth_hint(r.auth));
+    else if (r.kind == RecordKind::replaced)
         spdlog::info("{}: replaced by a spare (serial '{}'); the module taken out was {}, now off and braked", name,
                      std::string(r.serial.data(), proto::fixed_text_length(r.serial)), to_string(r.from));
     else if (r.result == proto::ReportResult::accepted)
@@ -147,6 +167,7 @@ json node_json(const HostedNode& h, bool open, std::uint32_t replacements, const
           {"auth_unconfirmed", c.auth_unconfirmed},
           {"auth_bus_keyed_command", c.auth_bus_keyed_command},
           {"management_not_newer", c.management_not_newer},
+          {"tagged_without_key", c.tagged_without_key},
           {"not_addressed", c.not_addressed},
           {"ignored_in_state", c.ignored_in_state},
           {"watchdog_trips", c.watchdog_trips},

@@ -79,7 +79,7 @@ HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int6
                                t == proto::MsgType::status_report;
         if (to_master) {
             ++c_.not_addressed;  // module → master traffic of other modules (a shared medium)
-        } else if (!authentic(v, message, sender)) {
+        } else if (!authentic(v, message, sender, now_ns)) {
             // refused before anything of it is used (counted by reason)
         } else if (command && session_ != 0 && !from_master) {
             ++c_.foreign_source;
@@ -103,8 +103,13 @@ HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int6
 }
 
 bool ModuleNode::authentic(const proto::MessageView& m, std::span<const std::uint8_t> message,
-                           std::span<const std::uint8_t> sender) noexcept {
-    if (!options_.auth) return true;
+                           std::span<const std::uint8_t> sender, std::int64_t now) noexcept {
+    if (!options_.auth) {
+        // A master with the key, or a forger with a copied tag: either way the operator should know.
+        if (m.header.tag_length >= proto::kAuthTagBytes)
+            note_auth(AuthNotice::tagged_without_key, ++c_.tagged_without_key, now);
+        return true;
+    }
     // The key comes from the header alone (docs/protocol.md §3.7), before the payload is read.
     const proto::KeyRole role = proto::key_role(m.header);
     const proto::AuthKey* key = &*options_.auth;
@@ -124,12 +129,26 @@ bool ModuleNode::authentic(const proto::MessageView& m, std::span<const std::uin
             // Only the master that got our nonce can tag with our module key: the session is its.
             if (role == proto::KeyRole::module) confirmed_ = true;
             return true;
-        case proto::AuthCheck::no_tag: ++c_.auth_no_tag; return false;
+        case proto::AuthCheck::no_tag: note_auth(AuthNotice::no_tag, ++c_.auth_no_tag, now); return false;
         case proto::AuthCheck::wrong_key_id:
-        case proto::AuthCheck::wrong_length: ++c_.auth_wrong_key; return false;
-        case proto::AuthCheck::bad_tag: ++c_.auth_bad_tag; return false;
+        case proto::AuthCheck::wrong_length: note_auth(AuthNotice::wrong_key, ++c_.auth_wrong_key, now); return false;
+        case proto::AuthCheck::bad_tag: note_auth(AuthNotice::bad_tag, ++c_.auth_bad_tag, now); return false;
     }
     return false;
+}
+
+void ModuleNode::note_auth(AuthNotice what, std::uint64_t count, std::int64_t now) noexcept {
+    std::uint64_t p = 1;
+    while (p < count && p <= UINT64_MAX / 10) p *= 10;
+    if (p != count || transitions_ == nullptr) return;  // the 1st, 10th, 100th, ...
+    TransitionRecord r;
+    r.t_ns = now;
+    r.cycle = cycle_;
+    r.from = r.to = sm_.state();
+    r.kind = RecordKind::auth;
+    r.auth = what;
+    r.count = count;
+    transitions_->push(r);
 }
 
 void ModuleNode::tag_replies(Out& out) noexcept {

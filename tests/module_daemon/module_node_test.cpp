@@ -1014,6 +1014,23 @@ TEST(ModuleNode, WithAKeyOnlyTheMastersTaggedFramesAreUsed) {
     EXPECT_EQ(k.node->counters().auth_bad_tag, 3u);
 }
 
+// A key on one side only is reported on the module's side too, at the 1st, 10th, 100th ...
+// refusal of each kind (the daemon logs the records with what to do, docs/security.md).
+TEST(ModuleNode, AKeyOnOneSideOnlyIsReportedRateLimited) {
+    Rig r;  // no key
+    KeyedRig k;
+    for (int i = 0; i < 12; ++i) EXPECT_EQ(r.send(k.tagged(r.master.discovery())), 1u);  // tagged, used unchecked
+    EXPECT_EQ(r.node->counters().tagged_without_key, 12u);
+    std::vector<TransitionRecord> notes;
+    TransitionRecord t;
+    while (r.log.pop(t))
+        if (t.kind == RecordKind::auth) notes.push_back(t);
+    ASSERT_EQ(notes.size(), 2u);
+    EXPECT_EQ(notes[0].auth, AuthNotice::tagged_without_key);
+    EXPECT_EQ(notes[0].count, 1u);
+    EXPECT_EQ(notes[1].count, 10u);
+}
+
 // Within a session every state command carries the master's management sequence: a captured
 // DISABLE or ENABLE played again, or one older than the last, is refused and counted.
 TEST(ModuleNode, WithAKeyAReplayedStateCommandIsRefused) {

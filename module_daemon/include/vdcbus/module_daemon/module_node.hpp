@@ -113,6 +113,7 @@ struct NodeCounters {
     std::uint64_t auth_unconfirmed = 0;  // a group-keyed frame before the master confirmed the session (its ENABLE)
     std::uint64_t auth_bus_keyed_command = 0;  // a state command under the bus key inside a session (only a takeover RESET may be)
     std::uint64_t management_not_newer = 0;    // an authenticated state command whose sequence is not after the last (replay, repeat)
+    std::uint64_t tagged_without_key = 0;      // keyed tags on frames to a node without the key (used unchecked)
     std::uint64_t replies_dropped = 0;    // more replies than the caller gave buffers for
 };
 
@@ -212,8 +213,9 @@ private:
     // With a key: whether `m` carries its sender's valid tag (counted by reason otherwise), and
     // the tag on every reply the call produced.
     bool authentic(const proto::MessageView& m, std::span<const std::uint8_t> message,
-                   std::span<const std::uint8_t> sender) noexcept;
+                   std::span<const std::uint8_t> sender, std::int64_t now) noexcept;
     void tag_replies(Out& out) noexcept;
+    void note_auth(AuthNotice what, std::uint64_t count, std::int64_t now) noexcept;
     void on_descriptor_read(const proto::MessageView& msg, bool unicast, Out& out);
     void on_configure(const proto::MessageView& msg, bool unicast, bool from_master, std::int64_t now,
                       HandleResult& r, Out& out);
