@@ -118,7 +118,9 @@ bool ModuleNode::authentic(const proto::MessageView& m, std::span<const std::uin
             ++c_.auth_no_session;
             return false;
         }
-        if (role == proto::KeyRole::group && !confirmed_) {
+        // An A request only reads the joint (a held arm reads a spare configured into it
+        // before the resume's ENABLE confirms it); B, D and group commands wait for the confirmation.
+        if (role == proto::KeyRole::group && !confirmed_ && m.header.type != proto::MsgType::a_request) {
             ++c_.auth_unconfirmed;
             return false;
         }

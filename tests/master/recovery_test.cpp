@@ -260,10 +260,7 @@ void spare_is_accepted_and_the_operator_resumes(bool keyed) {
     EXPECT_EQ(arm.modules[1]->state(), moduled::State::configured);
     // ENABLE, broadcast; with the key one per module under its key (the spare's from its nonce).
     EXPECT_EQ(arm.request_resume(), keyed ? 3u : 1u);
-    // With the key the spare took none of the held arm's A requests (group frames) before the
-    // master confirmed it into the session with that ENABLE; none after.
-    const std::uint64_t unconfirmed = arm.modules[1]->counters().auth_unconfirmed;
-    if (keyed) EXPECT_GT(unconfirmed, 250u);
+
     ASSERT_TRUE(until_phase(arm, MasterPhase::running, 20));
     ASSERT_TRUE(arm.run_cycles(1000));
     EXPECT_EQ(arm.node->phase(), MasterPhase::running);
@@ -278,8 +275,7 @@ void spare_is_accepted_and_the_operator_resumes(bool keyed) {
     EXPECT_EQ(arm.node->counters().auth_bad_tag + arm.node->counters().auth_no_session, 0u);
     for (std::size_t k = 0; k < 3; ++k) {
         const auto& c = arm.modules[k]->counters();
-        EXPECT_EQ(c.auth_bad_tag + c.auth_no_tag + c.management_not_newer, 0u) << k;
-        EXPECT_EQ(c.auth_unconfirmed, k == 1 ? unconfirmed : 0u) << k;
+        EXPECT_EQ(c.auth_bad_tag + c.auth_no_tag + c.auth_unconfirmed + c.management_not_newer, 0u) << k;
     }
 }
 

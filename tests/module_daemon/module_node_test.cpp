@@ -887,7 +887,9 @@ TEST(ModuleNode, BrakeReleasedWithTheFirstTorqueNotAtEnable) {
     const std::string text = r.text;
     NodeIdentity id;
     id.descriptor_text = {reinterpret_cast<const std::uint8_t*>(text.data()), text.size()};
-    ModuleNode node(r.desc, ControlGains{}, id, NodeOptions{ControllerMode::torque}, joint);
+    NodeOptions torque;
+    torque.controller = ControllerMode::torque;
+    ModuleNode node(r.desc, ControlGains{}, id, torque, joint);
     const auto send = [&](const Frame& f, bool unicast = false) {
         return node.handle(f, r.now, unicast, r.out, true).replies;
     };
@@ -935,7 +937,8 @@ struct KeyedRig {
         master.session = r.master.session;
         forger = master.bus;
         forger.bytes[0] ^= 0xFF;
-        NodeOptions o{ControllerMode::torque};
+        NodeOptions o;
+        o.controller = ControllerMode::torque;
         o.watchdog_periods = 50;
         o.auth = master.bus;
         o.identity = module_mac;
@@ -987,9 +990,11 @@ TEST(ModuleNode, WithAKeyOnlyTheMastersTaggedFramesAreUsed) {
     EXPECT_EQ(k.node->counters().auth_wrong_key, 1u);
     ASSERT_EQ(k.send(k.tagged(r.master.configure(1)), true), 1u);
     ASSERT_TRUE(k.master.learn(k.reply(), k.module_mac));
-    // Before the master has shown it knows the module's nonce, no group frame counts.
+    // Before the master has shown it knows the module's nonce, an A request is answered (it
+    // only reads the joint) but no B or D counts.
     ++r.master.cycle;
-    EXPECT_EQ(k.send(k.tagged(r.master.a_request())), 0u);
+    EXPECT_EQ(k.send(k.tagged(r.master.a_request())), 1u);
+    EXPECT_EQ(k.send(k.tagged(r.master.d(1.0))), 0u);
     EXPECT_EQ(k.node->counters().auth_unconfirmed, 1u);
     ASSERT_EQ(k.send(k.tagged(r.master.command(p::StateCommandCode::enable)), true), 1u);
     ASSERT_EQ(k.node->state(), State::enabled);
@@ -1053,8 +1058,8 @@ TEST(ModuleNode, WithAKeyAReplayedStateCommandIsRefused) {
 
 // Frames of an earlier session, even the master's own CONFIGURE played again, never start that
 // session again: the module answers a replayed CONFIGURE with a fresh nonce of its own, so the
-// session's ENABLE (under the old module key) and its A and D (under the old group key, before
-// any confirmation) are refused, and nothing moves.
+// session's ENABLE (under the old module key) and its D (under the old group key, before any
+// confirmation) are refused, and nothing moves. (Its A requests are answered: they read the joint.)
 TEST(ModuleNode, WithAKeyAnEarlierSessionCannotBeReplayed) {
     KeyedRig k;
     Rig& r = k.r;
@@ -1077,11 +1082,9 @@ TEST(ModuleNode, WithAKeyAnEarlierSessionCannotBeReplayed) {
     EXPECT_NE(p::nonce_of(v.value), proto::Nonce{});
     EXPECT_EQ(k.send(enable, true), 0u);
     EXPECT_EQ(k.node->counters().auth_bad_tag, 1u);  // the old module key does not check
-    for (int i = 0; i < 3; ++i) {
-        EXPECT_EQ(k.send(a), 0u);
-        EXPECT_EQ(k.send(d), 0u);
-    }
-    EXPECT_EQ(k.node->counters().auth_unconfirmed, 6u);
+    EXPECT_EQ(k.send(a), 1u);
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(k.send(d), 0u);
+    EXPECT_EQ(k.node->counters().auth_unconfirmed, 3u);
     EXPECT_NE(k.node->state(), State::enabled);
     EXPECT_EQ(r.joint.commands, commands);
     EXPECT_EQ(r.joint.torque, 0.0f);

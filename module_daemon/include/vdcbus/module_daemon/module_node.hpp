@@ -110,7 +110,7 @@ struct NodeCounters {
     std::uint64_t auth_wrong_key = 0;  // tagged with another key id, or a tag that is not 16 bytes
     std::uint64_t auth_bad_tag = 0;    // a tag that does not match (forged, altered, another sender's, an earlier session's)
     std::uint64_t auth_no_session = 0;   // a session-keyed frame while the node has no session keys
-    std::uint64_t auth_unconfirmed = 0;  // a group-keyed frame before the master confirmed the session (its ENABLE)
+    std::uint64_t auth_unconfirmed = 0;  // a B, D or group command before the master confirmed the session (its ENABLE)
     std::uint64_t auth_bus_keyed_command = 0;  // a state command under the bus key inside a session (only a takeover RESET may be)
     std::uint64_t management_not_newer = 0;    // an authenticated state command whose sequence is not after the last (replay, repeat)
     std::uint64_t tagged_without_key = 0;      // keyed tags on frames to a node without the key (used unchecked)
@@ -263,9 +263,9 @@ private:
     // Freshness: the last accepted A cycle of this configuration (none yet: any cycle starts it).
     bool cycle_known_ = false;
     // Session keys (with NodeOptions::auth): derived at each accepted CONFIGURE from the
-    // master's nonce and a fresh one of ours. Group-keyed frames count only once the master has
-    // shown it knows our nonce (a STATE_COMMAND under our module key: its ENABLE), so a replayed
-    // earlier session cannot be started again. State commands carry the master's management
+    // master's nonce and a fresh one of ours. Group-keyed frames other than A requests count only
+    // once the master has shown it knows our nonce (a STATE_COMMAND under our module key: its
+    // ENABLE), so a replayed earlier session cannot be started again. State commands carry the master's management
     // sequence in `cycle`; it must move forward. Our own reports carry ours.
     bool session_keys_ = false;
     bool confirmed_ = false;
