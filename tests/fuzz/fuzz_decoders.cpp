@@ -2,8 +2,9 @@
 // must agree. The first byte picks what the rest is fed to:
 // 0/1 cyclic decoders (compact16/full32), 2 management decoders, 3 an Ethernet frame,
 // 4 a stream of CAN frames into the reassembler, 5 the common header and CAN id mapping,
-// 6 the keyed tag: any message checks without a fault, and one tagged here and then altered
-// (CRC made right again) never checks, so it never reaches the payload decoders.
+// 6 the keyed tag: any message checks without a fault, and one tagged here (with or without a
+// nonce trailer, with the bus key or a session key) and then altered (CRC made right again)
+// never checks, so it never reaches the payload decoders.
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -184,14 +185,23 @@ void authenticated(std::span<const std::uint8_t> in) {
     const auto m = decode_message(in);
     if (!m.ok()) return;
     const AuthCheck c = check_auth_tag(m.value, in, key, sender);
-    check(c != AuthCheck::ok || m.value.tag.size() == kAuthTagBytes);
-    if (m.value.header.tag_length != 0 || m.value.length + kAuthTagBytes > 2048) return;
+    check(c != AuthCheck::ok || m.value.tag.size() == kAuthTagBytes || carries_nonce(m.value));
+    (void)key_role(m.value.header);  // from the header alone, for any header
+    const Nonce n = nonce_of(m.value);
+    check(carries_nonce(m.value) || n == Nonce{});
+    if (m.value.header.tag_length != 0 || m.value.length + kNonceBytes + kAuthTagBytes > 2048) return;
     std::array<std::uint8_t, 2048> buf{};
     std::memcpy(buf.data(), in.data(), m.value.length);
-    const Encoded t = add_auth_tag(buf, m.value.length, key, sender);
+    // With a nonce trailer (the input's last byte decides) or without: a session key or the bus key.
+    Nonce nonce{};
+    nonce.fill(in.empty() ? 0 : in[0]);
+    const bool with_nonce = !in.empty() && (in[in.size() - 1] & 0x80) != 0;
+    if (with_nonce) key = derive_module_key(key, m.value.header.session, nonce, nonce);
+    const Encoded t = add_auth_tag(buf, m.value.length, key, sender, with_nonce ? &nonce : nullptr);
     check(t.ok());
     const auto tagged = decode_message(std::span(buf).first(t.length));
     check(tagged.ok() && check_auth_tag(tagged.value, std::span(buf).first(t.length), key, sender) == AuthCheck::ok);
+    check(carries_nonce(tagged.value) == with_nonce && (!with_nonce || nonce_of(tagged.value) == nonce));
     // Alter one byte before the CRC (chosen by the input), then make the CRC right again.
     const std::size_t at = in.empty() ? 0 : in[in.size() - 1] % (t.length - 4);
     buf[at] ^= static_cast<std::uint8_t>(1u << (in.size() % 8));

@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -1017,6 +1018,43 @@ TEST(ModuleNode, WithAKeyOnlyTheMastersTaggedFramesAreUsed) {
     EXPECT_FLOAT_EQ(r.joint.torque, 1.25f);
     EXPECT_EQ(k.node->counters().auth_no_tag, 2u);
     EXPECT_EQ(k.node->counters().auth_bad_tag, 3u);
+}
+
+// The authenticated path under mutation: the session's own frames (A, D, state commands),
+// each with 1-3 random bytes changed anywhere before the CRC and the CRC made right again (so
+// only the tag can refuse them), 20000 times. None is used: no torque, no state change, every
+// one counted as refused.
+TEST(ModuleNode, WithAKeyNoAlteredFrameOfTheSessionIsUsed) {
+    KeyedRig k;
+    Rig& r = k.r;
+    k.bring_up();
+    ++r.master.cycle;
+    std::vector<Frame> originals{k.tagged(r.master.a_request()), k.tagged(r.master.d(3.0)),
+                                 k.tagged(r.master.command(p::StateCommandCode::disable)),
+                                 k.tagged(r.master.command(p::StateCommandCode::stop, p::kBroadcast)),
+                                 k.tagged(r.master.configure(1)), k.tagged(r.master.discovery())};
+    std::mt19937 rng(20261216);
+    const int commands = r.joint.commands;
+    const auto before = k.node->counters();
+    const int n = 20000;
+    for (int i = 0; i < n; ++i) {
+        Frame f = originals[rng() % originals.size()];
+        const int changes = 1 + static_cast<int>(rng() % 3);
+        for (int c = 0; c < changes; ++c) f[rng() % (f.size() - 4)] ^= static_cast<std::uint8_t>(1 + rng() % 255);
+        const std::uint32_t crc = p::crc32c(std::span<const std::uint8_t>(f).first(f.size() - 4));
+        for (int b = 0; b < 4; ++b) f[f.size() - 4 + b] = static_cast<std::uint8_t>(crc >> (24 - 8 * b));
+        ASSERT_EQ(k.send(f, i % 2 == 0), 0u) << "an altered frame was answered (iteration " << i << ")";
+    }
+    const auto& c = k.node->counters();
+    EXPECT_EQ(k.node->state(), State::enabled);
+    EXPECT_EQ(r.joint.commands, commands);
+    const std::uint64_t refused = (c.decode_errors - before.decode_errors) + (c.crc_errors - before.crc_errors) +
+                                  (c.not_addressed - before.not_addressed) +
+                                  (c.auth_no_tag - before.auth_no_tag) + (c.auth_wrong_key - before.auth_wrong_key) +
+                                  (c.auth_bad_tag - before.auth_bad_tag) + (c.auth_no_session - before.auth_no_session) +
+                                  (c.auth_bus_keyed_command - before.auth_bus_keyed_command);
+    EXPECT_EQ(refused, static_cast<std::uint64_t>(n));
+    EXPECT_GT(c.auth_bad_tag - before.auth_bad_tag, static_cast<std::uint64_t>(n) / 2);
 }
 
 // A key on one side only is reported on the module's side too, at the 1st, 10th, 100th ...
