@@ -1,6 +1,6 @@
-# vdc-dump CLI tests (unit: synthetic Ethernet and CAN captures, no privileges), the Wireshark
-# dissector check with tshark (unit; skipped when tshark is absent), live capture on veth (veth,
-# root) and on vcan (can).
+# vdc-dump CLI tests (unit: synthetic Ethernet and CAN captures, tagged ones with --auth-key, no
+# privileges), the Wireshark dissector check with tshark (unit; fails when tshark is absent),
+# live capture on veth (veth, root) and on vcan (can).
 if(TARGET vdc-dump)
   find_package(nlohmann_json 3 REQUIRED)
   find_package(PkgConfig REQUIRED)
@@ -9,7 +9,8 @@ if(TARGET vdc-dump)
   set(_labels_tshark_dissector_test unit)
   set(_labels_live_capture_test veth)
   set(_labels_can_dump_test unit)
-  foreach(t dump_cli_test tshark_dissector_test live_capture_test can_dump_test)
+  set(_labels_dump_auth_test unit)
+  foreach(t dump_cli_test tshark_dissector_test live_capture_test can_dump_test dump_auth_test)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}.cpp)
       add_executable(${t} ${t}.cpp)
       target_link_libraries(${t} PRIVATE vdc_protocol vdc_robot PkgConfig::PCAP_T nlohmann_json::nlohmann_json GTest::gtest_main)
@@ -19,6 +20,13 @@ if(TARGET vdc-dump)
       gtest_discover_tests(${t} PROPERTIES LABELS ${_labels_${t}} DISCOVERY_TIMEOUT 60)
     endif()
   endforeach()
+endif()
+
+# The tag checker itself (tools/vdc_dump/src/tag_check.hpp), fed frames in the test's process.
+if(TARGET vdc_dump_core AND TARGET vdc-dump)
+  add_executable(tag_check_test tag_check_test.cpp)
+  target_link_libraries(tag_check_test PRIVATE vdc_dump_core vdc_protocol PkgConfig::PCAP_T GTest::gtest_main)
+  gtest_discover_tests(tag_check_test PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 endif()
 
 # vdc-dump live on vcan (label can): through tools/uml/run-can-tests.sh, natively when the kernel

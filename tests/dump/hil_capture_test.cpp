@@ -1,6 +1,7 @@
 // A short HIL run (vdc-hil, 3 modules, 2 s) captured by an independent capturer, tcpdump on
 // vdc-hil's bridge: vdc-dump --summary rebuilds every cycle the master ran and its loss
-// counts agree with the master's JSON summary (label hil, root).
+// counts agree with the master's JSON summary; with --auth required, vdc-dump --auth-key with
+// the run's bus key checks every tag of the capture, and another key none (label hil, root).
 #include <gtest/gtest.h>
 #include <net/if.h>
 #include <nlohmann/json.hpp>
@@ -16,12 +17,14 @@
 #include <fstream>
 #include <algorithm>
 #include <iterator>
+#include <map>
 #include <set>
 #include <thread>
 
 #include "background.hpp"
 #include "run_tool.hpp"
 #include "uml_hil.hpp"
+#include "vdcbus/robot/key_file.hpp"
 
 namespace fs = std::filesystem;
 using namespace vdc::dumptest;
@@ -86,8 +89,8 @@ void expect_summary_agrees(const json& master, const json& s, std::size_t module
 }
 
 TEST(DumpHil, TcpdumpCaptureOfAHilRunAgreesWithTheMaster) {
-    if (::geteuid() != 0) GTEST_SKIP() << "needs root (vdc-hil namespaces, bridge, tcpdump)";
-    if (run_tool({"tcpdump", "--version"}).exit_code != 0) GTEST_SKIP() << "tcpdump is not installed";
+    ASSERT_EQ(::geteuid(), 0) << "needs root (vdc-hil namespaces, bridge, tcpdump)";
+    ASSERT_EQ(run_tool({"tcpdump", "--version"}).exit_code, 0) << "tcpdump is not installed";
     Cleanup c;
     c.dir = fs::temp_directory_path() / ("vdc_dump_hil_" + std::to_string(::getpid()));
     fs::create_directories(c.dir);
@@ -132,6 +135,113 @@ TEST(DumpHil, TcpdumpCaptureOfAHilRunAgreesWithTheMaster) {
                                   "--c-deadline-us", "800"});
     ASSERT_EQ(d.exit_code, 0) << d.err << "\n" << slurp((c.dir / "tcpdump.log").string());
     expect_summary_agrees(master, json::parse(d.out), 3);
+}
+
+// Verdicts per type of vdc-dump --json's messages: type -> verdict -> count.
+std::map<std::string, std::map<std::string, long>> verdicts(const std::string& out) {
+    std::map<std::string, std::map<std::string, long>> v;
+    for (const json& m : json_lines(out)) {
+        if (!m.contains("auth") || m["auth"].is_null()) continue;  // not a vdc message, or its CRC failed
+        const json& a = m["auth"];
+        v[m["type"].get<std::string>()][a["verdict"].is_null() ? "none" : a["verdict"].get<std::string>()]++;
+    }
+    return v;
+}
+
+long count_of(const std::map<std::string, std::map<std::string, long>>& v, const std::string& type,
+              const std::string& verdict) {
+    const auto t = v.find(type);
+    if (t == v.end()) return 0;
+    const auto n = t->second.find(verdict);
+    return n == t->second.end() ? 0 : n->second;
+}
+
+// vdc-hil --auth required at its defaults otherwise (3 modules, 2 s), captured on its bridge from
+// the moment it is up: vdc-dump with the run's bus key (kept with the logs) follows the session
+// (CONFIGURE, the acceptances) and every tagged message checks, the bus-keyed discovery before
+// the first CONFIGURE included; none is bad, none has no key, none is untagged. With another
+// key every message is bad.
+TEST(DumpHil, WithTheRunsBusKeyEveryTagOfAnAuthRunChecks) {
+    ASSERT_EQ(::geteuid(), 0) << "needs root (vdc-hil namespaces, bridge, tcpdump)";
+    ASSERT_EQ(run_tool({"tcpdump", "--version"}).exit_code, 0) << "tcpdump is not installed";
+    Cleanup c;
+    c.dir = fs::temp_directory_path() / ("vdc_dump_hil_auth_" + std::to_string(::getpid()));
+    fs::create_directories(c.dir);
+    const std::string bridge = "vdca" + std::to_string(::getpid() % 10000000);
+    const std::string hil_json = (c.dir / "hil.json").string(), cap = (c.dir / "bridge.pcap").string();
+    const fs::path logs = c.dir / "logs";
+    const pid_t hil = spawn_bg({VDC_HIL_BIN, "--modules", "3", "--duration", "2", "--auth", "required", "--bridge", bridge,
+                                "--keep-logs", logs.string(), "--json", hil_json, "--quiet"},
+                               (c.dir / "hil.log").string());
+    ASSERT_GT(hil, 0);
+    c.pids.push_back(hil);
+    const std::string why = wait_for_link(hil, bridge, (c.dir / "hil.log").string());
+    ASSERT_TRUE(why.empty()) << why;
+    const pid_t tcpdump = spawn_bg({"tcpdump", "--immediate-mode", "-U", "-B", "65536", "-Z", "root", "-i", bridge, "-w",
+                                    cap, "ether", "proto", "0x88b5"},
+                                   (c.dir / "tcpdump.log").string());
+    ASSERT_GT(tcpdump, 0);
+    c.pids.insert(c.pids.begin(), tcpdump);
+    int st = 0;
+    ASSERT_TRUE(wait_for(hil, std::chrono::seconds(120), &st)) << "vdc-hil did not finish";
+    int tst = 0;
+    if (!wait_for(tcpdump, std::chrono::seconds(2), &tst)) {
+        ::kill(tcpdump, SIGINT);
+        wait_for(tcpdump, std::chrono::seconds(5), &tst);
+    }
+    std::ifstream jf(hil_json);
+    ASSERT_TRUE(jf.good()) << "no JSON from vdc-hil:\n" << slurp((c.dir / "hil.log").string());
+    const json master = json::parse(jf);
+    ASSERT_TRUE(master["failure"].is_null()) << master["failure"] << "\n" << slurp((c.dir / "hil.log").string());
+    ASSERT_GT(master["cycles"].get<long>(), 0);
+    const std::string key = (logs / "bus.key").string();
+    ASSERT_TRUE(fs::exists(key)) << "vdc-hil --keep-logs did not keep the run's bus key";
+
+    const RunResult d = run_tool({VDC_DUMP_BIN, "--auth-key", key, "-r", cap, "--json", "-"});
+    ASSERT_EQ(d.exit_code, 0) << d.err;
+    const auto v = verdicts(d.out);
+    long ok = 0;
+    for (const auto& [type, by] : v)
+        for (const auto& [verdict, n] : by) {
+            EXPECT_EQ(verdict, "ok") << n << " " << type << " message(s) " << verdict;
+            if (verdict == "ok") ok += n;
+        }
+    std::cout << "tagged messages checked ok: " << ok << "\n";
+    for (const char* t : {"DISCOVERY_REQUEST", "DISCOVERY_REPLY", "CONFIGURE", "STATUS_REPORT", "STATE_COMMAND",
+                          "A_REQUEST", "A_REPLY", "B", "C_REPLY", "D"})
+        EXPECT_GT(count_of(v, t, "ok"), 0) << "no " << t << " checked ok";
+    EXPECT_GE(count_of(v, "CONFIGURE", "ok"), 3) << "one CONFIGURE per module";
+    // Before the first CONFIGURE everything is under the bus key, and checks.
+    long before = 0;
+    for (const json& m : json_lines(d.out)) {
+        if (m["auth"].is_null()) continue;
+        if (m["type"] == "CONFIGURE") break;
+        EXPECT_EQ(m["auth"]["role"], "bus") << m.dump();
+        EXPECT_EQ(m["auth"]["verdict"], "ok") << m.dump();
+        ++before;
+    }
+    EXPECT_GE(before, 4) << "discovery (a request, 3 replies) precedes the first CONFIGURE";
+    const RunResult s = run_tool({VDC_DUMP_BIN, "--auth-key", key, "-r", cap, "--summary", "--json", "-"});
+    ASSERT_EQ(s.exit_code, 0) << s.err;
+    const json a = json::parse(s.out)["auth"];
+    EXPECT_EQ(a["tagged"], ok);
+    EXPECT_EQ(a["ok"], ok);
+    EXPECT_EQ(a["bad"], 0);
+    EXPECT_EQ(a["no_key"], 0);
+    EXPECT_EQ(a["untagged"], 0);
+
+    // Another key of the same id: nothing checks, and no session key can be derived.
+    const std::string other = (c.dir / "other.key").string();
+    vdc::write_new_bus_key(other, 1);
+    const RunResult o = run_tool({VDC_DUMP_BIN, "--auth-key", other, "-r", cap, "--json", "-"});
+    ASSERT_EQ(o.exit_code, 0) << o.err;
+    long bad = 0;
+    for (const auto& [type, by] : verdicts(o.out))
+        for (const auto& [verdict, n] : by) {
+            EXPECT_EQ(verdict, "bad") << n << " " << type << " message(s) " << verdict << " under another key";
+            if (verdict == "bad") bad += n;
+        }
+    EXPECT_EQ(bad, ok);
 }
 
 // The same on CAN FD (vdc-hil --bus can, label can: inside User-Mode Linux here), captured

@@ -3,15 +3,18 @@
 // vdc-dump --json's; the bit-flipped frame carries the CRC expert info and the saturated D
 // the saturation expert info. On CAN FD (DLT_CAN_SOCKETCAN) it reassembles a segmented
 // message and shows it on its last segment's packet with the values vdc-dump gives, and marks
-// a message on another module's identifier and a segment without its start. Skipped when
-// tshark is not installed.
+// a message on another module's identifier and a segment without its start. Tagged frames
+// show AUTH_TAG, the key id, the tag length, the nonce, the tag and the key's role, unchecked.
+// Fails when tshark is not installed (./vdcbus deps installs it).
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
 
+#include "auth_scenario.hpp"
 #include "can_scenario.hpp"
 #include "run_tool.hpp"
 #include "scenario.hpp"
@@ -41,8 +44,8 @@ std::vector<double> numbers(const std::string& s) {
 class Tshark : public ::testing::Test {
 protected:
     void SetUp() override {
-        if (run_tool({"tshark", "--version"}).exit_code != 0)
-            GTEST_SKIP() << "tshark is not installed (Debian package tshark, in ./vdcbus's list): skipping the dissector test";
+        ASSERT_EQ(run_tool({"tshark", "--version"}).exit_code, 0)
+            << "tshark is not installed (Debian package tshark, in ./vdcbus's list: ./vdcbus deps)";
         dir_ = fs::temp_directory_path() / ("vdc_tshark_" + std::to_string(::getpid()));
         fs::create_directories(dir_);
         frames_ = make_scenario();
@@ -169,7 +172,7 @@ TEST_F(Tshark, ScalePreferenceChangesValues) {
 // pcapng (written by Wireshark's editcap from the same capture): vdc-dump reads it through
 // libpcap and reports exactly the same summary as for the pcap file.
 TEST_F(Tshark, PcapngGivesTheSameSummary) {
-    if (run_tool({"editcap", "-h"}).exit_code != 0) GTEST_SKIP() << "editcap (wireshark-common) missing";
+    ASSERT_EQ(run_tool({"editcap", "-h"}).exit_code, 0) << "editcap (wireshark-common) missing";
     const std::string ng = (dir_ / "s.pcapng").string();
     const RunResult conv = run_tool({"editcap", "-F", "pcapng", cap_, ng});
     ASSERT_EQ(conv.exit_code, 0) << conv.err;
@@ -291,6 +294,64 @@ TEST_F(Tshark, CanFdSegmentedMessageIsReassembled) {
     EXPECT_NE(v.out.find("Package B, module 2"), std::string::npos) << v.out;
     EXPECT_NE(v.out.find("Segments of this message: 2"), std::string::npos) << v.out;
     EXPECT_NE(v.out.find("qddot_kr required joint acceleration (rad/s^2): -7.25"), std::string::npos) << v.out;
+}
+
+// A tagged session (key id 5): every tagged frame shows AUTH_TAG, the key id, the tag length
+// (32 with the nonce for CONFIGURE and the acceptance, else 16), the nonce and the tag bytes
+// vdc-dump shows for it, the key's role, and says it is unchecked.
+TEST_F(Tshark, TaggedFramesShowKeyIdTagLengthNonceAndTag) {
+    AuthBus bus(test_bus_key(5));
+    bus.session(0x0101, test_nonce(1), 10, 2, 100, 1);
+    const std::string p = (dir_ / "auth.pcap").string();
+    write_pcap(p, bus.frames);
+    const RunResult t = tshark({"-T", "fields", "-E", "separator=/t", "-e", "frame.number", "-e", "vdcbus.flags.auth_tag",
+                                "-e", "vdcbus.flags.key_id", "-e", "vdcbus.tag_length", "-e", "vdcbus.nonce", "-e",
+                                "vdcbus.tag", "-e", "vdcbus.auth.role", "-e", "vdcbus.auth.checked", "-e", "vdcbus.crc_ok"},
+                               p);
+    ASSERT_EQ(t.exit_code, 0) << t.err;
+    const RunResult d = run_tool({VDC_DUMP_BIN, "-r", p, "--json"});
+    ASSERT_EQ(d.exit_code, 0) << d.err;
+    const auto dumps = json_lines(d.out);
+    std::vector<std::vector<std::string>> rows;
+    for (const auto& line : split(t.out, '\n'))
+        if (!line.empty()) rows.push_back(split(line, '\t'));
+    ASSERT_EQ(rows.size(), bus.frames.size()) << t.out;
+    ASSERT_EQ(dumps.size(), bus.frames.size());
+    auto bare = [](std::string h) {
+        h.erase(std::remove(h.begin(), h.end(), ':'), h.end());
+        return h;
+    };
+    auto truth = [](const std::string& v) { return v == "1" || v == "True"; };
+    int with_nonce = 0;
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+        const auto& r = rows[i];
+        const json& a = dumps[i]["auth"];
+        ASSERT_EQ(r.size(), 9u) << "row " << i << ": " << t.out;
+        EXPECT_TRUE(truth(r[1])) << i << " auth_tag '" << r[1] << "'";
+        EXPECT_EQ(r[2], "5") << i;
+        EXPECT_EQ(std::stoi(r[3]), dumps[i]["tag_length"].get<int>()) << i;
+        EXPECT_EQ(bare(r[5]), a["tag"].get<std::string>()) << i;
+        EXPECT_EQ(r[6], a["role"].get<std::string>()) << i;
+        EXPECT_FALSE(truth(r[7])) << i;
+        EXPECT_TRUE(truth(r[8])) << i;
+        if (a["nonce"].is_null()) {
+            EXPECT_EQ(r[3], "16") << i;
+            EXPECT_TRUE(r[4].empty()) << i;
+        } else {
+            EXPECT_EQ(r[3], "32") << i;
+            EXPECT_EQ(bare(r[4]), a["nonce"].get<std::string>()) << i;
+            ++with_nonce;
+        }
+    }
+    EXPECT_EQ(with_nonce, 4);  // 2 CONFIGUREs, 2 acceptances
+    // The first CONFIGURE (frame 4) in the tree: what the trailer holds and why it is unchecked.
+    const RunResult v = tshark({"-Y", "frame.number == 4", "-V"}, p);
+    ASSERT_EQ(v.exit_code, 0) << v.err;
+    EXPECT_NE(v.out.find("Key id: 5"), std::string::npos) << v.out;
+    EXPECT_NE(v.out.find("Tag length: 32"), std::string::npos) << v.out;
+    EXPECT_NE(v.out.find("Sender's session nonce: 0d0e0f101112131415161718191a1b1c"), std::string::npos) << v.out;
+    EXPECT_NE(v.out.find("unchecked: needs the bus key (vdc-dump --auth-key)"), std::string::npos) << v.out;
+    EXPECT_NE(v.out.find("Key that checks it: bus key"), std::string::npos) << v.out;
 }
 
 }  // namespace

@@ -9,6 +9,9 @@
 -- physical values with the full scales in the preferences (defaults: docs/protocol.md 4.2,
 -- vdc::proto::WireScales). The CRC-32C is recomputed here (table driven) and a mismatch is
 -- expert info "vdcbus.crc.bad"; SATURATED bits are expert info "vdcbus.saturated".
+-- A keyed tag (docs/protocol.md 3.6-3.7) is shown, not checked: AUTH_TAG, the key id, the tag
+-- length, the sender's nonce (tag length 32), the tag and the key its role calls for. Checking
+-- needs the bus key and the session's nonces: vdc-dump --auth-key.
 --
 -- Load:  tshark -X lua_script:tools/wireshark/vdcbus.lua -r FILE
 --        or copy into ~/.local/lib/wireshark/plugins/ (see tools/wireshark/README.md).
@@ -62,6 +65,7 @@ f("version", ProtoField.uint8("vdcbus.version", "Version"))
 f("type", ProtoField.uint8("vdcbus.type", "Type", base.HEX, type_names))
 f("flags", ProtoField.uint8("vdcbus.flags", "Flags", base.HEX))
 f("flag_tag", ProtoField.bool("vdcbus.flags.auth_tag", "AUTH_TAG", 8, nil, 0x01))
+f("flag_key_id", ProtoField.uint8("vdcbus.flags.key_id", "Key id", base.DEC, nil, 0x0E))
 f("address", ProtoField.uint8("vdcbus.address", "Address", base.DEC))
 f("cycle", ProtoField.uint32("vdcbus.cycle", "Cycle", base.DEC))
 f("session", ProtoField.uint16("vdcbus.session", "Session", base.HEX))
@@ -72,7 +76,11 @@ f("st_sat", ProtoField.bool("vdcbus.status.saturated", "SATURATED", 16, nil, 0x0
 f("payload_length", ProtoField.uint16("vdcbus.payload_length", "Payload length", base.DEC))
 f("profile", ProtoField.uint8("vdcbus.profile", "Profile", base.DEC, profile_names))
 f("tag_length", ProtoField.uint8("vdcbus.tag_length", "Tag length", base.DEC))
-f("tag", ProtoField.bytes("vdcbus.tag", "Authentication tag"))
+f("auth", ProtoField.none("vdcbus.auth", "Authentication trailer"))
+f("nonce", ProtoField.bytes("vdcbus.nonce", "Sender's session nonce"))
+f("tag", ProtoField.bytes("vdcbus.tag", "Authentication tag (keyed BLAKE2b-128)"))
+f("auth_role", ProtoField.string("vdcbus.auth.role", "Key that checks it"))
+f("auth_checked", ProtoField.bool("vdcbus.auth.checked", "Tag checked"))
 f("crc", ProtoField.uint32("vdcbus.crc", "CRC-32C", base.HEX))
 f("crc_computed", ProtoField.uint32("vdcbus.crc.computed", "CRC-32C computed", base.HEX))
 f("crc_ok", ProtoField.bool("vdcbus.crc_ok", "CRC OK"))
@@ -157,7 +165,8 @@ local ex_fault = ProtoExpert.new("vdcbus.fault", "FAULT flag set", expert.group.
 local ex_bad = ProtoExpert.new("vdcbus.malformed", "Malformed vdcbus message", expert.group.MALFORMED, expert.severity.ERROR)
 local ex_seg = ProtoExpert.new("vdcbus.can.segment_error", "CAN segment error (message lost)", expert.group.SEQUENCE, expert.severity.ERROR)
 local ex_identity = ProtoExpert.new("vdcbus.can.identity", "Message on another station's CAN identifier", expert.group.PROTOCOL, expert.severity.ERROR)
-vdc.experts = { ex_crc, ex_sat, ex_fault, ex_bad, ex_seg, ex_identity }
+local ex_tag_length = ProtoExpert.new("vdcbus.tag.length", "Tag length neither 16 nor 32 (no keyed tag)", expert.group.PROTOCOL, expert.severity.WARN)
+vdc.experts = { ex_crc, ex_sat, ex_fault, ex_bad, ex_seg, ex_identity, ex_tag_length }
 
 ---------------------------------------------------------------------------------------------
 -- Preferences: the compact16 full scales (doubles, as text) and the EtherType.
@@ -329,6 +338,42 @@ local function can_id_for_message(buf, mtype, address, plen)
     return bit32.bor(bit32.lshift(can_function_of[mtype], 7), node), nil
 end
 
+-- The key a tagged message is checked with, from its header (proto::key_role): the bus key for
+-- discovery, descriptor reads, CONFIGURE and any state command or report with a nonce; the
+-- session's group key for what the master sends to all; the module's key for one module's traffic.
+local function key_role(mtype, address, tlen)
+    if mtype == 0x01 or mtype == 0x03 or mtype == 0x05 then return "group" end
+    if mtype == 0x02 or mtype == 0x04 then return "module" end
+    if mtype == 0x15 then
+        if tlen == 32 then return "bus" end
+        return address == 0xFF and "group" or "module"
+    end
+    if mtype == 0x16 then return tlen == 32 and "bus" or "module" end
+    return "bus"
+end
+
+local role_text = {
+    bus = "bus key",
+    group = "group key (bus key, session, master's nonce)",
+    module = "module key (bus key, session, both nonces)",
+}
+
+-- The trailer after the payload: nonce (tag length 32) and tag, described, not checked.
+local function dissect_tag(tree, buf, off, tlen, mtype, address)
+    local sub = tree:add(F.auth, buf(off, tlen))
+    if tlen ~= 16 and tlen ~= 32 then
+        sub:add(F.tag, buf(off, tlen))
+        sub:add_proto_expert_info(ex_tag_length, string.format("tag length %d: a keyed tag is 16, or a nonce and 16", tlen))
+        return
+    end
+    if tlen == 32 then sub:add(F.nonce, buf(off, 16)) end
+    sub:add(F.tag, buf(off + tlen - 16, 16))
+    local role = key_role(mtype, address, tlen)
+    sub:add(F.auth_role, role):set_generated():set_text("Key that checks it: " .. role_text[role])
+    sub:add(F.auth_checked, false):set_generated():append_text(" (unchecked: needs the bus key (vdc-dump --auth-key))")
+    sub:append_text(string.format(", %s%s, unchecked", tlen == 32 and "nonce and tag" or "tag", ", " .. role .. " key"))
+end
+
 -- One whole vdc message (an Ethernet payload, or the segments of one CAN message joined).
 -- `can`: nil on Ethernet, else { id = identifier, frames = { frame numbers of its segments } }.
 local function dissect_message(buf, pinfo, root, can)
@@ -360,6 +405,7 @@ local function dissect_message(buf, pinfo, root, can)
     tree:add(F.type, buf(1, 1))
     local fl = tree:add(F.flags, buf(2, 1))
     fl:add(F.flag_tag, buf(2, 1))
+    fl:add(F.flag_key_id, buf(2, 1))
     tree:add(F.address, buf(3, 1))
     tree:add(F.cycle, buf(4, 4))
     tree:add(F.session, buf(8, 2))
@@ -388,7 +434,7 @@ local function dissect_message(buf, pinfo, root, can)
     if (bit32.band(flags, 0x01) ~= 0) ~= (tlen ~= 0) then return malformed("bad_tag") end
     local total = 16 + plen + tlen + 4
     if n < total then return malformed(string.format("short_buffer: message needs %d bytes, frame has %d", total, n)) end
-    if tlen > 0 then tree:add(F.tag, buf(16 + plen, tlen)) end
+    if tlen > 0 then dissect_tag(tree, buf, 16 + plen, tlen, mtype, address) end
     local crc_sent = buf(total - 4, 4):uint()
     local crc_calc = crc32c(buf(0, total - 4):bytes(), total - 4)
     local crc_item = tree:add(F.crc, buf(total - 4, 4))

@@ -123,6 +123,18 @@ bool from_master(MsgType t) {
     }
 }
 
+const char* tag_verdict_name(TagVerdict v) {
+    switch (v) {
+        case TagVerdict::none: return "none";
+        case TagVerdict::unchecked: return "unchecked";
+        case TagVerdict::ok: return "ok";
+        case TagVerdict::bad: return "bad";
+        case TagVerdict::no_key: return "no_key";
+        case TagVerdict::untagged: return "untagged";
+    }
+    return "unknown";
+}
+
 const char* segment_error_name(SegmentError e) {
     switch (e) {
         case SegmentError::none: return "none";
@@ -151,6 +163,7 @@ void decode_vdc_message(DecodedFrame& f, std::span<const std::uint8_t> msg, cons
     f.crc_checked = m.ok() || m.error == Error::bad_crc;
     f.crc_ok = m.ok();
     if (!m.ok()) return;
+    f.message.assign(msg.begin(), msg.begin() + static_cast<std::ptrdiff_t>(m.value.length));
 
     proto::ProtocolConfig cfg;
     cfg.profile = f.header.profile;  // decode whatever profile the sender used

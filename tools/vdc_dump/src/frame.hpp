@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "vdcbus/core/communication.hpp"
+#include "vdcbus/protocol/auth.hpp"
 #include "vdcbus/protocol/config.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/protocol/ethernet.hpp"
@@ -74,6 +75,28 @@ struct CanInfo {
     proto::Error identity_error = proto::Error::ok;  // can_id_for_message failed (no identifier)
 };
 
+// The keyed tag of a message (docs/protocol.md §3.6-3.7), as tag_check.hpp judged it.
+enum class TagVerdict : std::uint8_t {
+    none,       // untagged and no key given, or the CRC failed (the trailer is not trusted)
+    unchecked,  // tagged, no key given (vdc-dump without --auth-key)
+    ok,         // checks with the key its role calls for
+    bad,        // does not check: forged, altered, another sender's, an earlier session's
+    no_key,     // session-keyed, and the capture holds no CONFIGURE of its session (or no acceptance)
+    untagged,   // a key was given and the frame carries no tag
+};
+const char* tag_verdict_name(TagVerdict v);  // "ok", "bad", "no_key", ... (JSON)
+
+struct TagInfo {
+    bool tagged = false;  // AUTH_TAG set
+    std::uint8_t key_id = 0;
+    bool has_nonce = false;  // tag_length 32: the sender's nonce, then the tag
+    proto::Nonce nonce{};
+    std::vector<std::uint8_t> tag;  // the tag bytes (the trailer after the nonce)
+    proto::KeyRole role = proto::KeyRole::bus;
+    TagVerdict verdict = TagVerdict::none;
+    std::string why;  // bad / no_key: what did not check or what is missing
+};
+
 struct DecodedFrame {
     std::int64_t timestamp_ns = 0;  // capture time, ns since the epoch (CAN: the last segment's)
     std::size_t captured = 0;       // bytes in the record (CAN: message bytes reassembled)
@@ -91,6 +114,9 @@ struct DecodedFrame {
     bool crc_checked = false;
     bool crc_ok = false;
     proto::Error error = proto::Error::ok;  // first failure (message or payload), ok if none
+    // The whole vdc message (header to CRC) when the CRC checked: the tag check reads it again.
+    std::vector<std::uint8_t> message;
+    TagInfo tag;  // filled by TagChecker
     // Cyclic payloads.
     proto::Exchange exchange = proto::Exchange::A;
     bool cyclic = false;

@@ -1,13 +1,15 @@
 // vdc-dump: decode vdcbus traffic live (libpcap) or from a pcap/pcapng file or a candump log
 // with the protocol library's decoders, print every message with physical values, or rebuild
 // the cycles and report timing, loss and errors (--summary). The link layer (Ethernet, or CAN
-// with segment reassembly) is a thin edge; every message then takes the same path.
+// with segment reassembly) is a thin edge; every message then takes the same path: its keyed
+// tag judged (tag_check.hpp, with --auth-key), then printed or counted.
 // Exit 0 ok, 2 bad input or usage.
 #include <CLI/CLI.hpp>
 #include <pcap/pcap.h>
 
 #include <csignal>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <vector>
@@ -18,6 +20,8 @@
 #include "frame.hpp"
 #include "output.hpp"
 #include "summary.hpp"
+#include "tag_check.hpp"
+#include "vdcbus/robot/key_file.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 #include "vdcbus/support/json_output.hpp"
 #include "vdcbus/support/program_log.hpp"
@@ -76,11 +80,14 @@ int main(int argc, char** argv) {
         "message with physical values and units, or one JSON object per line (--json); --summary rebuilds every "
         "cycle (A request -> A replies -> B -> C replies -> D, keyed by the cycle counter) and reports "
         "communication time, reply latencies, lost, duplicate, out-of-order and corrupt messages per module, and "
-        "on CAN segment errors and identity mismatches. Exit status: 0 ok, 2 bad input or usage. "
-        "See docs/debugging.md."};
-    std::string iface, rfile, cfile, wfile, robot, ethertype_text;
+        "on CAN segment errors and identity mismatches. Keyed tags (docs/protocol.md 3.6-3.7): every tagged message "
+        "shows its key id, nonce and role; with --auth-key the bus key checks them, following the sessions of the "
+        "capture (CONFIGURE and its acceptance give the session keys), and each says ok, bad, no key or untagged. "
+        "Exit status: 0 ok, 2 bad input or usage. See docs/debugging.md."};
+    app.set_version_flag("--version", std::string("vdc-dump ") + VDCBUS_VERSION);
+    std::string iface, rfile, cfile, wfile, robot, ethertype_text, json_out, key_file;
     long long count = -1;
-    bool json = false, summary = false;
+    bool summary = false;
     auto* i_opt = app.add_option("-i,--interface", iface,
                                  "capture live on this interface (needs CAP_NET_RAW/root): Ethernet with the BPF "
                                  "filter 'ether proto <ethertype>', or a SocketCAN interface (can0, vcan0; no filter)");
@@ -97,7 +104,18 @@ int main(int argc, char** argv) {
                    "also write every frame read or captured to this pcap file (a candump log is written as "
                    "DLT_CAN_SOCKETCAN)");
     app.add_option("-c,--count", count, "stop after this many frames")->check(CLI::PositiveNumber);
-    app.add_flag("--json", json, "one JSON object per line per message; with --summary, one summary object");
+    auto* json_opt = app.add_option("--json", json_out,
+                                    "JSON instead of text, to FILE or '-' (stdout, also when no FILE is given): one "
+                                    "object per line per message; with --summary, one summary object")
+                         ->expected(0, 1)
+                         ->default_str("-");
+    app.add_option("--auth-key", key_file,
+                   "the bus key file (YAML key_id/key, mode 0600, as vdc-master --auth-key): check every keyed tag "
+                   "with the key its role calls for, the session keys derived from the CONFIGUREs and their "
+                   "acceptances in the capture. Each message then says: tag ok; tag bad (forged, altered, another "
+                   "sender's, an earlier session's, or another key); tag no key (session-keyed, and its session's "
+                   "CONFIGURE is not in the capture); untagged. --summary counts them. Without it a tag is shown "
+                   "with its key id, nonce and role as unchecked");
     app.add_flag("--summary", summary, "rebuild the cycles and print timing and error statistics instead of messages");
     vdc::dump::CycleTracker::Deadlines deadlines;
     app.add_option("--a-deadline-us", deadlines.a_us,
@@ -127,6 +145,7 @@ int main(int argc, char** argv) {
         return rc == 0 ? 0 : 2;
     }
     vdc::support::make_program_logger("vdc-dump");
+    const bool json = json_opt->count() > 0;
     if (iface.empty() && rfile.empty() && cfile.empty()) return fail("give -i INTERFACE, -r FILE or --candump LOG (see --help)");
 
     vdc::proto::ProtocolConfig cfg;
@@ -139,6 +158,21 @@ int main(int argc, char** argv) {
     }
     if (!ethertype_text.empty() && !parse_ethertype(ethertype_text, cfg.ethertype))
         return fail("--ethertype '" + ethertype_text + "': expected a number in 0x0600..0xFFFF");
+    vdc::dump::TagChecker tags;
+    if (!key_file.empty()) {
+        try {
+            tags = vdc::dump::TagChecker(vdc::load_bus_key(key_file));
+        } catch (const std::exception& e) {
+            return fail(std::string("--auth-key: ") + e.what());
+        }
+    }
+    // Per-message JSON goes to --json FILE (or stdout); text always to stdout.
+    std::ofstream json_file;
+    if (json && json_out != "-" && !summary) {
+        json_file.open(json_out);
+        if (!json_file) return fail("--json " + json_out + ": cannot create the file");
+    }
+    std::ostream& jout = json_file.is_open() ? static_cast<std::ostream&>(json_file) : std::cout;
 
     char errbuf[PCAP_ERRBUF_SIZE] = {};
     pcap_t* h = nullptr;
@@ -221,15 +255,16 @@ int main(int argc, char** argv) {
     vdc::dump::CycleTracker tracker(deadlines);
     vdc::dump::CanMessageStream can_stream(cfg.scales);
     std::vector<vdc::dump::DecodedFrame> events;
-    // Every event of either link goes the same way: into the summary, or printed.
-    auto emit = [&](const vdc::dump::DecodedFrame& f) {
+    // Every event of either link goes the same way: its tag judged, then into the summary, or printed.
+    auto emit = [&](vdc::dump::DecodedFrame& f) {
+        tags.check(f);
         if (summary) {
             tracker.add(f);
         } else if (json) {
             // Other EtherTypes and other CAN frames are left out of JSON (shown in text).
             const bool other = f.link == vdc::dump::Link::can ? f.can.event == vdc::dump::CanEvent::not_vdc
                                                               : (f.ethernet_ok && !f.is_vdc);
-            if (!other) std::cout << vdc::support::json_line(vdc::dump::frame_json(f)) << '\n';
+            if (!other) jout << vdc::support::json_line(vdc::dump::frame_json(f)) << '\n';
         } else {
             std::cout << vdc::dump::frame_text(f) << '\n';
         }
@@ -237,7 +272,7 @@ int main(int argc, char** argv) {
     auto take_can = [&](const vdc::dump::CanRecord& r) {
         events.clear();
         can_stream.push(r, events);
-        for (const auto& f : events) emit(f);
+        for (auto& f : events) emit(f);
     };
     int rc = 0;
     long long n = 0;
@@ -284,7 +319,8 @@ int main(int argc, char** argv) {
                                 static_cast<std::int64_t>(hdr->ts.tv_usec) * (nano ? 1 : 1000);
         last_ts = ts;
         if (link.source == Source::ethernet) {
-            emit(vdc::dump::decode_frame({data, hdr->caplen}, hdr->len, ts, cfg.ethertype, cfg.scales));
+            auto f = vdc::dump::decode_frame({data, hdr->caplen}, hdr->len, ts, cfg.ethertype, cfg.scales);
+            emit(f);
         } else {
             vdc::dump::CanRecord cr;
             std::string why;
@@ -308,22 +344,28 @@ int main(int argc, char** argv) {
     if (link.source == Source::can) {
         events.clear();
         can_stream.finish(last_ts, events);
-        for (const auto& f : events) emit(f);
+        for (auto& f : events) emit(f);
     }
     if (dumper) pcap_dump_close(dumper);
     pcap_close(h);
     if (summary) {
-        const auto s = tracker.finish();
+        auto s = tracker.finish();
+        s.auth_key = tags.has_key();
+        s.auth = tags.counts();
         std::cout.flush();
         if (json) {
             try {
-                vdc::support::write_json(vdc::dump::summary_json(s), "-");
+                vdc::support::write_json(vdc::dump::summary_json(s), json_out);
             } catch (const std::exception& e) {
                 return fail(e.what());
             }
         } else {
             std::cout << vdc::dump::summary_text(s);
         }
+    }
+    if (json_file.is_open()) {
+        json_file.flush();
+        if (!json_file) return fail("--json " + json_out + ": write failed");
     }
     std::cout.flush();
     return rc;

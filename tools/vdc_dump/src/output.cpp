@@ -213,6 +213,46 @@ ordered_json management_json(const DecodedFrame& f) {
     return j;
 }
 
+template <class Bytes>
+std::string hex(const Bytes& b) {
+    std::string s;
+    char c[3];
+    for (const auto x : b) {
+        std::snprintf(c, sizeof c, "%02x", x);
+        s += c;
+    }
+    return s;
+}
+
+// The tag as TagChecker described and judged it; null when the CRC failed (trailer untrusted).
+ordered_json tag_json(const DecodedFrame& f) {
+    if (!f.crc_ok) return nullptr;
+    const TagInfo& t = f.tag;
+    ordered_json j;
+    j["tagged"] = t.tagged;
+    if (t.tagged) {
+        j["key_id"] = t.key_id;
+        j["role"] = proto::to_string(t.role);
+        j["nonce"] = t.has_nonce ? ordered_json(hex(t.nonce)) : ordered_json(nullptr);
+        j["tag"] = hex(t.tag);
+    }
+    j["verdict"] = t.verdict == TagVerdict::none ? ordered_json(nullptr) : ordered_json(tag_verdict_name(t.verdict));
+    if (!t.why.empty()) j["why"] = t.why;
+    return j;
+}
+
+// " tag ok (key 1, nonce, bus key)", " tag bad (key 1, group key: bad tag)", " untagged", "".
+std::string tag_text(const DecodedFrame& f) {
+    const TagInfo& t = f.tag;
+    if (!f.crc_ok) return "";
+    if (!t.tagged) return t.verdict == TagVerdict::untagged ? " untagged" : "";
+    const char* v = t.verdict == TagVerdict::no_key ? "no key" : tag_verdict_name(t.verdict);
+    std::string s = std::string(" tag ") + v + " (key " + std::to_string(t.key_id) + (t.has_nonce ? ", nonce, " : ", ") +
+                    proto::to_string(t.role) + " key";
+    if (!t.why.empty()) s += ": " + t.why;
+    return s + ")";
+}
+
 }  // namespace
 
 std::string timestamp_text(std::int64_t ns) { return timestamp(ns); }
@@ -282,6 +322,7 @@ ordered_json frame_json(const DecodedFrame& f) {
     }
     j["crc_ok"] = f.crc_checked ? ordered_json(f.crc_ok) : ordered_json(nullptr);
     j["error"] = f.error == proto::Error::ok ? ordered_json(nullptr) : ordered_json(std::string(proto::to_string(f.error)));
+    if (f.header_read) j["auth"] = tag_json(f);
     if (f.cyclic && f.crc_ok) {
         if (f.header.type == MsgType::a_request || f.header.type == MsgType::b || f.header.type == MsgType::d) {
             j["first"] = f.first;
@@ -355,6 +396,7 @@ std::string frame_text(const DecodedFrame& f) {
                   h.payload_length, h.tag_length);
     s += b;
     s += f.crc_checked ? (f.crc_ok ? " crc ok" : " CRC ERROR") : "";
+    s += tag_text(f);
     if (f.error != proto::Error::ok) s += " error " + std::string(proto::to_string(f.error));
     if (f.captured < f.wire_length) {
         std::snprintf(b, sizeof b, " (record cut: %zu of %zu bytes)", f.captured, f.wire_length);
@@ -492,6 +534,9 @@ ordered_json summary_json(const Summary& s) {
                                 {"identity_mismatch", c.identity_mismatch}};
     }
     j["link"] = s.can ? "can" : "ethernet";
+    j["auth"] = ordered_json{{"key", s.auth_key},      {"tagged", s.auth.tagged},     {"ok", s.auth.ok},
+                             {"bad", s.auth.bad},      {"no_key", s.auth.no_key},     {"untagged", s.auth.untagged},
+                             {"unchecked", s.auth.unchecked}};
     j["lost_replies"] = lost;
     j["duplicates"] = dup + s.master.duplicate;
     j["crc_errors"] = crc + s.master.crc_errors;
@@ -552,6 +597,16 @@ std::string summary_text(const Summary& s) {
                   s.complete_cycles, s.incomplete_cycles);
     o += b;
     o += "communication time: " + pct_text(s.comm_us) + "\n";
+    if (s.auth_key) {
+        std::snprintf(b, sizeof b,
+                      "tags (--auth-key): %" PRIu64 " tagged: ok %" PRIu64 ", bad %" PRIu64 ", no key %" PRIu64
+                      "; untagged %" PRIu64 "\n",
+                      s.auth.tagged, s.auth.ok, s.auth.bad, s.auth.no_key, s.auth.untagged);
+        o += b;
+    } else if (s.auth.tagged) {
+        std::snprintf(b, sizeof b, "tags: %" PRIu64 " tagged, unchecked (give the bus key: --auth-key)\n", s.auth.tagged);
+        o += b;
+    }
     if (s.can) {
         const CanStats& c = s.can_stats;
         std::snprintf(b, sizeof b,

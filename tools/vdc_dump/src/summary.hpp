@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "frame.hpp"
+#include "tag_check.hpp"
 
 namespace vdc::dump {
 
@@ -88,6 +89,8 @@ struct Summary {
     std::vector<CycleReport> per_cycle;  // in order of first appearance
     std::map<std::uint8_t, ModuleStats> modules;
     MasterStats master;
+    bool auth_key = false;  // --auth-key given: the tag counts are verdicts
+    TagCounts auth;         // vdc messages per tag verdict (TagChecker)
 };
 
 class CycleTracker {
