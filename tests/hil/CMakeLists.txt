@@ -52,3 +52,17 @@ add_dependencies(test_hil_can vdc-hil vdc-sim-arm vdc-moduled vdc-master)
 add_test(NAME hil.arm_over_can COMMAND ${PROJECT_SOURCE_DIR}/tools/uml/run-can-tests.sh $<TARGET_FILE:test_hil_can>)
 set_tests_properties(hil.arm_over_can PROPERTIES LABELS hil SKIP_RETURN_CODE 77 TIMEOUT 400 RUN_SERIAL TRUE
                      ENVIRONMENT "VDC_UML_TIMEOUT=360")
+
+# vdc-rogue's frame building and bus view (tools/vdc_rogue/src), label unit: no root.
+add_executable(test_rogue_frames rogue_frames_test.cpp)
+target_link_libraries(test_rogue_frames PRIVATE vdc_rogue_core GTest::gtest_main)
+gtest_discover_tests(test_rogue_frames TEST_PREFIX "unit." PROPERTIES LABELS unit)
+
+# A rogue station on the HIL bridge (vdc-hil --rogue, docs/hil.md): with the bus key it moves
+# nothing, without it its spoofed D moves the arm. Needs root and fails without it instead of
+# skipping: CI runs as root. Four short runs.
+add_executable(test_hil_rogue rogue_test.cpp)
+target_link_libraries(test_hil_rogue PRIVATE vdc_hil_lib GTest::gtest_main)
+target_compile_definitions(test_hil_rogue PRIVATE VDC_HIL_BIN="$<TARGET_FILE:vdc-hil>")
+add_dependencies(test_hil_rogue vdc-hil vdc-sim-arm vdc-moduled vdc-master vdc-rogue)
+gtest_discover_tests(test_hil_rogue TEST_PREFIX "hil." PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 200)

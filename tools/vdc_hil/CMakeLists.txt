@@ -5,7 +5,7 @@ find_package(nlohmann_json 3 REQUIRED)
 add_library(vdc_hil_lib STATIC
   src/naming.cpp src/process.cpp src/topology.cpp src/debris.cpp src/fault_plan.cpp
   src/summary.cpp src/plot.cpp src/harness.cpp src/floor.cpp src/cyclictest.cpp src/csv_table.cpp
-  src/recovery.cpp src/drives.cpp)
+  src/recovery.cpp src/drives.cpp src/rogue.cpp)
 target_include_directories(vdc_hil_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(vdc_hil_lib PUBLIC vdc_robot vdc_joint vdc_eth vdc_support PRIVATE vdc_master vdc_rt)
 target_compile_definitions(vdc_hil_lib PRIVATE VDCBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -22,6 +22,7 @@
 #include "plot.hpp"
 #include "process.hpp"
 #include "recovery.hpp"
+#include "rogue.hpp"
 #include "summary.hpp"
 #include "topology.hpp"
 #include "vdcbus/protocol/budget.hpp"
@@ -130,6 +131,7 @@ private:
         return topo_ ? in_namespace(topo_->module_ns(k), std::move(argv)) : argv;
     }
     std::unique_ptr<Drives> drives_;  // --drives cia402
+    std::unique_ptr<RogueStation> rogue_;  // --rogue
     std::unique_ptr<Child> sim_, master_;
     std::vector<std::unique_ptr<Child>> awake_;  // --keep-cpus-awake busy loops
     std::optional<FloorResult> floor_;
@@ -234,6 +236,11 @@ void Run::prepare() {
     if (!o_.on_loss.empty() && o_.on_loss != "hold" && o_.on_loss != "stop")
         throw BadInput("--on-loss " + o_.on_loss + ": allowed: hold, stop");
     if (o_.bus != "eth" && o_.bus != "can") throw BadInput("--bus " + o_.bus + ": allowed: eth, can");
+    if (!o_.rogue.empty()) {
+        if (o_.bus != "eth") throw BadInput("--rogue needs --bus eth (the rogue is a station on the bridge)");
+        if (::access(bin("vdc-rogue").c_str(), X_OK) != 0)
+            throw BadInput("--bin-dir " + o_.bin_dir + ": no executable vdc-rogue (build it first)");
+    }
     if (o_.auth != "off" && o_.auth != "required") throw BadInput("--auth " + o_.auth + ": allowed: off, required");
     if (o_.bus == "can" && !proto::parse_bus((can_fd() ? "canfd:" : "can:") + o_.can_bitrate).ok())
         throw BadInput("--can-bitrate " + o_.can_bitrate +
@@ -326,6 +333,11 @@ void Run::start_processes() {
         topo_ = std::make_unique<Topology>(self_, o_.bridge, n_);
         log("bus: bridge " + o_.bridge + ", namespaces " + topo_->master_ns() + " (master), " + topo_->module_ns(1) +
             ".." + topo_->module_ns(n_) + " (modules); watch it with: tcpdump -i " + o_.bridge + " ether proto 0x88b5");
+        if (!o_.rogue.empty()) {
+            rogue_ = std::make_unique<RogueStation>(*topo_, self_, o_.rogue_learning);
+            log("rogue station: namespace " + rogue_namespace(self_) + ", bridge port " + rogue_host_link(self_) +
+                (o_.rogue_learning ? "" : " (no MAC learning)"));
+        }
     }
 
     const std::string shm = shm_name(self_);
@@ -435,6 +447,13 @@ void Run::start_processes() {
     master_ = std::make_unique<Child>("vdc-master", master_command(o_.duration_s, work(master_json_), work(master_csv_)),
                                       work("master.out"));
     master_->start();
+    if (rogue_) {
+        std::vector<std::string> module_ns;
+        for (int k = 1; k <= n_; ++k) module_ns.push_back(topo_->module_ns(k));
+        rogue_->start(bin("vdc-rogue"), split_blanks(o_.rogue), work_, module_ns);
+        log("started vdc-rogue (pid " + std::to_string(rogue_->child()->pid()) + "): " +
+            join_command(rogue_->child()->argv()));
+    }
     if (o_.cyclictest) {
         CyclictestOptions c;
         c.priority = o_.master_priority;
@@ -787,6 +806,7 @@ void Run::watch_recovery(std::int64_t now) {
 
 void Run::stop_processes() {
     using std::chrono::milliseconds;
+    if (rogue_) rogue_->stop(milliseconds(3000));  // first: its report, and no frame of it at the end
     if (master_) master_->stop(milliseconds(3000));
     if (first_master_) first_master_->stop(milliseconds(1000));
     if (cyclictest_) {
@@ -869,6 +889,7 @@ json Run::collect() {
     }
     proc("master", first_master_, json{{"instance", 1}, {"restarted", true}});
     proc("master", master_, json{{"instance", first_master_ ? 2 : 1}, {"restarted", false}});
+    if (rogue_) proc("rogue", rogue_->child(), json::object());
     report["processes"] = procs;
     if (master_) {
         // The final master's: vdc-hil's exit code is its.
@@ -876,6 +897,7 @@ json Run::collect() {
         report["master_output_tail"] = master_->log_tail(8);
     }
     report["recovery"] = recovery_records(report);
+    if (rogue_) report["rogue"] = rogue_->report();
 
     json fi = json::object();
     json kills = json::array();

@@ -95,6 +95,10 @@ struct HilOptions {
     // vdc-master --on-loss (empty: not passed, the master's default) and --auto-resume.
     std::string on_loss;
     bool auto_resume = false;
+    // --rogue "ARGS": vdc-rogue ARGS in its own namespace on the bridge, started after the master
+    // (rogue.hpp); rogue_learning: the bridge learns source MACs on its port, as on the others.
+    std::string rogue;
+    bool rogue_learning = false;
     bool quiet = false;
 };
 

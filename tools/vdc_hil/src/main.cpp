@@ -198,6 +198,14 @@ int main(int argc, char** argv) {
     app.add_flag("--auto-resume", o.auto_resume,
                  "vdc-master --auto-resume: re-enable the arm as soon as a replacement is accepted (otherwise the "
                  "master waits for SIGUSR1)");
+    app.add_option("--rogue", o.rogue,
+                   "A station without the bus key on the bridge: namespace vdc<pid>-r with its own bridge port, and "
+                   "`vdc-rogue ARGS --interface vdcbus0 --json rogue.json --module-mac K=MAC...` in it, started after "
+                   "the master (ARGS split at blanks, e.g. \"--attack all --start-after 0.5 --duration 2\"; see "
+                   "vdc-rogue --help). Its report is the summary's \"rogue\"; --bus eth only (docs/hil.md)");
+    app.add_flag("--rogue-learning", o.rogue_learning,
+                 "The bridge learns source MACs on the rogue's port (default: not, so a frame the rogue sends with "
+                 "the master's or a module's MAC does not divert that station's unicast frames to it)");
     app.add_flag("--quiet", o.quiet, "No progress messages and no human summary");
     // Bad command line: exit 2, as every other check of vdc-hil's input (docs/hil.md).
     try {

@@ -1,8 +1,8 @@
 // The run-unique naming scheme of vdc-hil. Everything a run creates carries the prefix
 // "vdc<pid>" (pid of the vdc-hil process), so debris of a dead run can be recognised and
 // removed without touching anything else:
-//   namespaces  vdc<pid>-m (master), vdc<pid>-k<K> (module K, 1-based)
-//   root links  vdc<pid>hm, vdc<pid>h<K>   (the root-side veth ends, bridge ports)
+//   namespaces  vdc<pid>-m (master), vdc<pid>-k<K> (module K, 1-based), vdc<pid>-r (--rogue)
+//   root links  vdc<pid>hm, vdc<pid>h<K>, vdc<pid>hr   (the root-side veth ends, bridge ports)
 //   in each ns  vdcbus0                     (the other veth end: the daemon's --interface)
 //   shm         /dev/shm/vdc<pid>-arm       (the virtual arm's segment)
 //   vcan        vdc<pid>c<K>                (module K's CAN bus with --drives cia402; 13 chars at most)
@@ -22,6 +22,8 @@ std::string master_namespace(pid_t pid);
 std::string module_namespace(pid_t pid, int k);
 std::string master_host_link(pid_t pid);
 std::string module_host_link(pid_t pid, int k);
+std::string rogue_namespace(pid_t pid);
+std::string rogue_host_link(pid_t pid);
 std::string shm_name(pid_t pid);
 std::string drive_can_link(pid_t pid, int k);
 std::string arm_can_link(pid_t pid);

@@ -68,6 +68,11 @@ void Topology::add_namespace(const std::string& ns, const std::string& host_link
     run_checked({"ip", "-n", ns, "link", "set", bus_interface, "up"});
 }
 
+void Topology::add_station(const std::string& ns, const std::string& host_link, bool learning) {
+    add_namespace(ns, host_link);
+    if (!learning) run_checked({"ip", "link", "set", "dev", host_link, "type", "bridge_slave", "learning", "off"});
+}
+
 std::vector<std::string> Topology::teardown() {
     std::vector<std::string> problems;
     for (auto it = namespaces_.rbegin(); it != namespaces_.rend(); ++it) {

@@ -23,6 +23,12 @@ public:
     // root-side links and the bridge. Idempotent. Returns the problems met (empty = clean).
     std::vector<std::string> teardown();
 
+    // One more station on the bridge: namespace `ns` holding "vdcbus0", its peer `host_link` a
+    // bridge port. `learning` false: the bridge does not learn source MACs on that port (a
+    // station sending with another station's MAC then does not move that MAC's entry here).
+    // Removed by teardown() with the rest. Throws std::runtime_error naming the failing command.
+    void add_station(const std::string& ns, const std::string& host_link, bool learning);
+
     const std::string& bridge() const noexcept { return bridge_; }
     std::string master_ns() const;
     std::string module_ns(int k) const;
