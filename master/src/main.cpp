@@ -220,6 +220,8 @@ int main(int argc, char** argv) {
         if (auth == "required") {
             o.auth = load_bus_key(auth_key);
             o.session_nonce = random_nonce();  // this run's half of the session keys
+            spdlog::info("auth required: bus key id {}, fingerprint {} ({})", o.auth->id, key_fingerprint(*o.auth),
+                         auth_key);
         }
     } catch (const std::exception& e) {
         spdlog::error("{}", e.what());

@@ -446,6 +446,8 @@ int main(int argc, char** argv) {
                      drv::to_string(h.transport->local_address()), pick(o.joints, i, nodes.size(), h.module),
                      o.controller, o.watchdog_periods);
     }
+    if (o.key)  // the same fingerprint in every program's log: one key on the whole bus
+        spdlog::info("auth required: bus key id {}, fingerprint {} ({})", o.key->id, key_fingerprint(*o.key), o.auth_key);
 
     HostOptions hopt;
     hopt.spin_ns = static_cast<std::int64_t>(o.spin_us) * 1000;

@@ -97,6 +97,20 @@ void write_new_bus_key(const std::string& path, std::uint8_t key_id) {
     if (!ok) refuse(path, "file", "could not be written", "a writable directory");
 }
 
+std::string key_fingerprint(const proto::AuthKey& key) {
+    static const char kLabel[] = "vdcbus key fingerprint";
+    crypto_generichash_state st;
+    std::array<std::uint8_t, 8> h{};
+    crypto_generichash_init(&st, nullptr, 0, h.size());
+    crypto_generichash_update(&st, reinterpret_cast<const unsigned char*>(kLabel), sizeof kLabel - 1);
+    crypto_generichash_update(&st, &key.id, 1);
+    crypto_generichash_update(&st, key.bytes.data(), key.bytes.size());
+    crypto_generichash_final(&st, h.data(), h.size());
+    std::array<char, 2 * 8 + 1> hex{};
+    sodium_bin2hex(hex.data(), hex.size(), h.data(), h.size());
+    return std::string(hex.data());
+}
+
 proto::Nonce random_nonce() {
     if (sodium_init() < 0) throw std::runtime_error("libsodium could not be initialised (sodium_init failed)");
     proto::Nonce n{};

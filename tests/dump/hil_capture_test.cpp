@@ -83,7 +83,9 @@ void expect_summary_agrees(const json& master, const json& s, std::size_t module
               << " (near deadline " << near_total << ")\n";
     const long complete = s["complete_cycles"].get<long>();
     EXPECT_LE(complete, cycles);
-    if (master["lost_replies"]["total"].get<long>() == 0) EXPECT_EQ(complete, cycles);
+    if (master["lost_replies"]["total"].get<long>() == 0) {
+        EXPECT_EQ(complete, cycles);
+    }
     std::cout << "master comm_us p50 " << master["comm_us"]["p50"] << ", capture comm_us p50 " << s["comm_us"]["p50"]
               << "; complete cycles " << complete << " of " << cycles << "\n";
 }

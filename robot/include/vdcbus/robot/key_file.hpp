@@ -17,6 +17,9 @@ namespace vdc {
 proto::AuthKey load_bus_key(const std::string& path);
 // Write a fresh random key with `key_id` to `path` (created 0600; an existing file is refused).
 void write_new_bus_key(const std::string& path, std::uint8_t key_id);
+// A short public name of a key, to compare the keys of two stations without showing either:
+// 16 hex digits of unkeyed BLAKE2b-64 over a label, the key id and the key.
+std::string key_fingerprint(const proto::AuthKey& key);
 // 16 random bytes from the operating system (libsodium's randombytes): the session nonce a
 // master draws per run, the seed a module daemon makes its nonces from (docs/protocol.md §3.7).
 proto::Nonce random_nonce();
