@@ -212,7 +212,8 @@ void check_descriptor(const RobotDescription& robot, const std::string& file, un
 }
 
 // One node: descriptor, identity, joint, transport (inside its namespace), ModuleNode.
-HostedNode open_node(const RobotDescription& robot, const Options& o, unsigned k, std::size_t i, std::size_t count) {
+HostedNode open_node(const RobotDescription& robot, const Options& o, unsigned k, std::size_t i, std::size_t count,
+                     proto::TagMemo* group_tags) {
     const ModuleDescriptor& descriptor = robot.modules[k - 1];
     HostedNode h;
     h.name = descriptor.name;
@@ -270,6 +271,7 @@ HostedNode open_node(const RobotDescription& robot, const Options& o, unsigned k
         h.recipe.options.identity = me.bytes;
         h.recipe.options.identity_size = me.size;
         h.recipe.options.nonce_seed = random_nonce();
+        h.recipe.options.group_tag_memo = group_tags;  // one check per group frame for all hosted nodes
     }
     h.recipe.gains = robot.control;
     h.recipe.options.controller = o.controller == "torque" ? ControllerMode::torque : ControllerMode::vdc;
@@ -430,9 +432,12 @@ int main(int argc, char** argv) {
         return 2;
     }
 
+    // Stepped only by the real-time thread, like the nodes it serves; outlives them.
+    const auto group_tags = std::make_unique<proto::TagMemo>();
     std::vector<HostedNode> nodes;
     try {
-        for (std::size_t i = 0; i < ks.size(); ++i) nodes.push_back(open_node(robot, o, ks[i], i, ks.size()));
+        for (std::size_t i = 0; i < ks.size(); ++i)
+            nodes.push_back(open_node(robot, o, ks[i], i, ks.size(), group_tags.get()));
     } catch (const BadUsage& e) {
         spdlog::error("{}", e.what());
         return 2;
@@ -535,6 +540,9 @@ int main(int argc, char** argv) {
     stop.store(true, std::memory_order_relaxed);
     rt_thread.join();
     drain_logs();
+    if (o.key && host->size() > 1)  // read after the real-time thread has stopped
+        spdlog::info("auth: {} group-frame tag checks shared between the {} hosted nodes", group_tags->reused(),
+                     host->size());
     int rc = 0;
     for (std::size_t i = 0; i < host->size(); ++i) {
         HostedNode& h = host->node(i);

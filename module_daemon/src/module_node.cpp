@@ -126,7 +126,10 @@ bool ModuleNode::authentic(const proto::MessageView& m, std::span<const std::uin
         }
         key = role == proto::KeyRole::group ? &group_key_ : &module_key_;
     }
-    switch (proto::check_auth_tag(m, message, *key, sender)) {
+    const proto::AuthCheck verdict = role == proto::KeyRole::group && options_.group_tag_memo != nullptr
+                                         ? options_.group_tag_memo->check(m, message, *key, sender)
+                                         : proto::check_auth_tag(m, message, *key, sender);
+    switch (verdict) {
         case proto::AuthCheck::ok:
             // Only the master that got our nonce can tag with our module key: the session is its.
             if (role == proto::KeyRole::module) confirmed_ = true;
@@ -300,7 +303,7 @@ void ModuleNode::on_configure(const proto::MessageView& msg, bool unicast, bool 
     cycle_known_ = false;  // a new configuration starts its own count
     if (options_.auth) {  // docs/protocol.md §3.7: a fresh nonce of ours for every session
         const proto::Nonce master = proto::nonce_of(msg);
-        nonce_ = proto::derive_nonce(options_.nonce_seed, ++nonces_drawn_);
+        nonce_ = proto::derive_nonce(options_.nonce_seed, ++nonces_drawn_, now);
         group_key_ = proto::derive_group_key(*options_.auth, session_, master);
         module_key_ = proto::derive_module_key(*options_.auth, session_, master, nonce_);
         session_keys_ = true;

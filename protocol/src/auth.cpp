@@ -2,6 +2,7 @@
 
 #include <sodium.h>
 
+#include <algorithm>
 #include <cstring>
 
 #include "vdcbus/protocol/crc32c.hpp"
@@ -87,10 +88,14 @@ AuthKey derive_module_key(const AuthKey& bus, std::uint16_t session, const Nonce
     return k;
 }
 
-Nonce derive_nonce(const Nonce& seed, std::uint64_t counter) noexcept {
+Nonce derive_nonce(const Nonce& seed, std::uint64_t counter, std::int64_t time_ns) noexcept {
     Nonce out{};
-    std::uint8_t c[8];
-    for (int i = 0; i < 8; ++i) c[i] = static_cast<std::uint8_t>(counter >> (56 - 8 * i));
+    std::uint8_t c[16];
+    const auto t = static_cast<std::uint64_t>(time_ns);
+    for (int i = 0; i < 8; ++i) {
+        c[i] = static_cast<std::uint8_t>(counter >> (56 - 8 * i));
+        c[8 + i] = static_cast<std::uint8_t>(t >> (56 - 8 * i));
+    }
     crypto_generichash(out.data(), out.size(), c, sizeof c, seed.data(), seed.size());
     return out;
 }
@@ -140,6 +145,32 @@ AuthCheck check_auth_tag(const MessageView& m, std::span<const std::uint8_t> mes
     return sodium_memcmp(want.data(), m.tag.data() + (m.tag.size() - kAuthTagBytes), kAuthTagBytes) == 0
                ? AuthCheck::ok
                : AuthCheck::bad_tag;
+}
+
+AuthCheck TagMemo::check(const MessageView& m, std::span<const std::uint8_t> message, const AuthKey& key,
+                         std::span<const std::uint8_t> sender_identity) noexcept {
+    const std::span<const std::uint8_t> msg = message.first(std::min(m.length, message.size()));
+    const bool same = length_ != 0 && msg.size() == length_ && key.id == key_.id &&
+                      sodium_memcmp(key.bytes.data(), key_.bytes.data(), kAuthKeyBytes) == 0 &&
+                      sender_identity.size() == sender_length_ &&
+                      std::memcmp(sender_identity.data(), sender_.data(), sender_length_) == 0 &&
+                      std::memcmp(msg.data(), bytes_.data(), length_) == 0;
+    if (same) {
+        ++reused_;
+        return verdict_;
+    }
+    const AuthCheck c = check_auth_tag(m, message, key, sender_identity);
+    if (msg.size() <= bytes_.size() && sender_identity.size() <= sender_.size()) {
+        std::memcpy(bytes_.data(), msg.data(), msg.size());
+        length_ = msg.size();
+        key_ = key;
+        std::memcpy(sender_.data(), sender_identity.data(), sender_identity.size());
+        sender_length_ = sender_identity.size();
+        verdict_ = c;
+    } else {
+        length_ = 0;
+    }
+    return c;
 }
 
 }  // namespace vdc::proto

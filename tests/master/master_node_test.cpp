@@ -107,6 +107,9 @@ TEST(MasterNode, WithTheBusKeyEverywhereAForgedReplyIsRefused) {
     EXPECT_EQ(arm.node->counters().rejected_frames, 10u);
     EXPECT_EQ(arm.node->counters().duplicate_replies, 0u) << "a forged reply was taken for the module's";
     for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(arm.modules[k]->counters().auth_bad_tag + arm.modules[k]->counters().auth_no_tag, 0u);
+    // The three nodes share one memo (as vdc-moduled's host does): each group frame's tag was
+    // computed once, the other two checks reused it.
+    EXPECT_GE(arm.group_tags.reused(), 2u * 3u * 100u);
 }
 
 namespace {

@@ -224,6 +224,8 @@ public:
     std::function<void(const master::TxFrame&)> on_master_frame;
     // Called with each frame module k sends to the master (before it is delivered).
     std::function<void(std::size_t, const std::vector<std::uint8_t>&)> on_module_frame;
+    // With a key: the memo the modules share for group frames' tags (proto::TagMemo).
+    proto::TagMemo group_tags;
     // Allocations made inside MasterNode calls once it is running.
     std::uint64_t running_allocations = 0;
     std::uint64_t running_calls = 0;
@@ -322,6 +324,7 @@ private:
         no.identity_size = 6;
         no.nonce_seed.fill(static_cast<std::uint8_t>(++nodes_keyed_));
         no.nonce_seed[0] = static_cast<std::uint8_t>(k);
+        no.group_tag_memo = &group_tags;  // one thread steps them all, as vdc-moduled's host
     }
 
     RobotDescription robot_;

@@ -103,3 +103,33 @@ TEST(AuthTag, RefusesWhatCannotBeTagged) {
     b[0] = 9;
     EXPECT_EQ(add_auth_tag(b, e.length, k, kMaster).error, Error::bad_version);
 }
+
+// The memo a host's nodes share: the same bytes, key and sender give the kept verdict without
+// computing the tag again; any difference (a byte, the key, the sender) computes it afresh.
+TEST(AuthTag, TheMemoReusesAVerdictOnlyForTheSameBytesKeyAndSender) {
+    const AuthKey k = key(1, 0x11), other = key(1, 0x12);
+    std::vector<std::uint8_t> d = tagged_d(k);
+    const auto check = [](TagMemo& memo, const std::vector<std::uint8_t>& msg, const AuthKey& key_,
+                          std::span<const std::uint8_t> sender) {
+        const auto v = decode_message(msg);
+        EXPECT_TRUE(v.ok());
+        return memo.check(v.value, msg, key_, sender);
+    };
+    TagMemo memo;
+    EXPECT_EQ(check(memo, d, k, kMaster), AuthCheck::ok);
+    EXPECT_EQ(memo.reused(), 0u);
+    for (int i = 0; i < 11; ++i) EXPECT_EQ(check(memo, d, k, kMaster), AuthCheck::ok);  // 12 nodes, one tag
+    EXPECT_EQ(memo.reused(), 11u);
+    EXPECT_EQ(check(memo, d, other, kMaster), AuthCheck::bad_tag);
+    const std::array<std::uint8_t, 6> rogue{0x02, 0, 0, 0, 0x0e, 0x0e};
+    EXPECT_EQ(check(memo, d, k, kMaster), AuthCheck::ok);
+    EXPECT_EQ(check(memo, d, k, rogue), AuthCheck::bad_tag);
+    EXPECT_EQ(check(memo, d, k, kMaster), AuthCheck::ok);
+    std::vector<std::uint8_t> altered = d;
+    altered[20] ^= 0x01;  // a payload byte, the CRC made right
+    fix_crc(altered);
+    EXPECT_EQ(check(memo, altered, k, kMaster), AuthCheck::bad_tag);
+    EXPECT_EQ(check(memo, altered, k, kMaster), AuthCheck::bad_tag);  // kept: still bad
+    EXPECT_EQ(check(memo, d, k, kMaster), AuthCheck::ok);
+    EXPECT_EQ(memo.reused(), 12u);
+}

@@ -79,6 +79,9 @@ struct NodeOptions {
     std::array<std::uint8_t, 6> identity{};
     std::size_t identity_size = 0;
     proto::Nonce nonce_seed{};
+    // Optional, shared by the nodes one thread steps (vdc-moduled --module 1-N): group frames'
+    // tags are then computed once per frame, not once per node (proto::TagMemo).
+    proto::TagMemo* group_tag_memo = nullptr;
 };
 
 // Every reason a frame was used or dropped, since start-up.

@@ -63,6 +63,29 @@ const char* to_string(AuthCheck c) noexcept;
 AuthCheck check_auth_tag(const MessageView& m, std::span<const std::uint8_t> message, const AuthKey& key,
                          std::span<const std::uint8_t> sender_identity) noexcept;
 
+// The verdict on the last message checked through it, kept with the message's bytes, the key
+// and the sender. A process hosting several module nodes (vdc-moduled --module 1-N) hands every
+// node its own copy of each group frame (A_REQUEST, B, D), byte for byte the same: the tag is then
+// computed once, not N times, on the one real-time thread that steps them all. A verdict is reused
+// only for identical bytes, key and sender, so it is the verdict check_auth_tag would give. Fixed
+// size, no allocation; not for use from two threads.
+class TagMemo {
+public:
+    static constexpr std::size_t kMaxBytes = 1518;  // larger messages are checked, not kept
+    AuthCheck check(const MessageView& m, std::span<const std::uint8_t> message, const AuthKey& key,
+                    std::span<const std::uint8_t> sender_identity) noexcept;
+    std::uint64_t reused() const noexcept { return reused_; }
+
+private:
+    std::array<std::uint8_t, kMaxBytes> bytes_{};
+    std::size_t length_ = 0;  // 0: nothing kept
+    AuthKey key_{};
+    std::array<std::uint8_t, 8> sender_{};
+    std::size_t sender_length_ = 0;
+    AuthCheck verdict_ = AuthCheck::no_tag;
+    std::uint64_t reused_ = 0;
+};
+
 // The sender's session nonce, when the trailer carries one (tag_length 32).
 constexpr bool carries_nonce(const MessageView& m) { return m.tag.size() == kNonceBytes + kAuthTagBytes; }
 Nonce nonce_of(const MessageView& m) noexcept;  // zeros when carries_nonce(m) is false
@@ -85,9 +108,10 @@ const char* to_string(KeyRole r) noexcept;
 AuthKey derive_group_key(const AuthKey& bus, std::uint16_t session, const Nonce& master) noexcept;
 AuthKey derive_module_key(const AuthKey& bus, std::uint16_t session, const Nonce& master,
                           const Nonce& module) noexcept;
-// A fresh nonce from a random `seed` (drawn once at start-up) and a counter that never repeats
-// within the seed's life: BLAKE2b-128 keyed with the seed over the counter. Lets an I/O-free core
-// make a new nonce per CONFIGURE without reading a random source.
-Nonce derive_nonce(const Nonce& seed, std::uint64_t counter) noexcept;
+// A fresh nonce from a random `seed` (drawn once at start-up), a counter that never repeats
+// within the seed's life and the time: BLAKE2b-128 keyed with the seed over both. Lets an
+// I/O-free core make a new nonce per CONFIGURE without reading a random source; the time keeps
+// two nodes made from one seed (a spare built from its position's recipe) from repeating one.
+Nonce derive_nonce(const Nonce& seed, std::uint64_t counter, std::int64_t time_ns) noexcept;
 
 }  // namespace vdc::proto
