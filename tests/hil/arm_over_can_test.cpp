@@ -72,15 +72,17 @@ TEST(ArmOverCan, ThreeModulesTrackWithinThreeTimesTheEthernetRun) {
     EXPECT_EQ(can.report["lost_replies"]["total"].get<long>() <= cycles / 10, true) << describe(can);
 }
 
-// Hot swap on CAN: module 2's node is replaced at 3 s by a spare (the same node id: on CAN a
-// spare takes its position's id), which the held master reads, checks and configures into
-// the session, and the arm resumes. Tracking after the resume within 2x before (the same
-// bound as the Ethernet swap test); the spare's serial is the one reported.
-TEST(ArmOverCan, ASwappedModuleIsReplacedOnItsNodeIdAndTheArmResumes) {
+// Hot swap on CAN, with the bus key (every frame tagged, session keys): module 2's node is
+// replaced at 3 s by a spare (the same node id: on CAN a spare takes its position's id), which
+// the held master reads, checks and configures into the session under a key made from the
+// spare's own nonce, and the arm resumes. Tracking after the resume within 2x before (the same
+// bound as the Ethernet swap test); the spare's serial is the one reported; no frame of the
+// run refused for its tag on either side.
+TEST(ArmOverCan, ASwappedModuleIsReplacedOnItsNodeIdAndKeyedIntoTheSessionAndTheArmResumes) {
     ensure_dev_shm();
     const HilRun r = run_hil("bus-can-swap",
                              {"--bus", "can", "--robot", kSource + "/tests/canopen/geared3.yaml", "--duration", "10",
-                              "--swap-module", "2@3:1"},
+                              "--swap-module", "2@3:1", "--auth", "required"},
                              "25");
     ASSERT_TRUE(clean_exit(r)) << describe(r);
     ASSERT_EQ(r.report["recovery"].size(), 1u) << r.report["recovery"].dump();
@@ -91,4 +93,15 @@ TEST(ArmOverCan, ASwappedModuleIsReplacedOnItsNodeIdAndTheArmResumes) {
     std::printf("[ figures  ] CAN swap: held %.3f s, tracking RMS before %.3g after %.3g rad\n",
                 s["time_held_s"].get<double>(), before, after);
     EXPECT_LE(after, 2.0 * before) << s.dump();
+    EXPECT_EQ(r.report["auth"], "required");
+    const json& m = r.report["master_side"];
+    for (const char* c : {"auth_no_tag", "auth_wrong_key", "auth_bad_tag", "auth_no_session", "management_not_newer"})
+        EXPECT_EQ(m[c].get<long>(), 0) << c << ": " << m.dump();
+    for (const json& d : r.report["module_diagnostics"]) {
+        ASSERT_TRUE(d.is_object()) << r.report["module_diagnostics"].dump();
+        const json& c = d["counters"];
+        // (auth_no_session moves on the spare: the held arm's A requests reach it before its CONFIGURE.)
+        for (const char* n : {"auth_no_tag", "auth_wrong_key", "auth_bad_tag", "auth_unconfirmed", "management_not_newer"})
+            EXPECT_EQ(c[n].get<long>(), 0) << n << ": " << c.dump();
+    }
 }
