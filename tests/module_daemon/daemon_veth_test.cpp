@@ -33,6 +33,7 @@
 #include "session_tagger.hpp"
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/drivers/shared_segment.hpp"
+#include "vdcbus/protocol/crc32c.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
 #include "vdcbus/protocol/ethernet.hpp"
 #include "vdcbus/protocol/management.hpp"
@@ -524,7 +525,9 @@ TEST(ModuleDaemonVeth, AnotherStationCannotReplayStopOrTakeOverTheModule) {
 // With the bus key (--auth-key), a station that sends with the master's own MAC and session
 // (what the freshness and ownership rules cannot tell apart) still commands nothing: its D
 // without a tag, or tagged with a key of its own, is refused before it is decoded, and the
-// master's tagged D acts every cycle. The module's replies carry its tag.
+// master's tagged D acts every cycle; nor does its STOP, RESET, takeover, garbage tag, or a
+// replay of the master's own ENABLE change the state. Each is counted by reason. The
+// module's replies carry its tag.
 TEST(ModuleDaemonVeth, WithTheBusKeyAForgerWithTheMastersMacCommandsNothing) {
     if (::geteuid() != 0) GTEST_FAIL() << "needs root (veth pair, AF_PACKET)";
     const std::string key_path = "/tmp/vdcmdkey" + std::to_string(::getpid()) + ".key";
@@ -560,10 +563,55 @@ TEST(ModuleDaemonVeth, WithTheBusKeyAForgerWithTheMastersMacCommandsNothing) {
         std::this_thread::sleep_for(std::chrono::milliseconds(8));
         EXPECT_EQ(slot.torque.load(), 1.5) << "cycle " << k;
     }
+    // The management attacks, all with the master's MAC and the session read off the wire: a
+    // broadcast STOP and a RESET untagged; a takeover (STOP, CONFIGURE into its own session,
+    // ENABLE) tagged with its own key; a D with a 255-byte garbage tag, with key id 0 and 1;
+    // and the master's own ENABLE of the bring-up played again.
+    const auto forge = [&](const drv::MacAddress& to, const p::Encoded& e, bool tag) {
+        ASSERT_TRUE(e.ok());
+        const p::Encoded out = tag ? p::add_auth_tag(buf, e.length, forger_key, master_mac) : e;
+        forger.send(to, std::span(buf).first(out.length));
+    };
+    forge(group, p::encode_state_command(buf, {50, session, 1, {}}, p::Profile::full32, p::kBroadcast,
+                                         p::StateCommandCode::stop), false);
+    forge(t.module.mac, p::encode_state_command(buf, {51, session, 1, {}}, p::Profile::full32, 1,
+                                                p::StateCommandCode::reset), false);
+    forge(group, p::encode_state_command(buf, {52, session, 1, {}}, p::Profile::full32, p::kBroadcast,
+                                         p::StateCommandCode::stop), true);
+    p::Configure takeover;
+    takeover.address = 1;
+    takeover.profile = p::Profile::full32;
+    takeover.session = 0x0BAD;
+    takeover.cycle_rate_hz = 100;
+    forge(t.module.mac, p::encode_configure(buf, {53, 0, 1, {}}, p::Profile::full32, 0, takeover), true);
+    forge(t.module.mac, p::encode_state_command(buf, {54, 0x0BAD, 1, {}}, p::Profile::full32, 1,
+                                                p::StateCommandCode::enable), true);
+    std::array<std::uint8_t, 255> garbage{};
+    garbage.fill(0xA7);
+    std::array<std::uint8_t, 600> big{};
+    for (int key_id : {0, 1}) {
+        const p::Encoded e =
+            p::encode_d(big, bus.cfg, {10, session, 2, garbage}, 1, std::span<const CommD>(&forged_d, 1));
+        ASSERT_TRUE(e.ok());
+        big[2] = static_cast<std::uint8_t>(big[2] | (key_id << p::kKeyIdShift));
+        const std::uint32_t crc = p::crc32c(std::span(big).first(e.length - 4));
+        for (std::size_t i = 0; i < 4; ++i) big[e.length - 4 + i] = static_cast<std::uint8_t>(crc >> (24 - 8 * i));
+        forger.send(group, std::span(big).first(e.length));
+    }
+    t.send(t.module.mac, p::encode_state_command(bus.tx, {1, session, 1, {}}, p::Profile::full32, 1,
+                                                 p::StateCommandCode::enable));  // the bring-up's ENABLE, again
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    EXPECT_EQ(slot.enabled.load(), 1u) << "a forged command stopped the module";
+    EXPECT_EQ(slot.torque.load(), 1.5);
+    send(group, p::encode_a_request(bus.tx, bus.cfg, {11, session, 2, {}}, 1, 1));
+    EXPECT_FALSE(bus.wait_for(p::MsgType::a_reply, 500).empty()) << "the master's next cycle was not answered";
     const auto j = t.stop_and_report();
     const auto& cnt = j["counters"];
     EXPECT_EQ(j["auth"], "required");
-    EXPECT_EQ(cnt["auth_no_tag"].get<long>(), 10) << cnt.dump();
-    EXPECT_EQ(cnt["auth_bad_tag"].get<long>(), 10) << cnt.dump();
+    EXPECT_EQ(j["session"].get<int>(), session) << cnt.dump();
+    EXPECT_EQ(cnt["auth_no_tag"].get<long>(), 12) << cnt.dump();    // 10 D, the STOP, the RESET
+    EXPECT_EQ(cnt["auth_bad_tag"].get<long>(), 13) << cnt.dump();   // 10 D, STOP, CONFIGURE, ENABLE
+    EXPECT_EQ(cnt["auth_wrong_key"].get<long>(), 2) << cnt.dump();  // the garbage tags
+    EXPECT_EQ(cnt["management_not_newer"].get<long>(), 1) << cnt.dump();
     EXPECT_EQ(cnt["torque_commands"].get<long>(), 10) << cnt.dump();
 }
