@@ -18,6 +18,7 @@
 #include "../core/kdl_reference.hpp"
 #include "csv_table.hpp"
 #include "debris.hpp"
+#include "hil_run.hpp"
 #include "naming.hpp"
 #include "process.hpp"
 #include "summary.hpp"
@@ -30,52 +31,17 @@ using nlohmann::json;
 constexpr double rate_hz = 1000.0;
 constexpr double period_s = 1.0 / rate_hz;
 
-struct HilRun {
-    pid_t pid = -1;
-    vdc::hil::ExitStatus status;
-    json report;
-    std::string output;
-    std::string logs;  // the run's --keep-logs directory
-};
+using vdc::test::HilRun;
 
-// Runs vdc-hil with `args` (plus --json and a test-unique bridge) as a child whose pid we know,
-// so the teardown check can look for exactly that run's namespaces, links, shm and processes.
-// The runs' directories (report, output, --keep-logs): removed after a passing test, kept for
-// a failing one (the fixture says where).
+// Runs vdc-hil with `args` (plus --json and a test-unique bridge: the tests may run next to a
+// user's `./vdcbus demo` on vdcbr0). The runs' directories (report, output, --keep-logs):
+// removed after a passing test, kept for a failing one (the fixture says where).
 std::vector<std::string> g_run_dirs;
 
 HilRun run_hil(const std::string& tag, std::vector<std::string> args) {
     const std::string dir = (fs::temp_directory_path() / ("vdc-hil-test-" + std::to_string(::getpid()) + "-" + tag)).string();
-    fs::remove_all(dir);
-    fs::create_directories(dir);
     g_run_dirs.push_back(dir);
-    const std::string json_path = dir + "/report.json", out_path = dir + "/output.txt";
-    // A bridge of our own: the tests may run next to a user's `./vdcbus demo` on vdcbr0.
-    const std::string bridge = "vdct" + std::to_string(::getpid() % 1000000);
-    std::vector<std::string> argv{VDC_HIL_BIN, "--json", json_path, "--bridge", bridge, "--keep-logs", dir + "/logs"};
-    argv.insert(argv.end(), args.begin(), args.end());
-    vdc::hil::Child child("vdc-hil", argv, out_path);
-    child.start();
-    HilRun r;
-    r.pid = child.pid();
-    r.logs = dir + "/logs";
-    // Wait for it; a run that hangs is stopped (SIGTERM: vdc-hil then tears down) and fails.
-    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(80);
-    while (!child.poll() && std::chrono::steady_clock::now() < until)
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    EXPECT_TRUE(child.poll().has_value()) << "vdc-hil did not finish within 80 s";
-    r.status = child.stop(std::chrono::milliseconds(30'000));
-    r.report = vdc::hil::read_json_file(json_path);
-    r.output = child.log_tail(60);
-    // Clean teardown, checked independently of the report's own "teardown" field.
-    const vdc::hil::Leftovers left = vdc::hil::scan_leftovers(r.pid);
-    EXPECT_TRUE(left.empty()) << "run " << r.pid << " left: " << left.describe();
-    EXPECT_FALSE(fs::exists("/sys/class/net/" + bridge)) << "bridge " << bridge << " left behind";
-    EXPECT_FALSE(fs::exists("/dev/shm/" + vdc::hil::shm_name(r.pid)));
-    std::error_code ec;
-    for (const auto& e : fs::directory_iterator("/run/netns", ec))
-        EXPECT_NE(e.path().filename().string().rfind(vdc::hil::run_prefix(r.pid) + "-", 0), 0u) << e.path();
-    return r;
+    return vdc::test::run_vdc_hil(VDC_HIL_BIN, dir, "vdct" + std::to_string(::getpid() % 1000000), args);
 }
 
 class Hil : public ::testing::Test {

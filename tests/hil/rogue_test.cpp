@@ -21,6 +21,7 @@
 
 #include "csv_table.hpp"
 #include "debris.hpp"
+#include "hil_run.hpp"
 #include "naming.hpp"
 #include "process.hpp"
 #include "summary.hpp"
@@ -35,12 +36,7 @@ constexpr double kForgedTorque = 90.0;  // vdc-rogue --torque: the spoofed D's v
 constexpr double kForgedPosition = 1.0; // vdc-rogue --position: the forged A reply's q of module 2
 constexpr int kModules = 3;
 
-struct HilRun {
-    pid_t pid = -1;
-    vdc::hil::ExitStatus status;
-    json report;
-    std::string output, logs;
-};
+using vdc::test::HilRun;
 
 std::vector<std::string> g_dirs;
 
@@ -49,34 +45,13 @@ std::string test_dir(const std::string& tag) {
     return d;
 }
 
-// vdc-hil with `args`, its own bridge, --json and --keep-logs; the run's namespaces, links, shm
-// and processes (the rogue's too) must be gone afterwards.
+// vdc-hil with `args` at this file's size (3 modules, 3 s, no floor), its own bridge; the
+// run's namespaces (the rogue's too), links, shm and processes must be gone afterwards.
 HilRun run_hil(const std::string& dir, std::vector<std::string> args) {
-    fs::remove_all(dir);
-    fs::create_directories(dir);
     g_dirs.push_back(dir);
-    const std::string bridge = "vdcr" + std::to_string(::getpid() % 1000000);
-    std::vector<std::string> argv{VDC_HIL_BIN, "--json", dir + "/report.json", "--bridge", bridge, "--keep-logs",
-                                  dir + "/logs", "--modules", std::to_string(kModules), "--duration", "3",
-                                  "--floor-cycles", "0"};
-    argv.insert(argv.end(), args.begin(), args.end());
-    vdc::hil::Child child("vdc-hil", argv, dir + "/output.txt");
-    child.start();
-    HilRun r;
-    r.pid = child.pid();
-    r.logs = dir + "/logs";
-    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(80);
-    while (!child.poll() && std::chrono::steady_clock::now() < until)
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    EXPECT_TRUE(child.poll().has_value()) << "vdc-hil did not finish within 80 s";
-    r.status = child.stop(std::chrono::milliseconds(30'000));
-    r.report = vdc::hil::read_json_file(dir + "/report.json");
-    r.output = child.log_tail(60);
-    const vdc::hil::Leftovers left = vdc::hil::scan_leftovers(r.pid);
-    EXPECT_TRUE(left.empty()) << "run " << r.pid << " left: " << left.describe();
-    EXPECT_FALSE(fs::exists("/run/netns/" + vdc::hil::rogue_namespace(r.pid)));
-    EXPECT_FALSE(fs::exists("/sys/class/net/" + bridge));
-    return r;
+    std::vector<std::string> all{"--modules", std::to_string(kModules), "--duration", "3", "--floor-cycles", "0"};
+    all.insert(all.end(), args.begin(), args.end());
+    return vdc::test::run_vdc_hil(VDC_HIL_BIN, dir, "vdcr" + std::to_string(::getpid() % 1000000), all);
 }
 
 class Rogue : public ::testing::Test {
