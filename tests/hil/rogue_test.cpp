@@ -192,17 +192,24 @@ void expect_black_channel_refusals(const HilRun& r) {
     }
 }
 
-// --auth required: nothing the rogue sends is used.
-TEST_F(Rogue, WithTheBusKeyNothingForgedIsUsedAndTheArmTracks) {
-    const std::string dir = test_dir("key");
+// The two runs of a test: the rogue listening and recording (the baseline, and the "previous
+// session"), then every attack, both with `--auth auth`.
+std::pair<HilRun, HilRun> baseline_and_attack(const std::string& tag, const std::string& auth) {
+    const std::string dir = test_dir(tag);
     const std::string pcap = dir + "-previous.pcap";
     fs::remove(pcap);
-    const HilRun base = record_run(dir + "-record", "required", pcap);
-    ASSERT_TRUE(base.status.ok());
-    HilRun r = run_hil(dir + "-attack", {"--auth", "required", "--rogue", rogue_attack_args(pcap)});
+    HilRun base = record_run(dir + "-record", auth, pcap);
+    HilRun r = run_hil(dir + "-attack", {"--auth", auth, "--rogue", rogue_attack_args(pcap)});
     print_counters("baseline (rogue listening)", base);
     print_counters("attacked", r);
     fs::remove(pcap);
+    return {std::move(base), std::move(r)};
+}
+
+// --auth required: nothing the rogue sends is used.
+TEST_F(Rogue, WithTheBusKeyNothingForgedIsUsedAndTheArmTracks) {
+    const auto [base, r] = baseline_and_attack("key", "required");
+    ASSERT_TRUE(base.status.ok());
     ASSERT_TRUE(r.report.is_object()) << r.output;
     const json& rg = r.report["rogue"];
     expect_every_attack_sent(rg);
@@ -260,15 +267,8 @@ TEST_F(Rogue, WithTheBusKeyNothingForgedIsUsedAndTheArmTracks) {
 // master's MAC, session and current cycle that arrives before the master's is the module's
 // D for the cycle, tagged or not: the arm is driven at the torque limit.
 TEST_F(Rogue, WithoutTheBusKeyTheSpoofedDDrivesTheArm) {
-    const std::string dir = test_dir("nokey");
-    const std::string pcap = dir + "-previous.pcap";
-    fs::remove(pcap);
-    const HilRun base = record_run(dir + "-record", "off", pcap);
+    const auto [base, r] = baseline_and_attack("nokey", "off");
     ASSERT_TRUE(base.status.ok());
-    HilRun r = run_hil(dir + "-attack", {"--auth", "off", "--rogue", rogue_attack_args(pcap)});
-    print_counters("baseline (rogue listening)", base);
-    print_counters("attacked", r);
-    fs::remove(pcap);
     ASSERT_TRUE(r.report.is_object()) << r.output;
     const json& rg = r.report["rogue"];
     expect_every_attack_sent(rg);
