@@ -56,6 +56,14 @@ bool take_reply(MasterRuntime& m, const proto::Decoded<Reply>& r, const drv::Add
         return false;
     }
     store(k, r.value.value);
+    // A running module's every reply says it is enabled and not in fault: one that is not has
+    // faulted (or was stopped) and its report was lost. It is a fault like a reported one.
+    const bool healthy = (r.value.status & proto::kPkgEnabled) != 0 && (r.value.status & proto::kPkgFault) == 0;
+    if (!m.held && !healthy && m.fault_module < 0) {
+        m.fault_module = k;
+        m.fault_bits = 0;
+        m.fault_in_reply = true;
+    }
     return replies.outstanding() == 0;
 }
 
@@ -124,6 +132,7 @@ std::optional<CycleOutcome> close_exchange(MasterRuntime& m, ReplyTracker& repli
     out.module = lost >= 0 ? lost : m.fault_module;
     out.count = lost >= 0 ? replies.consecutive(static_cast<std::size_t>(lost)) : 0;
     out.fault_bits = m.fault_bits;
+    out.fault_in_reply = lost < 0 && m.fault_in_reply;
     return end_cycle(m, now_ns, out);
 }
 
@@ -171,6 +180,7 @@ bool accept_reply(MasterRuntime& m, const proto::MessageView& v, const drv::Addr
                 (r.value.body.state == proto::ModuleState::fault || r.value.body.reason == proto::ReportReason::fault_raised)) {
                 m.fault_module = k;
                 m.fault_bits = r.value.body.fault_bits;
+                m.fault_in_reply = false;
                 return m.phase != CyclePhase::idle;  // close the open exchange now: the arm stops
             }
             return false;

@@ -423,6 +423,9 @@ void MasterNode::on_management(const proto::MessageView& v, const drv::Address& 
             if (!d.ok()) { ++c.rejected_frames; return; }
             const auto offset = static_cast<std::uint32_t>(s->info.descriptor_text.size());
             if (d.value.body.offset != offset) { ++c.late_replies; return; }  // a retry's twin
+            if (d.value.body.total_length > kMaxDescriptorBytes || (s->have_total && d.value.body.total_length != s->descriptor_total))
+                return fail(1, "module " + label(s->info) + ": " + descriptor_size_problem(s->have_total, s->descriptor_total,
+                                                                                         d.value.body.total_length));
             s->descriptor_total = d.value.body.total_length;
             s->have_total = true;
             s->info.descriptor_text.append(reinterpret_cast<const char*>(d.value.body.chunk.data()), d.value.body.chunk.size());
@@ -662,6 +665,8 @@ std::string MasterNode::describe(const CycleOutcome& o) const {
     if (o.stop == StopKind::none || o.module < 0) return {};
     const auto& mod = slots_[static_cast<std::size_t>(o.module)].info;
     const std::string who = "module " + mod.name + " (address " + std::to_string(mod.address) + ")";
+    if (o.stop == StopKind::fault && o.fault_in_reply)
+        return who + " is in fault: its reply says so (FAULT set or ENABLED clear) and no fault report arrived";
     if (o.stop == StopKind::fault) {
         char bits[16];
         std::snprintf(bits, sizeof bits, "0x%08x", o.fault_bits);

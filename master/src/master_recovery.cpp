@@ -124,6 +124,9 @@ void MasterNode::on_recovery(const proto::MessageView& v, const drv::Address& so
             if (!d.ok()) { ++c.rejected_frames; return; }
             ModuleSlot& s = *it;
             if (d.value.body.offset != s.spare.descriptor_text.size()) { ++c.late_replies; return; }
+            const bool known = !s.spare.descriptor_text.empty();
+            if (d.value.body.total_length > kMaxDescriptorBytes || (known && d.value.body.total_length != s.descriptor_total))
+                return refuse(s, descriptor_size_problem(known, s.descriptor_total, d.value.body.total_length), now_ns);
             s.descriptor_total = d.value.body.total_length;
             s.spare.descriptor_text.append(reinterpret_cast<const char*>(d.value.body.chunk.data()), d.value.body.chunk.size());
             s.pending = {};
@@ -424,6 +427,7 @@ void MasterNode::finish_resume(std::int64_t now_ns) {
     m.c_replies.forget_misses();
     m.fault_module = -1;
     m.fault_bits = 0;
+    m.fault_in_reply = false;
     for (std::size_t k = 0; k < m.n; ++k) m.qd_filter[k].reset();
     if (m.controller == Controller::pid) {
         std::vector<ModuleDescriptor> desc;

@@ -6,10 +6,19 @@
 #include <cmath>
 
 #include "vdcbus/master/descriptor_compare.hpp"
+#include "vdcbus/master/limits.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 
 namespace vdc::master {
 std::string label(const ModuleInfo& m) { return m.name + " (" + drv::to_string(m.station) + ")"; }
+
+std::string descriptor_size_problem(bool known, std::uint32_t before, std::uint32_t now) {
+    if (known && now != before)
+        return "its descriptor's total length changed from " + std::to_string(before) + " to " + std::to_string(now) +
+               " bytes between chunks";
+    return "it announces a descriptor of " + std::to_string(now) + " bytes, more than the " +
+           std::to_string(kMaxDescriptorBytes) + " a master reads (a broken or foreign module?)";
+}
 
 
 const char* to_string(Controller c) {

@@ -23,6 +23,43 @@ namespace {
 
 constexpr const char* kFinite = "a finite number";
 
+// Plausibility bounds (docs/robot-file.md, "Bounds"): far beyond any module of a modular arm,
+// yet a value off by orders of magnitude (or 1e300, which would make every safety clamp a
+// no-op) is refused instead of driving the arm.
+namespace bound {
+constexpr double length = 10.0;           // m: frame offsets, centres of mass
+constexpr double angle = 10.0;            // rad: rpy angles
+constexpr double mass = 1000.0;           // kg, each link
+constexpr double inertia = 1000.0;        // kg·m², each tensor entry and the rotor inertia
+constexpr double torque = 1e4;            // N·m: torque limit, friction, offset, rated torque
+constexpr double damping = 1e4;           // N·m·s/rad: viscous friction
+constexpr double velocity = 100.0;        // rad/s: velocity limit
+constexpr double joint_position = 1000.0; // rad: position limits and offsets (multi-turn joints)
+constexpr double gear_ratio = 1e6;
+constexpr double gravity = 100.0;         // m/s², each component
+constexpr double gain = 1e6;              // control gains, in their units
+constexpr double scale = 1e6;             // wire full scales, in their units
+}  // namespace bound
+
+std::string bound_text(double b) {
+    if (b == std::floor(b) && b < 1e15) return std::to_string(static_cast<long long>(b));  // 1000000, not 1e+06
+    std::ostringstream o;
+    o << b;
+    return o.str();
+}
+
+// What a bounded value allows, as the messages say it (also for a missing key).
+std::string positive_text(double max, const char* unit) { return std::string(kFinite) + " > 0 and <= " + bound_text(max) + unit; }
+std::string non_negative_text(double max, const char* unit) {
+    return std::string(kFinite) + " >= 0 and <= " + bound_text(max) + unit;
+}
+std::string within_text(double max, const char* unit) {
+    return std::string(kFinite) + " in [-" + bound_text(max) + ", " + bound_text(max) + "]" + unit;
+}
+std::string vec3_text(double max, const char* unit) {
+    return "a list of 3 finite numbers in [-" + bound_text(max) + ", " + bound_text(max) + "]" + unit;
+}
+
 std::string join(std::initializer_list<const char*> items) {
     std::string out;
     for (const char* s : items) {
@@ -68,7 +105,7 @@ public:
         if (!n.IsMap()) fail(n, path, "expected a mapping, got " + node_kind(n), "a mapping with keys " + join(allowed));
         std::set<std::string> seen;
         for (auto it = n.begin(); it != n.end(); ++it) {
-            const YAML::Node& k = it->first;
+            const YAML::Node k = it->first;  // a copy: it->first lives in the iterator's temporary proxy
             if (!k.IsScalar()) fail(k, path, "a key that is not a plain name", join(allowed));
             const std::string name = k.Scalar();
             if (std::find_if(allowed.begin(), allowed.end(),
@@ -109,17 +146,27 @@ public:
         fail(n, key, "'" + s + "' is not a number", allowed);
     }
 
-    double positive(const YAML::Node& n, const std::string& key, const std::string& unit) const {
-        const std::string allowed = std::string(kFinite) + " > 0" + unit;
+    double positive(const YAML::Node& n, const std::string& key, const std::string& unit, double max) const {
+        const std::string allowed = positive_text(max, unit.c_str());
         const double v = number(n, key, allowed);
         if (!(v > 0.0)) fail(n, key, "must be > 0, got " + n.Scalar(), allowed);
+        if (!(v <= max)) fail(n, key, "implausibly large: " + n.Scalar(), allowed);
         return v;
     }
 
-    double non_negative(const YAML::Node& n, const std::string& key, const std::string& unit) const {
-        const std::string allowed = std::string(kFinite) + " >= 0" + unit;
+    double non_negative(const YAML::Node& n, const std::string& key, const std::string& unit, double max) const {
+        const std::string allowed = non_negative_text(max, unit.c_str());
         const double v = number(n, key, allowed);
         if (!(v >= 0.0)) fail(n, key, "must be >= 0, got " + n.Scalar(), allowed);
+        if (!(v <= max)) fail(n, key, "implausibly large: " + n.Scalar(), allowed);
+        return v;
+    }
+
+    // A finite number of magnitude at most `max`.
+    double within(const YAML::Node& n, const std::string& key, const std::string& unit, double max) const {
+        const std::string allowed = within_text(max, unit.c_str());
+        const double v = number(n, key, allowed);
+        if (!(std::abs(v) <= max)) fail(n, key, "implausibly large: " + n.Scalar(), allowed);
         return v;
     }
 
@@ -136,8 +183,13 @@ public:
         return out;
     }
 
-    Vec3 vec3(const YAML::Node& n, const std::string& key, const std::string& unit) const {
-        const auto v = numbers(n, key, 3, "a list of 3 finite numbers" + unit);
+    // Three finite numbers, each of magnitude at most `max`.
+    Vec3 vec3(const YAML::Node& n, const std::string& key, const std::string& unit, double max) const {
+        const std::string allowed = vec3_text(max, unit.c_str());
+        const auto v = numbers(n, key, 3, allowed);
+        for (std::size_t i = 0; i < 3; ++i)
+            if (!(std::abs(v[i]) <= max))
+                fail(n[i], key + "[" + std::to_string(i) + "]", "implausibly large: " + n[i].Scalar(), allowed);
         return {v[0], v[1], v[2]};
     }
 
@@ -166,8 +218,9 @@ public:
     Pose frame(const YAML::Node& n, const std::string& key, Vec3& rpy) const {
         check_map(n, key, {"xyz", "rpy"});
         Pose pose;
-        pose.p = vec3(require(n, key, "xyz", "a list of 3 finite numbers (m)"), child(key, "xyz"), " (m)");
-        rpy = vec3(require(n, key, "rpy", "a list of 3 finite numbers (rad)"), child(key, "rpy"), " (rad: roll, pitch, yaw)");
+        pose.p = vec3(require(n, key, "xyz", vec3_text(bound::length, " (m)")), child(key, "xyz"), " (m)", bound::length);
+        rpy = vec3(require(n, key, "rpy", vec3_text(bound::angle, " (rad: roll, pitch, yaw)")), child(key, "rpy"), " (rad: roll, pitch, yaw)",
+                   bound::angle);
         pose.R = rpy_to_matrix(rpy);
         return pose;
     }
@@ -175,14 +228,14 @@ public:
     RigidBody link(const YAML::Node& n, const std::string& key) const {
         check_map(n, key, {"mass", "com", "inertia"});
         RigidBody body;
-        body.mass = positive(require(n, key, "mass", "a finite number > 0 (kg)"), child(key, "mass"), " (kg)");
-        body.com = vec3(require(n, key, "com", "a list of 3 finite numbers (m)"), child(key, "com"), " (m)");
+        body.mass = positive(require(n, key, "mass", positive_text(bound::mass, " (kg)")), child(key, "mass"), " (kg)", bound::mass);
+        body.com = vec3(require(n, key, "com", vec3_text(bound::length, " (m)")), child(key, "com"), " (m)", bound::length);
         const std::string ikey = child(key, "inertia");
         const YAML::Node in = require(n, key, "inertia", "a mapping with keys ixx, iyy, izz, ixy, ixz, iyz");
         check_map(in, ikey, {"ixx", "iyy", "izz", "ixy", "ixz", "iyz"});
         auto entry = [&](const char* k) {
-            return number(require(in, ikey, k, std::string(kFinite) + " (kg·m²)"), child(ikey, k),
-                          std::string(kFinite) + " (kg·m²)");
+            return within(require(in, ikey, k, within_text(bound::inertia, " (kg·m²)")), child(ikey, k), " (kg·m²)",
+                          bound::inertia);
         };
         const double ixx = entry("ixx"), iyy = entry("iyy"), izz = entry("izz");
         const double ixy = entry("ixy"), ixz = entry("ixz"), iyz = entry("iyz");
@@ -228,9 +281,9 @@ public:
         }
         if (const YAML::Node v = n["gear_ratio"]; v.IsDefined())
             s.gear_ratio = positive(v, child(key, "gear_ratio"),
-                                    " (motor revolutions per joint revolution; the sign is direction's)");
+                                    " (motor revolutions per joint revolution; the sign is direction's)", bound::gear_ratio);
         if (const YAML::Node v = n["position_offset"]; v.IsDefined())
-            s.position_offset = number(v, child(key, "position_offset"), std::string(kFinite) + " (rad at the joint)");
+            s.position_offset = within(v, child(key, "position_offset"), " (rad at the joint)", bound::joint_position);
         if (const YAML::Node v = n["direction"]; v.IsDefined()) {
             const std::string k = child(key, "direction");
             const std::string allowed = "1 or -1 (-1: the motor turns against the joint's z axis)";
@@ -239,17 +292,17 @@ public:
             s.direction = d > 0 ? 1 : -1;
         }
         if (const YAML::Node v = n["rated_torque"]; v.IsDefined())
-            s.rated_torque = positive(v, child(key, "rated_torque"), " (N·m at the motor)");
+            s.rated_torque = positive(v, child(key, "rated_torque"), " (N·m at the motor)", bound::torque);
         return s;
     }
 
     Drive drive(const YAML::Node& n, const std::string& key) const {
         check_map(n, key, {"rotor_inertia", "coulomb", "viscous", "offset", "scaling"});
         Drive d;
-        d.rotor_inertia = non_negative(require(n, key, "rotor_inertia", "a finite number >= 0 (kg·m²)"), child(key, "rotor_inertia"), " (kg·m², reflected to the joint)");
-        d.coulomb = non_negative(require(n, key, "coulomb", "a finite number >= 0 (N·m)"), child(key, "coulomb"), " (N·m)");
-        d.viscous = non_negative(require(n, key, "viscous", "a finite number >= 0 (N·m·s/rad)"), child(key, "viscous"), " (N·m·s/rad)");
-        d.offset = number(require(n, key, "offset", "a finite number (N·m)"), child(key, "offset"), std::string(kFinite) + " (N·m)");
+        d.rotor_inertia = non_negative(require(n, key, "rotor_inertia", non_negative_text(bound::inertia, " (kg·m², reflected to the joint)")), child(key, "rotor_inertia"), " (kg·m², reflected to the joint)", bound::inertia);
+        d.coulomb = non_negative(require(n, key, "coulomb", non_negative_text(bound::torque, " (N·m)")), child(key, "coulomb"), " (N·m)", bound::torque);
+        d.viscous = non_negative(require(n, key, "viscous", non_negative_text(bound::damping, " (N·m·s/rad)")), child(key, "viscous"), " (N·m·s/rad)", bound::damping);
+        d.offset = within(require(n, key, "offset", within_text(bound::torque, " (N·m)")), child(key, "offset"), " (N·m)", bound::torque);
         if (const YAML::Node sc = n["scaling"]; sc.IsDefined()) d.scaling = scaling(sc, child(key, "scaling"));
         return d;
     }
@@ -258,14 +311,18 @@ public:
         check_map(n, key, {"position", "velocity", "torque"});
         JointLimits lim;
         const std::string pkey = child(key, "position");
-        const std::string pallowed = "[min, max], finite, min < max (rad)";
+        const std::string pallowed = "[min, max], finite, min < max, each in [-" + bound_text(bound::joint_position) +
+                                     ", " + bound_text(bound::joint_position) + "] (rad)";
         const YAML::Node pos = require(n, key, "position", pallowed);
         const auto p = numbers(pos, pkey, 2, pallowed);
         if (!(p[0] < p[1])) fail(pos, pkey, "min must be < max, got [" + pos[0].Scalar() + ", " + pos[1].Scalar() + "]", pallowed);
+        for (std::size_t i = 0; i < 2; ++i)
+            if (!(std::abs(p[i]) <= bound::joint_position))
+                fail(pos[i], pkey + "[" + std::to_string(i) + "]", "implausibly large: " + pos[i].Scalar(), pallowed);
         lim.position_min = p[0];
         lim.position_max = p[1];
-        lim.velocity = positive(require(n, key, "velocity", "a finite number > 0 (rad/s)"), child(key, "velocity"), " (rad/s)");
-        lim.torque = positive(require(n, key, "torque", "a finite number > 0 (N·m)"), child(key, "torque"), " (N·m)");
+        lim.velocity = positive(require(n, key, "velocity", positive_text(bound::velocity, " (rad/s)")), child(key, "velocity"), " (rad/s)", bound::velocity);
+        lim.torque = positive(require(n, key, "torque", positive_text(bound::torque, " (N·m)")), child(key, "torque"), " (N·m)", bound::torque);
         return lim;
     }
 
@@ -281,7 +338,7 @@ public:
                 fail(mount, child(key, "mount_rpy"), "mount_rpy is not allowed on the first module",
                      "mount_rpy on the second and later modules only; the first module's pose is base_mount");
             }
-            m.mount_rpy = vec3(mount, child(key, "mount_rpy"), " (rad: roll, pitch, yaw)");
+            m.mount_rpy = vec3(mount, child(key, "mount_rpy"), " (rad: roll, pitch, yaw)", bound::angle);
             m.mount_R = rpy_to_matrix(m.mount_rpy);
         }
         m.joint_frame = frame(require(n, key, "joint_frame", "{xyz: [x,y,z], rpy: [r,p,y]}"), child(key, "joint_frame"), m.joint_rpy);
@@ -312,7 +369,7 @@ public:
             check_map(s, skey, {"position", "joint_velocity", "linear_velocity", "angular_velocity",
                                 "gravity", "force", "moment", "torque"});
             auto scale = [&](const char* k, double& out, const char* unit) {
-                if (const YAML::Node v = s[k]; v.IsDefined()) out = positive(v, child(skey, k), unit);
+                if (const YAML::Node v = s[k]; v.IsDefined()) out = positive(v, child(skey, k), unit, bound::scale);
             };
             proto::WireScales& w = cfg.scales;
             scale("position", w.position, " (rad)");
@@ -349,9 +406,9 @@ public:
         check_map(n, key, {"lambda", "link_gain_linear", "link_gain_angular", "joint_gain",
                            "adaptation", "link_update_gain", "joint_update_gain", "bound_fraction"});
         ControlGains g;
-        if (const YAML::Node v = n["lambda"]; v.IsDefined()) g.lambda = positive(v, child(key, "lambda"), " (1/s)");
+        if (const YAML::Node v = n["lambda"]; v.IsDefined()) g.lambda = positive(v, child(key, "lambda"), " (1/s)", bound::gain);
         auto nn = [&](const char* k, double& out, const char* unit) {
-            if (const YAML::Node v = n[k]; v.IsDefined()) out = non_negative(v, child(key, k), unit);
+            if (const YAML::Node v = n[k]; v.IsDefined()) out = non_negative(v, child(key, k), unit, bound::gain);
         };
         nn("link_gain_linear", g.link_gain_linear, " (N·s/m)");
         nn("link_gain_angular", g.link_gain_angular, " (N·m·s/rad)");
@@ -373,7 +430,8 @@ public:
         RobotDescription r;
         r.source_file = file_;
         r.name = name(require(root, "", "name", "a robot name"), "name");
-        r.gravity = vec3(require(root, "", "gravity", "a list of 3 finite numbers (m/s²)"), "gravity", " (m/s², base frame)");
+        r.gravity = vec3(require(root, "", "gravity", vec3_text(bound::gravity, " (m/s², base frame)")), "gravity", " (m/s², base frame)",
+                         bound::gravity);
         if (const YAML::Node b = root["base_mount"]; b.IsDefined()) r.base_mount = frame(b, "base_mount", r.base_mount_rpy);
         const YAML::Node mods = require(root, "", "modules", "a non-empty list of modules");
         if (!mods.IsSequence()) fail(mods, "modules", "expected a list, got " + node_kind(mods), "a non-empty list of modules");

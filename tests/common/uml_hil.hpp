@@ -67,6 +67,8 @@ inline HilRun run_hil(const std::string& tag, const std::vector<std::string>& ar
     HilRun r;
     r.logs = tmp_dir() + "/vdc-uml-hil-" + std::to_string(::getpid()) + "-" + tag;
     const std::string json_path = r.logs + ".json", out_path = r.logs + ".out";
+    // The guest's pids repeat from boot to boot: a directory of an earlier boot's run may be there.
+    (void)std::system(("rm -rf " + r.logs).c_str());
     std::ostringstream cmd;
     cmd << kHil << " --quiet --floor-cycles 0 --bridge vdcbrcan --keep-logs " << r.logs << " --json " << json_path
         << " --clock lockstep --rate " << rate << " --auto-resume";

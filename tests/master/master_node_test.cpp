@@ -12,6 +12,7 @@
 #include "virtual_arm.hpp"
 #include "vdcbus/core/in_process_arm.hpp"
 #include "vdcbus/master/master_run.hpp"
+#include "vdcbus/protocol/crc32c.hpp"
 #include "vdcbus/protocol/cyclic.hpp"
 
 using namespace vdc;
@@ -203,6 +204,53 @@ TEST(MasterNode, WithTheBusKeyRepliesOfAnEarlierSessionAreRefused) {
     EXPECT_EQ(c.auth_bad_tag, played);
     EXPECT_EQ(c.duplicate_replies, 0u) << "a reply of the first run was taken for the module's";
     EXPECT_EQ(arm.node->phase(), MasterPhase::running);
+}
+
+// A module faults and its fault reports are lost: its A and C replies still say so (FAULT set,
+// ENABLED clear in the package status), and the master stops the arm on the first of them,
+// naming the module and how it knew, instead of driving on with a joint that applies nothing.
+TEST(MasterNode, AFaultWhoseReportIsLostIsSeenInTheModulesReplies) {
+    const RobotDescription r = demo(3);
+    test::VirtualArm arm(r, with_hold(options(r), 50));
+    ASSERT_EQ(arm.start_up(), MasterPhase::running) << arm.node->error();
+    ASSERT_TRUE(arm.run_cycles(100));
+    arm.rewrite_module_frame = [](std::size_t k, std::vector<std::uint8_t>& b) {  // m2's reports are lost from now on
+        if (k == 1 && b.size() > 1 && b[1] == static_cast<std::uint8_t>(proto::MsgType::status_report)) b.clear();
+    };
+    arm.joints[1]->fault_bits = drv::fault::over_current;  // latched: module m2 faults and says so only in its replies
+    const std::uint64_t at = arm.node->runtime().cycles_run;
+    arm.run_until([&] { return arm.finished(); }, 1'000'000'000);
+    EXPECT_EQ(arm.node->phase(), MasterPhase::done);
+    EXPECT_EQ(arm.node->outcome().stop, StopKind::fault);
+    EXPECT_TRUE(arm.node->outcome().fault_in_reply);
+    EXPECT_EQ(arm.node->outcome().module, 1);
+    EXPECT_LE(arm.node->runtime().cycles_run - at, 2u) << "the master drove on with a faulted module";
+    EXPECT_EQ(arm.node->describe(arm.node->outcome()),
+              "module m2 (address 2) is in fault: its reply says so (FAULT set or ENABLED clear) and no fault report arrived");
+}
+
+// A module that announces a descriptor of 4 GiB (or changes its total length between chunks):
+// the master stops reading at once and says why, instead of holding whatever it is sent.
+TEST(MasterNode, ADescriptorBeyondTheCapOrOfChangingLengthIsRefused) {
+    const RobotDescription r = demo(3);
+    for (const std::uint32_t total : {0xFFFFFFFFu, 0u}) {
+        test::VirtualArm arm(r, options(r));
+        int chunks = 0;
+        arm.rewrite_module_frame = [&](std::size_t k, std::vector<std::uint8_t>& b) {
+            if (k != 1 || b.size() < 24 || b[1] != static_cast<std::uint8_t>(proto::MsgType::descriptor_read_reply)) return;
+            // total_length at payload offset 4; the second test changes it on the second chunk
+            const std::uint32_t t = total != 0 ? total : (chunks++ == 0 ? 0x9000u : 0x9001u);
+            for (int i = 0; i < 4; ++i) b[16 + 4 + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(t >> (24 - 8 * i));
+            const std::uint32_t crc = proto::crc32c(std::span<const std::uint8_t>(b).first(b.size() - 4));
+            for (int i = 0; i < 4; ++i) b[b.size() - 4 + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(crc >> (24 - 8 * i));
+        };
+        EXPECT_EQ(arm.start_up(), MasterPhase::failed);
+        EXPECT_EQ(arm.node->exit_code(), 1);
+        const std::string want = total != 0 ? "announces a descriptor of 4294967295 bytes, more than the 262144"
+                                            : "total length changed from 36864 to 36865 bytes";
+        EXPECT_NE(arm.node->error().find(want), std::string::npos) << arm.node->error();
+        EXPECT_NE(arm.node->error().find("module m2"), std::string::npos) << arm.node->error();
+    }
 }
 
 // A master with the bus key and modules without it: every answer comes untagged and is

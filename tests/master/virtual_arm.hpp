@@ -222,6 +222,9 @@ public:
     // Called with each frame the master sends (before it is delivered) and with each cycle's
     // start; tests record what crossed the wire.
     std::function<void(const master::TxFrame&)> on_master_frame;
+    // Changes each frame module k sends before it is delivered (a broken or foreign module);
+    // clearing it drops the frame.
+    std::function<void(std::size_t, std::vector<std::uint8_t>&)> rewrite_module_frame;
     // Called with each frame module k sends to the master (before it is delivered).
     std::function<void(std::size_t, const std::vector<std::uint8_t>&)> on_module_frame;
     // With a key: the memo the modules share for group frames' tags (proto::TagMemo).
@@ -259,8 +262,10 @@ private:
         const ModuleFaults& f = faults[k];
         if (f.silent || f.unplugged) return;
         for (std::size_t i = 0; i < n; ++i) {
-            const std::vector<std::uint8_t> bytes(out[i].bytes.begin(),
-                                                  out[i].bytes.begin() + static_cast<std::ptrdiff_t>(out[i].length));
+            std::vector<std::uint8_t> bytes(out[i].bytes.begin(),
+                                            out[i].bytes.begin() + static_cast<std::ptrdiff_t>(out[i].length));
+            if (rewrite_module_frame) rewrite_module_frame(k, bytes);
+            if (bytes.empty()) continue;  // the rewrite dropped it
             const drv::MacAddress src = f.wrong_source ? drv::MacAddress{0x02, 0, 0, 0, 0x0e, 0x0e} : module_mac(k);
             if (on_module_frame) on_module_frame(k, bytes);
             push(now + latency_ns + f.extra_delay_ns, {-1, bytes, {src, 0}, true});

@@ -105,7 +105,7 @@ TEST(RobotFileErrors, MissingRequiredKey) {
     const std::string t = edit("      mass: 1.5\n", "", 0);
     // The missing key is reported at the mapping that lacks it (distal_link's first line).
     expect_error(t, line_of(t, "      com: [0, -0.04, 0]"), "modules[0].distal_link.mass",
-                 "missing required key 'mass'", "> 0 (kg)");
+                 "missing required key 'mass'", "> 0 and <= 1000 (kg)");
 }
 
 TEST(RobotFileErrors, UnknownKeyListsAllowed) {
@@ -123,11 +123,11 @@ TEST(RobotFileErrors, DuplicateKey) {
 
 TEST(RobotFileErrors, WrongTypeOrNonNumeric) {
     const std::string t = edit("mass: 1.5", "mass: heavy", 0);
-    expect_error(t, line_of(t, "heavy"), "modules[0].distal_link.mass", "'heavy' is not a number", "> 0 (kg)");
+    expect_error(t, line_of(t, "heavy"), "modules[0].distal_link.mass", "'heavy' is not a number", "> 0 and <= 1000 (kg)");
     const std::string q = edit("mass: 1.5", "mass: \"1.5\"", 0);
-    expect_error(q, line_of(q, "\"1.5\""), "modules[0].distal_link.mass", "quoted string", "> 0 (kg)");
+    expect_error(q, line_of(q, "\"1.5\""), "modules[0].distal_link.mass", "quoted string", "> 0 and <= 1000 (kg)");
     const std::string l = edit("velocity: 2.0", "velocity: [2.0]", 1);
-    expect_error(l, line_of(l, "[2.0]"), "modules[1].limits.velocity", "got a list", "> 0 (rad/s)");
+    expect_error(l, line_of(l, "[2.0]"), "modules[1].limits.velocity", "got a list", "> 0 and <= 100 (rad/s)");
     expect_error("name: t\ngravity: [0, 0, -9.81]\nmodules: 3\n", 3, "modules", "expected a list",
                  "non-empty list");
 }
@@ -135,25 +135,49 @@ TEST(RobotFileErrors, WrongTypeOrNonNumeric) {
 TEST(RobotFileErrors, WrongVectorLength) {
     const std::string t = edit("com: [0, 0, 0.03]", "com: [0, 0.03]", 1);
     expect_error(t, line_of(t, "[0, 0.03]"), "modules[1].proximal_link.com", "expected 3 numbers, got 2",
-                 "3 finite numbers (m)");
+                 "3 finite numbers in [-10, 10] (m)");
     const std::string g = edit("gravity: [0, 0, -9.81]", "gravity: [0, -9.81]");
-    expect_error(g, 2, "gravity", "expected 3 numbers, got 2", "3 finite numbers (m/s²");
+    expect_error(g, 2, "gravity", "expected 3 numbers, got 2", "3 finite numbers in [-100, 100] (m/s²");
 }
 
 TEST(RobotFileErrors, NonFinite) {
     const std::string t = edit("xyz: [0, 0, 0.09]", "xyz: [0, .inf, 0.09]", 0);
-    expect_error(t, line_of(t, ".inf"), "modules[0].tip_frame.xyz[1]", "non-finite", "finite numbers (m)");
+    expect_error(t, line_of(t, ".inf"), "modules[0].tip_frame.xyz[1]", "non-finite", "finite numbers in [-10, 10] (m)");
     const std::string g = edit("gravity: [0, 0, -9.81]", "gravity: [0, 0, .nan]");
     expect_error(g, 2, "gravity[2]", "non-finite", "finite numbers");
     const std::string big = edit("offset: 0", "offset: 1e999", 1);
-    expect_error(big, line_of(big, "1e999"), "modules[1].drive.offset", "out of range", "finite number (N·m)");
+    expect_error(big, line_of(big, "1e999"), "modules[1].drive.offset", "out of range", "finite number in [-10000, 10000] (N·m)");
 }
 
 TEST(RobotFileErrors, NonPositiveMass) {
     const std::string t = edit("mass: 1.1", "mass: 0", 0);
-    expect_error(t, line_of(t, "mass: 0"), "modules[0].proximal_link.mass", "must be > 0, got 0", "> 0 (kg)");
+    expect_error(t, line_of(t, "mass: 0"), "modules[0].proximal_link.mass", "must be > 0, got 0", "> 0 and <= 1000 (kg)");
     const std::string n = edit("mass: 1.5", "mass: -2", 1);
-    expect_error(n, line_of(n, "mass: -2"), "modules[1].distal_link.mass", "must be > 0", "> 0 (kg)");
+    expect_error(n, line_of(n, "mass: -2"), "modules[1].distal_link.mass", "must be > 0", "> 0 and <= 1000 (kg)");
+}
+
+// Values far outside any module of a modular arm (1e300 would turn every clamp into a no-op)
+// are refused naming the bound (docs/robot-file.md, "Bounds").
+TEST(RobotFileErrors, ImplausibleValuesAreRefusedNamingTheBound) {
+    const std::string m = edit("mass: 1.1", "mass: 1e300", 0);
+    expect_error(m, line_of(m, "mass: 1e300"), "modules[0].proximal_link.mass", "implausibly large: 1e300",
+                 "> 0 and <= 1000 (kg)");
+    const std::string tq = edit("torque: 11.0", "torque: 1e308", 1);
+    expect_error(tq, line_of(tq, "torque: 1e308"), "modules[1].limits.torque", "implausibly large: 1e308",
+                 "> 0 and <= 10000 (N·m)");
+    const std::string v = edit("velocity: 2.0", "velocity: 5e3", 0);
+    expect_error(v, line_of(v, "velocity: 5e3"), "modules[0].limits.velocity", "implausibly large", "<= 100 (rad/s)");
+    const std::string p = edit("position: [-2.9, 2.9]", "position: [-2.9, 1e6]", 0);
+    expect_error(p, line_of(p, "[-2.9, 1e6]"), "modules[0].limits.position[1]", "implausibly large: 1e6",
+                 "each in [-1000, 1000] (rad)");
+    const std::string i = edit("ixx: 0.001", "ixx: 5e3", 0);
+    expect_error(i, line_of(i, "ixx: 5e3"), "modules[0].proximal_link.inertia.ixx", "implausibly large",
+                 "in [-1000, 1000] (kg·m²)");
+    const std::string c = edit("com: [0, 0, 0.03]", "com: [1e20, 0, 0.03]", 0);
+    expect_error(c, line_of(c, "com: [1e20"), "modules[0].proximal_link.com[0]", "implausibly large: 1e20",
+                 "3 finite numbers in [-10, 10] (m)");
+    const std::string g = edit("gravity: [0, 0, -9.81]", "gravity: [0, 0, -981]", 0);
+    expect_error(g, line_of(g, "-981]"), "gravity[2]", "implausibly large", "in [-100, 100] (m/s², base frame)");
 }
 
 TEST(RobotFileErrors, InertiaNotPositiveDefinite) {
@@ -184,22 +208,22 @@ TEST(RobotFileErrors, FlatPlateOnTheTriangleBoundaryIsAccepted) {
 
 TEST(RobotFileErrors, BadLimits) {
     const std::string p = edit("position: [-2.9, 2.9]", "position: [1.0, 1.0]", 0);
-    expect_error(p, line_of(p, "[1.0, 1.0]"), "modules[0].limits.position", "min must be < max", "min < max (rad)");
+    expect_error(p, line_of(p, "[1.0, 1.0]"), "modules[0].limits.position", "min must be < max", "min < max, each in [-1000, 1000] (rad)");
     const std::string l = edit("position: [-2.9, 2.9]", "position: [-2.9]", 1);
     expect_error(l, line_of(l, "[-2.9]"), "modules[1].limits.position", "expected 2 numbers", "[min, max]");
     const std::string v = edit("velocity: 2.0", "velocity: 0", 0);
-    expect_error(v, line_of(v, "velocity: 0"), "modules[0].limits.velocity", "must be > 0", "> 0 (rad/s)");
+    expect_error(v, line_of(v, "velocity: 0"), "modules[0].limits.velocity", "must be > 0", "> 0 and <= 100 (rad/s)");
     const std::string tq = edit("torque: 11.0", "torque: -11", 1);
-    expect_error(tq, line_of(tq, "torque: -11"), "modules[1].limits.torque", "must be > 0", "> 0 (N·m)");
+    expect_error(tq, line_of(tq, "torque: -11"), "modules[1].limits.torque", "must be > 0", "> 0 and <= 10000 (N·m)");
 }
 
 TEST(RobotFileErrors, BadDrive) {
     const std::string t = edit("viscous: 0.8", "viscous: -0.1", 1);
-    expect_error(t, line_of(t, "viscous: -0.1"), "modules[1].drive.viscous", "must be >= 0", ">= 0 (N·m·s/rad)");
+    expect_error(t, line_of(t, "viscous: -0.1"), "modules[1].drive.viscous", "must be >= 0", ">= 0 and <= 10000 (N·m·s/rad)");
     const std::string r = edit("rotor_inertia: 0.05", "rotor_inertia: -1e-3", 0);
-    expect_error(r, line_of(r, "-1e-3"), "modules[0].drive.rotor_inertia", "must be >= 0", ">= 0 (kg·m²");
+    expect_error(r, line_of(r, "-1e-3"), "modules[0].drive.rotor_inertia", "must be >= 0", ">= 0 and <= 1000 (kg·m²");
     const std::string c = edit("coulomb: 0.4", "coulomb: -0.4", 0);
-    expect_error(c, line_of(c, "-0.4"), "modules[0].drive.coulomb", "must be >= 0", ">= 0 (N·m)");
+    expect_error(c, line_of(c, "-0.4"), "modules[0].drive.coulomb", "must be >= 0", ">= 0 and <= 10000 (N·m)");
 }
 
 // kGood with module b's drive written as a block with every scaling key, then `from` → `to`.
@@ -276,7 +300,7 @@ TEST(RobotFileErrors, ScalingGearRatioNotPositive) {
                  "the sign is direction's");
     const std::string n = scaled("gear_ratio: 100", "gear_ratio: -100");
     expect_error(n, line_of(n, "gear_ratio: -100"), "modules[1].drive.scaling.gear_ratio", "must be > 0, got -100",
-                 "> 0 (motor revolutions per joint revolution");
+                 "<= 1000000 (motor revolutions per joint revolution");
 }
 
 TEST(RobotFileErrors, ScalingDirectionNotPlusOrMinusOne) {
@@ -292,7 +316,7 @@ TEST(RobotFileErrors, ScalingDirectionNotPlusOrMinusOne) {
 TEST(RobotFileErrors, ScalingRatedTorqueNotPositive) {
     const std::string t = scaled("rated_torque: 1.27", "rated_torque: 0");
     expect_error(t, line_of(t, "rated_torque: 0"), "modules[1].drive.scaling.rated_torque", "must be > 0, got 0",
-                 "> 0 (N·m at the motor)");
+                 "> 0 and <= 10000 (N·m at the motor)");
     const std::string inf = scaled("rated_torque: 1.27", "rated_torque: .inf");
     expect_error(inf, line_of(inf, ".inf"), "modules[1].drive.scaling.rated_torque", "non-finite", "(N·m at the motor)");
 }
@@ -300,7 +324,7 @@ TEST(RobotFileErrors, ScalingRatedTorqueNotPositive) {
 TEST(RobotFileErrors, ScalingPositionOffsetNotFinite) {
     const std::string t = scaled("position_offset: 0.25", "position_offset: .nan");
     expect_error(t, line_of(t, ".nan"), "modules[1].drive.scaling.position_offset", "non-finite",
-                 "a finite number (rad at the joint)");
+                 "a finite number in [-1000, 1000] (rad at the joint)");
 }
 
 TEST(RobotFileErrors, DuplicateModuleNames) {
@@ -326,7 +350,7 @@ TEST(RobotFileErrors, MountRpyOnFirstModule) {
 
 TEST(RobotFileErrors, BadBaseMount) {
     const std::string t = edit("modules:\n", "base_mount: {xyz: [0, 0, 0]}\nmodules:\n");
-    expect_error(t, 3, "base_mount.rpy", "missing required key 'rpy'", "3 finite numbers (rad)");
+    expect_error(t, 3, "base_mount.rpy", "missing required key 'rpy'", "3 finite numbers in [-10, 10] (rad");
 }
 
 TEST(RobotFileErrors, BadProtocolSection) {
@@ -335,7 +359,7 @@ TEST(RobotFileErrors, BadProtocolSection) {
     const std::string e = kGood + "protocol:\n  ethertype: 0x0500\n";
     expect_error(e, line_of(e, "0x0500"), "protocol.ethertype", "out of range", "0x0600 to 0xFFFF");
     const std::string s = kGood + "protocol:\n  scales: {force: 0}\n";
-    expect_error(s, line_of(s, "force: 0"), "protocol.scales.force", "must be > 0", "> 0 (N)");
+    expect_error(s, line_of(s, "force: 0"), "protocol.scales.force", "must be > 0", "> 0 and <= 1000000 (N)");
     const std::string u = kGood + "protocol:\n  scales: {forse: 1}\n";
     expect_error(u, line_of(u, "forse"), "protocol.scales.forse", "unknown key", "position, joint_velocity");
     const auto ok = vdc::parse_robot_yaml(kGood + "protocol:\n  profile: full32\n  ethertype: 0x88B6\n", "ok.yaml");
@@ -345,7 +369,7 @@ TEST(RobotFileErrors, BadProtocolSection) {
 
 TEST(RobotFileErrors, BadControlSection) {
     const std::string l = kGood + "control:\n  lambda: 0\n";
-    expect_error(l, line_of(l, "lambda: 0"), "control.lambda", "must be > 0", "> 0 (1/s)");
+    expect_error(l, line_of(l, "lambda: 0"), "control.lambda", "must be > 0", "> 0 and <= 1000000 (1/s)");
     const std::string b = kGood + "control:\n  bound_fraction: 11\n";
     expect_error(b, line_of(b, "bound_fraction"), "control.bound_fraction", "out of range", "[0, 10]");
     const std::string g = kGood + "control:\n  joint_gain: -1\n";

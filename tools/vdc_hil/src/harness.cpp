@@ -282,6 +282,9 @@ void Run::prepare() {
     }
     if (o_.auth == "required") {
         key_path_ = work("bus.key");
+        // A --keep-logs directory used again holds an earlier run's key: this run makes its own.
+        std::error_code ec;
+        fs::remove(key_path_, ec);
         write_new_bus_key(key_path_, 1);  // 0600, this run's only
     }
     daemon_killed_at_.assign(o_.kill_modules.size(), std::nullopt);

@@ -126,6 +126,7 @@ struct CycleOutcome {
     int module = -1;               // 0-based index of the module that caused the stop
     std::uint32_t count = 0;       // consecutive missed replies (lost_*)
     std::uint32_t fault_bits = 0;  // fault
+    bool fault_in_reply = false;   // fault: seen in the module's reply status (FAULT set, ENABLED clear), no report
     int signal = 0;                // interrupted
     bool missed = false;           // the cycle overran its period
 };
@@ -177,6 +178,7 @@ struct MasterRuntime {
     ReplyTracker c_replies;
     int fault_module = -1;
     std::uint32_t fault_bits = 0;
+    bool fault_in_reply = false;  // fault_module's fault came from its reply's status bits, not a report
     MasterCounters counters;
     CyclePhase phase = CyclePhase::idle;
     std::uint64_t max_cycles = 0;        // the run ends after this many cycles

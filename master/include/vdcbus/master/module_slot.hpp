@@ -44,6 +44,9 @@ struct ModuleInfo {
 
 // "m2 (02:76:64:63:00:02)": how messages name a module.
 std::string label(const ModuleInfo& m);
+// Why a descriptor read cannot go on: a total length above kMaxDescriptorBytes, or one that
+// changed between chunks (`known`: an earlier chunk said `before`).
+std::string descriptor_size_problem(bool known, std::uint32_t before, std::uint32_t now);
 
 // One management transaction in flight to one module (descriptor chunk, CONFIGURE, a state
 // command): when its answer is due and how many times it was sent.
