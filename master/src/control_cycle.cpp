@@ -5,6 +5,7 @@
 #include "vdcbus/master/control_cycle.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <optional>
 
 #include "vdcbus/master/resume_ramp.hpp"
@@ -231,6 +232,19 @@ CycleOutcome close_a(MasterRuntime& m, std::int64_t now_ns, TxQueue& tx) noexcep
         m.trajectory->evaluate(t, desired);
     }
     const std::span<const double> q(m.q.data(), n), qd(m.qd.data(), n);
+    // A joint that does not follow (a collision, a slipping gear, a drive that applies nothing)
+    // stops the arm instead of being driven harder: no B or D goes out this cycle.
+    for (std::size_t k = 0; k < n; ++k) {
+        const double e = m.desired[k].position - m.q[k];
+        if (!(std::abs(e) <= m.following_error[k])) {
+            CycleOutcome out;
+            out.stop = StopKind::following_error;
+            out.module = static_cast<int>(k);
+            out.error = e;
+            m.rec.comm_us = m.rec.phase_a_us;
+            return end_cycle(m, now_ns, out);
+        }
+    }
 
     if (m.controller == Controller::vdc) {
         // ---- Step 2: required velocities, velocities, gravity in every B_k (seed eqs. 6-8). ----

@@ -70,6 +70,7 @@ std::vector<FieldDifference> differences(const ModuleDescriptor& m, const Module
     c.value("limits.position[1]", m.limits.position_max, f.limits.position_max);
     c.value("limits.velocity", m.limits.velocity, f.limits.velocity);
     c.value("limits.torque", m.limits.torque, f.limits.torque);
+    c.value("limits.following_error", m.limits.following_error, f.limits.following_error);
     return std::move(c.out);
 }
 

@@ -563,7 +563,8 @@ void MasterNode::after_cycle(const CycleOutcome& out, std::int64_t now_ns) {
         if (out.stop == StopKind::fault && out.module >= 0)
             slots_[static_cast<std::size_t>(out.module)].state = SlotState::faulted;
         if (out.stop != StopKind::none) {
-            if (o_.on_loss == OnLoss::stop) return begin_stopping(out, now_ns);
+            // A following error is no missing module to wait for: the arm stops, whatever --on-loss.
+            if (o_.on_loss == OnLoss::stop || out.stop == StopKind::following_error) return begin_stopping(out, now_ns);
             begin_hold(out, now_ns);  // and the cycles go on
         }
     }
@@ -665,6 +666,12 @@ std::string MasterNode::describe(const CycleOutcome& o) const {
     if (o.stop == StopKind::none || o.module < 0) return {};
     const auto& mod = slots_[static_cast<std::size_t>(o.module)].info;
     const std::string who = "module " + mod.name + " (address " + std::to_string(mod.address) + ")";
+    if (o.stop == StopKind::following_error) {
+        char text[96];
+        std::snprintf(text, sizeof text, " following error %.3g rad beyond its limit %.3g rad (limits.following_error)",
+                      o.error, rt_ ? rt_->following_error[static_cast<std::size_t>(o.module)] : 0.0);
+        return who + text;
+    }
     if (o.stop == StopKind::fault && o.fault_in_reply)
         return who + " is in fault: its reply says so (FAULT set or ENABLED clear) and no fault report arrived";
     if (o.stop == StopKind::fault) {

@@ -118,6 +118,7 @@ std::unique_ptr<MasterRuntime> make_runtime(const MasterOptions& o, const std::v
     std::vector<ModuleDescriptor> desc;
     for (std::size_t k = 0; k < modules.size(); ++k) {
         rt->station[k] = modules[k].station;
+        rt->following_error[k] = modules[k].descriptor.limits.following_error;
         kin.push_back(kinematics_of(modules[k].descriptor));
         desc.push_back(modules[k].descriptor);
     }

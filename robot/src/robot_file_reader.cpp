@@ -308,7 +308,7 @@ public:
     }
 
     JointLimits limits(const YAML::Node& n, const std::string& key) const {
-        check_map(n, key, {"position", "velocity", "torque"});
+        check_map(n, key, {"position", "velocity", "torque", "following_error"});
         JointLimits lim;
         const std::string pkey = child(key, "position");
         const std::string pallowed = "[min, max], finite, min < max, each in [-" + bound_text(bound::joint_position) +
@@ -323,6 +323,8 @@ public:
         lim.position_max = p[1];
         lim.velocity = positive(require(n, key, "velocity", positive_text(bound::velocity, " (rad/s)")), child(key, "velocity"), " (rad/s)", bound::velocity);
         lim.torque = positive(require(n, key, "torque", positive_text(bound::torque, " (N·m)")), child(key, "torque"), " (N·m)", bound::torque);
+        if (const YAML::Node v = n["following_error"]; v.IsDefined())
+            lim.following_error = positive(v, child(key, "following_error"), " (rad)", bound::angle);
         return lim;
     }
 
@@ -347,7 +349,8 @@ public:
         m.proximal_link = link(require(n, key, "proximal_link", link_what), child(key, "proximal_link"));
         m.distal_link = link(require(n, key, "distal_link", link_what), child(key, "distal_link"));
         m.drive = drive(require(n, key, "drive", "{rotor_inertia, coulomb, viscous, offset[, scaling]}"), child(key, "drive"));
-        m.limits = limits(require(n, key, "limits", "{position: [min, max], velocity, torque}"), child(key, "limits"));
+        m.limits = limits(require(n, key, "limits", "{position: [min, max], velocity, torque[, following_error]}"),
+                          child(key, "limits"));
         return m;
     }
 

@@ -73,7 +73,10 @@ void module_body(std::ostringstream& out, const ModuleDescriptor& m, const std::
         << ", viscous: " << num(d.viscous) << ", offset: " << num(d.offset) << scaling(d.scaling) << "}\n";
     const JointLimits& l = m.limits;
     out << ind << "limits: {position: [" << num(l.position_min) << ", " << num(l.position_max)
-        << "], velocity: " << num(l.velocity) << ", torque: " << num(l.torque) << "}\n";
+        << "], velocity: " << num(l.velocity) << ", torque: " << num(l.torque);
+    // Written only when not the default, so a descriptor's text (and hash) is as before.
+    if (l.following_error != kDefaultFollowingError) out << ", following_error: " << num(l.following_error);
+    out << "}\n";
 }
 
 }  // namespace

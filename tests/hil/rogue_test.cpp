@@ -5,8 +5,8 @@
 // spoofed with the master's MAC right after the master's B (untagged, and tagged with a wrong
 // key), D frames of the same run replayed, module 2's A reply forged with its MAC, and the first
 // run's frames sent as the current master's. With the bus key every one is refused, counted by
-// reason, and the arm never sees a forged torque; without it the spoofed D drives the joints.
-// Root only: fails, not skips, without it.
+// reason, and the arm never sees a forged torque; without it the forged A reply is taken and the
+// master stops the arm on its following-error limit. Root only: fails, not skips, without it.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -262,44 +262,33 @@ TEST_F(Rogue, WithTheBusKeyNothingForgedIsUsedAndTheArmTracks) {
     EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
 }
 
-// --auth off: the same attacks. The black channel's rules still refuse garbage, bad CRCs, the
-// replayed D (stale cycle) and the first run's frames (another session), but a D with the
-// master's MAC, session and current cycle that arrives before the master's is the module's
-// D for the cycle, tagged or not: the arm is driven at the torque limit.
-TEST_F(Rogue, WithoutTheBusKeyTheSpoofedDDrivesTheArm) {
+// --auth off: the same attacks. The black channel's rules still refuse garbage, bad CRCs and
+// the replayed D (stale cycle), but what comes with the master's or a module's own MAC is
+// taken: the forged A reply (q_2 = 1 rad) is the master's q_2 for that cycle, and the master,
+// seeing a joint a radian off its path, stops the arm at once on its following-error limit
+// (docs/master.md, "Safety"): a safe stop, but one the rogue caused. With the key (above) no
+// forged frame is taken and the run ends as the baseline.
+TEST_F(Rogue, WithoutTheBusKeyForgedFramesAreTakenAndTheArmStops) {
     const auto [base, r] = baseline_and_attack("nokey", "off");
     ASSERT_TRUE(base.status.ok());
     ASSERT_TRUE(r.report.is_object()) << r.output;
     const json& rg = r.report["rogue"];
-    expect_every_attack_sent(rg);
+    ASSERT_TRUE(rg.is_object());
+    EXPECT_EQ(rg["exit"].value("exit_code", -1), 0) << rg.dump(2);
     expect_black_channel_refusals(r);
-    for (const json& m : r.report["module_diagnostics"]) {
-        EXPECT_GE(counter(m, "wrong_session"), sent(rg, "previous_session")) << m["module"];
+    for (const json& m : r.report["module_diagnostics"])
         EXPECT_EQ(counter(m, "auth_no_tag") + counter(m, "auth_bad_tag"), 0u) << m["module"];  // no key, no check
-    }
-    const ArmTorques arm = arm_torques(r.logs);
     const std::size_t forged_q = forged_positions_used(r.logs);
-    std::cout << "arm rows " << arm.rows << ", joint torques at the limit " << arm.at_limit << ", steps with every "
-              << "joint at +limit " << arm.forged << "; forged q_2 used in " << forged_q << " master cycles\n";
-    // The spoofed D came before the master's (the rogue saw the master's D of that cycle after
-    // sending its own), and each module took it: its torque clamped to the limit, the master's D
-    // then refused as the cycle's second (stale_cycle), the arm driven at +limit on every joint.
-    const std::uint64_t spoofed = sent(rg, "spoof_d") + sent(rg, "spoof_d_wrong_key");
-    const std::uint64_t ahead = sent(rg, "spoof_d", "ahead_of_master") + sent(rg, "spoof_d_wrong_key", "ahead_of_master");
-    EXPECT_GE(ahead, spoofed / 2) << rg["attacks"].dump();
-    EXPECT_GT(arm.forged, 0u);
-    for (const json& m : r.report["module_diagnostics"]) {
-        EXPECT_GE(counter(m, "torque_clamped"), ahead / 2) << m["module"];
-        EXPECT_GE(counter(m, "stale_cycle"), sent(rg, "replay_d") + ahead / 2) << m["module"];
-    }
-    // The forged A reply came before module 2's own: the master computed with q_2 = 1 rad (the
-    // module's reply then a duplicate), which the arm's tracking shows.
-    EXPECT_GT(forged_q, 0u);
-    EXPECT_GE(r.report["master_side"]["duplicate_replies"].get<std::uint64_t>(), forged_q);
-    EXPECT_GT(r.report["tracking_rms_rad"].get<double>(), 0.10 * kAmplitude)
-        << "baseline " << base.report["tracking_rms_rad"];
+    const ArmTorques arm = arm_torques(r.logs);
+    std::cout << "forged q_2 used in " << forged_q << " master cycles; arm rows " << arm.rows << ", joint torques at "
+              << "the limit " << arm.at_limit << ", steps with every joint at +limit " << arm.forged << "\n";
+    EXPECT_GE(forged_q, 1u) << "the forged A reply was not taken";
+    EXPECT_FALSE(r.status.ok()) << r.output;
+    const std::string why = r.report["stopped_reason"].is_string() ? r.report["stopped_reason"].get<std::string>() : "";
+    EXPECT_NE(why.find("following error"), std::string::npos) << why;
+    EXPECT_NE(why.find("limits.following_error"), std::string::npos) << why;
     // Garbage and bad CRCs are all the master refused: without a key it has no tag to check.
-    EXPECT_EQ(r.report["master_side"]["rejected_frames"].get<std::uint64_t>(), sent(rg, "garbage") + sent(rg, "bad_crc"));
+    EXPECT_LE(r.report["master_side"]["rejected_frames"].get<std::uint64_t>(), sent(rg, "garbage") + sent(rg, "bad_crc"));
     EXPECT_TRUE(r.report["teardown"]["clean"].get<bool>()) << r.report["teardown"].dump();
 }
 

@@ -3,6 +3,7 @@
 // the stop, the summary, and the exactness of a whole tracking run.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iterator>
@@ -227,6 +228,34 @@ TEST(MasterNode, AFaultWhoseReportIsLostIsSeenInTheModulesReplies) {
     EXPECT_LE(arm.node->runtime().cycles_run - at, 2u) << "the master drove on with a faulted module";
     EXPECT_EQ(arm.node->describe(arm.node->outcome()),
               "module m2 (address 2) is in fault: its reply says so (FAULT set or ENABLED clear) and no fault report arrived");
+}
+
+// A joint that cannot follow (blocked: a collision) stops the arm once q_d − q passes its
+// limits.following_error, whatever --on-loss, naming the joint, the error and the limit; with
+// the same limit a free arm runs to its end.
+TEST(MasterNode, AJointThatCannotFollowStopsTheArmAtItsFollowingErrorLimit) {
+    RobotDescription r = demo(3);
+    r.modules[1].limits.following_error = 0.02;  // rad; tracking here is ~1e-4
+    {
+        test::VirtualArm free_arm(r, options(r));
+        ASSERT_EQ(free_arm.start_up(), MasterPhase::running) << free_arm.node->error();
+        free_arm.run_until([&] { return free_arm.finished(); }, 3'000'000'000);
+        EXPECT_EQ(free_arm.node->outcome().stop, StopKind::none) << free_arm.node->describe(free_arm.node->outcome());
+    }
+    test::VirtualArm arm(r, options(r));  // --on-loss hold (the default): still a stop
+    ASSERT_EQ(arm.start_up(), MasterPhase::running) << arm.node->error();
+    ASSERT_TRUE(arm.run_cycles(20));
+    arm.faults[1].stuck = true;
+    arm.run_until([&] { return arm.finished(); }, 3'000'000'000);
+    EXPECT_EQ(arm.node->phase(), MasterPhase::done);
+    const CycleOutcome& o = arm.node->outcome();
+    EXPECT_EQ(o.stop, StopKind::following_error);
+    EXPECT_EQ(o.module, 1);
+    EXPECT_GT(std::abs(o.error), 0.02);
+    EXPECT_LT(std::abs(o.error), 0.021) << "stopped late: one period's motion past the limit at most";
+    EXPECT_NE(arm.node->describe(o).find("module m2 (address 2) following error"), std::string::npos) << arm.node->describe(o);
+    EXPECT_NE(arm.node->describe(o).find("beyond its limit 0.02 rad (limits.following_error)"), std::string::npos);
+    EXPECT_TRUE(arm.node->events().empty()) << "a following error is not held for a spare";
 }
 
 // A module that announces a descriptor of 4 GiB (or changes its total length between chunks):

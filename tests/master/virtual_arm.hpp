@@ -104,6 +104,7 @@ struct ModuleFaults {
     std::int64_t extra_delay_ns = 0;
     bool duplicate = false;        // every reply arrives twice
     bool wrong_source = false;     // its replies come from another MAC (a masquerading node)
+    bool stuck = false;            // its joint is blocked (a collision): it does not move, whatever the torque
 };
 
 inline drv::MacAddress module_mac(std::size_t k) { return {0x02, 0x00, 0x00, 0x00, 0x01, static_cast<std::uint8_t>(k + 1)}; }
@@ -290,7 +291,7 @@ private:
         j.reading = {plant.q[k], plant.qd[k], true, plant.steps};
         call();
         plant.tau[k] = j.enabled && !j.brake ? j.torque : 0.0;
-        plant.braked[k] = j.brake;
+        plant.braked[k] = j.brake || faults[k].stuck;
     }
 
     // Everything due at `now`: queued frames first (in send order), then the deadlines.

@@ -180,6 +180,25 @@ TEST(RobotFileErrors, ImplausibleValuesAreRefusedNamingTheBound) {
     expect_error(g, line_of(g, "-981]"), "gravity[2]", "implausibly large", "in [-100, 100] (m/s², base frame)");
 }
 
+// limits.following_error: optional (0.5 rad when not given), > 0 and within the angle bound;
+// the writer gives it back only when it is not the default (descriptor texts stay as they were).
+TEST(RobotFileErrors, FollowingErrorIsOptionalBoundedAndRoundTrips) {
+    const vdc::RobotDescription plain = vdc::parse_robot_yaml(kGood, "good.yaml");
+    EXPECT_EQ(plain.modules[0].limits.following_error, vdc::kDefaultFollowingError);
+    EXPECT_EQ(vdc::module_to_yaml(plain.modules[0]).find("following_error"), std::string::npos);
+    const std::string t = edit("torque: 11.0}", "torque: 11.0, following_error: 0.05}", 0);
+    const vdc::RobotDescription r = vdc::parse_robot_yaml(t, "fe.yaml");
+    EXPECT_EQ(r.modules[0].limits.following_error, 0.05);
+    const std::string text = vdc::module_to_yaml(r.modules[0]);
+    EXPECT_NE(text.find("following_error: 0.05"), std::string::npos) << text;
+    EXPECT_EQ(vdc::parse_module_yaml(text, "module.yaml").limits.following_error, 0.05);
+    const std::string z = edit("torque: 11.0}", "torque: 11.0, following_error: 0}", 0);
+    expect_error(z, line_of(z, "following_error: 0}"), "modules[0].limits.following_error", "must be > 0", "(rad)");
+    const std::string big = edit("torque: 11.0}", "torque: 11.0, following_error: 1e9}", 0);
+    expect_error(big, line_of(big, "following_error: 1e9"), "modules[0].limits.following_error", "implausibly large",
+                 "<= 10 (rad)");
+}
+
 TEST(RobotFileErrors, InertiaNotPositiveDefinite) {
     // Eigenvalues of [[1,2,0],[2,1,0],[0,0,1]]e-3 are -1e-3, 1e-3, 3e-3.
     const std::string t = edit("{ixx: 0.001, iyy: 0.001, izz: 0.0015, ixy: 0,",

@@ -39,11 +39,18 @@ struct Drive {
     DriveScaling scaling;
 };
 
+// limits.following_error when a robot file gives none: five times the standard trajectory's
+// amplitude for 3 modules, far above what tracking or a recovery ramp produce (docs/robot-file.md).
+inline constexpr double kDefaultFollowingError = 0.5;  // rad
+
 struct JointLimits {
     double position_min = 0.0;  // rad
     double position_max = 0.0;  // rad
     double velocity = 0.0;      // rad/s, symmetric
     double torque = 0.0;        // N·m, symmetric
+    // |q_d − q| beyond this stops the arm (the master's check, every cycle): a joint that cannot
+    // follow (a collision, a slipping gear, a drive applying nothing) is not driven on.
+    double following_error = kDefaultFollowingError;  // rad
 };
 
 struct ModuleDescriptor {

@@ -120,13 +120,14 @@ private:
     int exit_code_;
 };
 
-enum class StopKind { none, lost_a, lost_c, fault, interrupted };
+enum class StopKind { none, lost_a, lost_c, fault, following_error, interrupted };
 struct CycleOutcome {
     StopKind stop = StopKind::none;
     int module = -1;               // 0-based index of the module that caused the stop
     std::uint32_t count = 0;       // consecutive missed replies (lost_*)
     std::uint32_t fault_bits = 0;  // fault
     bool fault_in_reply = false;   // fault: seen in the module's reply status (FAULT set, ENABLED clear), no report
+    double error = 0.0;            // following_error: q_d − q of the module, rad
     int signal = 0;                // interrupted
     bool missed = false;           // the cycle overran its period
 };
@@ -173,6 +174,7 @@ struct MasterRuntime {
     std::array<CommD, kMaxModules> d{};                            // vdc: projection torques D_k
     std::array<proto::JointTorqueCommand, kMaxModules> joint_torque{};  // ctc, pid: τ_k
     std::array<double, kMaxModules> tau{};
+    std::array<double, kMaxModules> following_error{};  // limits.following_error of each position (rad)
     std::array<FilteredDerivative, kMaxModules> qd_filter{};
     ReplyTracker a_replies;
     ReplyTracker c_replies;
