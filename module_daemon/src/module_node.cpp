@@ -13,7 +13,8 @@ namespace {
 // for one period because a command was late, which the watchdog already bounds.
 constexpr drv::FaultBits kFatalJointFaults = drv::fault::encoder | drv::fault::over_current |
                                             drv::fault::over_temperature | drv::fault::position_limit |
-                                            drv::fault::communication | drv::fault::drive_internal;
+                                            drv::fault::communication | drv::fault::drive_internal |
+                                            drv::fault::command_watchdog;
 
 std::uint32_t wire_fault_bits(drv::FaultBits f) {
     std::uint32_t w = 0;
@@ -22,6 +23,7 @@ std::uint32_t wire_fault_bits(drv::FaultBits f) {
     if (f & drv::fault::over_temperature) w |= proto::fault::over_temperature;
     if (f & drv::fault::position_limit) w |= fault::position_limit;
     if (f & (drv::fault::communication | drv::fault::drive_internal)) w |= fault::joint_link;
+    if (f & drv::fault::command_watchdog) w |= proto::fault::cycle_watchdog;  // the drive's own watchdog
     return w;
 }
 
@@ -56,10 +58,11 @@ ModuleNode::ModuleNode(const ModuleDescriptor& descriptor, const ControlGains& g
 
 HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int64_t now_ns, bool unicast,
                                 std::span<ReplyFrame> frames, bool from_master,
-                                std::span<const std::uint8_t> sender) noexcept {
+                                std::span<const std::uint8_t> sender, std::int64_t received_ns) noexcept {
     HandleResult r;
     Out out{frames, 0};
     ++c_.frames;
+    received_ns_ = received_ns != 0 && received_ns <= now_ns ? received_ns : now_ns;
     check_watchdog(now_ns, out);  // a D arriving after the expiry does not rescue the module
 
     // The only CRC check of this frame: the handlers decode the checked view.
@@ -90,7 +93,7 @@ HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int6
                 case proto::MsgType::configure: on_configure(v, unicast, from_master, now_ns, r, out); break;
                 case proto::MsgType::state_command: on_state_command(v, unicast, now_ns, out); break;
                 case proto::MsgType::a_request: on_a_request(v, now_ns, out); break;
-                case proto::MsgType::b: on_b(v, out); break;
+                case proto::MsgType::b: on_b(v, now_ns, out); break;
                 case proto::MsgType::d: on_d(v, now_ns, out); break;
                 default: ++c_.not_addressed; break;  // module → master traffic of other modules
             }
@@ -316,6 +319,9 @@ void ModuleNode::on_configure(const proto::MessageView& msg, bool unicast, bool 
     period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / static_cast<double>(rate_hz_)));
     dt_ = 1.0 / static_cast<double>(rate_hz_);
     joint_.set_cycle_period(period_ns_);  // a CAN drive times its SYNC to the cycle
+    // The drive's own watchdog, one period behind ours: with this daemon alive ours trips first
+    // and names the cause; with it dead or frozen the drive still takes the torque off.
+    joint_.set_command_watchdog(static_cast<std::int64_t>(options_.watchdog_periods + 1) * period_ns_);
     // Re-creation corner below Nyquist: rate/4 keeps the bilinear pre-warp well conditioned.
     const double cutoff = std::min(options_.recreation_cutoff_hz, 0.25 * static_cast<double>(rate_hz_));
     data_ = make_module_data(model_, dt_, cutoff);
@@ -384,6 +390,8 @@ void ModuleNode::on_state_command(const proto::MessageView& msg, bool unicast, s
             for (auto& f : data_.required_acceleration_filter) f.reset();
             velocity_filter_.reset();
             have_cycle_ = false;
+            step4_valid_ = false;  // a held B may only be one of this enable's
+            held_b_run_ = 0;
             watchdog_deadline_ns_ = now + static_cast<std::int64_t>(options_.watchdog_periods) * period_ns_;
         }
     } else if (e == Event::reset && sm_.state() == State::fault) {
@@ -433,38 +441,9 @@ void ModuleNode::on_a_request(const proto::MessageView& msg, std::int64_t now, O
         ++c_.not_addressed;
         return;
     }
-    // Freshness (FSoE black channel): within a configuration the cycle only moves forward, and
-    // by at most the watchdog's periods: a node that missed more has faulted anyway, so a
-    // counter further ahead is not its master's next cycle. A refused request moves nothing.
-    if (cycle_known_) {
-        if (!proto::cycle_newer(a.header.cycle, cycle_)) {
-            ++c_.cycle_not_newer;
-            return;
-        }
-        if (a.header.cycle - cycle_ > options_.watchdog_periods) {
-            ++c_.cycle_beyond_window;
-            return;
-        }
-    }
-    cycle_known_ = true;
+    if (!fresh_cycle(a.header.cycle)) return;
     ++c_.a_requests;
-    // A new period: B and D must now carry this cycle (FSoE black channel: repetition,
-    // reordering and delay are found by the counter).
-    have_cycle_ = true;
-    cycle_ = a.header.cycle;
-    last_sent_cycle_ = cycle_;
-    b_done_ = d_done_ = false;
-
-    drv::JointReading jr;
-    if (!joint_.read(jr)) {
-        ++c_.joint_read_failures;
-        if (sm_.state() == State::enabled) raise_fault(proto::fault::encoder, now, out);
-        return;
-    }
-    q_ = jr.position;
-    // One A per period, so one derivative sample per period (correction 3, docs/vdc-math.md).
-    const double filtered = velocity_filter_.update(q_);
-    qd_ = jr.has_velocity ? jr.velocity : filtered;
+    if (!open_period(a.header.cycle, now, out)) return;
 
     CommA value{q_, cfg_.profile == proto::Profile::full32, qd_};
     ReplyFrame* f = out.next(true);
@@ -480,19 +459,74 @@ void ModuleNode::on_a_request(const proto::MessageView& msg, std::int64_t now, O
             ++out.n;
         }
     }
-    if (sm_.state() == State::enabled) {
-        const auto& lim = descriptor_.limits;
-        std::uint32_t bits = 0;
-        if (!(q_ >= lim.position_min && q_ <= lim.position_max)) bits |= fault::position_limit;
-        if (!(std::abs(qd_) <= lim.velocity)) bits |= fault::velocity_limit;
-        if (bits != 0) {
-            ++c_.limit_trips;
-            raise_fault(bits, now, out);
-        }
+    check_limits(now, out);
+}
+
+bool ModuleNode::fresh_cycle(std::uint32_t cycle) {
+    // Freshness (FSoE black channel): within a configuration the cycle only moves forward, and
+    // by at most the watchdog's periods: a node that missed more has faulted anyway, so a
+    // counter further ahead is not its master's next cycle. A refused frame moves nothing.
+    if (!cycle_known_) return true;
+    if (!proto::cycle_newer(cycle, cycle_)) {
+        ++c_.cycle_not_newer;
+        return false;
+    }
+    if (cycle - cycle_ > options_.watchdog_periods) {
+        ++c_.cycle_beyond_window;
+        return false;
+    }
+    return true;
+}
+
+bool ModuleNode::open_period(std::uint32_t cycle, std::int64_t now, Out& out) {
+    cycle_known_ = true;
+    // A new period: B and D must now carry this cycle (FSoE black channel: repetition,
+    // reordering and delay are found by the counter).
+    have_cycle_ = true;
+    cycle_ = cycle;
+    last_sent_cycle_ = cycle_;
+    b_done_ = d_done_ = false;
+
+    drv::JointReading jr;
+    if (!joint_.read(jr)) {
+        ++c_.joint_read_failures;
+        if (sm_.state() == State::enabled) raise_fault(proto::fault::encoder, now, out);
+        return false;
+    }
+    q_ = jr.position;
+    // One sample per period, so one derivative sample per period (correction 3, docs/vdc-math.md).
+    const double filtered = velocity_filter_.update(q_);
+    qd_ = jr.has_velocity ? jr.velocity : filtered;
+    return true;
+}
+
+// A B or D of a newer cycle than the last A request: that request was lost. The period opens
+// here (the joint is read now), so one lost frame costs one reply, not the period's torque.
+bool ModuleNode::open_period_without_a(std::uint32_t cycle, std::int64_t now, Out& out) {
+    if (have_cycle_ && cycle == cycle_) return true;
+    if (!cycle_known_ || !proto::cycle_newer(cycle, cycle_) || cycle - cycle_ > options_.watchdog_periods) {
+        ++c_.stale_cycle;
+        return false;
+    }
+    ++c_.a_request_missed;
+    if (!open_period(cycle, now, out)) return false;
+    check_limits(now, out);
+    return sm_.state() == State::enabled || sm_.state() == State::configured;
+}
+
+void ModuleNode::check_limits(std::int64_t now, Out& out) {
+    if (sm_.state() != State::enabled) return;
+    const auto& lim = descriptor_.limits;
+    std::uint32_t bits = 0;
+    if (!(q_ >= lim.position_min && q_ <= lim.position_max)) bits |= fault::position_limit;
+    if (!(std::abs(qd_) <= lim.velocity)) bits |= fault::velocity_limit;
+    if (bits != 0) {
+        ++c_.limit_trips;
+        raise_fault(bits, now, out);
     }
 }
 
-void ModuleNode::on_b(const proto::MessageView& msg, Out& out) {
+void ModuleNode::on_b(const proto::MessageView& msg, std::int64_t now, Out& out) {
     if (!cyclic_allowed()) return;
     const auto d = proto::decode_b_for(msg, cfg_, address_);
     if (!d.ok()) return count_decode_error(d.error);
@@ -501,7 +535,8 @@ void ModuleNode::on_b(const proto::MessageView& msg, Out& out) {
         ++c_.wrong_session;
         return;
     }
-    if (!have_cycle_ || b.header.cycle != cycle_ || b_done_) {
+    if (!open_period_without_a(b.header.cycle, now, out)) return;
+    if (b_done_) {
         ++c_.stale_cycle;
         return;
     }
@@ -517,6 +552,8 @@ void ModuleNode::on_b(const proto::MessageView& msg, Out& out) {
     b_done_ = true;
     // Step 4 (seed eqs. 9-17) with this cycle's q_k, q̇_k.
     const CommC c = required_net_force(model_, data_, q_, qd_, b.value, dt_);
+    step4_valid_ = true;
+    held_b_run_ = 0;
     ReplyFrame* f = out.next(true);
     if (f == nullptr) {
         ++c_.replies_dropped;
@@ -550,8 +587,16 @@ void ModuleNode::on_d(const proto::MessageView& msg, std::int64_t now, Out& out)
         ++c_.wrong_session;
         return;
     }
-    if (!have_cycle_ || h.cycle != cycle_ || d_done_) {
+    if (!open_period_without_a(h.cycle, now, out)) return;
+    if (d_done_) {
         ++c_.stale_cycle;
+        return;
+    }
+    // No D older than its cycle: one that waited in our queue for more than a period (this
+    // daemon was stalled) has been overtaken by the next cycle's; applying the backlog would
+    // play several periods' torques within microseconds.
+    if (now - received_ns_ > period_ns_) {
+        ++c_.d_too_old;
         return;
     }
     ++c_.d_received;
@@ -563,9 +608,19 @@ void ModuleNode::on_d(const proto::MessageView& msg, std::int64_t now, Out& out)
     if (torque_mode) {
         tau = joint_d.value.value.joint_torque;
     } else {
-        if (!b_done_) {  // Step 8 needs this cycle's Step 4; the watchdog bounds a run of these
-            ++c_.d_without_b;
-            return;
+        if (!b_done_) {
+            // This cycle's B was lost. Step 8 then uses the last Step 4's products (required
+            // joint velocity and acceleration, the distal link's share: one period old, so off by
+            // at most one period's change) with this cycle's q̇_k, for at most held_b_periods
+            // cycles in a row; after that no torque (the drive holds its last one until its
+            // watchdog, and the node's watchdog bounds a longer run).
+            if (!step4_valid_ || held_b_run_ >= options_.held_b_periods) {
+                ++c_.d_without_b;
+                return;
+            }
+            ++held_b_run_;
+            ++c_.d_with_held_b;
+            data_.joint_velocity = qd_;
         }
         tau = joint_control_torque(model_, data_, vdc_d.value.value, dt_);  // Step 8 (seed eqs. 19-23)
     }

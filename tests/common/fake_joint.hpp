@@ -15,6 +15,7 @@ public:
     drv::FaultBits fault_bits = 0;   // latched: clear_faults() acknowledges them
     drv::FaultBits persistent = 0;   // the cause is still there: clear_faults() cannot clear
     std::int64_t period_ns = 0;      // what set_cycle_period() was told
+    std::int64_t watchdog_ns = 0;    // what set_command_watchdog() was told
     std::int64_t poll_at = INT64_MAX;  // next_poll_ns()
 
     bool read(drv::JointReading& out) noexcept override {
@@ -41,6 +42,7 @@ public:
     drv::FaultBits faults() const noexcept override { return fault_bits | persistent; }
     void clear_faults() noexcept override { fault_bits = 0; }
     void set_cycle_period(std::int64_t p) noexcept override { period_ns = p; }
+    void set_command_watchdog(std::int64_t ns) noexcept override { watchdog_ns = ns; }
     std::int64_t next_poll_ns() const noexcept override { return poll_at; }
 };
 

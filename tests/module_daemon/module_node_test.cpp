@@ -1127,3 +1127,141 @@ TEST(ModuleNode, WithAKeyAnEarlierSessionCannotBeReplayed) {
     EXPECT_EQ(r.joint.commands, commands);
     EXPECT_EQ(r.joint.torque, 0.0f);
 }
+
+// A lost B costs no torque: Step 8 runs with the last Step 4's products and this period's
+// q̇_k, exactly as the core functions do it, for at most held_b_periods cycles in a row.
+TEST(ModuleNode, ALostBIsBridgedByTheLastStep4ForAtMostItsHeldPeriods) {
+    Rig r;
+    r.bring_up();
+    const double dt = 1e-3;
+    ModuleModel model = make_module_model(r.desc, ControlGains{});
+    ModuleData data = make_module_data(model, dt);
+    const double d1 = 0.05;
+    r.joint.reading = {0.3, 0.4, true, 7};
+    r.cycle(some_b(), d1);
+    ASSERT_EQ(r.joint.commands, 1);
+    const CommB b_wire = p::decode_b_for(r.master.b(some_b()), r.master.cfg, 1).value.value;
+    required_net_force(model, data, 0.3, 0.4, b_wire, dt);
+    const CommD d1_wire = p::decode_d_for(r.master.d(d1), r.master.cfg, 1).value.value;
+    ASSERT_DOUBLE_EQ(r.joint.torque, joint_control_torque(model, data, d1_wire, dt));
+
+    const unsigned held = NodeOptions{}.held_b_periods;
+    ASSERT_EQ(held, 3u);
+    for (unsigned i = 0; i < held + 1; ++i) {
+        ++r.master.cycle;
+        r.now += 1'000'000;
+        const double qd = 0.4 + 0.01 * (i + 1);
+        r.joint.reading = {0.3, qd, true, 8 + i};
+        const double dk = 0.05 + 0.01 * (i + 1);
+        ASSERT_EQ(r.send(r.master.a_request()), 1u);
+        // (this period's B is lost)
+        EXPECT_EQ(r.send(r.master.d(dk)), 0u);
+        if (i < held) {
+            data.joint_velocity = qd;
+            const CommD dw = p::decode_d_for(r.master.d(dk), r.master.cfg, 1).value.value;
+            EXPECT_DOUBLE_EQ(r.joint.torque, joint_control_torque(model, data, dw, dt)) << "held " << i + 1;
+            EXPECT_EQ(r.joint.commands, static_cast<int>(2 + i));
+        } else {
+            EXPECT_EQ(r.joint.commands, static_cast<int>(1 + held)) << "beyond the held periods: no torque";
+        }
+    }
+    EXPECT_EQ(r.node->counters().d_with_held_b, held);
+    EXPECT_EQ(r.node->counters().d_without_b, 1u);
+    // A B again resets the run: the next loss is bridged again.
+    r.cycle(some_b(), d1);
+    EXPECT_EQ(r.joint.commands, static_cast<int>(2 + held));
+    ++r.master.cycle;
+    r.now += 1'000'000;
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    EXPECT_EQ(r.send(r.master.d(d1)), 0u);
+    EXPECT_EQ(r.joint.commands, static_cast<int>(3 + held));
+    EXPECT_EQ(r.node->counters().d_with_held_b, held + 1);
+    EXPECT_EQ(r.node->state(), State::enabled);
+}
+
+// No B since ENABLE: nothing to hold, so no torque.
+TEST(ModuleNode, NoHeldBBeforeTheFirstStep4OfAnEnable) {
+    Rig r;
+    r.bring_up();
+    ++r.master.cycle;
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    EXPECT_EQ(r.send(r.master.d(0.1)), 0u);
+    EXPECT_EQ(r.joint.commands, 0);
+    EXPECT_EQ(r.node->counters().d_without_b, 1u);
+    EXPECT_EQ(r.node->counters().d_with_held_b, 0u);
+}
+
+// A lost A request: the period's B opens it (the joint is read then), so B and D still act.
+// Older cycles and cycles beyond the watchdog's window stay refused.
+TEST(ModuleNode, ALostARequestIsOpenedByItsBAndTheTorqueStillActs) {
+    Rig r;  // watchdog 3 periods: the window
+    r.bring_up();
+    r.cycle(some_b(), 0.1);
+    ASSERT_EQ(r.joint.commands, 1);
+    ++r.master.cycle;
+    r.now += 1'000'000;
+    r.joint.reading = {0.31, 0.2, true, 9};
+    // (the A request is lost)
+    ASSERT_EQ(r.send(r.master.b(some_b())), 1u);
+    const auto c = p::decode_c_reply(r.reply(0), r.master.cfg);
+    ASSERT_TRUE(c.ok());
+    EXPECT_EQ(c.value.header.cycle, r.master.cycle);
+    EXPECT_EQ(r.send(r.master.d(0.1)), 0u);
+    EXPECT_EQ(r.joint.commands, 2);
+    EXPECT_EQ(r.node->counters().a_request_missed, 1u);
+    EXPECT_DOUBLE_EQ(r.node->diagnostics().joint_position, 0.31);  // read when B opened the period
+    // The A request arriving late (reordered) is refused: its cycle is open already.
+    EXPECT_EQ(r.send(r.master.a_request()), 0u);
+    EXPECT_EQ(r.node->counters().cycle_not_newer, 1u);
+    // A D alone (A and B lost) in torque-less vdc mode uses the held B.
+    ++r.master.cycle;
+    EXPECT_EQ(r.send(r.master.d(0.1)), 0u);
+    EXPECT_EQ(r.joint.commands, 3);
+    EXPECT_EQ(r.node->counters().a_request_missed, 2u);
+    EXPECT_EQ(r.node->counters().d_with_held_b, 1u);
+    // Beyond the window (more than the watchdog's 3 periods ahead): refused.
+    const std::uint64_t stale = r.node->counters().stale_cycle;
+    r.master.cycle += 4;
+    EXPECT_EQ(r.send(r.master.b(some_b())), 0u);
+    EXPECT_EQ(r.node->counters().stale_cycle, stale + 1);
+    EXPECT_EQ(r.node->counters().a_request_missed, 2u);
+}
+
+// A D that waited in the queue for more than a period is not applied: a stalled daemon that
+// wakes to five cycles' backlog applies only the one still within its period.
+TEST(ModuleNode, ADThatWaitedLongerThanAPeriodIsNotApplied) {
+    Rig r(ControllerMode::torque, p::Profile::full32, 50);
+    r.bring_up();
+    const std::int64_t period = 1'000'000;
+    const std::int64_t wake = r.now + 6 * period;
+    for (int k = 1; k <= 5; ++k) {  // arrived at 1, 2, ... 5 ms; all handled at 6 ms
+        ++r.master.cycle;
+        const std::int64_t arrived = r.now + k * period;
+        ASSERT_EQ(r.node->handle(r.master.a_request(), wake, false, r.out, true, {}, arrived).replies, 1u);
+        EXPECT_EQ(r.node->handle(r.master.d_joint_torque(0.1 * k), wake, false, r.out, true, {}, arrived + 300'000)
+                      .replies,
+                  0u);
+    }
+    EXPECT_EQ(r.joint.commands, 1) << "only the D that arrived within the last period";
+    EXPECT_DOUBLE_EQ(r.joint.torque, 0.5);
+    EXPECT_EQ(r.node->counters().d_too_old, 4u);
+    // Exactly one period old is still its cycle's.
+    ++r.master.cycle;
+    const std::int64_t t = wake + period;
+    ASSERT_EQ(r.node->handle(r.master.a_request(), t, false, r.out, true, {}, t - period).replies, 1u);
+    EXPECT_EQ(r.node->handle(r.master.d_joint_torque(0.7), t, false, r.out, true, {}, t - period).replies, 0u);
+    EXPECT_EQ(r.joint.commands, 2);
+    EXPECT_EQ(r.node->counters().d_too_old, 4u);
+}
+
+// The drive's own watchdog is armed at each configuration, one period behind the node's.
+TEST(ModuleNode, TheDrivesWatchdogIsArmedOnePeriodBehindTheNodes) {
+    Rig r(ControllerMode::vdc, p::Profile::full32, 7);
+    r.bring_up();
+    EXPECT_EQ(r.joint.watchdog_ns, 8 * 1'000'000);
+    // Its trip is a fault of the node, reported as the cycle watchdog.
+    r.joint.fault_bits = drv::fault::command_watchdog;
+    ASSERT_EQ(r.node->tick(r.now, r.out), 1u);
+    EXPECT_EQ(r.node->state(), State::fault);
+    EXPECT_NE(status_of(r.reply(0)).fault_bits & p::fault::cycle_watchdog, 0u);
+}

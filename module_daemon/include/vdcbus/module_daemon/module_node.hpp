@@ -65,6 +65,10 @@ struct NodeOptions {
     // periods stopped every 30 s run there (docs/results.md).
     unsigned watchdog_periods = 50;
     std::uint8_t profiles = proto::kProfileCompact16Bit | proto::kProfileFull32Bit;
+    // A D whose cycle's B was lost is applied with the last B's Step 4 for at most this many
+    // cycles in a row (0: never; docs/module-daemon.md "Lost frames"). 3 at 1 kHz: the held
+    // required velocity is then at most 3 ms old.
+    unsigned held_b_periods = 3;
     double recreation_cutoff_hz = 100.0;  // low-pass of q̇ and d/dt V_r re-creation (lowered to rate/4)
     // The address the bus fixes (0: none, the master assigns it). On CAN a module's node id is
     // its address from power-on: its identifiers carry it before any CONFIGURE, so a CONFIGURE
@@ -96,6 +100,9 @@ struct NodeCounters {
     std::uint64_t a_requests = 0, a_replies = 0;
     std::uint64_t b_received = 0, c_replies = 0, b_ignored_torque_mode = 0;
     std::uint64_t d_received = 0, d_without_b = 0, torque_commands = 0;
+    std::uint64_t d_with_held_b = 0;     // D applied with the last B's Step 4 (this cycle's B lost)
+    std::uint64_t a_request_missed = 0;  // a B or D opened its period: the A request was lost
+    std::uint64_t d_too_old = 0;         // D that waited in the queue longer than a period (not applied)
     std::uint64_t torque_clamped = 0;     // D result beyond ±limits.torque
     std::uint64_t encoder_saturated = 0;  // values the protocol encoder clamped in our replies
     std::uint64_t watchdog_trips = 0, limit_trips = 0, hardware_faults = 0;
@@ -178,9 +185,11 @@ public:
     // unicast, in fault: a master restarted on the same interface takes over (docs/protocol.md).
     // `sender`: the frame's source as an authentication tag names it (its MAC, or its CAN
     // station byte); used only with NodeOptions::auth.
+    // `received_ns`: when the frame arrived (the kernel's receive time on CLOCK_MONOTONIC; 0 =
+    // unknown, taken as now_ns): a D that waited longer than a period is not applied.
     HandleResult handle(std::span<const std::uint8_t> message, std::int64_t now_ns, bool unicast,
                         std::span<ReplyFrame> out, bool from_master = false,
-                        std::span<const std::uint8_t> sender = {}) noexcept;
+                        std::span<const std::uint8_t> sender = {}, std::int64_t received_ns = 0) noexcept;
 
     // Time-driven checks (watchdog, joint faults). Call whenever a receive deadline passes
     // and after each handled frame. Replies are spontaneous (to_sender = false).
@@ -224,7 +233,15 @@ private:
                       HandleResult& r, Out& out);
     void on_state_command(const proto::MessageView& msg, bool unicast, std::int64_t now, Out& out);
     void on_a_request(const proto::MessageView& msg, std::int64_t now, Out& out);
-    void on_b(const proto::MessageView& msg, Out& out);
+    void on_b(const proto::MessageView& msg, std::int64_t now, Out& out);
+    // The cycle counter's rules for an A request (counted when refused).
+    bool fresh_cycle(std::uint32_t cycle);
+    // Starts period `cycle`: reads the joint. false if it could not (fault raised if enabled).
+    bool open_period(std::uint32_t cycle, std::int64_t now, Out& out);
+    // For B and D: true if `cycle` is the open period, or a newer one within the window whose A
+    // request was lost (then opened here); false, counted, otherwise.
+    bool open_period_without_a(std::uint32_t cycle, std::int64_t now, Out& out);
+    void check_limits(std::int64_t now, Out& out);
     void on_d(const proto::MessageView& msg, std::int64_t now, Out& out);
 
     void check_watchdog(std::int64_t now, Out& out);
@@ -280,6 +297,9 @@ private:
     bool have_cycle_ = false;
     std::uint32_t cycle_ = 0;
     bool b_done_ = false, d_done_ = false;
+    bool step4_valid_ = false;      // a Step 4 ran since ENABLE (a held B may be used)
+    unsigned held_b_run_ = 0;       // consecutive D applied with a held B
+    std::int64_t received_ns_ = 0;  // arrival of the frame being handled
     std::uint32_t last_sent_cycle_ = 0;  // header cycle of spontaneous reports
     double q_ = 0.0, qd_ = 0.0, last_torque_ = 0.0;
     drv::FaultBits joint_faults_ = drv::fault::none;  // what the joint reported at the last joint fault

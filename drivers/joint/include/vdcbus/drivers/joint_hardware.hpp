@@ -25,6 +25,8 @@ inline constexpr FaultBits position_limit = 1u << 3;   // end switch / hardware 
 inline constexpr FaultBits communication = 1u << 4;    // link to the amplifier (or simulator) lost
 inline constexpr FaultBits missed_command = 1u << 5;   // the drive applied zero: a command came too late
 inline constexpr FaultBits drive_internal = 1u << 6;   // anything else the amplifier reports
+// The drive's own watchdog (set_command_watchdog): no command in time, torque off, brake on.
+inline constexpr FaultBits command_watchdog = 1u << 7;
 }  // namespace fault
 
 // One sample of the joint's sensors.
@@ -75,6 +77,13 @@ public:
     // first cycle, again when a new configuration changes it): a driver that times its own
     // bus traffic to the cycle (a CAN drive's SYNC) needs it. Default: nothing.
     virtual void set_cycle_period(std::int64_t period_ns) noexcept { (void)period_ns; }
+    // The drive's own watchdog, for a drive that has one (an EtherCAT slave's SyncManager
+    // watchdog, a CiA 402 drive's timeout): while enabled and no command_torque() comes for
+    // `timeout_ns`, the drive itself switches the torque off, engages the brake and latches
+    // fault::command_watchdog, whether or not the daemon is still alive. enable() starts the
+    // count. The daemon sets it from its own watchdog at each configuration. Default: nothing
+    // (the drive has none; the daemon's watchdog is then the only one).
+    virtual void set_command_watchdog(std::int64_t timeout_ns) noexcept { (void)timeout_ns; }
     // When the driver wants its next poll(false) (CLOCK_MONOTONIC ns; INT64_MAX: no wish): the
     // daemon wakes by then. Default: no wish.
     virtual std::int64_t next_poll_ns() const noexcept { return INT64_MAX; }
