@@ -36,7 +36,8 @@ std::vector<std::string> dir_names(const fs::path& dir) {
     return v;
 }
 
-// The run a process belongs to: a command-line token "vdc<pid>-arm" or "sim:vdc<pid>-arm".
+// The run a process belongs to: a command-line token "vdc<pid>-arm" or "sim:vdc<pid>-arm", or
+// a forwarder's link "vdc<pid>i<K>" / "vdc<pid>im" (vdc-impair of --impair).
 std::optional<pid_t> process_owner(pid_t pid) {
     std::ifstream f("/proc/" + std::to_string(pid) + "/cmdline", std::ios::binary);
     std::string all((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
@@ -47,6 +48,8 @@ std::optional<pid_t> process_owner(pid_t pid) {
         std::string tok = all.substr(start, end - start);
         if (tok.rfind("sim:", 0) == 0) tok = tok.substr(4);
         if (auto o = owner_of_name(tok); o && tok.size() > 4 && tok.compare(tok.size() - 4, 4, "-arm") == 0) return o;
+        // vdc-impair of --impair: its --b is the run's vdc<pid>i<K> / vdc<pid>im.
+        if (auto o = owner_of_name(tok); o && tok[run_prefix(*o).size()] == 'i') return o;
         start = end + 1;
     }
     return std::nullopt;

@@ -18,11 +18,13 @@
 #include "debris.hpp"
 #include "drives.hpp"
 #include "floor.hpp"
+#include "impair.hpp"
 #include "naming.hpp"
 #include "plot.hpp"
 #include "process.hpp"
 #include "recovery.hpp"
 #include "rogue.hpp"
+#include "soak.hpp"
 #include "summary.hpp"
 #include "topology.hpp"
 #include "vdcbus/protocol/budget.hpp"
@@ -132,6 +134,8 @@ private:
     }
     std::unique_ptr<Drives> drives_;  // --drives cia402
     std::unique_ptr<RogueStation> rogue_;  // --rogue
+    std::vector<LinkImpairment> impair_plan_;  // --impair, one per link
+    std::unique_ptr<Impairments> impair_;
     std::unique_ptr<Child> sim_, master_;
     std::vector<std::unique_ptr<Child>> awake_;  // --keep-cpus-awake busy loops
     std::optional<FloorResult> floor_;
@@ -158,6 +162,7 @@ private:
         std::string serial_before, serial_after;
     };
     std::vector<SwapState> swaps_;
+    std::vector<std::optional<StallTiming>> stall_timing_;  // one per o_.stalls, once done
     std::vector<std::string> serials_;  // each module's serial now (module name, then <old>-r1, ...)
     struct SwappedDaemon {
         int module = 0;
@@ -172,7 +177,22 @@ private:
     std::vector<int> daemon_pids_at_restart_;
     std::string master_json_ = "master.json", master_csv_ = "master.csv";
     std::chrono::steady_clock::time_point deadline_;
+    std::unique_ptr<SoakSampler> soak_;
+    void start_soak(std::int64_t now);
 };
+
+// The soak sampler starts with the arm's enable: every process vdc-hil started that runs now.
+void Run::start_soak(std::int64_t now) {
+    const double every = o_.sample_every_s > 0 ? o_.sample_every_s : o_.duration_s > 600.0 ? 60.0 : 1.0;
+    soak_ = std::make_unique<SoakSampler>(every, o_.rate_hz);
+    if (sim_) soak_->add_process("sim", sim_->name(), sim_->pid());
+    for (std::size_t i = 0; i < daemons_.size(); ++i)
+        soak_->add_process(o_.daemons == "shared" ? "module-host" : "daemon", daemons_[i]->name(), daemons_[i]->pid(),
+                           o_.daemons == "shared" ? 0 : static_cast<int>(i + 1));
+    if (master_) soak_->add_process("master", master_->name(), master_->pid());
+    soak_->set_master_log(work(master_csv_));
+    soak_->start(now);
+}
 
 void Run::prepare() {
     if (o_.robot_file.empty() == (o_.modules == 0)) throw BadInput("give exactly one of --robot FILE and --modules N");
@@ -204,6 +224,13 @@ void Run::prepare() {
             throw BadInput("--kill-module: module " + std::to_string(k.module) + " is not in 1.." + std::to_string(n_));
     if (o_.daemons != "shared" && o_.daemons != "per-module")
         throw BadInput("--daemons " + o_.daemons + ": allowed: shared, per-module");
+    for (const auto& st : o_.stalls) {
+        if (st.module > n_)
+            throw BadInput("--stall-module: module " + std::to_string(st.module) + " is not in 1.." + std::to_string(n_));
+        if (st.at_s >= o_.duration_s)
+            throw BadInput(std::string(st.module ? "--stall-module" : "--stall-master") + ": T " + fmt(st.at_s) +
+                           " is not in [0, " + fmt(o_.duration_s) + ") (--duration)");
+    }
     for (const auto& w : o_.swap_modules) {
         if (w.module < 1 || w.module > n_)
             throw BadInput("--swap-module: module " + std::to_string(w.module) + " is not in 1.." + std::to_string(n_));
@@ -240,6 +267,16 @@ void Run::prepare() {
         if (o_.bus != "eth") throw BadInput("--rogue needs --bus eth (the rogue is a station on the bridge)");
         if (::access(bin("vdc-rogue").c_str(), X_OK) != 0)
             throw BadInput("--bin-dir " + o_.bin_dir + ": no executable vdc-rogue (build it first)");
+    }
+    if (!o_.impair.empty()) {
+        if (o_.bus != "eth") throw BadInput("--impair needs --bus eth (the forwarder sits on a station's veth)");
+        try {
+            impair_plan_ = plan_impairments(o_.impair, n_);
+        } catch (const std::exception& e) {
+            throw BadInput(e.what());
+        }
+        if (::access(bin("vdc-impair").c_str(), X_OK) != 0)
+            throw BadInput("--bin-dir " + o_.bin_dir + ": no executable vdc-impair (build it first)");
     }
     if (o_.auth != "off" && o_.auth != "required") throw BadInput("--auth " + o_.auth + ": allowed: off, required");
     if (o_.bus == "can" && !proto::parse_bus((can_fd() ? "canfd:" : "can:") + o_.can_bitrate).ok())
@@ -289,6 +326,7 @@ void Run::prepare() {
     }
     daemon_killed_at_.assign(o_.kill_modules.size(), std::nullopt);
     swaps_.assign(o_.swap_modules.size(), SwapState{});
+    stall_timing_.assign(o_.stalls.size(), std::nullopt);
     serials_ = names_;  // vdc-moduled's default serial is the module name
     disabled_since_restart_.assign(static_cast<std::size_t>(n_), false);
     zero_after_kill_s_.assign(static_cast<std::size_t>(n_), std::nullopt);
@@ -362,6 +400,17 @@ void Run::start_processes() {
     }
     if (o_.floor_cycles > 0 && topo_) measure_bus_floor(robot_);
     if (o_.floor_cycles > 0 && !topo_) floor_error_ = "the floor is measured on the Ethernet bus only";
+    // After the floor: the floor is the bus's, unimpaired.
+    if (!impair_plan_.empty()) {
+        // FIFO 75: above the module side (70), below the master (80); unpinned, a forwarder is
+        // the wire and runs wherever a CPU is free first.
+        impair_ = std::make_unique<Impairments>(
+            Impairments::Options{self_, bin("vdc-impair"), work_, o_.seed, 75}, impair_plan_);
+        impair_->start(*topo_);
+        for (const auto& l : impair_plan_)
+            log("impairment: vdc-impair on link " + l.target() + " (" + impair::to_string(l.spec) + "), seed " +
+                std::to_string(impair_seed(o_.seed, l.module)));
+    }
     if (stop_.load()) return;
     // The arm runs SCHED_FIFO (--sim-priority, default 60) below the daemons (70) and the
     // master (80): in real time it only has to step once a period, while a reply delayed by
@@ -650,11 +699,14 @@ void Run::supervise() {
                 if (seg.slots[k].enabled.load(std::memory_order_acquire)) {
                     enabled_ns_ = now;
                     log("arm enabled; fault-injection times count from here");
+                    start_soak(now);
                     break;
                 }
         } else {
             inject_faults(1e-9 * static_cast<double>(now - *enabled_ns_));
             watch_recovery(mono_ns());
+            // The last 3 s of the run: the master's end values are read until it exits.
+            if (soak_) soak_->tick(mono_ns(), 1e-9 * static_cast<double>(now - *enabled_ns_) >= o_.duration_s - 3.0);
         }
         if (std::chrono::steady_clock::now() > deadline_) {
             fail(master_->name() + " did not finish within --duration + --startup-timeout (" +
@@ -735,6 +787,19 @@ void Run::inject_faults(double t) {
             }
             serials_[ki] = st.serial_after;
         }
+    }
+    for (std::size_t j = 0; j < o_.stalls.size(); ++j) {
+        const Stall& st = o_.stalls[j];
+        if (stall_timing_[j] || t < st.at_s) continue;
+        Child& c = st.module == 0 ? *master_
+                   : o_.daemons == "shared" ? *daemons_.front()
+                                            : *daemons_[static_cast<std::size_t>(st.module - 1)];
+        const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / o_.rate_hz));
+        if (!c.running()) continue;
+        stall_timing_[j] = stall_process(c.pid(), static_cast<std::int64_t>(st.periods) * period_ns);
+        log("fault injection: stalled " + c.name() + " (pid " + std::to_string(c.pid()) + ") for " +
+            std::to_string(st.periods) + " periods at " + fmt(t) + " s: SIGSTOP to SIGCONT " +
+            fmt(1e-6 * static_cast<double>(stall_timing_[j]->continued_ns - stall_timing_[j]->stopped_ns)) + " ms");
     }
     if (o_.kill_master_at_s && !master_killed_at_ && t >= *o_.kill_master_at_s) {
         master_->signal(SIGKILL);
@@ -828,6 +893,7 @@ void Run::stop_processes() {
     // The arm writes its per-cycle truth log when it stops: give it time.
     if (sim_) sim_->stop(milliseconds(20000));
     for (auto& a : awake_) a->stop(milliseconds(1000));
+    if (impair_) impair_->stop(milliseconds(3000));  // last: the bus carries frames to the end
 }
 
 json Run::collect() {
@@ -901,6 +967,7 @@ json Run::collect() {
     }
     report["recovery"] = recovery_records(report);
     if (rogue_) report["rogue"] = rogue_->report();
+    if (impair_) report["impairments"] = impair_->report();
 
     json fi = json::object();
     json kills = json::array();
@@ -943,6 +1010,26 @@ json Run::collect() {
                          {"spare_robot", spare_robot_path_.empty() ? json(nullptr) : json(spare_robot_path_)}});
     }
     if (!swaps.empty()) fi["module_swaps"] = swaps;
+    json stalls = json::array();
+    for (std::size_t j = 0; j < o_.stalls.size(); ++j) {
+        const Stall& st = o_.stalls[j];
+        const auto& tm = stall_timing_[j];
+        const auto at = [&](std::int64_t ns) {
+            return enabled_ns_ ? json(1e-9 * static_cast<double>(ns - *enabled_ns_)) : json(nullptr);
+        };
+        stalls.push_back({{"target", st.module == 0 ? std::string("master")
+                                     : o_.daemons == "shared" ? "the module host (every module)"
+                                                              : "module " + std::to_string(st.module) + "'s daemon"},
+                          {"module", st.module},
+                          {"planned_s", st.at_s},
+                          {"periods", st.periods},
+                          {"requested_s", static_cast<double>(st.periods) / o_.rate_hz},
+                          {"stopped_at_s", tm ? at(tm->stopped_ns) : json(nullptr)},
+                          {"stalled_s", tm ? json(1e-9 * static_cast<double>(tm->continued_ns - tm->stopped_ns))
+                                           : json(nullptr)},
+                          {"sched_fifo", tm ? json(tm->fifo) : json(nullptr)}});
+    }
+    if (!stalls.empty()) fi["stalls"] = stalls;
     if (o_.restart_master_at_s)
         fi["master_restart"] = {{"planned_s", *o_.restart_master_at_s},
                                 {"killed_at_s", restart_killed_ns_ && enabled_ns_
@@ -993,6 +1080,7 @@ json Run::collect() {
     for (int k = 1; k <= n_; ++k) diag.push_back(read_json_file(work("module-" + std::to_string(k) + ".json")));
     report["module_diagnostics"] = diag;
     report["logs"] = temp_work_ ? json(nullptr) : json(work_);
+    report["soak"] = soak_ ? soak_->report(master, report["arm"], diag) : nullptr;
     return report;
 }
 
@@ -1077,6 +1165,7 @@ int Run::execute() {
         start_processes();
         if (!stop_.load()) supervise();
         else interrupted_ = stop_.load();
+        if (soak_) soak_->end(mono_ns());  // before the stop: the arm and the daemons still run
     } catch (const std::exception& e) {
         fail(e.what());
     }
@@ -1096,6 +1185,16 @@ int Run::execute() {
         failure_ = "vdc-master " + (ms ? ms->text() : std::string("did not run")) +
                    (report["stopped_reason"].is_string() ? ": " + report["stopped_reason"].get<std::string>()
                                                          : std::string());
+    }
+    if (o_.soak_check && code == 0) {
+        const json& sf = report["soak"].is_object() ? report["soak"]["failures"] : json();
+        if (!sf.is_array()) {
+            failure_ = "soak: no soak figures (the arm was never enabled)";
+            code = 1;
+        } else if (!sf.empty()) {
+            failure_ = "soak: " + sf.front().get<std::string>() + (sf.size() > 1 ? " (and more, see soak.failures)" : "");
+            code = 1;
+        }
     }
     report["failure"] = failure_.empty() ? json(nullptr) : json(failure_);
     report["exit_code"] = code;
@@ -1117,6 +1216,7 @@ int Run::execute() {
     }
     if (!o_.json_file.empty()) support::write_json(report, o_.json_file);
     if (!o_.quiet) std::cout << human_summary(report) << std::flush;
+    if (o_.soak_check && report["soak"].is_object()) std::cout << soak_table(report["soak"]) << std::flush;
     if (!temp_work_ && !o_.quiet) std::cout << "  logs in " << work_ << "\n";
     return code;
 }

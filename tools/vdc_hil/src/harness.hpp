@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "fault_plan.hpp"
+#include "stall.hpp"
 #include "vdcbus/protocol/config.hpp"
 
 namespace vdc::hil {
@@ -88,6 +89,9 @@ struct HilOptions {
     // Hot swaps: module K dies at T and a spare (serial <old>-r1, unconfigured, same MAC) takes
     // its place DELAY later; the master holds the arm and re-admits it (docs/hil.md, "Recovery").
     std::vector<ModuleSwap> swap_modules;
+    // SIGSTOP, then SIGCONT N periods later: a module's daemon (with --daemons shared, the one
+    // host process) or the master (module 0) (stall.hpp).
+    std::vector<Stall> stalls;
     std::string spare_robot;  // the spare's descriptor file (default: the run's robot file)
     // SIGKILL the master at T and start a new one at once for the rest of --duration; the
     // daemons are not restarted.
@@ -99,7 +103,14 @@ struct HilOptions {
     // (rogue.hpp); rogue_learning: the bridge learns source MACs on its port, as on the others.
     std::string rogue;
     bool rogue_learning = false;
+    // --impair TARGET:SPEC (repeatable): a vdc-impair forwarder on each target's link (impair.hpp).
+    std::vector<std::string> impair;
     bool quiet = false;
+    // The soak sampler (soak.hpp): RSS of every process every this many seconds from the arm's
+    // enable; 0 = 60 s for runs over 10 minutes, else 1 s. soak_check: apply the soak bounds
+    // (a run that breaks one fails, exit 1) and print the soak table.
+    double sample_every_s = 0.0;
+    bool soak_check = false;
 };
 
 // The source tree's robots/demo6.yaml.

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "harness.hpp"
+#include "impair.hpp"
 #include "vdcbus/protocol/config.hpp"
 #include "vdcbus/support/program_log.hpp"
 
@@ -32,7 +33,7 @@ int main(int argc, char** argv) {
     vdc::hil::HilOptions o;
     o.base_robot = vdc::hil::default_base_robot();
     o.bin_dir = own_bin_dir();
-    std::vector<std::string> kill_daemon, swap_module;
+    std::vector<std::string> kill_daemon, swap_module, stall_module, stall_master;
     double kill_master_at = -1.0;
     std::optional<double> restart_master_at;
 
@@ -185,6 +186,14 @@ int main(int argc, char** argv) {
                    "its chain position DELAY s later: with --daemons shared node K is closed in the host (SIGUSR2 K) "
                    "and replaced (SIGRTMIN K), with per-module its daemon is SIGKILLed and a fresh vdc-moduled "
                    "started with --serial <old>-r1. The summary's recovery[] times hold, brake, resume and tracking");
+    app.add_option("--stall-module", stall_module,
+                   "Fault injection, a stall: K@T:N (repeatable) SIGSTOPs module K's daemon T s after the arm is first "
+                   "enabled and SIGCONTs it N periods of --rate later (N in 1..100000), from a SCHED_FIFO 90 thread; "
+                   "with --daemons shared the one host process stops, so every module stalls at once. The summary's "
+                   "fault_injection.stalls[] gives the stall as measured; docs/hil.md \"Stalls\" what the arm does");
+    app.add_option("--stall-master", stall_master,
+                   "Fault injection: T:N (repeatable) SIGSTOPs the master T s after the arm is first enabled and "
+                   "SIGCONTs it N periods later");
     app.add_option("--spare-robot", o.spare_robot,
                    "The spares' descriptors: module K of this robot file (it must load and have module K); default "
                    "the run's robot. A spare whose kinematics or limits differ is refused by the master");
@@ -206,6 +215,19 @@ int main(int argc, char** argv) {
     app.add_flag("--rogue-learning", o.rogue_learning,
                  "The bridge learns source MACs on the rogue's port (default: not, so a frame the rogue sends with "
                  "the master's or a module's MAC does not divert that station's unicast frames to it)");
+    app.add_option("--impair", o.impair,
+                   "Impair a link (repeatable): TARGET:SPEC, TARGET m (the master's link), kK (module K's) or all; "
+                   "SPEC vdc-impair's, e.g. k3:drop=5%, m:delay=200us,jitter=100us, all:dup=1%, k2:corrupt=0.1% "
+                   "(vdc-impair --help). A vdc-impair forwarder on each such link, seeded from --seed; the "
+                   "summary's \"impairments\" has its counters; --bus eth only (docs/hil.md)");
+    app.add_option("--sample-every", o.sample_every_s,
+                   "Soak: sample the RSS of every process and the master's lost replies every S seconds from the "
+                   "arm's enable, in [0.1, 3600] (default: 60 for --duration over 600 s, else 1); the summary's "
+                   "\"soak\" (docs/hil.md)")
+        ->check(CLI::Range(0.1, 3600.0));
+    app.add_flag("--soak-check", o.soak_check,
+                 "Soak: fail the run (exit 1) if a real-time loop allocated, an RSS grew by more than 1 MiB or the "
+                 "lost replies per minute rise, and print the soak table (./vdcbus soak)");
     app.add_flag("--quiet", o.quiet, "No progress messages and no human summary");
     // Bad command line: exit 2, as every other check of vdc-hil's input (docs/hil.md).
     try {
@@ -219,6 +241,9 @@ int main(int argc, char** argv) {
     try {
         for (const auto& k : kill_daemon) o.kill_modules.push_back(vdc::hil::parse_module_kill(k, n));
         for (const auto& w : swap_module) o.swap_modules.push_back(vdc::hil::parse_module_swap(w, n));
+        for (const auto& s : stall_module) o.stalls.push_back(vdc::hil::parse_module_stall(s, n));
+        for (const auto& s : stall_master) o.stalls.push_back(vdc::hil::parse_master_stall(s));
+        vdc::hil::plan_impairments(o.impair, n);  // the syntax now; the links again once the robot is read
     } catch (const std::exception& e) {
         spdlog::error("{}", e.what());
         return 2;

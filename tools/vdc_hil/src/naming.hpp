@@ -4,6 +4,8 @@
 //   namespaces  vdc<pid>-m (master), vdc<pid>-k<K> (module K, 1-based), vdc<pid>-r (--rogue)
 //   root links  vdc<pid>hm, vdc<pid>h<K>, vdc<pid>hr   (the root-side veth ends, bridge ports)
 //   in each ns  vdcbus0                     (the other veth end: the daemon's --interface)
+//   impair      vdc<pid>im, vdc<pid>i<K>  (--impair: vdc-impair's end of the second veth pair)
+//               vdc<pid>jm, vdc<pid>j<K>  (its peer, the bridge port in place of vdc<pid>hm / h<K>)
 //   shm         /dev/shm/vdc<pid>-arm       (the virtual arm's segment)
 //   vcan        vdc<pid>c<K>                (module K's CAN bus with --drives cia402; 13 chars at most)
 //   vcan        vdc<pid>cb                  (the arm's bus with --bus can)
@@ -25,6 +27,9 @@ std::string module_host_link(pid_t pid, int k);
 std::string rogue_namespace(pid_t pid);
 std::string rogue_host_link(pid_t pid);
 std::string shm_name(pid_t pid);
+// --impair: the forwarder's link and its bridge-port peer for module k (0: the master's link).
+std::string impair_link(pid_t pid, int k);
+std::string impair_bridge_port(pid_t pid, int k);
 std::string drive_can_link(pid_t pid, int k);
 std::string arm_can_link(pid_t pid);
 std::string bridge_alias(pid_t pid);

@@ -73,6 +73,17 @@ void Topology::add_station(const std::string& ns, const std::string& host_link, 
     if (!learning) run_checked({"ip", "link", "set", "dev", host_link, "type", "bridge_slave", "learning", "off"});
 }
 
+void Topology::insert_forwarder(const std::string& host_link, const std::string& forwarder_link,
+                                const std::string& bridge_port) {
+    run_checked({"ip", "link", "add", forwarder_link, "mtu", "1500", "type", "veth", "peer", "name", bridge_port, "mtu",
+                 "1500"});
+    host_links_.push_back(forwarder_link);  // deleting it deletes its peer
+    for (const auto& l : {forwarder_link, bridge_port}) write_proc("/proc/sys/net/ipv6/conf/" + l + "/disable_ipv6", "1");
+    run_checked({"ip", "link", "set", bridge_port, "master", bridge_, "up"});
+    run_checked({"ip", "link", "set", forwarder_link, "up"});
+    run_checked({"ip", "link", "set", host_link, "nomaster"});
+}
+
 std::vector<std::string> Topology::teardown() {
     std::vector<std::string> problems;
     for (auto it = namespaces_.rbegin(); it != namespaces_.rend(); ++it) {

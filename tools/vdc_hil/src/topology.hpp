@@ -29,6 +29,12 @@ public:
     // Removed by teardown() with the rest. Throws std::runtime_error naming the failing command.
     void add_station(const std::string& ns, const std::string& host_link, bool learning);
 
+    // --impair: `host_link` (a station's root-side end) leaves the bridge, and a new veth pair
+    // `forwarder_link` = `bridge_port` takes its place, bridge_port the bridge port; a forwarder
+    // then carries the frames between host_link and forwarder_link. Removed by teardown().
+    // Throws std::runtime_error naming the failing command.
+    void insert_forwarder(const std::string& host_link, const std::string& forwarder_link, const std::string& bridge_port);
+
     const std::string& bridge() const noexcept { return bridge_; }
     std::string master_ns() const;
     std::string module_ns(int k) const;
