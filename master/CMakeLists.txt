@@ -10,4 +10,6 @@ target_include_directories(vdc_master PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
 target_link_libraries(vdc_master PUBLIC vdc_core vdc_protocol vdc_robot vdc_rt vdc_transport
                       ${orocos_kdl_LIBRARIES} Threads::Threads)
 add_executable(vdc-master src/main.cpp)
-target_link_libraries(vdc-master PRIVATE vdc_master vdc_eth vdc_can CLI11::CLI11)
+# The allocation counter: the summary's rt_allocations counts the real-time loop's heap
+# allocations (one thread-local increment per operator new, docs/results.md "Soak").
+target_link_libraries(vdc-master PRIVATE vdc_master vdc_eth vdc_can vdc_rt_allocation_counter CLI11::CLI11)

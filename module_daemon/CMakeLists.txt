@@ -19,8 +19,9 @@ target_link_libraries(vdc_module_host PUBLIC vdc_module_node vdc_transport vdc_r
 add_executable(vdc-moduled src/main.cpp)
 # vdc_joint_factory directly: its objects (self-registering joint drivers) only reach a program
 # that links it itself.
+# vdc_rt_allocation_counter: the host's rt_allocations in --json counts (docs/results.md "Soak").
 target_link_libraries(vdc-moduled PRIVATE vdc_module_host vdc_robot vdc_eth vdc_can vdc_joint_factory vdc_rt
-                      CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json)
+                      vdc_rt_allocation_counter CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json)
 target_compile_definitions(vdc-moduled PRIVATE VDCBUS_VERSION="${PROJECT_VERSION}")
 # Joint plugins named without a '/' are found in the build's lib/ (the example plugin is built
 # there, and with the daemon).

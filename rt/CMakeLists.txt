@@ -14,6 +14,7 @@ add_library(vdc_rt STATIC src/realtime.cpp src/clock.cpp)
 target_include_directories(vdc_rt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(vdc_rt PUBLIC vdc_support Threads::Threads)
 set_target_properties(vdc_rt PROPERTIES POSITION_INDEPENDENT_CODE ON)
-# Link into test binaries only: counts heap allocations per thread (AllocationGuard).
+# Counts heap allocations per thread (AllocationGuard): the tests and the three real-time
+# programs link it (one thread-local increment per operator new; docs/results.md, "Soak").
 add_library(vdc_rt_allocation_counter OBJECT src/allocation_counter.cpp)
 target_include_directories(vdc_rt_allocation_counter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

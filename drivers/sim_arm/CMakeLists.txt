@@ -7,7 +7,9 @@ find_library(MUJOCO_LIBRARY mujoco REQUIRED)
 add_library(vdc_sim_arm STATIC
   src/perturbation.cpp src/mjcf_model.cpp src/sim_arm.cpp src/sim_server.cpp src/sim_report.cpp)
 target_include_directories(vdc_sim_arm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${MUJOCO_INCLUDE_DIR})
-target_link_libraries(vdc_sim_arm PUBLIC vdc_joint vdc_robot vdc_core vdc_support ${MUJOCO_LIBRARY})
+# vdc_rt: the truth log's ring and the allocation watch of the stepping loop.
+target_link_libraries(vdc_sim_arm PUBLIC vdc_joint vdc_robot vdc_core vdc_support vdc_rt ${MUJOCO_LIBRARY})
 
 add_executable(vdc-sim-arm src/main.cpp)
-target_link_libraries(vdc-sim-arm PRIVATE vdc_sim_arm CLI11::CLI11)
+# vdc_rt_allocation_counter: the summary's rt_allocations counts (docs/results.md "Soak").
+target_link_libraries(vdc-sim-arm PRIVATE vdc_sim_arm vdc_rt_allocation_counter CLI11::CLI11)

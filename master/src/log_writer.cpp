@@ -14,7 +14,8 @@
 
 namespace vdc::master {
 
-LogWriter::LogWriter(rt::SpscRing<CycleRecord>& ring, std::size_t n, const std::string& csv_path, bool console)
+LogWriter::LogWriter(rt::SpscRing<CycleRecord>& ring, std::size_t n, const std::string& csv_path, bool console,
+                     std::size_t expected_cycles)
     : ring_(ring), n_(n), console_(console), lost_(n, 0), late_per_(n, 0) {
     if (!csv_path.empty()) {
         csv_ = std::fopen(csv_path.c_str(), "w");
@@ -25,8 +26,10 @@ LogWriter::LogWriter(rt::SpscRing<CycleRecord>& ring, std::size_t n, const std::
             for (std::size_t k = 1; k <= n_; ++k) std::fprintf(csv_, ",%s_%zu", p, k);
         std::fprintf(csv_, ",comm_us,phase_a_us,phase_bc_us,wakeup_latency_us,missed,lost_replies,held\n");
     }
-    comm_us_.reserve(1 << 16);
-    wake_us_.reserve(1 << 16);
+    const std::size_t samples = std::max<std::size_t>(std::size_t{1} << 16, expected_cycles);
+    comm_us_.reserve(samples);
+    wake_us_.reserve(samples);
+    tracking_.reserve(samples);
 }
 
 LogWriter::~LogWriter() {

@@ -3,9 +3,12 @@
 #include "vdcbus/master/master_run.hpp"
 
 #include <memory>
+#include <optional>
 
 #include <spdlog/spdlog.h>
 
+#include "vdcbus/rt/allocation_guard.hpp"
+#include "vdcbus/rt/clock.hpp"
 #include "vdcbus/rt/realtime.hpp"
 #include "vdcbus/support/json_output.hpp"
 
@@ -81,6 +84,10 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
     constexpr int kMaxQueuedPastDeadline = 2 * static_cast<int>(kMaxModules) + 8;
     int past_deadline = 0;
     int resumes_seen = o.resume ? o.resume->load(std::memory_order_relaxed) : 0;
+    // Heap allocations of this (the real-time) thread from the enable to the end of the loop:
+    // start-up (discovery, configuration, the logger) is before it.
+    std::optional<rt::AllocationWatch> rt_allocs;
+    auto cycles_run = [&] { return node->has_runtime() ? node->runtime().cycles_run : 0; };
 
     send(node->start(rt::now_ns()));
     while (node->phase() != MasterPhase::done && node->phase() != MasterPhase::failed) {
@@ -99,7 +106,10 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
             // modules' watchdogs cannot: they start with ENABLE), then enable.
             try {
                 ring = std::make_unique<rt::SpscRing<CycleRecord>>(4096);  // 4 s at 1 kHz of slack for the logger
-                log = std::make_unique<LogWriter>(*ring, node->slots().size(), o.log_csv, o.console_statistics);
+                // The run's cycles and a second of margin: no sample vector grows while it runs.
+                const auto expected = static_cast<std::size_t>(o.duration_s * o.rate_hz + o.rate_hz);
+                log = std::make_unique<LogWriter>(*ring, node->slots().size(), o.log_csv, o.console_statistics,
+                                                  expected);
             } catch (const std::exception& e) {
                 spdlog::error("{}", e.what());
                 return 2;
@@ -108,8 +118,10 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
             node->set_cycle_ring(ring.get());
             apply_realtime(o);
             send(node->enable(rt::now_ns()));
+            rt_allocs.emplace(rt::now_ns());
             continue;
         }
+        if (rt_allocs) rt_allocs->check(cycles_run());
         const bool running = node->cycling();
         if (running != cyclic_wait) {  // spin (if asked) only while replies are awaited in the cycle
             cyclic_wait = running;
@@ -136,6 +148,8 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
             send(node->tick(now));
         }
     }
+    if (rt_allocs) rt_allocs->check(cycles_run());
+    const std::uint64_t rt_allocations = rt_allocs ? rt_allocs->allocations() : 0;
     transport.set_wait_mode(drv::WaitMode::sleep);
     print_messages(*node);
     if (node->phase() == MasterPhase::failed) {
@@ -150,7 +164,15 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
     const RunSummary s = summarize(*node, o, log.get(), transport.counters());
     if (!o.json.empty()) {
         try {
-            support::write_json(summary_object(s), o.json);
+            nlohmann::ordered_json j = summary_object(s);
+            // null: the loop never enabled the arm, so there was no real-time part to count.
+            j["rt_allocations"] = rt_allocs ? nlohmann::ordered_json(rt_allocations) : nlohmann::ordered_json();
+            j["rt_first_allocation"] =
+                rt_allocs && rt_allocs->seen()
+                    ? nlohmann::ordered_json{{"cycle", rt_allocs->first_pass()},
+                                             {"after_enable_s", 1e-9 * static_cast<double>(rt_allocs->first_after_ns())}}
+                    : nlohmann::ordered_json();
+            support::write_json(j, o.json);
         } catch (const std::exception& e) {
             spdlog::error("{}", e.what());
         }

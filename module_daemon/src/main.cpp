@@ -199,7 +199,11 @@ json node_json(const HostedNode& h, bool open, std::uint32_t replacements, const
           {"swap_discarded", hc.swap_discarded},
           {"joint_wakeups", hc.joint_wakeups},
           {"joint_wait_changes", hc.joint_wait_changes},
-          {"rt_allocations", hc.rt_allocations}}},
+          {"rt_allocations", hc.rt_allocations},
+          {"rt_first_allocation", hc.rt_first_allocation_after_ns < 0
+                                      ? json()
+                                      : json{{"wakeup", hc.rt_first_allocation_wakeup},
+                                             {"after_start_s", 1e-9 * static_cast<double>(hc.rt_first_allocation_after_ns)}}}}}},
         {"log_records_dropped", log_dropped},
     };
 }

@@ -212,7 +212,7 @@ std::int64_t ModuleHost::next_deadline(std::int64_t now) const noexcept {
 }
 
 void ModuleHost::run(const std::atomic<bool>& stop) noexcept {
-    const rt::AllocationGuard guard;
+    rt::AllocationWatch allocs(rt::now_ns());
     const std::size_t n = nodes_.size();
     while (!stop.load(std::memory_order_relaxed)) {
         const int ready = waits_.wait(next_deadline(rt::now_ns()), ready_);
@@ -271,10 +271,14 @@ void ModuleHost::run(const std::atomic<bool>& stop) noexcept {
             for (std::size_t i = 0; i < n; ++i)
                 if (open_[i].load(std::memory_order_relaxed))
                     snapshots_.push(Snapshot{static_cast<std::uint32_t>(i), nodes_[i].node->diagnostics()});
+        allocs.check(c_.wakeups);
     }
     for (std::size_t i = 0; i < n; ++i)
         if (open_[i].load(std::memory_order_relaxed)) nodes_[i].node->safe_stop();
-    c_.rt_allocations = guard.allocations();
+    allocs.check(c_.wakeups);
+    c_.rt_allocations = allocs.allocations();
+    c_.rt_first_allocation_wakeup = allocs.seen() ? allocs.first_pass() : 0;
+    c_.rt_first_allocation_after_ns = allocs.seen() ? allocs.first_after_ns() : -1;
 }
 
 }  // namespace vdc::moduled

@@ -66,3 +66,14 @@ target_link_libraries(test_hil_rogue PRIVATE vdc_hil_lib GTest::gtest_main)
 target_compile_definitions(test_hil_rogue PRIVATE VDC_HIL_BIN="$<TARGET_FILE:vdc-hil>")
 add_dependencies(test_hil_rogue vdc-hil vdc-sim-arm vdc-moduled vdc-master vdc-rogue)
 gtest_discover_tests(test_hil_rogue TEST_PREFIX "hil." PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 200)
+
+# The soak figures (tools/vdc_hil/src/soak.hpp): the trend, the master-log reader and the bounds
+# (label unit), and 6 modules for 20 s with --soak-check: no real-time loop allocates (label hil;
+# needs root and fails without it instead of skipping: CI runs as root).
+add_executable(test_hil_soak soak_test.cpp)
+target_link_libraries(test_hil_soak PRIVATE vdc_hil_lib GTest::gtest_main)
+target_compile_definitions(test_hil_soak PRIVATE VDC_HIL_BIN="$<TARGET_FILE:vdc-hil>")
+add_dependencies(test_hil_soak vdc-hil vdc-sim-arm vdc-moduled vdc-master)
+gtest_discover_tests(test_hil_soak TEST_PREFIX "unit." TEST_FILTER "SoakTrend.*:SoakMasterLog.*:SoakMemory.*:SoakBounds.*" PROPERTIES LABELS unit)
+gtest_discover_tests(test_hil_soak TEST_PREFIX "hil." TEST_FILTER "SoakRun.*" PROPERTIES LABELS hil RUN_SERIAL TRUE
+                     TIMEOUT 120)

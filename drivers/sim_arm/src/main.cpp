@@ -1,11 +1,20 @@
 // vdc-sim-arm: the virtual arm. A MuJoCo model generated from a robot file, served to the
 // module daemons' SimulatedJoint clients through POSIX shared memory (docs/sim-arm.md).
+#include <pthread.h>
+#include <sched.h>
 #include <signal.h>
 
 #include <CLI/CLI.hpp>
 #include <Eigen/Core>
 #include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "vdcbus/drivers/perturbation.hpp"
@@ -22,6 +31,68 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
+
+// The per-cycle truth log (--log), written while the arm runs: the stepping loop hands each
+// row to this thread through a ring (no allocation and no I/O on the loop), so the arm's
+// memory stays flat however long the run. The same CSV as write_truth_csv.
+class TruthLog {
+public:
+    TruthLog(const std::string& path, int n) : path_(path), ring_(2048) {  // 2 s of rows at 1 kHz
+        vdc::drv::write_truth_csv(path, n, {});  // the header
+        file_ = std::fopen(path.c_str(), "a");
+        if (!file_) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
+        thread_ = std::thread([this] { run(); });
+    }
+    ~TruthLog() {
+        try {
+            finish();
+        } catch (...) {
+        }
+    }
+    vdc::rt::SpscRing<vdc::drv::TruthRow>& ring() { return ring_; }
+    // Writes what is left and closes the file; throws naming the file if writing failed.
+    void finish() {
+        stop_.store(true);
+        if (thread_.joinable()) thread_.join();
+        if (!file_) return;
+        drain();
+        const bool failed = std::ferror(file_) != 0;
+        const bool closed = std::fclose(file_) == 0;
+        file_ = nullptr;
+        if (failed || !closed) throw std::runtime_error("writing " + path_ + " failed: " + std::strerror(errno));
+    }
+
+private:
+    void run() {
+        // Not the arm's SCHED_FIFO (a thread inherits chrt's): the writer must never delay a step.
+        sched_param p{};
+        pthread_setschedparam(pthread_self(), SCHED_OTHER, &p);
+        while (!stop_.load()) {
+            if (!drain()) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        }
+    }
+    bool drain() {
+        bool any = false;
+        vdc::drv::TruthRow r;
+        char buf[32];
+        while (ring_.pop(r)) {
+            any = true;
+            for (std::uint32_t c = 0; c < r.width; ++c) {
+                std::snprintf(buf, sizeof buf, "%.17g", r.v[c]);
+                if (c) std::fputc(',', file_);
+                std::fputs(buf, file_);
+            }
+            std::fputc('\n', file_);
+        }
+        return any;
+    }
+
+    std::string path_;
+    vdc::rt::SpscRing<vdc::drv::TruthRow> ring_;
+    std::FILE* file_ = nullptr;
+    std::atomic<bool> stop_{false};
+    std::thread thread_;
+};
 
 nlohmann::ordered_json query_json(const vdc::drv::sim::Segment& s) {
     const auto& h = s.header;
@@ -163,18 +234,33 @@ int main(int argc, char** argv) {
         so.period_s = ao.control_period_s;
         so.command_timeout_s = timeout_ms * 1e-3;
         so.duration_s = duration;
-        so.record = !log_file.empty();
+        std::unique_ptr<TruthLog> truth_log;
+        if (!log_file.empty()) {
+            truth_log = std::make_unique<TruthLog>(log_file, n);
+            so.truth = &truth_log->ring();
+        }
         vdc::drv::SimServer server(arm, seg, truth, so);
         spdlog::info("{} joints, {} clock at {:g} Hz ({} substeps, {}), shm /dev/shm/{}", n, clock, rate, substeps,
                      vdc::drv::integrator_name(ao.integrator), vdc::drv::sim::SharedSegment::normalized(shm).substr(1));
         const vdc::drv::SimRunSummary sum = server.run(g_stop);
         spdlog::info("stopped after {} cycles ({:.3f} s simulated, {:.3f} s wall)", sum.cycles, sum.sim_time_s,
                      sum.wall_time_s);
-        if (!log_file.empty()) vdc::drv::write_truth_csv(log_file, n, server.rows());
+        if (truth_log) truth_log->finish();
+        if (sum.rt_allocations > 0)
+            spdlog::warn("the stepping loop made {} heap allocations, the first in cycle {}", sum.rt_allocations,
+                         sum.rt_first_allocation_cycle);
         if (!json_file.empty()) {
             vdc::drv::SimRunInfo info{robot_file, clock, vdc::drv::integrator_name(ao.integrator), rate, substeps,
                                       arm.timestep(), perturb, seed, shm};
-            vdc::support::write_json(vdc::drv::summary_json(info, truth, sum), json_file);
+            nlohmann::ordered_json j = vdc::drv::summary_json(info, truth, sum);
+            j["rt_allocations"] = sum.rt_allocations;
+            j["rt_first_allocation"] =
+                sum.rt_first_allocation_after_ns < 0
+                    ? nlohmann::ordered_json()
+                    : nlohmann::ordered_json{{"cycle", sum.rt_first_allocation_cycle},
+                                             {"after_start_s", 1e-9 * static_cast<double>(sum.rt_first_allocation_after_ns)}};
+            j["truth_rows_dropped"] = sum.truth_rows_dropped;
+            vdc::support::write_json(j, json_file);
         }
         return 0;  // seg's destructor unlinks /dev/shm/<shm>
     } catch (const std::exception& e) {

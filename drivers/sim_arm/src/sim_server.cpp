@@ -39,7 +39,10 @@ SimServer::SimServer(SimArm& arm, sim::SharedSegment& segment, const RobotDescri
     sum_.saturated.assign(static_cast<std::size_t>(n_), 0);
     sum_.commands.assign(static_cast<std::size_t>(n_), 0);
     sum_.torque_off.assign(static_cast<std::size_t>(n_), {});
-    if (options.record) {
+    if (options.truth && n_ > TruthRow::kMaxJoints)
+        throw std::invalid_argument("simulator: the truth log takes at most " + std::to_string(TruthRow::kMaxJoints) +
+                                    " joints");
+    if (options.record && !options.truth) {
         const double expect = options.duration_s > 0.0 ? options.duration_s : 60.0;
         rows_.reserve(static_cast<std::size_t>(expect / options.period_s + 2) * static_cast<std::size_t>(1 + 3 * n_));
     }
@@ -54,6 +57,7 @@ void SimServer::publish(std::uint64_t cycle, const double* applied) noexcept {
     // one FUTEX_WAKE for all of them, none when nobody waits (a system call per slot used to
     // cost ~1 us each, every step).
     if (sim::announce_step(seg_.header)) ++sum_.step_wakes;
+    if (allocs_) allocs_->check(cycle);  // the end of every cycle of run()
 }
 
 // An enabled → disabled transition: from now on the arm applies zero for module k.
@@ -103,6 +107,18 @@ double SimServer::decide_torque(int k, bool command_present) noexcept {
 }
 
 void SimServer::record_row(double t, const double* tau) {
+    if (opt_.truth) {
+        TruthRow r;
+        r.width = static_cast<std::uint32_t>(1 + 3 * n_);
+        r.v[0] = t;
+        for (int k = 0; k < n_; ++k) {
+            r.v[1 + k] = arm_.position(k);
+            r.v[1 + n_ + k] = arm_.velocity(k);
+            r.v[1 + 2 * n_ + k] = tau[k];
+        }
+        if (!opt_.truth->push(r)) ++sum_.truth_rows_dropped;
+        return;
+    }
     if (!opt_.record) return;
     rows_.push_back(t);
     for (int k = 0; k < n_; ++k) rows_.push_back(arm_.position(k));
@@ -189,6 +205,7 @@ void SimServer::run_realtime(const std::atomic<bool>& stop) {
 
 SimRunSummary SimServer::run(const std::atomic<bool>& stop) {
     const std::int64_t start = now_ns();
+    allocs_.emplace(start);
     cycle_ = seg_.header.cycle.load(std::memory_order_acquire);
     std::fill(tau_.begin(), tau_.end(), 0.0);
     publish(cycle_, tau_.data());
@@ -200,6 +217,11 @@ SimRunSummary SimServer::run(const std::atomic<bool>& stop) {
         run_realtime(stop);
     seg_.header.running.store(0, std::memory_order_release);
     if (sim::announce_step(seg_.header)) ++sum_.step_wakes;  // blocked clients see running = 0 now
+    allocs_->check(cycle_);
+    sum_.rt_allocations = allocs_->allocations();
+    sum_.rt_first_allocation_cycle = allocs_->seen() ? allocs_->first_pass() : 0;
+    sum_.rt_first_allocation_after_ns = allocs_->seen() ? allocs_->first_after_ns() : -1;
+    allocs_.reset();
     sum_.cycles = cycle_;
     sum_.sim_time_s = static_cast<double>(cycle_) * opt_.period_s;
     sum_.wall_time_s = 1e-9 * static_cast<double>(now_ns() - start);

@@ -55,7 +55,10 @@ std::string summary_json(const RunSummary& s);
 class LogWriter {
 public:
     // csv_path empty: no CSV. Throws std::runtime_error if the CSV cannot be created.
-    LogWriter(rt::SpscRing<CycleRecord>& ring, std::size_t n, const std::string& csv_path, bool console);
+    // expected_cycles: the run's length; the statistics' samples (24 bytes a cycle) are reserved
+    // for it here, before mlockall, so the master's memory stays flat while it runs.
+    LogWriter(rt::SpscRing<CycleRecord>& ring, std::size_t n, const std::string& csv_path, bool console,
+              std::size_t expected_cycles = 0);
     ~LogWriter();
     void start();
     // Drain the ring, join the thread and fill the statistics part of `s`.

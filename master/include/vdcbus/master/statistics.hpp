@@ -14,6 +14,7 @@ namespace vdc::master {
 class TrackingStats {
 public:
     void add(std::span<const double> q, std::span<const double> q_d);
+    void reserve(std::size_t cycles) { sum_sq_.reserve(cycles); }
     std::size_t cycles() const { return sum_sq_.size(); }
     double rms() const;               // over all joints and cycles, rad
     double max_abs() const { return max_abs_; }

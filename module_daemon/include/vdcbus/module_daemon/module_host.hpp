@@ -81,7 +81,9 @@ struct HostCounters {
     std::uint64_t swap_discarded = 0;    // frames queued for a node when its spare came in (not for the spare)
     std::uint64_t joint_wakeups = 0;     // a joint's own descriptor was readable (its poll(true) ran)
     std::uint64_t joint_wait_changes = 0;  // a joint's wait_fd() changed (a CAN drive once its period is known)
-    std::uint64_t rt_allocations = 0;    // heap allocations by the RT loop (counted in test builds only)
+    std::uint64_t rt_allocations = 0;    // heap allocations by the RT loop (where the counter is linked)
+    std::uint64_t rt_first_allocation_wakeup = 0;    // the wake-up that saw the first one (1 = the first)
+    std::int64_t rt_first_allocation_after_ns = -1;  // ... this long after the loop started; -1: none
 };
 
 class ModuleHost {

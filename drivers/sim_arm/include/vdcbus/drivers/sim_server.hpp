@@ -14,7 +14,11 @@
 #pragma once
 #include <atomic>
 #include <cstdint>
+#include <optional>
 #include <vector>
+
+#include "vdcbus/rt/allocation_guard.hpp"
+#include "vdcbus/rt/spsc_ring.hpp"
 
 #include "vdcbus/drivers/shared_segment.hpp"
 #include "vdcbus/drivers/sim_arm.hpp"
@@ -22,12 +26,23 @@
 
 namespace vdc::drv {
 
+// One cycle's truth row (t, q[n], q̇[n], τ_applied[n]) as the loop hands it to the truth
+// log's writer thread: fixed size, so the ring is allocated once.
+struct TruthRow {
+    static constexpr int kMaxJoints = 64;
+    std::uint32_t width = 0;  // values used: 1 + 3n
+    double v[1 + 3 * kMaxJoints];
+};
+
 struct SimServerOptions {
     sim::ClockMode clock = sim::ClockMode::lockstep;
     double period_s = 1e-3;
     double command_timeout_s = 0.1;
     double duration_s = 0.0;  // sim time to run; 0 = until stop
-    bool record = false;      // keep per-cycle truth rows for the CSV log
+    bool record = false;      // keep per-cycle truth rows in memory (rows())
+    // Or hand each row to this ring (its reader writes the CSV log while the arm runs: the
+    // arm's memory stays flat however long it runs). Full: the row is dropped and counted.
+    rt::SpscRing<TruthRow>* truth = nullptr;
 };
 
 // How fast a disabled module's torque reached zero at the arm (seed of the watchdog tests).
@@ -46,6 +61,12 @@ struct SimRunSummary {
     std::vector<std::uint64_t> missed_commands, saturated, commands;
     std::vector<TorqueOffStats> torque_off;
     std::vector<double> final_q;
+    // Heap allocations of the stepping loop (run(), from its start to its end; counted where
+    // the binary links vdc_rt_allocation_counter), and the cycle and time of the first.
+    std::uint64_t rt_allocations = 0;
+    std::uint64_t rt_first_allocation_cycle = 0;
+    std::int64_t rt_first_allocation_after_ns = -1;  // -1: none
+    std::uint64_t truth_rows_dropped = 0;            // options.truth was full
 };
 
 class SimServer {
@@ -84,6 +105,7 @@ private:
     std::vector<double> tau_;
     std::vector<std::uint32_t> was_enabled_;
     std::vector<double> rows_;
+    std::optional<rt::AllocationWatch> allocs_;  // while run() runs, checked once a cycle
     SimRunSummary sum_;
     std::uint64_t cycle_ = 0;
 };
