@@ -535,7 +535,6 @@ TEST_P(ExactLoop, ModuleTorquesEqualTheInProcessLawOnTheWireValues) {
     arm.on_master_frame = [&](const TxFrame& f) {
         const auto v = proto::decode_message(f.message());
         ASSERT_TRUE(v.ok());
-        const MasterRuntime& m = arm.node->runtime();
         if (v.value.header.type == proto::MsgType::a_request && pending) {
             // The previous cycle's torques were applied: compare them with the reference.
             for (std::size_t k = 0; k < n; ++k) worst_tau = std::max(worst_tau, std::abs(arm.joints[k]->torque - tau_ref[k]));
@@ -544,6 +543,8 @@ TEST_P(ExactLoop, ModuleTorquesEqualTheInProcessLawOnTheWireValues) {
         }
         if (v.value.header.type == proto::MsgType::b) b_frames.assign(1, std::vector<std::uint8_t>(f.bytes.begin(), f.bytes.begin() + f.length));
         if (v.value.header.type != proto::MsgType::d) return;
+        // Only now: start-up frames come before the runtime exists (UBSan: a reference to null).
+        const MasterRuntime& m = arm.node->runtime();
         // Step 2 on the master's decoded q, q̇ and its set-points, then B as the wire carries it.
         std::vector<CommB> b(n);
         required_velocities(ref.chain, ref.chain_data, std::span<const double>(m.q.data(), n),
