@@ -99,11 +99,11 @@ void log_diagnostics(const std::string& name, const NodeDiagnostics& d) {
     spdlog::info(
         "{}: diagnostics: state {} faults {} address {} session {} cycle {} profile {} rate {} Hz | q {:.6f} qd {:.6f} "
         "tau {:.4f} | A {} B {} C {} D {} torque {} | crc {} decode {} session {} stale {} d_without_b {} "
-        "clamped {} watchdog {} limits {} hw {} (joint: {})",
+        "held_b {} d_too_old {} a_missed {} clamped {} watchdog {} limits {} hw {} (joint: {})",
         name, to_string(d.state), fault_text(d.fault_bits), d.address, d.session, d.cycle, proto::to_string(d.profile),
         d.rate_hz, d.joint_position, d.joint_velocity, d.last_torque, c.a_requests, c.b_received, c.c_replies,
         c.d_received, c.torque_commands, c.crc_errors, c.decode_errors, c.wrong_session, c.stale_cycle,
-        c.d_without_b, c.torque_clamped, c.watchdog_trips, c.limit_trips, c.hardware_faults,
+        c.d_without_b, c.d_with_held_b, c.d_too_old, c.a_request_missed, c.torque_clamped, c.watchdog_trips, c.limit_trips, c.hardware_faults,
         drv::joint_fault_text(d.joint_faults));
     spdlog::info("{}: estimates: joint [I_m k_c k_v c] = [{:.6g} {:.6g} {:.6g} {:.6g}], link masses {:.6g} / {:.6g}",
                  name, d.joint_estimate[0], d.joint_estimate[1], d.joint_estimate[2], d.joint_estimate[3],
@@ -149,6 +149,9 @@ json node_json(const HostedNode& h, bool open, std::uint32_t replacements, const
           {"b_ignored_torque_mode", c.b_ignored_torque_mode},
           {"d_received", c.d_received},
           {"d_without_b", c.d_without_b},
+          {"d_with_held_b", c.d_with_held_b},
+          {"d_too_old", c.d_too_old},
+          {"a_request_missed", c.a_request_missed},
           {"torque_commands", c.torque_commands},
           {"torque_clamped", c.torque_clamped},
           {"encoder_saturated", c.encoder_saturated},
@@ -203,7 +206,7 @@ json node_json(const HostedNode& h, bool open, std::uint32_t replacements, const
           {"rt_first_allocation", hc.rt_first_allocation_after_ns < 0
                                       ? json()
                                       : json{{"wakeup", hc.rt_first_allocation_wakeup},
-                                             {"after_start_s", 1e-9 * static_cast<double>(hc.rt_first_allocation_after_ns)}}}}}},
+                                             {"after_start_s", 1e-9 * static_cast<double>(hc.rt_first_allocation_after_ns)}}}}},
         {"log_records_dropped", log_dropped},
     };
 }
@@ -254,7 +257,7 @@ HostedNode open_node(const RobotDescription& robot, const Options& o, unsigned k
         ec.group = robot.protocol.group_mac;
         ec.min_mtu = kMaxReplyBytes;
         ec.read_first = false;         // the host waits (epoll) before it reads
-        ec.kernel_timestamps = false;  // the node times frames with rt::now_ns() itself
+        ec.kernel_timestamps = true;   // arrival times: the node applies no D that waited a period
         ec.rx_ring_frames = o.rx_ring_frames;
         return std::make_unique<drv::EthTransport>(ec);
     };

@@ -117,8 +117,9 @@ void ModuleHost::serve(std::size_t i, std::int64_t& last_frame_ns) noexcept {
         ++c_.frames;
         const bool unicast = r.destination == own;
         const bool from_master = h.node->session() != 0 && r.source == h.master;
-        const HandleResult res =
-            h.node->handle({rx_.data(), r.length}, now, unicast, out_, from_master, drv::station_bytes(r.source).span());
+        // The kernel's arrival time: a D that waited behind a stall of this thread is not applied.
+        const HandleResult res = h.node->handle({rx_.data(), r.length}, now, unicast, out_, from_master,
+                                                drv::station_bytes(r.source).span(), r.kernel_monotonic_ns);
         if (res.accepted_configure) h.master = r.source;
         send(i, res.replies, r.source);
     }

@@ -755,3 +755,83 @@ TEST(SharedSegment, VersionMismatchIsRefusedWithBothVersions) {
 }
 
 }  // namespace
+
+// The drive's own watchdog, real time: an armed slot whose client falls silent keeps its last
+// torque until the watchdog, then gets zero and its brake, latched until the client disables.
+TEST(SimServer, TheDrivesWatchdogTakesTheTorqueOffWhenTheClientFallsSilent) {
+    const auto robot = simtest::random_robot(1, 6);
+    SimServerOptions so;
+    so.clock = sim::ClockMode::realtime;
+    so.period_s = 1e-3;
+    so.command_timeout_s = 5.0;  // not what stops the torque here
+    so.duration_s = 0.2;
+    so.record = true;
+    Rig rig(robot, so, Eigen::VectorXd::Zero(1));
+    SimulatedJoint j(rig.seg.name(), 0);
+    j.set_command_watchdog(20'000'000);  // 20 ms
+    ASSERT_TRUE(j.enable());
+    j.set_brake(false);
+    j.command_torque(0.7);  // then silence (a killed daemon)
+    const auto& slot = rig.seg.segment().slots[0];
+    for (int i = 0; i < 2000 && slot.watchdog_trips.load() == 0; ++i) std::this_thread::sleep_for(1ms);
+    ASSERT_EQ(slot.watchdog_trips.load(), 1u);
+    EXPECT_NE(j.faults() & vdc::drv::fault::command_watchdog, 0u);
+    EXPECT_FALSE(j.enable()) << "latched: refused until acknowledged";
+    j.clear_faults();
+    EXPECT_FALSE(j.enable()) << "the trip persists while the slot stays enabled";
+    rig.thread.join();
+    // The torque acted in one block from the command, for no longer than the watchdog (+ a
+    // late tick's catch-up: the schedule resynchronises only beyond 10 periods), then zero.
+    const auto& rows = rig.server.rows();
+    int applied = 0, last = -1;
+    for (std::size_t c = 0; c < rows.size() / 4; ++c)
+        if (rows[c * 4 + 3] == 0.7) {
+            ++applied;
+            last = static_cast<int>(c);
+        }
+    EXPECT_GE(applied, 1);
+    EXPECT_LE(applied, 20 + 10);
+    EXPECT_LT(last, 190);
+    const auto& off = rig.summary.torque_off[0];
+    EXPECT_EQ(off.watchdog_trips, 1u);
+    EXPECT_GE(off.max_last_command_to_trip_s, 0.020);
+    EXPECT_LT(off.max_last_command_to_trip_s, 0.020 + 0.015);
+    EXPECT_EQ(rig.summary.missed_commands[0], 0u) << "a trip is not a run of missed commands";
+}
+
+// Lock-step: a tripped slot is no longer waited for, so the rest of the arm goes on; a
+// disable acknowledges the trip and the slot can be enabled again.
+TEST(SimServer, LockstepStopsWaitingForASlotWhoseDriveWatchdogTripped) {
+    const auto robot = simtest::random_robot(2, 4);
+    Rig rig(robot, lockstep(5.0), Eigen::VectorXd::Zero(2));
+    SimulatedJoint j0(rig.seg.name(), 0), j1(rig.seg.name(), 1);
+    j0.set_lockstep_read_wait(2'000'000'000);
+    j1.set_command_watchdog(30'000'000);  // 30 ms
+    ASSERT_TRUE(j0.enable());
+    ASSERT_TRUE(j1.enable());
+    j0.set_brake(false);
+    j1.set_brake(false);
+    vdc::drv::JointReading r;
+    ASSERT_TRUE(j1.read(r));
+    j1.command_torque(0.3);  // j1 answers cycle 0, then falls silent
+    const auto start = std::chrono::steady_clock::now();
+    for (int c = 0; c < 50; ++c) {
+        ASSERT_TRUE(j0.read(r));
+        j0.command_torque(0.1);
+    }
+    ASSERT_TRUE(rig.wait_cycle(50));
+    const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    EXPECT_LT(waited, 2.0) << "without the watchdog every cycle would wait the 5 s command timeout";
+    EXPECT_EQ(rig.seg.segment().slots[1].watchdog_trips.load(), 1u);
+    EXPECT_NE(j1.faults() & vdc::drv::fault::command_watchdog, 0u);
+    sim::StateSample s1;
+    ASSERT_TRUE(sim::read_state(rig.seg.segment().slots[1], s1));
+    EXPECT_EQ(s1.applied_torque, 0.0);
+    j1.disable();
+    for (int i = 0; i < 1000 && j1.faults() != 0; ++i) {  // the next step sees the disable
+        j0.read(r);
+        j0.command_torque(0.1);
+        j1.clear_faults();
+    }
+    EXPECT_TRUE(j1.enable()) << "acknowledged by the disable";
+}

@@ -122,6 +122,8 @@ bool SimulatedJoint::enable() noexcept {
     // missed_command only reports that zero was applied for a cycle: no reason to refuse power.
     if ((faults() & ~fault::missed_command) != fault::none) return false;  // incl. simulator gone
     slot_->torque.store(0.0, std::memory_order_relaxed);  // no torque left over from before
+    // The drive's watchdog counts from the enable, not from a command of an earlier session.
+    slot_->last_command_ns.store(monotonic_ns(), std::memory_order_relaxed);
     slot_->enabled.store(1, std::memory_order_release);
     sim::announce_command(seg_.segment().header);
     return true;
@@ -143,6 +145,14 @@ FaultBits SimulatedJoint::faults() const noexcept {
     return f;
 }
 
-void SimulatedJoint::clear_faults() noexcept { slot_->faults.store(0, std::memory_order_release); }
+void SimulatedJoint::set_command_watchdog(std::int64_t timeout_ns) noexcept {
+    slot_->watchdog_ns.store(timeout_ns > 0 ? timeout_ns : 0, std::memory_order_release);
+}
+
+void SimulatedJoint::clear_faults() noexcept {
+    // The drive's watchdog is acknowledged by a disable, not by a clear while still enabled.
+    const bool enabled = slot_->enabled.load(std::memory_order_acquire) != 0;
+    slot_->faults.fetch_and(enabled ? fault::command_watchdog : 0u, std::memory_order_acq_rel);
+}
 
 }  // namespace vdc::drv

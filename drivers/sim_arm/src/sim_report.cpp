@@ -54,7 +54,9 @@ nlohmann::ordered_json summary_json(const SimRunInfo& info, const RobotDescripti
         worst_last = std::max(worst_last, t.max_last_command_to_zero_s);
         torque_off.push_back({{"events", t.events},
                               {"max_disable_to_zero_s", t.max_disable_to_zero_s},
-                              {"max_last_command_to_zero_s", t.max_last_command_to_zero_s}});
+                              {"max_last_command_to_zero_s", t.max_last_command_to_zero_s},
+                              {"watchdog_trips", t.watchdog_trips},
+                              {"max_last_command_to_trip_s", t.max_last_command_to_trip_s}});
     }
     ordered_json true_parameters = ordered_json::array();
     for (const auto& m : truth.modules)

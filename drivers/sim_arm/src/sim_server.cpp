@@ -35,6 +35,7 @@ SimServer::SimServer(SimArm& arm, sim::SharedSegment& segment, const RobotDescri
     for (const auto& m : truth.modules) torque_limit_.push_back(m.limits.torque);
     tau_.assign(static_cast<std::size_t>(n_), 0.0);
     was_enabled_.assign(static_cast<std::size_t>(n_), 0);
+    tripped_.assign(static_cast<std::size_t>(n_), 0);
     sum_.missed_commands.assign(static_cast<std::size_t>(n_), 0);
     sum_.saturated.assign(static_cast<std::size_t>(n_), 0);
     sum_.commands.assign(static_cast<std::size_t>(n_), 0);
@@ -77,17 +78,46 @@ void SimServer::observe_enable(int k, std::int64_t t) noexcept {
         // Same cycle: no step, so nobody's wait condition changes and nobody is woken.
         sim::write_state(slot, {cycle_, arm_.position(k), arm_.velocity(k), 0.0});
     }
+    if (!en) tripped_[static_cast<std::size_t>(k)] = 0;  // a disable acknowledges the drive's watchdog
     was = en;
+}
+
+std::int64_t SimServer::watchdog_expiry(int k) const noexcept {
+    const auto& slot = seg_.slots[k];
+    const auto ku = static_cast<std::size_t>(k);
+    const std::int64_t w = slot.watchdog_ns.load(std::memory_order_acquire);
+    if (w <= 0 || !was_enabled_[ku] || tripped_[ku]) return INT64_MAX;
+    return slot.last_command_ns.load(std::memory_order_acquire) + w;
+}
+
+bool SimServer::check_watchdog(int k, std::int64_t t) noexcept {
+    const auto ku = static_cast<std::size_t>(k);
+    if (tripped_[ku]) return true;
+    if (t <= watchdog_expiry(k)) return false;
+    auto& slot = seg_.slots[k];
+    tripped_[ku] = 1;
+    slot.watchdog_trips.fetch_add(1, std::memory_order_relaxed);
+    slot.faults.fetch_or(fault::command_watchdog, std::memory_order_acq_rel);
+    auto& st = sum_.torque_off[ku];
+    ++st.watchdog_trips;
+    const std::int64_t last = slot.last_command_ns.load(std::memory_order_relaxed);
+    st.max_last_command_to_trip_s = std::max(st.max_last_command_to_trip_s, 1e-9 * static_cast<double>(t - last));
+    sim::write_state(slot, {cycle_, arm_.position(k), arm_.velocity(k), 0.0});  // the zero shows at once
+    return true;
 }
 
 double SimServer::decide_torque(int k, bool command_present) noexcept {
     auto& slot = seg_.slots[k];
     const auto ku = static_cast<std::size_t>(k);
     const bool enabled = slot.enabled.load(std::memory_order_acquire) != 0;
-    const bool braked = slot.brake.load(std::memory_order_acquire) != 0;
+    // A tripped watchdog holds the joint on its brake whatever the client last asked.
+    const bool braked = tripped_[ku] || slot.brake.load(std::memory_order_acquire) != 0;
     arm_.set_brake(k, braked);
     sum_.commands[ku] = slot.command_count.load(std::memory_order_relaxed);
-    if (!enabled) return 0.0;
+    if (!enabled || tripped_[ku]) {
+        if (tripped_[ku]) slot.faults.fetch_or(fault::command_watchdog, std::memory_order_acq_rel);  // latched
+        return 0.0;
+    }
     if (!command_present) {
         ++sum_.missed_commands[ku];
         slot.missed_commands.fetch_add(1, std::memory_order_relaxed);
@@ -149,11 +179,16 @@ void SimServer::run_lockstep(const std::atomic<bool>& stop) {
             const std::int64_t t = now_ns();
             hdr.heartbeat_ns.store(t, std::memory_order_relaxed);
             bool any = false, ready = true;
+            std::int64_t watchdog_at = INT64_MAX;  // the first watchdog of a module still awaited
             for (int k = 0; k < n_; ++k) {
                 observe_enable(k, t);
-                if (!was_enabled_[static_cast<std::size_t>(k)]) continue;
+                if (!was_enabled_[static_cast<std::size_t>(k)] || check_watchdog(k, t)) continue;
                 any = true;
-                if (seg_.slots[k].command_cycle.load(std::memory_order_acquire) != cycle_) ready = false;
+                if (seg_.slots[k].command_cycle.load(std::memory_order_acquire) != cycle_) {
+                    ready = false;
+                    const std::int64_t expiry = watchdog_expiry(k);
+                    if (expiry != INT64_MAX) watchdog_at = std::min(watchdog_at, expiry + 1);
+                }
             }
             if (any && ready) break;
             if (stop.load(std::memory_order_relaxed)) {
@@ -163,11 +198,14 @@ void SimServer::run_lockstep(const std::atomic<bool>& stop) {
             if (!any) deadline = t + timeout_ns;  // nobody drives the arm: it waits, time stands still
             else if (t >= deadline) break;
             if (any && t - wait_start < 50'000) continue;
-            sim::wait_command(hdr, seen, std::min(deadline - t, sim::command_wait_slice_ns));
+            const std::int64_t wake = std::min(deadline, watchdog_at);
+            sim::wait_command(hdr, seen, std::max<std::int64_t>(1000, std::min(wake - t, sim::command_wait_slice_ns)));
         }
         if (stopped) break;
+        const std::int64_t decided = now_ns();
         for (int k = 0; k < n_; ++k) {
             const bool present = seg_.slots[k].command_cycle.load(std::memory_order_acquire) == cycle_;
+            if (!present && was_enabled_[static_cast<std::size_t>(k)]) check_watchdog(k, decided);
             tau_[static_cast<std::size_t>(k)] = decide_torque(k, present);
         }
         record_row(arm_.time(), tau_.data());
@@ -186,8 +224,12 @@ void SimServer::run_realtime(const std::atomic<bool>& stop) {
         seg_.header.heartbeat_ns.store(t, std::memory_order_relaxed);
         for (int k = 0; k < n_; ++k) {
             observe_enable(k, t);
+            // With the drive's watchdog armed the last torque holds until it trips; without,
+            // a command older than --command-timeout counts as missing (zero for the tick).
             const std::int64_t last = seg_.slots[k].last_command_ns.load(std::memory_order_acquire);
-            const bool fresh = last > 0 && t - last <= timeout_ns;
+            const bool armed = seg_.slots[k].watchdog_ns.load(std::memory_order_acquire) > 0;
+            const bool fresh = armed ? !(was_enabled_[static_cast<std::size_t>(k)] && check_watchdog(k, t))
+                                     : last > 0 && t - last <= timeout_ns;
             tau_[static_cast<std::size_t>(k)] = decide_torque(k, fresh);
         }
         record_row(arm_.time(), tau_.data());

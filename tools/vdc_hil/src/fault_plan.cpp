@@ -23,6 +23,14 @@ void check_module(int k, int modules, const std::string& option, const std::stri
                                     std::to_string(modules));
 }
 
+unsigned stall_periods(const std::string& field, const std::string& option, const std::string& text) {
+    const unsigned long n = field.size() > 6 ? kMaxStallPeriods + 1ul : std::stoul(field);
+    if (n < 1 || n > kMaxStallPeriods)
+        throw std::invalid_argument(option + " " + text + ": N = " + field + " periods is not in 1.." +
+                                    std::to_string(kMaxStallPeriods));
+    return static_cast<unsigned>(n);
+}
+
 }  // namespace
 
 ModuleKill parse_module_kill(const std::string& text, int modules, const std::string& option) {
@@ -48,6 +56,27 @@ ModuleSwap parse_module_swap(const std::string& text, int modules, const std::st
     if (m[4].matched) s.delay_s = seconds(m[5].str(), "delay", option, text);
     check_module(s.module, modules, option, text);
     return s;
+}
+
+Stall parse_module_stall(const std::string& text, int modules, const std::string& option) {
+    static const std::regex re("^([0-9]{1,2})@([0-9]+(\\.[0-9]*)?):([0-9]+)$");
+    std::smatch m;
+    if (!std::regex_match(text, m, re))
+        throw std::invalid_argument(option + " " + text + ": expected K@T:N (module K in 1.." + std::to_string(modules) +
+                                    ", T seconds after the arm is enabled, N periods of --rate in 1.." +
+                                    std::to_string(kMaxStallPeriods) + "; e.g. 2@1:5)");
+    Stall s{std::stoi(m[1].str()), seconds(m[2].str(), "time", option, text), stall_periods(m[4].str(), option, text)};
+    check_module(s.module, modules, option, text);
+    return s;
+}
+
+Stall parse_master_stall(const std::string& text, const std::string& option) {
+    static const std::regex re("^([0-9]+(\\.[0-9]*)?):([0-9]+)$");
+    std::smatch m;
+    if (!std::regex_match(text, m, re))
+        throw std::invalid_argument(option + " " + text + ": expected T:N (T seconds after the arm is enabled, N " +
+                                    "periods of --rate in 1.." + std::to_string(kMaxStallPeriods) + "; e.g. 1:5)");
+    return Stall{0, seconds(m[1].str(), "time", option, text), stall_periods(m[3].str(), option, text)};
 }
 
 }  // namespace vdc::hil

@@ -32,4 +32,20 @@ inline constexpr double kDefaultSwapDelayS = 1.0;
 // Throws std::invalid_argument naming `option`, the allowed form and the module range.
 ModuleSwap parse_module_swap(const std::string& text, int modules, const std::string& option = "--swap-module");
 
+// A stall: the process is SIGSTOPped for `periods` periods of the run's rate, then SIGCONTed.
+// module 0 = the master; K = module K's daemon (with --daemons shared, the one host process,
+// so every module stalls at once).
+struct Stall {
+    int module = 0;
+    double at_s = 0.0;
+    unsigned periods = 1;
+};
+
+inline constexpr unsigned kMaxStallPeriods = 100000;
+
+// "K@T:N" (module K's daemon, N periods) for --stall-module, "T:N" for --stall-master. Throws
+// std::invalid_argument naming `option`, the allowed form and ranges.
+Stall parse_module_stall(const std::string& text, int modules, const std::string& option = "--stall-module");
+Stall parse_master_stall(const std::string& text, const std::string& option = "--stall-master");
+
 }  // namespace vdc::hil

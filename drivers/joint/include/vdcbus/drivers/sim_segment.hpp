@@ -65,6 +65,11 @@ struct alignas(64) ModuleSlot {
     std::atomic<std::uint32_t> brake{1};                 // 1 = engaged (the power-on state)
     std::atomic<std::int64_t> disabled_ns{0};            // CLOCK_MONOTONIC of the last disable
     std::atomic<std::uint32_t> client_pid{0};            // 0 = no client attached
+    // The drive's own watchdog (an EtherCAT SyncManager watchdog, a CiA 402 drive's timeout):
+    // while enabled, no command for this long → torque off and brake on, latched as
+    // fault::command_watchdog until the client disables. Enforced by the simulator, so a dead
+    // or frozen client cannot hold a torque. 0 = the simulator's --command-timeout (no latch).
+    std::atomic<std::int64_t> watchdog_ns{0};
 
     // --- set by the simulator, cleared by the client ---
     std::atomic<std::uint32_t> faults{0};
@@ -72,6 +77,7 @@ struct alignas(64) ModuleSlot {
     // --- counters, written by the simulator ---
     std::atomic<std::uint64_t> missed_commands{0};  // cycles stepped without this slot's torque
     std::atomic<std::uint64_t> saturated{0};        // cycles the torque limit clipped the command
+    std::atomic<std::uint64_t> watchdog_trips{0};   // times the drive's watchdog switched the torque off
 };
 
 struct alignas(64) SegmentHeader {

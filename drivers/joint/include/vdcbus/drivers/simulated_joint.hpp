@@ -75,6 +75,8 @@ public:
     void set_brake(bool engaged) noexcept override;
     FaultBits faults() const noexcept override;
     void clear_faults() noexcept override;
+    // Written to the slot: the simulator enforces it (sim_segment.hpp, ModuleSlot::watchdog_ns).
+    void set_command_watchdog(std::int64_t timeout_ns) noexcept override;
 
     unsigned index() const noexcept { return index_; }
     // Simulator cycle now running or awaited (lock-step: the one whose torques it waits for).

@@ -11,6 +11,10 @@
 // a torque computed from the state of tick c acts from tick c+1 at the latest). A command older
 // than command_timeout is treated as missing (zero, counted), like an amplifier's own watchdog.
 // Both: a disabled module gets zero torque; an engaged brake holds its joint (SimArm).
+// The drive's watchdog (a slot's watchdog_ns, set by its client): an enabled module that sends
+// no command for that long gets zero torque and its brake engaged, latched (fault
+// command_watchdog) until its client disables; the lock-step loop stops waiting for it. The
+// simulator enforces it, so a killed or frozen daemon cannot leave a torque on its joint.
 #pragma once
 #include <atomic>
 #include <cstdint>
@@ -50,6 +54,8 @@ struct TorqueOffStats {
     std::uint64_t events = 0;                 // enabled → disabled transitions seen
     double max_disable_to_zero_s = 0.0;       // client's disable() → the arm applies zero
     double max_last_command_to_zero_s = 0.0;  // last torque command → the arm applies zero
+    std::uint64_t watchdog_trips = 0;         // the drive's watchdog switched the torque off
+    double max_last_command_to_trip_s = 0.0;  // last torque command → the watchdog's zero
 };
 
 struct SimRunSummary {
@@ -92,6 +98,10 @@ public:
 private:
     void observe_enable(int k, std::int64_t now_ns) noexcept;
     double decide_torque(int k, bool command_present) noexcept;
+    // The drive's watchdog of slot k at time t: trips it (once) when it expired; true if tripped.
+    bool check_watchdog(int k, std::int64_t now_ns) noexcept;
+    // When slot k's watchdog expires (INT64_MAX: none armed, not enabled, or tripped already).
+    std::int64_t watchdog_expiry(int k) const noexcept;
     void record_row(double t, const double* tau);
     bool duration_reached(std::uint64_t cycle) const noexcept;
     void run_lockstep(const std::atomic<bool>& stop);
@@ -104,6 +114,7 @@ private:
     std::vector<double> torque_limit_;
     std::vector<double> tau_;
     std::vector<std::uint32_t> was_enabled_;
+    std::vector<std::uint8_t> tripped_;  // the drive's watchdog latched (cleared by a disable)
     std::vector<double> rows_;
     std::optional<rt::AllocationWatch> allocs_;  // while run() runs, checked once a cycle
     SimRunSummary sum_;
