@@ -153,13 +153,16 @@ TEST_F(Impair, CorruptedFramesAreRefusedOnTheirCrc) {
     print(r);
     expect_completed_or_stopped_safely(r);
     expect_impairment(r, kModules + 1, "corrupt=0.1%");
+    // Corrupted frames that reached a module: those on a module's own link, and the master's
+    // corrupted on its link, which every module sees (A requests, B and D go to the group).
     std::uint64_t corrupted_to_modules = 0;
     for (const json& i : r.report["impairments"])
-        if (i["target"] != "m") corrupted_to_modules += i["to_station"]["counters"]["corrupted"].get<std::uint64_t>();
+        corrupted_to_modules += i["target"] == "m" ? kModules * i["from_station"]["counters"]["corrupted"].get<std::uint64_t>()
+                                                   : i["to_station"]["counters"]["corrupted"].get<std::uint64_t>();
     ASSERT_GT(corrupted_to_modules, 0u);
-    // Every corrupted frame that reaches a module is refused: a flipped bit in the protocol's
-    // bytes fails the CRC. One in the Ethernet padding of a short frame is outside them (no
-    // error, and no change to what the frame says), so crc_errors may be fewer.
+    // Every one of them is refused: a flipped bit in the protocol's bytes fails the CRC. One in
+    // the Ethernet padding of a short frame is outside them (no error, and no change to what the
+    // frame says), so the refusals may be fewer.
     EXPECT_GT(module_sum(r, "crc_errors"), 0u);
     EXPECT_LE(module_sum(r, "crc_errors") + module_sum(r, "decode_errors"), corrupted_to_modules);
 }

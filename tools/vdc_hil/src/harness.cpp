@@ -402,10 +402,12 @@ void Run::start_processes() {
     if (o_.floor_cycles > 0 && !topo_) floor_error_ = "the floor is measured on the Ethernet bus only";
     // After the floor: the floor is the bus's, unimpaired.
     if (!impair_plan_.empty()) {
-        // FIFO 75: above the module side (70), below the master (80); unpinned, a forwarder is
-        // the wire and runs wherever a CPU is free first.
+        // FIFO 75 on the master's CPU: above the arm (60), below the master (80), which sleeps
+        // while its frames are on the wire. Not on the module host's CPU: the host's polling
+        // already takes most of its real-time budget, and forwarders there pushed it over the
+        // kernel's 95 % limit (a 50 ms throttle: a module lost for 51 cycles with dup=1%).
         impair_ = std::make_unique<Impairments>(
-            Impairments::Options{self_, bin("vdc-impair"), work_, o_.seed, 75}, impair_plan_);
+            Impairments::Options{self_, bin("vdc-impair"), work_, o_.seed, 75, o_.master_cpu}, impair_plan_);
         impair_->start(*topo_);
         for (const auto& l : impair_plan_)
             log("impairment: vdc-impair on link " + l.target() + " (" + impair::to_string(l.spec) + "), seed " +

@@ -80,7 +80,8 @@ void Impairments::start(Topology& topology) {
         // --a the station's side, --b the bridge's: a_to_b is what the station sends.
         std::vector<std::string> argv{o_.impair_bin, "--a", f.station_link, "--b", f.forwarder_link, "--seed",
                                       std::to_string(impair_seed(o_.seed, f.link.module)), "--priority",
-                                      std::to_string(o_.priority), "--json", f.json_path};
+                                      std::to_string(o_.priority), "--cpu", std::to_string(o_.cpu), "--json",
+                                      f.json_path};
         if (!f.link.spec.none()) {
             argv.push_back("--spec");
             argv.push_back(impair::to_string(f.link.spec));

@@ -44,6 +44,7 @@ public:
         std::string work_dir;    // impair-<target>.json/.out go here
         std::uint64_t seed = 1;  // vdc-hil's --seed
         int priority = 75;       // the forwarders' SCHED_FIFO priority
+        int cpu = -1;            // and their CPU (-1: none)
     };
     Impairments(Options o, std::vector<LinkImpairment> links);
     Impairments(const Impairments&) = delete;
