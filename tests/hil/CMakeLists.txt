@@ -67,6 +67,23 @@ target_compile_definitions(test_hil_rogue PRIVATE VDC_HIL_BIN="$<TARGET_FILE:vdc
 add_dependencies(test_hil_rogue vdc-hil vdc-sim-arm vdc-moduled vdc-master vdc-rogue)
 gtest_discover_tests(test_hil_rogue TEST_PREFIX "hil." PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 200)
 
+# Floods (vdc-rogue flood_garbage, flood_foreign at 100k frames/s each): modules refuse them all,
+# the master keeps its deadlines or says why it stopped. Needs root and fails without it. Two 5 s runs.
+add_executable(test_hil_flood flood_test.cpp)
+target_link_libraries(test_hil_flood PRIVATE vdc_hil_lib GTest::gtest_main)
+target_compile_definitions(test_hil_flood PRIVATE VDC_HIL_BIN="$<TARGET_FILE:vdc-hil>")
+add_dependencies(test_hil_flood vdc-hil vdc-sim-arm vdc-moduled vdc-master vdc-rogue)
+gtest_discover_tests(test_hil_flood TEST_PREFIX "hil." PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 120)
+
+# Stalls (vdc-hil --stall-module / --stall-master): a daemon or the master SIGSTOPped for 5, 50
+# and 100 periods. Needs root and fails without it instead of skipping: CI runs as root. Five
+# short runs.
+add_executable(test_hil_stall stall_test.cpp)
+target_link_libraries(test_hil_stall PRIVATE vdc_hil_lib GTest::gtest_main)
+target_compile_definitions(test_hil_stall PRIVATE VDC_HIL_BIN="$<TARGET_FILE:vdc-hil>")
+add_dependencies(test_hil_stall vdc-hil vdc-sim-arm vdc-moduled vdc-master)
+gtest_discover_tests(test_hil_stall TEST_PREFIX "hil." PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 200)
+
 # The soak figures (tools/vdc_hil/src/soak.hpp): the trend, the master-log reader and the bounds
 # (label unit), and 6 modules for 20 s with --soak-check: no real-time loop allocates (label hil;
 # needs root and fails without it instead of skipping: CI runs as root).
