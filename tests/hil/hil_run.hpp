@@ -3,9 +3,11 @@
 #pragma once
 #include <gtest/gtest.h>
 #include <sys/types.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
+#include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <system_error>
@@ -61,5 +63,41 @@ inline HilRun run_vdc_hil(const std::string& hil_bin, const std::string& dir, co
         EXPECT_NE(e.path().filename().string().rfind(vdc::hil::run_prefix(r.pid) + "-", 0), 0u) << e.path();
     return r;
 }
+
+// The run directories of the test now running (HilTest removes them after it).
+inline std::vector<std::string>& test_run_dirs() {
+    static std::vector<std::string> dirs;
+    return dirs;
+}
+
+// The fixture of a file of HIL tests: root is required (the test fails without it: CI runs as
+// root), and each test's run directories (test_run_dirs) are removed afterwards unless it
+// failed, when they are kept and named for the post-mortem.
+class HilTest : public ::testing::Test {
+protected:
+    void SetUp() override {
+        if (::geteuid() != 0) GTEST_FAIL() << "hil tests need root (network namespaces, veth, bridge); run as root";
+    }
+    void TearDown() override {
+        for (const auto& d : test_run_dirs()) {
+            if (HasFailure())
+                std::cout << "logs of the failed run kept in " << d << "\n";
+            else
+                std::filesystem::remove_all(d);
+        }
+        test_run_dirs().clear();
+    }
+    // vdc-hil with `base` then `args` in a fresh directory named after `file_tag`, this process
+    // and `run_tag`, on its own bridge `bridge_prefix` + pid (kept within IFNAMSIZ).
+    HilRun run(const std::string& hil_bin, const std::string& file_tag, const std::string& bridge_prefix,
+               const std::string& run_tag, std::vector<std::string> base, const std::vector<std::string>& args) {
+        const std::string dir = (std::filesystem::temp_directory_path() /
+                                 (file_tag + "-" + std::to_string(::getpid()) + "-" + run_tag))
+                                    .string();
+        test_run_dirs().push_back(dir);
+        base.insert(base.end(), args.begin(), args.end());
+        return run_vdc_hil(hil_bin, dir, bridge_prefix + std::to_string(::getpid() % 1000000), base);
+    }
+};
 
 }  // namespace vdc::test

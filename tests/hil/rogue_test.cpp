@@ -38,8 +38,6 @@ constexpr int kModules = 3;
 
 using vdc::test::HilRun;
 
-std::vector<std::string> g_dirs;
-
 std::string test_dir(const std::string& tag) {
     const std::string d = (fs::temp_directory_path() / ("vdc-rogue-test-" + std::to_string(::getpid()) + "-" + tag)).string();
     return d;
@@ -48,27 +46,13 @@ std::string test_dir(const std::string& tag) {
 // vdc-hil with `args` at this file's size (3 modules, 3 s, no floor), its own bridge; the
 // run's namespaces (the rogue's too), links, shm and processes must be gone afterwards.
 HilRun run_hil(const std::string& dir, std::vector<std::string> args) {
-    g_dirs.push_back(dir);
+    vdc::test::test_run_dirs().push_back(dir);
     std::vector<std::string> all{"--modules", std::to_string(kModules), "--duration", "3", "--floor-cycles", "0"};
     all.insert(all.end(), args.begin(), args.end());
     return vdc::test::run_vdc_hil(VDC_HIL_BIN, dir, "vdcr" + std::to_string(::getpid() % 1000000), all);
 }
 
-class Rogue : public ::testing::Test {
-protected:
-    void SetUp() override {
-        if (::geteuid() != 0) GTEST_FAIL() << "hil tests need root (network namespaces, veth, bridge); run as root";
-    }
-    void TearDown() override {
-        for (const auto& d : g_dirs) {
-            if (HasFailure())
-                std::cout << "logs of the failed run kept in " << d << "\n";
-            else
-                fs::remove_all(d);
-        }
-        g_dirs.clear();
-    }
-};
+class Rogue : public vdc::test::HilTest {};
 
 // The rogue reacts to the master's B at once, as a station with a computer of its own would:
 // SCHED_FIFO 85 on CPU 1, above the master there (80), so it runs as soon as the master's B is

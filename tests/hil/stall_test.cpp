@@ -7,14 +7,11 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <filesystem>
-#include <iostream>
 #include <string>
 #include <vector>
 
 #include "hil_run.hpp"
 
-namespace fs = std::filesystem;
 using nlohmann::json;
 using vdc::test::HilRun;
 
@@ -24,29 +21,11 @@ constexpr int kModules = 3;
 constexpr double kPeriodS = 1e-3;           // vdc-hil's default rate, 1 kHz
 constexpr int kWatchdogPeriods = 50;        // vdc-moduled's default
 
-std::vector<std::string> g_dirs;
-
-HilRun run_hil(const std::string& tag, std::vector<std::string> args) {
-    const std::string dir = (fs::temp_directory_path() / ("vdc-stall-test-" + std::to_string(::getpid()) + "-" + tag)).string();
-    g_dirs.push_back(dir);
-    std::vector<std::string> all{"--modules", std::to_string(kModules), "--duration", "3", "--floor-cycles", "0"};
-    all.insert(all.end(), args.begin(), args.end());
-    return vdc::test::run_vdc_hil(VDC_HIL_BIN, dir, "vdcs" + std::to_string(::getpid() % 1000000), all);
-}
-
-class Stall : public ::testing::Test {
+class Stall : public vdc::test::HilTest {
 protected:
-    void SetUp() override {
-        if (::geteuid() != 0) GTEST_FAIL() << "hil tests need root (network namespaces, veth, bridge); run as root";
-    }
-    void TearDown() override {
-        for (const auto& d : g_dirs) {
-            if (HasFailure())
-                std::cout << "logs of the failed run kept in " << d << "\n";
-            else
-                fs::remove_all(d);
-        }
-        g_dirs.clear();
+    HilRun run_hil(const std::string& tag, const std::vector<std::string>& args) {
+        return run(VDC_HIL_BIN, "vdc-stall-test", "vdcs", tag,
+                   {"--modules", std::to_string(kModules), "--duration", "3", "--floor-cycles", "0"}, args);
     }
 };
 
