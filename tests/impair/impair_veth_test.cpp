@@ -143,9 +143,10 @@ struct Result {
     json report;
 };
 
-// Runs vdc-impair X1 <-> Y0 with `spec` and `seed`, sends kFrames frames on X0 25 µs apart,
-// collects what arrives on Y1.
-Result run(const Links& l, const std::string& spec, std::uint64_t seed, const std::string& tag) {
+// Runs vdc-impair X1 <-> Y0 with `spec` and `seed`, sends `frames` frames on X0 `spacing_ns`
+// apart, collects what arrives on Y1.
+Result run(const Links& l, const std::string& spec, std::uint64_t seed, const std::string& tag, int frames = kFrames,
+           std::int64_t spacing_ns = 25'000) {
     const std::string dir = (fs::temp_directory_path() / ("vdc-impair-test-" + std::to_string(::getpid()))).string();
     fs::create_directories(dir);
     const std::string json_path = dir + "/" + tag + ".json";
@@ -163,8 +164,8 @@ Result run(const Links& l, const std::string& spec, std::uint64_t seed, const st
     // `in` sees each frame as it reaches the forwarder's side, with the kernel's stamp of that.
     Socket tx(l.x0), in(l.x1), rx(l.y1);
     std::int64_t next = realtime_ns();
-    for (int i = 0; i < kFrames; ++i) {
-        next += 25'000;
+    for (int i = 0; i < frames; ++i) {
+        next += spacing_ns;
         while (realtime_ns() < next) {
         }
         EXPECT_TRUE(tx.send(make_frame(static_cast<std::uint32_t>(i), realtime_ns())));
@@ -260,11 +261,15 @@ TEST_F(ImpairVeth, DropsDuplicatesAndCorruptsAtTheConfiguredRates) {
     EXPECT_EQ(counter(r, "queue_full"), 0u);
 }
 
+// 100 µs apart (10 times the bus's frame rate on one link at 1 kHz): a delayed frame costs the
+// forwarder two wake-ups (its arrival, its release), and at 25 µs apart on this loaded 2-CPU VM
+// that was once more than it kept up with (the median 460 µs late).
 TEST_F(ImpairVeth, DelaysByTheConfiguredAmount) {
-    const Result base = run(*links_, "", 1, "base");
-    const Result d = run(*links_, "delay=200us,jitter=100us", 3, "delay");
-    ASSERT_EQ(base.frames.size(), static_cast<std::size_t>(kFrames));
-    ASSERT_EQ(d.frames.size(), static_cast<std::size_t>(kFrames));
+    constexpr int n = 5000;
+    const Result base = run(*links_, "", 1, "base", n, 100'000);
+    const Result d = run(*links_, "delay=200us,jitter=100us", 3, "delay", n, 100'000);
+    ASSERT_EQ(base.frames.size(), static_cast<std::size_t>(n));
+    ASSERT_EQ(d.frames.size(), static_cast<std::size_t>(n));
     std::vector<double> b, j;
     for (const auto& f : base.frames) b.push_back(static_cast<double>(f.latency_ns) / 1e3);
     for (const auto& f : d.frames) j.push_back(static_cast<double>(f.latency_ns) / 1e3);

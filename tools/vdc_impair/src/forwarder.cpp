@@ -130,6 +130,8 @@ ojson lane_json(const Lane& l, const std::string& from, const std::string& to, s
                           {"duplicated", c.duplicated}, {"reordered", c.reordered}, {"corrupted", c.corrupted},
                           {"delayed", c.delayed},       {"queue_full", c.queue_full}, {"send_errors", c.send_errors},
                           {"oversize", c.oversize}};
+    // Still queued or held when it stopped: never sent.
+    j["in_flight_at_exit"] = l.in_flight();
     const auto& late = l.lateness_ns();
     // How far past its release time a frame left: this forwarder's own latency.
     j["release_lateness_us"] =
@@ -170,7 +172,7 @@ ojson run_forwarder(const ForwarderOptions& o, const std::atomic<int>& stop) {
     std::array<std::uint8_t, 65536> scratch{};
     std::string ended = "duration";
     int exit_code = 0;
-    auto drain = [&](RawSocket& from, RawSocket& to, Lane& lane) -> bool {
+    auto drain = [&](RawSocket& from, Lane& lane) -> bool {
         // CLOCK_REALTIME stamps to the monotonic clock: one offset per batch.
         const std::int64_t offset = realtime_ns() - rt::now_ns();
         for (int i = 0; i < 256; ++i) {
@@ -192,7 +194,6 @@ ojson run_forwarder(const ForwarderOptions& o, const std::atomic<int>& stop) {
             const std::int64_t rx = rx_real > 0 ? std::min(rx_real - offset, now) : now;
             lane.accept(static_cast<std::size_t>(n), rx);
         }
-        (void)to;
         return true;
     };
     auto send_b = [&](std::span<const std::uint8_t> f) { return sb.send(f); };
@@ -226,7 +227,7 @@ ojson run_forwarder(const ForwarderOptions& o, const std::atomic<int>& stop) {
                 ended = "interface " + s.name() + ": " + (e ? std::strerror(e) : "error");
                 ok = false;
             } else if (p[i].revents & POLLIN) {
-                ok = i == 0 ? drain(sa, sb, ab) : drain(sb, sa, ba);
+                ok = i == 0 ? drain(sa, ab) : drain(sb, ba);
             }
         }
         if (!ok) {
