@@ -8,7 +8,7 @@ namespace vdc::rogue {
 std::string_view to_string(Attack a) noexcept { return kAttackNames[static_cast<std::size_t>(a)]; }
 
 std::optional<Attack> parse_attack(std::string_view name) noexcept {
-    for (std::size_t i = 0; i < kAttackCount; ++i)
+    for (std::size_t i = 0; i < kAttackKinds; ++i)
         if (kAttackNames[i] == name) return static_cast<Attack>(i);
     return std::nullopt;
 }
@@ -55,6 +55,18 @@ nlohmann::ordered_json AttackReport::to_json(const std::vector<Attack>& run) con
         }
         if (a == Attack::previous_session)
             e["by_type"] = {{"a_request", c.by_type[0]}, {"b", c.by_type[1]}, {"d", c.by_type[2]}};
+        if (is_flood(a)) {
+            e["flood_rate_fps"] = c.flood_rate_fps;
+            e["batches"] = c.batches;
+            e["behind_batches"] = c.behind_batches;
+            e["active_s"] = c.active_s;
+            e["achieved_fps"] = c.achieved_fps();
+        }
+        if (a == Attack::flood_foreign) {
+            nlohmann::ordered_json k = nlohmann::ordered_json::object();
+            for (std::size_t i = 0; i < kForeignKinds; ++i) k[std::string(kForeignKindNames[i])] = c.by_kind[i];
+            e["by_kind"] = k;
+        }
         j[std::string(to_string(a))] = e;
     }
     return j;

@@ -33,9 +33,34 @@ std::size_t garbage_frame(Frame out, const proto::MacAddress& dst, const proto::
                           std::uint16_t ethertype, std::size_t length, std::mt19937_64& rng) {
     length = std::clamp(length, proto::kEthMinPayload, proto::kEthMaxPayload);
     if (out.size() < proto::kEthHeaderBytes + length) return 0;
-    for (std::size_t i = 0; i < length; ++i) out[proto::kEthHeaderBytes + i] = static_cast<std::uint8_t>(rng());
+    // Eight bytes a draw: a flood makes 100k of these a second.
+    for (std::size_t i = 0; i < length; i += 8) {
+        const std::uint64_t r = rng();
+        std::memcpy(out.data() + proto::kEthHeaderBytes + i, &r, std::min<std::size_t>(8, length - i));
+    }
     const proto::Encoded h = proto::write_eth_header(out, proto::EthHeader{dst, src, ethertype});
     return h.ok() ? proto::kEthHeaderBytes + length : 0;
+}
+
+std::size_t a_request_frame(Frame out, const proto::ProtocolConfig& cfg_in, const proto::MacAddress& src,
+                            const Stamp& stamp, std::uint8_t count) {
+    proto::ProtocolConfig cfg = cfg_in;
+    cfg.profile = stamp.profile;
+    const proto::MessageContext ctx{stamp.cycle, stamp.session, kMasterRunning, {}};
+    const proto::Encoded e = proto::encode_a_request(out.subspan(proto::kEthHeaderBytes), cfg, ctx, 1, count);
+    if (!e.ok()) return 0;
+    return finish(out, e.length, cfg.group_mac, src, cfg.ethertype, Tagging::none, {});
+}
+
+std::size_t b_frame(Frame out, const proto::ProtocolConfig& cfg_in, const proto::MacAddress& src, const Stamp& stamp,
+                    std::uint8_t count) {
+    proto::ProtocolConfig cfg = cfg_in;
+    cfg.profile = stamp.profile;
+    const std::vector<CommB> values(count);
+    const proto::MessageContext ctx{stamp.cycle, stamp.session, kMasterRunning, {}};
+    const proto::Encoded e = proto::encode_b(out.subspan(proto::kEthHeaderBytes), cfg, ctx, 1, values);
+    if (!e.ok()) return 0;
+    return finish(out, e.length, cfg.group_mac, src, cfg.ethertype, Tagging::none, {});
 }
 
 std::size_t d_frame(Frame out, const proto::ProtocolConfig& cfg_in, const proto::MacAddress& src, const Stamp& stamp,

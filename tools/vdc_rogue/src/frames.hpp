@@ -32,6 +32,14 @@ enum class Tagging : std::uint8_t { none, wrong_key };
 std::size_t garbage_frame(Frame out, const proto::MacAddress& dst, const proto::MacAddress& src,
                           std::uint16_t ethertype, std::size_t length, std::mt19937_64& rng);
 
+// An A request of the master at `src` for modules 1..count (untagged).
+std::size_t a_request_frame(Frame out, const proto::ProtocolConfig& cfg, const proto::MacAddress& src,
+                            const Stamp& stamp, std::uint8_t count);
+
+// A B for modules 1..count with zero velocities (untagged), as from the master at `src`.
+std::size_t b_frame(Frame out, const proto::ProtocolConfig& cfg, const proto::MacAddress& src, const Stamp& stamp,
+                    std::uint8_t count);
+
 // A D for modules first..first+count-1, every package carrying `torque` (VDC's projection
 // torque D_k, or in torque mode the joint torque: the same bytes), as the master at `src` would
 // send it for `stamp` — then tagged per `tagging` with `wrong_key` over `src`.

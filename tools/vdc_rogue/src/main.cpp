@@ -1,7 +1,8 @@
 // vdc-rogue: a station without the bus key on a vdcbus Ethernet segment, for tests. It listens
 // to the master's group frames, records them, and attacks the arm as a station on the switch
 // could: garbage, bad CRCs, D frames spoofed with the master's MAC, replayed D frames, A replies
-// forged with a module's MAC, and frames of an earlier run (docs/hil.md, "A rogue station").
+// forged with a module's MAC, and frames of an earlier run; or floods it with garbage and with
+// frames of a foreign master at up to 1M frames a second (docs/hil.md, "A rogue station").
 #include <signal.h>
 
 #include <CLI/CLI.hpp>
@@ -63,14 +64,24 @@ int main(int argc, char** argv) {
         "                     or learnt from a reply seen) to the master's, --position, no tag\n"
         "  forge_a_wrong_key  the same with a tag made with a random key\n"
         "  previous_session   the master's frames of an earlier run (--replay FILE), with the current master's MAC\n"
+        "Floods, in the same window, --flood-rate frames a second each from a thread of their own (batches of\n"
+        "--flood-batch frames in one sendmmsg, each batch on its due time on CLOCK_MONOTONIC); not in 'all':\n"
+        "  flood_garbage      random bytes (46-200) with the EtherType, every other frame to the group, the rest\n"
+        "                     to the master\n"
+        "  flood_foreign      well-formed frames with a right CRC that are not this run's, in turn: the master's\n"
+        "                     latest A request verbatim; B and D (--torque) with the master's MAC and cycle and\n"
+        "                     another session id; A request (next cycle), B and D of the session from the rogue's\n"
+        "                     own MAC (a second master on the wire)\n"
+        "The report gives per flood frames sent, send errors (frames the kernel refused), batches, behind_batches,\n"
+        "active_s and achieved_fps.\n"
         "Needs CAP_NET_RAW. Exit 0 when the attacks ran, 1 when no master was seen or the interface failed, 2 on a\n"
         "bad command line."};
     app.set_version_flag("--version", std::string("vdc-rogue ") + VDCBUS_VERSION);
     app.add_option("--interface,-i", o.interface, "The interface on the bus (e.g. vdcbus0 in vdc-hil's rogue namespace)")
         ->required();
     app.add_option("--attack", attacks,
-                   "Comma-separated attacks, 'all' (previous_session only with --replay) or 'none' (listen and "
-                   "--record only)")
+                   "Comma-separated attacks, 'all' (every attack but the floods; previous_session only with "
+                   "--replay) or 'none' (listen and --record only)")
         ->capture_default_str();
     app.add_option("--start-after", o.start_after_s,
                    "Seconds from the first A request seen to the first attack (the D frames of this window are what "
@@ -82,6 +93,12 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     app.add_option("--rate", o.rate_hz, "Shots a second of each attack (a garbage or bad_crc shot is 2 frames)")
         ->check(CLI::Range(0.1, 1000.0))
+        ->capture_default_str();
+    app.add_option("--flood-rate", o.flood_rate_fps, "Frames a second of each flood (flood_garbage, flood_foreign)")
+        ->check(CLI::Range(1.0, 1e6))
+        ->capture_default_str();
+    app.add_option("--flood-batch", o.flood_batch, "Frames a flood sends in one sendmmsg, then sleeps to the next batch's time")
+        ->check(CLI::Range(1, 1024))
         ->capture_default_str();
     app.add_option("--torque", o.torque_nm, "The spoofed D's value for every module, N·m")
         ->check(CLI::Range(-1e4, 1e4))
@@ -153,6 +170,13 @@ int main(int argc, char** argv) {
         }
     }
     const auto& a = report.contains("attacks") ? report["attacks"] : nlohmann::ordered_json::object();
-    for (const auto& [name, c] : a.items()) spdlog::info("{}: {} frames sent", name, c["sent"].get<std::uint64_t>());
+    for (const auto& [name, c] : a.items()) {
+        if (c.contains("achieved_fps"))
+            spdlog::info("{}: {} frames sent, {} refused, {:.0f} frames/s over {:.3f} s", name,
+                         c["sent"].get<std::uint64_t>(), c["send_errors"].get<std::uint64_t>(),
+                         c["achieved_fps"].get<double>(), c["active_s"].get<double>());
+        else
+            spdlog::info("{}: {} frames sent", name, c["sent"].get<std::uint64_t>());
+    }
     return code;
 }

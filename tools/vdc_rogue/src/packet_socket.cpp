@@ -9,6 +9,8 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cstring>
 #include <ctime>
@@ -20,9 +22,12 @@ namespace {
 
 }  // namespace
 
-PacketSocket::PacketSocket(const std::string& interface, std::uint16_t ethertype) {
+PacketSocket::PacketSocket(const std::string& interface, std::uint16_t ethertype, Mode mode) {
     if (interface.empty() || interface.size() >= IFNAMSIZ) throw SocketError("--interface '" + interface + "': not a link name");
-    fd_ = ::socket(AF_PACKET, SOCK_RAW | SOCK_CLOEXEC, htons(ethertype));
+    const bool listen = mode == Mode::listen;
+    // Protocol 0: the kernel hands this socket no frame at all.
+    const std::uint16_t proto = listen ? htons(ethertype) : 0;
+    fd_ = ::socket(AF_PACKET, SOCK_RAW | SOCK_CLOEXEC, proto);
     if (fd_ < 0) fail("socket(AF_PACKET) on " + interface + " (needs CAP_NET_RAW)");
     ifreq ifr{};
     std::strncpy(ifr.ifr_name, interface.c_str(), IFNAMSIZ - 1);
@@ -37,9 +42,14 @@ PacketSocket::PacketSocket(const std::string& interface, std::uint16_t ethertype
     std::memcpy(mac_.data(), ifr.ifr_hwaddr.sa_data, 6);
     sockaddr_ll sll{};
     sll.sll_family = AF_PACKET;
-    sll.sll_protocol = htons(ethertype);
+    sll.sll_protocol = proto;
     sll.sll_ifindex = ifindex_;
     if (::bind(fd_, reinterpret_cast<sockaddr*>(&sll), sizeof sll) < 0) fail("bind " + interface);
+    if (!listen) return;
+    // Our own sends (a flood's too, from its socket) are not looked at: not even copied to us.
+    const int ignore = 1;
+    if (::setsockopt(fd_, SOL_PACKET, PACKET_IGNORE_OUTGOING, &ignore, sizeof ignore) < 0)
+        fail("PACKET_IGNORE_OUTGOING " + interface);
     // Promiscuous: a listener takes every frame the port gets, whoever it is for.
     packet_mreq mr{};
     mr.mr_ifindex = ifindex_;
@@ -101,6 +111,40 @@ bool PacketSocket::send(std::span<const std::uint8_t> frame) noexcept {
     const ssize_t n =
         ::sendto(fd_, frame.data(), frame.size(), 0, reinterpret_cast<const sockaddr*>(&to), sizeof to);
     return n == static_cast<ssize_t>(frame.size());
+}
+
+std::size_t PacketSocket::send_batch(std::span<const std::span<const std::uint8_t>> frames,
+                                     std::bitset<kMaxBatch>& refused) noexcept {
+    refused.reset();
+    const std::size_t n = std::min(frames.size(), kMaxBatch);
+    sockaddr_ll to{};
+    to.sll_family = AF_PACKET;
+    to.sll_ifindex = ifindex_;
+    to.sll_halen = 6;
+    std::array<mmsghdr, kMaxBatch> msgs;
+    std::array<iovec, kMaxBatch> iov;
+    for (std::size_t i = 0; i < n; ++i) {
+        iov[i] = iovec{const_cast<std::uint8_t*>(frames[i].data()), frames[i].size()};
+        msgs[i] = mmsghdr{};
+        msgs[i].msg_hdr.msg_name = &to;  // the link is the socket's; the destination is in each frame
+        msgs[i].msg_hdr.msg_namelen = sizeof to;
+        msgs[i].msg_hdr.msg_iov = &iov[i];
+        msgs[i].msg_hdr.msg_iovlen = 1;
+    }
+    std::size_t off = 0, sent = 0;
+    while (off < n) {
+        const int r = ::sendmmsg(fd_, msgs.data() + off, static_cast<unsigned>(n - off), 0);
+        if (r > 0) {
+            off += static_cast<std::size_t>(r);
+            sent += static_cast<std::size_t>(r);
+        } else if (r < 0 && errno == EINTR) {
+            continue;
+        } else {
+            refused.set(off);  // the frame at `off`; the rest of the batch is tried
+            ++off;
+        }
+    }
+    return sent;
 }
 
 }  // namespace vdc::rogue

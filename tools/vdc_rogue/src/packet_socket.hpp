@@ -3,6 +3,7 @@
 // frames the bridge floods or diverts here), and sending whole Ethernet frames with whatever
 // source MAC they carry. Needs CAP_NET_RAW.
 #pragma once
+#include <bitset>
 #include <cstdint>
 #include <span>
 #include <stdexcept>
@@ -18,8 +19,11 @@ struct SocketError : std::runtime_error {
 
 class PacketSocket {
 public:
+    // listen: promiscuous, receiving the EtherType, kernel time stamps. send_only: receives
+    // nothing (a flood's socket: no copy of the bus comes back to it).
+    enum class Mode : std::uint8_t { listen, send_only };
     // Throws SocketError naming the interface and the system's reason.
-    PacketSocket(const std::string& interface, std::uint16_t ethertype);
+    PacketSocket(const std::string& interface, std::uint16_t ethertype, Mode mode = Mode::listen);
     PacketSocket(const PacketSocket&) = delete;
     PacketSocket& operator=(const PacketSocket&) = delete;
     ~PacketSocket();
@@ -30,6 +34,12 @@ public:
     long receive(std::span<std::uint8_t> buffer, int timeout_us, std::int64_t* arrival_ns) noexcept;
     // Sends one whole frame (Ethernet header included). False when the kernel refused it.
     bool send(std::span<const std::uint8_t> frame) noexcept;
+    // Sends the frames with as few sendmmsg calls as the kernel allows (at most kMaxBatch); a
+    // frame the kernel refuses (ENOBUFS when the link's backlog is full) is skipped, its bit set
+    // in `refused`. Returns the frames sent.
+    static constexpr std::size_t kMaxBatch = 1024;
+    std::size_t send_batch(std::span<const std::span<const std::uint8_t>> frames,
+                           std::bitset<kMaxBatch>& refused) noexcept;
 
     const proto::MacAddress& mac() const noexcept { return mac_; }
 

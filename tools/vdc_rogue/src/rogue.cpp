@@ -2,11 +2,15 @@
 
 #include <time.h>
 
+#include <algorithm>
 #include <array>
+#include <bitset>
 #include <cstdio>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <random>
+#include <thread>
 
 #include "bus_view.hpp"
 #include "capture_file.hpp"
@@ -51,6 +55,10 @@ public:
     Rogue(const RogueOptions& o, const std::atomic<int>& stop)
         : o_(o), stop_(stop), sock_(o.interface, o.protocol.ethertype), view_(o.protocol),
           rng_(o.seed != 0 ? o.seed : std::random_device{}()) {
+        for (Attack a : o.attacks)
+            if (is_flood(a)) floods_.push_back(a);
+        if (!floods_.empty())
+            flood_sock_.emplace(o.interface, o.protocol.ethertype, PacketSocket::Mode::send_only);
         for (const auto& [k, mac] : o.module_macs) view_.set_module_mac(static_cast<std::uint8_t>(k), mac);
         if (!o.record_file.empty()) record_ = std::make_unique<CaptureWriter>(o.record_file);
         if (!o.replay_file.empty()) {
@@ -65,6 +73,18 @@ public:
     json run();
 
 private:
+    // What the flood thread needs of the bus, published by the listening thread at each A request.
+    struct BusSnapshot {
+        proto::MacAddress master{};
+        Stamp stamp;
+        std::uint8_t module_count = 0;
+        std::vector<std::uint8_t> a_request;  // the master's latest, verbatim
+    };
+    void publish_snapshot(std::span<const std::uint8_t> a_request);
+    void flood();
+    std::size_t build_garbage(std::uint64_t first, std::size_t n, const BusSnapshot& bus);
+    std::size_t build_foreign(std::uint64_t first, std::size_t n, const BusSnapshot& bus, bool rebuild);
+
     void on_frame(std::span<const std::uint8_t> f, std::int64_t arrival_ns);
     void fire_on_a_request();
     void fire_on_b();
@@ -95,7 +115,155 @@ private:
     std::optional<Pending> pending_;
     std::uint64_t frames_ = 0, a_seen_ = 0, b_seen_ = 0, d_seen_ = 0, other_seen_ = 0;
     std::uint16_t sessions_seen_ = 0, last_session_ = 0;
+
+    // The floods: their own socket (it receives nothing), their own thread and random numbers.
+    std::vector<Attack> floods_;
+    std::optional<PacketSocket> flood_sock_;
+    std::mutex snapshot_mutex_;
+    BusSnapshot snapshot_;
+    std::atomic<std::uint64_t> snapshot_version_{0};
+    std::atomic<std::int64_t> flood_from_ns_{0}, flood_until_ns_{0};
+    std::atomic<bool> flood_quit_{false};
+    std::mt19937_64 flood_rng_{rng_()};
+    // One batch of frames: garbage is written into slots, flood_foreign's kinds are templates.
+    static constexpr std::size_t kSlot = proto::kEthMaxFrame + 64;
+    std::vector<std::uint8_t> garbage_slots_;
+    std::array<std::array<std::uint8_t, kSlot>, kForeignKinds> foreign_templates_{};
+    std::array<std::size_t, kForeignKinds> foreign_length_{};
+    std::vector<std::span<const std::uint8_t>> batch_;
+    std::vector<std::uint8_t> batch_kind_;  // garbage: 0 group, 1 master; foreign: its ForeignKind
 };
+
+void Rogue::publish_snapshot(std::span<const std::uint8_t> a_request) {
+    if (floods_.empty()) return;
+    {
+        std::lock_guard<std::mutex> l(snapshot_mutex_);
+        snapshot_.master = *view_.master_mac();
+        snapshot_.stamp = stamp();
+        snapshot_.module_count = view_.module_count();
+        snapshot_.a_request.assign(a_request.begin(), a_request.end());
+    }
+    snapshot_version_.fetch_add(1, std::memory_order_release);
+}
+
+std::size_t Rogue::build_garbage(std::uint64_t first, std::size_t n, const BusSnapshot& bus) {
+    const proto::MacAddress& master = bus.master;
+    for (std::size_t i = 0; i < n; ++i) {
+        const bool to_group = (first + i) % 2 == 0;
+        const Frame slot(garbage_slots_.data() + i * kSlot, kSlot);
+        const std::size_t len =
+            garbage_frame(slot, to_group ? o_.protocol.group_mac : master, flood_sock_->mac(), o_.protocol.ethertype,
+                          std::uniform_int_distribution<std::size_t>(46, 200)(flood_rng_), flood_rng_);
+        batch_[i] = std::span<const std::uint8_t>(slot.data(), len);
+        batch_kind_[i] = to_group ? 0 : 1;
+    }
+    return n;
+}
+
+std::size_t Rogue::build_foreign(std::uint64_t first, std::size_t n, const BusSnapshot& bus, bool rebuild) {
+    if (rebuild) {
+        // Another session: what a second master's frames carry (never 0, never this run's).
+        const auto other = static_cast<std::uint16_t>(bus.stamp.session + 0x5555);
+        const Stamp foreign_session{bus.stamp.cycle, other != 0 ? other : std::uint16_t{1}, bus.stamp.profile};
+        const Stamp next_cycle{bus.stamp.cycle + 1, bus.stamp.session, bus.stamp.profile};
+        const proto::MacAddress& own = flood_sock_->mac();
+        const std::uint8_t m = bus.module_count;
+        auto at = [&](ForeignKind k) { return Frame(foreign_templates_[static_cast<std::size_t>(k)]); };
+        auto len = [&](ForeignKind k) -> std::size_t& { return foreign_length_[static_cast<std::size_t>(k)]; };
+        const proto::AuthKey none{};
+        len(ForeignKind::a_request_copy) = replayed_frame(at(ForeignKind::a_request_copy), bus.a_request, nullptr);
+        len(ForeignKind::b_other_session) = b_frame(at(ForeignKind::b_other_session), o_.protocol, bus.master, foreign_session, m);
+        len(ForeignKind::d_other_session) = d_frame(at(ForeignKind::d_other_session), o_.protocol, bus.master,
+                                                    foreign_session, 1, m, o_.torque_nm, Tagging::none, none);
+        len(ForeignKind::a_request_foreign) = a_request_frame(at(ForeignKind::a_request_foreign), o_.protocol, own, next_cycle, m);
+        len(ForeignKind::b_foreign) = b_frame(at(ForeignKind::b_foreign), o_.protocol, own, bus.stamp, m);
+        len(ForeignKind::d_foreign) =
+            d_frame(at(ForeignKind::d_foreign), o_.protocol, own, bus.stamp, 1, m, o_.torque_nm, Tagging::none, none);
+    }
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        const auto kind = static_cast<std::size_t>((first + i) % kForeignKinds);
+        if (foreign_length_[kind] == 0) {
+            ++report_[Attack::flood_foreign].skipped;
+            continue;
+        }
+        batch_[k] = std::span<const std::uint8_t>(foreign_templates_[kind].data(), foreign_length_[kind]);
+        batch_kind_[k] = static_cast<std::uint8_t>(kind);
+        ++k;
+    }
+    return k;
+}
+
+// Each flood has its own schedule: batch j of it is due at from + j·batch/rate. The earliest
+// due goes out next; a batch due while the one before was still going out is sent at once
+// (counted behind); a stall longer than kMaxLag is not made up with a burst.
+void Rogue::flood() {
+    constexpr std::int64_t kMaxLag = 20'000'000;
+    while (flood_from_ns_.load() == 0) {
+        if (flood_quit_.load() || stop_.load()) return;
+        rt::sleep_until_ns(rt::now_ns() + 5'000'000);
+    }
+    const std::int64_t from = flood_from_ns_.load(), until = flood_until_ns_.load();
+    const auto batch = static_cast<std::size_t>(o_.flood_batch);
+    const auto period = static_cast<std::int64_t>(1e9 * static_cast<double>(batch) / o_.flood_rate_fps);
+    garbage_slots_.assign(batch * kSlot, 0);
+    batch_.assign(batch, {});
+    batch_kind_.assign(batch, 0);
+    std::array<std::int64_t, kFloodCount> due{}, started{}, ended{};
+    std::array<std::uint64_t, kFloodCount> frame_no{};
+    for (std::size_t i = 0; i < floods_.size(); ++i) due[i] = from;
+    std::uint64_t seen_version = 0;
+    BusSnapshot bus;
+    std::bitset<PacketSocket::kMaxBatch> refused;
+    rt::sleep_until_ns(from);
+    for (;;) {
+        std::size_t f = 0;
+        for (std::size_t i = 1; i < floods_.size(); ++i)
+            if (due[i] < due[f]) f = i;
+        if (due[f] >= until || stop_.load() || flood_quit_.load()) break;
+        if (rt::now_ns() < due[f]) rt::sleep_until_ns(due[f]);
+        const std::uint64_t v = snapshot_version_.load(std::memory_order_acquire);
+        const bool fresh = v != seen_version;
+        if (fresh) {
+            std::lock_guard<std::mutex> l(snapshot_mutex_);
+            bus = snapshot_;
+            seen_version = v;
+        }
+        const Attack a = floods_[f];
+        AttackCounts& c = report_[a];
+        const std::size_t n = a == Attack::flood_garbage ? build_garbage(frame_no[f], batch, bus)
+                                                         : build_foreign(frame_no[f], batch, bus, fresh || c.batches == 0);
+        frame_no[f] += batch;
+        const std::int64_t t0 = rt::now_ns();
+        if (started[f] == 0) started[f] = t0;
+        flood_sock_->send_batch(std::span<const std::span<const std::uint8_t>>(batch_.data(), n), refused);
+        ended[f] = rt::now_ns();
+        ++c.batches;
+        for (std::size_t i = 0; i < n; ++i) {
+            if (refused.test(i)) {
+                ++c.send_errors;
+                continue;
+            }
+            ++c.sent;
+            if (a == Attack::flood_garbage)
+                ++(batch_kind_[i] == 0 ? c.to_group : c.to_master);
+            else {
+                ++c.to_group;
+                ++c.by_kind[batch_kind_[i]];
+            }
+        }
+        due[f] += period;
+        if (ended[f] > due[f]) ++c.behind_batches;
+        if (due[f] < ended[f] - kMaxLag) due[f] = ended[f] - kMaxLag;
+    }
+    for (std::size_t i = 0; i < floods_.size(); ++i) {
+        AttackCounts& c = report_[floods_[i]];
+        c.flood_rate_fps = o_.flood_rate_fps;
+        // To the later of the last batch's end and the next batch's due time: on schedule, the
+        // flood's time is its batches' periods and the achieved rate the target.
+        if (started[i] != 0) c.active_s = 1e-9 * static_cast<double>(std::max(ended[i], std::min(due[i], until)) - started[i]);
+    }
+}
 
 bool Rogue::due(Attack a) const {
     if (!attack_from_ns_) return false;
@@ -205,6 +373,7 @@ void Rogue::on_frame(std::span<const std::uint8_t> f, std::int64_t arrival_ns) {
     switch (ob.type) {
         case proto::MsgType::a_request:
             ++a_seen_;
+            publish_snapshot(f);
             if (pending_) pending_.reset();  // the master's D of that cycle never reached us
             if (view_.session() != last_session_) {
                 last_session_ = view_.session();
@@ -214,6 +383,8 @@ void Rogue::on_frame(std::span<const std::uint8_t> f, std::int64_t arrival_ns) {
                 first_cycle_ns_ = now;
                 attack_from_ns_ = now + static_cast<std::int64_t>(o_.start_after_s * 1e9);
                 attack_until_ns_ = *attack_from_ns_ + static_cast<std::int64_t>(o_.duration_s * 1e9);
+                flood_until_ns_.store(*attack_until_ns_);
+                flood_from_ns_.store(*attack_from_ns_);
                 // Staggered, so the attacks of one cycle are few.
                 const double step = 1e9 / o_.rate_hz / static_cast<double>(kAttackCount);
                 for (std::size_t i = 0; i < kAttackCount; ++i)
@@ -251,6 +422,17 @@ json Rogue::run() {
     if (!rr.warnings.empty()) spdlog::warn("{}", rr.warnings);
     std::array<std::uint8_t, proto::kEthMaxFrame + 64> rx{};
     const std::int64_t give_up = rt::now_ns() + static_cast<std::int64_t>(o_.wait_s * 1e9);
+    // Started after apply_realtime: the flood thread has the rogue's scheduling and CPU.
+    std::thread flooder;
+    if (!floods_.empty()) flooder = std::thread([this] { flood(); });
+    struct Join {
+        std::thread& t;
+        std::atomic<bool>& quit;
+        ~Join() {
+            quit.store(true);
+            if (t.joinable()) t.join();
+        }
+    } join{flooder, flood_quit_};
     bool saw_master = false;
     std::string end = "attack window over";
     while (!stop_.load()) {
@@ -268,6 +450,10 @@ json Rogue::run() {
         saw_master = saw_master || first_cycle_ns_.has_value();
     }
     if (stop_.load()) end = "stopped by signal " + std::to_string(stop_.load());
+    // The floods end with the window (or the stop) too; their counts are read below.
+    if (attack_until_ns_ && !stop_.load()) rt::sleep_until_ns(*attack_until_ns_);
+    flood_quit_.store(true);
+    if (flooder.joinable()) flooder.join();
     if (record_) record_->flush();
 
     json learnt = json::object();
@@ -302,6 +488,8 @@ json Rogue::run() {
                 {"end", end},
                 {"attacks_run", names},
                 {"rate_hz", o_.rate_hz},
+                {"flood_rate_fps", o_.flood_rate_fps},
+                {"flood_batch", o_.flood_batch},
                 {"start_after_s", o_.start_after_s},
                 {"duration_s", o_.duration_s},
                 {"attack_active_s", active_s},

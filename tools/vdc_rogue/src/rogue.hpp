@@ -1,7 +1,9 @@
 // One run of the rogue station: listen until the master cycles, record the master's D frames
 // for --start-after seconds, then attack for --duration seconds, each attack at --rate shots a
 // second, timed off the master's own frames (a forged D right after the master's B, so it can
-// reach the modules before the master's D; a forged A reply right after the A request).
+// reach the modules before the master's D; a forged A reply right after the A request). The
+// floods run on a thread of their own in the same window, --flood-rate frames a second each,
+// paced in batches of --flood-batch on CLOCK_MONOTONIC.
 #pragma once
 #include <atomic>
 #include <cstdint>
@@ -24,6 +26,8 @@ struct RogueOptions {
     double start_after_s = 0.5;  // from the first A request seen: the recording window of replay_d
     double duration_s = 2.0;     // of attacks
     double rate_hz = 20.0;       // shots per second of each attack
+    double flood_rate_fps = 100000.0;  // frames per second of each flood
+    int flood_batch = 64;              // frames per sendmmsg of a flood
     double torque_nm = 90.0;     // the forged D's torque (every module's package)
     double position_rad = 1.0;   // the forged A reply's joint position
     int target_module = 2;       // the address whose A reply is forged
