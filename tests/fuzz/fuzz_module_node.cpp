@@ -13,6 +13,12 @@
 //     changes nothing (state, session, address, faults, joint) and is not answered.
 // The first byte picks the setup: bit 0 torque mode (ctc/pid baselines), bit 1 full32, bit 2
 // the bus key.
+//
+// Speed: building the node and the bring-up cost more than most inputs, so each setup is
+// brought up once and that state saved (the node copied: it holds only values and a reference
+// to the joint, which stays the same object; the joint's and the harness's state copied with
+// it). Every input starts from a fresh copy of the saved state, the same state a bring-up
+// gives, so an input still replays alone.
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -42,6 +48,10 @@ namespace {
 void check(bool ok) {
     if (!ok) __builtin_trap();
 }
+
+// The harness's own checks need no coverage feedback (it would only steer the search into
+// them), and tracing the counter comparisons after every call was a large share of the time.
+#define VDC_NO_COVERAGE __attribute__((no_sanitize("coverage")))
 
 // The project's test joint, with every command the node gives it recorded and judged against
 // the node's state at that moment.
@@ -116,7 +126,7 @@ const Fixture& fixture() {
 
 using Counters = std::array<std::uint64_t, sizeof(NodeCounters) / sizeof(std::uint64_t)>;
 static_assert(sizeof(NodeCounters) % sizeof(std::uint64_t) == 0);
-Counters counters_of(const ModuleNode& n) {
+VDC_NO_COVERAGE Counters counters_of(const ModuleNode& n) {
     Counters c;
     const NodeCounters nc = n.counters();
     std::memcpy(c.data(), &nc, sizeof nc);
@@ -156,10 +166,12 @@ public:
             o.nonce_seed.fill(0x99);
         }
         joint_.limit = f.desc.limits.torque;
-        node_ = std::make_unique<ModuleNode>(f.desc, f.robot.control, id, o, joint_);
-        joint_.node = node_.get();
+        node_.emplace(f.desc, f.robot.control, id, o, joint_);
+        joint_.node = &*node_;
         last_ = counters_of(*node_);
     }
+    Harness(const Harness&) = delete;
+    Harness& operator=(const Harness&) = delete;
 
     // Discovery, CONFIGURE, ENABLE and one A/B/D cycle, all from the master and tagged as it tags.
     void bring_up() {
@@ -175,6 +187,29 @@ public:
         b.gravity_up << 0.0, 0.0, 9.81;
         send_template(encode_b(b), false, true);
         send_template(encode_d(0.5), false, true);
+    }
+
+    // Keeps the state reached so far; restore() returns to it. The saved node is a copy bound to
+    // the same joint_ (never called); the joint's state is saved beside it.
+    void save() {
+        saved_.emplace(Saved{*node_, joint_.j, joint_.commands, module_key_, known_, out_, last_replies_, last_,
+                             session_, cycle_, sequence_, now_});
+    }
+    void restore() {
+        const Saved& s = *saved_;
+        node_.reset();
+        node_.emplace(s.node);
+        joint_.j = s.joint;
+        joint_.commands = s.commands;
+        module_key_ = s.module_key;
+        known_ = s.known;
+        out_ = s.out;
+        last_replies_ = s.last_replies;
+        last_ = s.last;
+        session_ = s.session;
+        cycle_ = s.cycle;
+        sequence_ = s.sequence;
+        now_ = s.now;
     }
 
     void run(Input& in) {
@@ -340,7 +375,7 @@ private:
                 joint_.j.enabled, joint_.j.brake, joint_.j.torque};
     }
 
-    void check_replies(std::size_t n) const {
+    VDC_NO_COVERAGE void check_replies(std::size_t n) const {
         check(n <= out_.size());
         for (std::size_t i = 0; i < n; ++i) {
             check(out_[i].length > 0 && out_[i].length <= out_[i].bytes.size());
@@ -351,7 +386,7 @@ private:
         }
     }
 
-    void check_after(bool handled) {
+    VDC_NO_COVERAGE void check_after(bool handled) {
         const Counters now = counters_of(*node_);
         for (std::size_t i = 0; i < now.size(); ++i) check(now[i] >= last_[i]);
         check(now[0] == last_[0] + (handled ? 1 : 0));  // NodeCounters::frames
@@ -388,7 +423,21 @@ private:
     std::optional<p::AuthKey> module_key_;
     std::vector<p::AuthKey> known_;
     RecordingJoint joint_;
-    std::unique_ptr<ModuleNode> node_;
+    std::optional<ModuleNode> node_;  // in place: joint_.node points at it across restore()
+    struct Saved {
+        ModuleNode node;
+        test::FakeJoint joint;
+        int commands;
+        std::optional<p::AuthKey> module_key;
+        std::vector<p::AuthKey> known;
+        std::array<ReplyFrame, kMaxRepliesPerCall> out;
+        std::size_t last_replies;
+        Counters last;
+        std::uint16_t session;
+        std::uint32_t cycle, sequence;
+        std::int64_t now;
+    };
+    std::optional<Saved> saved_;
     std::array<ReplyFrame, kMaxRepliesPerCall> out_{};
     std::array<std::uint8_t, 1600> buf_{};
     std::size_t last_replies_ = 0;
@@ -408,8 +457,16 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     if (size < 1 || size > 4096) return 0;
     Input in{data, size};
-    Harness h(in.u8());
-    h.bring_up();
+    // One brought-up harness per setup (3 bits), made on first use.
+    static std::array<std::unique_ptr<Harness>, 8> ready;
+    const std::uint8_t setup = in.u8() & 7;
+    if (!ready[setup]) {
+        ready[setup] = std::make_unique<Harness>(setup);
+        ready[setup]->bring_up();
+        ready[setup]->save();
+    }
+    Harness& h = *ready[setup];
+    h.restore();
     h.run(in);
     return 0;
 }
