@@ -36,35 +36,17 @@ constexpr double kFloodSeconds = 3.0;
 constexpr double kMeasuredFps = 27000.0;
 constexpr double kTorqueLimit = 11.0;    // limits.torque of demo6's module 1, which --modules 3 copies
 
-std::vector<std::string> g_dirs;
-
-HilRun run_hil(const std::string& tag, const std::string& auth) {
-    const std::string dir =
-        (fs::temp_directory_path() / ("vdc-flood-test-" + std::to_string(::getpid()) + "-" + tag)).string();
-    g_dirs.push_back(dir);
-    // 0.5 s after the first A request the floods start, for 3 s, well inside the 5 s run. The
-    // rogue stays SCHED_OTHER and unpinned: a flood needs no timing against the master's frames.
-    const std::string rogue = "--attack flood_garbage,flood_foreign --flood-rate " +
-                              std::to_string(static_cast<int>(kFloodRate)) + " --start-after 0.5 --duration " +
-                              std::to_string(kFloodSeconds) + " --seed 7";
-    return vdc::test::run_vdc_hil(VDC_HIL_BIN, dir, "vdcf" + std::to_string(::getpid() % 1000000),
-                                  {"--modules", std::to_string(kModules), "--duration", "5", "--floor-cycles", "0",
-                                   "--auth", auth, "--rogue", rogue});
-}
-
-class Flood : public ::testing::Test {
+class Flood : public vdc::test::HilTest {
 protected:
-    void SetUp() override {
-        if (::geteuid() != 0) GTEST_FAIL() << "hil tests need root (network namespaces, veth, bridge); run as root";
-    }
-    void TearDown() override {
-        for (const auto& d : g_dirs) {
-            if (HasFailure())
-                std::cout << "logs of the failed run kept in " << d << "\n";
-            else
-                fs::remove_all(d);
-        }
-        g_dirs.clear();
+    HilRun run_hil(const std::string& tag, const std::string& auth) {
+        // 0.5 s after the first A request the floods start, for 3 s, well inside the 5 s run. The
+        // rogue stays SCHED_OTHER and unpinned: a flood needs no timing against the master's frames.
+        const std::string rogue = "--attack flood_garbage,flood_foreign --flood-rate " +
+                                  std::to_string(static_cast<int>(kFloodRate)) + " --start-after 0.5 --duration " +
+                                  std::to_string(kFloodSeconds) + " --seed 7";
+        return run(VDC_HIL_BIN, "vdc-flood-test", "vdcf", tag,
+                   {"--modules", std::to_string(kModules), "--duration", "5", "--floor-cycles", "0"},
+                   {"--auth", auth, "--rogue", rogue});
     }
 };
 
