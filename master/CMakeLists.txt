@@ -8,7 +8,7 @@ add_library(vdc_master STATIC
   src/log_writer.cpp src/master_run.cpp src/bus_budget.cpp)
 target_include_directories(vdc_master PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(vdc_master PUBLIC vdc_core vdc_protocol vdc_robot vdc_rt vdc_transport
-                      ${orocos_kdl_LIBRARIES} Threads::Threads)
+                      ${orocos_kdl_LIBRARIES} fmt::fmt Threads::Threads)
 add_executable(vdc-master src/main.cpp)
 # The allocation counter: the summary's rt_allocations counts the real-time loop's heap
 # allocations (one thread-local increment per operator new, docs/results.md "Soak").

@@ -133,18 +133,18 @@ nlohmann::ordered_json summary_object(const RunSummary& s) {
         ordered_json j = {{"event", to_string(e.kind)},
                           {"t_ns", e.t_ns},
                           {"cycle", e.cycle},
-                          {"module", e.module >= 0 ? ordered_json(e.module_name) : ordered_json()},
+                          {"module", e.module >= 0 ? ordered_json(e.module_name.view()) : ordered_json()},
                           {"address", e.module >= 0 ? ordered_json(e.module + 1) : ordered_json()},
-                          {"reason", e.reason}};
+                          {"reason", e.reason.view()}};
         if (e.kind == RecoveryKind::replacement_accepted) {
-            j["serial_before"] = e.serial_before;
-            j["serial_after"] = e.serial_after;
+            j["serial_before"] = e.serial_before.view();
+            j["serial_after"] = e.serial_after.view();
         }
         if (e.kind == RecoveryKind::replacement_refused) {
-            j["serial_offered"] = e.serial_after;
-            j["field"] = e.field.empty() ? ordered_json() : ordered_json(e.field);
-            j["expected"] = e.field.empty() ? ordered_json() : ordered_json(e.expected);
-            j["got"] = e.field.empty() ? ordered_json() : ordered_json(e.got);
+            j["serial_offered"] = e.serial_after.view();
+            j["field"] = e.field.empty() ? ordered_json() : ordered_json(e.field.view());
+            j["expected"] = e.field.empty() ? ordered_json() : ordered_json(e.expected.view());
+            j["got"] = e.field.empty() ? ordered_json() : ordered_json(e.got.view());
         }
         events.push_back(std::move(j));
     }

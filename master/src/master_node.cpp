@@ -89,11 +89,19 @@ MasterNode::MasterNode(const MasterOptions& o, const drv::Address& group, std::s
         throw MasterError(2, "the transport's frames (" + std::to_string(max_message_bytes) +
                                  " bytes) cannot carry a descriptor chunk or one B package of profile " +
                                  std::string(proto::to_string(o_.profile)));
+    // The real-time thread's storage for the recovery, made now (docs/master.md, "Recovery").
+    events_.reserve(kMaxEvents);
+    refused_.reserve(kMaxRefused);
 }
 
 MasterNode::~MasterNode() = default;
 
-std::vector<std::string> MasterNode::take_messages() { return std::exchange(messages_, {}); }
+std::vector<std::string> MasterNode::take_messages() {
+    std::vector<std::string> out;
+    MasterMessage m;
+    while (messages_.pop(m)) out.emplace_back(m.view());
+    return out;
+}
 
 const MasterCounters& MasterNode::counters() const noexcept { return rt_ ? rt_->counters : startup_counters_; }
 
@@ -225,8 +233,7 @@ void MasterNode::send_discovery(std::int64_t now_ns) {
 
 void MasterNode::finish_discovery(std::int64_t now_ns) {
     if (o_.verbose)
-        messages_.push_back("discovery attempt " + std::to_string(attempt_) + ": " + std::to_string(slots_.size()) +
-                            " module(s) answered");
+        say("discovery attempt {}: {} module(s) answered", attempt_, slots_.size());
     const bool enough = expected_ == 0 ? !slots_.empty() : slots_.size() >= expected_;
     if (!enough && attempt_ < std::max(1, o_.discovery_attempts)) return send_discovery(now_ns);
     // Answers refused for their tag are the usual reason with a key: say so.
@@ -294,10 +301,19 @@ void MasterNode::assemble_chain(std::int64_t now_ns) {
         ordered[k].info = std::move(modules[k]);
         ordered[k].state = SlotState::described;
         if (o_.verbose)
-            messages_.push_back("address " + std::to_string(ordered[k].info.address) + " = " + ordered[k].info.name + " (" +
-                                drv::to_string(ordered[k].info.station) + ", serial '" + ordered[k].info.serial + "')");
+            say("address {} = {} ({}, serial '{}')", ordered[k].info.address, ordered[k].info.name,
+                station_text(ordered[k].info.station), ordered[k].info.serial);
     }
     slots_ = std::move(ordered);
+    // Recovery reads a candidate's descriptor into the slot while the arm is held, on the
+    // real-time thread: its buffers are made now, at their largest (swapped with the slot's
+    // own when a candidate is taken, so both are).
+    for (auto& s : slots_)
+        for (ModuleInfo* who : {&s.info, &s.spare}) {
+            who->name.reserve(kNameBytes);
+            who->serial.reserve(kSerialBytes);
+            who->descriptor_text.reserve(kMaxDescriptorBytes);
+        }
     // A session id that differs from the last run's, so stale frames of that run are rejected.
     const auto session = static_cast<std::uint16_t>((static_cast<std::uint64_t>(now_ns) >> 10) % 65535 + 1);
     std::vector<ModuleInfo> infos;
@@ -331,10 +347,9 @@ void MasterNode::send_reset(ModuleSlot& s, const ModuleInfo& who, std::int64_t n
     ++s.pending.tries;
     s.pending.deadline_ns = after(now_ns, o_.management_timeout_s);
     if (o_.verbose && s.pending.tries == 1)
-        messages_.push_back("module " + label(who) + " is in fault (" +
-                            (who.state_at_discovery == proto::ModuleState::fault ? "left by an earlier master"
-                                                                                  : "still enabled by an earlier master") +
-                            "): RESET before CONFIGURE");
+        say("module {} ({}) is in fault ({}): RESET before CONFIGURE", who.name, station_text(who.station),
+            who.state_at_discovery == proto::ModuleState::fault ? "left by an earlier master"
+                                                                : "still enabled by an earlier master");
 }
 
 void MasterNode::send_configure(ModuleSlot& s, const ModuleInfo& who, std::int64_t now_ns) {
@@ -552,9 +567,11 @@ void MasterNode::after_cycle(const CycleOutcome& out, std::int64_t now_ns) {
         // A module that goes silent while the arm is held is vacant too (it will be rediscovered).
         for (std::size_t k = 0; k < m.n; ++k)
             if (!slots_[k].vacant() && m.a_replies.consecutive(k) > m.hold_cycles)
-                vacate(k, SlotState::lost,
-                       "no A reply for " + std::to_string(m.a_replies.consecutive(k)) + " cycles while the arm was held",
-                       now_ns);
+            {
+                MasterMessage why;
+                why.format("no A reply for {} cycles while the arm was held", m.a_replies.consecutive(k));
+                vacate(k, SlotState::lost, why, now_ns);
+            }
     } else {
         for (std::size_t k = 0; k < m.n; ++k) {
             const std::uint32_t missed = std::max(m.a_replies.consecutive(k), m.c_replies.consecutive(k));
@@ -649,7 +666,7 @@ void MasterNode::advance(std::int64_t now_ns) {
                 if (!bad.empty() && o_.verbose) {
                     std::string names;
                     for (const auto& b : bad) names += (names.empty() ? "" : ", ") + b;
-                    messages_.push_back(std::string(command_name(command_)) + " not acknowledged by: " + names);
+                    say("{} not acknowledged by: {}", command_name(command_), names);
                 }
                 phase_ = MasterPhase::done;
                 return;
@@ -661,26 +678,28 @@ void MasterNode::advance(std::int64_t now_ns) {
     }
 }
 
-std::string MasterNode::describe(const CycleOutcome& o) const {
-    if (o.stop == StopKind::interrupted) return "interrupted by signal " + std::to_string(o.signal);
-    if (o.stop == StopKind::none || o.module < 0) return {};
+MasterMessage MasterNode::describe_text(const CycleOutcome& o) const noexcept {
+    MasterMessage t;
+    if (o.stop == StopKind::interrupted) {
+        t.format("interrupted by signal {}", o.signal);
+        return t;
+    }
+    if (o.stop == StopKind::none || o.module < 0) return t;
     const auto& mod = slots_[static_cast<std::size_t>(o.module)].info;
-    const std::string who = "module " + mod.name + " (address " + std::to_string(mod.address) + ")";
+    t.format("module {} (address {})", mod.name, mod.address);
     if (o.stop == StopKind::following_error) {
         char text[96];
         std::snprintf(text, sizeof text, " following error %.3g rad beyond its limit %.3g rad (limits.following_error)",
                       o.error, rt_ ? rt_->following_error[static_cast<std::size_t>(o.module)] : 0.0);
-        return who + text;
+        t.append(text);
+    } else if (o.stop == StopKind::fault && o.fault_in_reply) {
+        t.append(" is in fault: its reply says so (FAULT set or ENABLED clear) and no fault report arrived");
+    } else if (o.stop == StopKind::fault) {
+        t.format(" reported a fault (fault bits 0x{:08x}: {})", o.fault_bits, fault_names(o.fault_bits));
+    } else {
+        t.format(" lost: no {} reply for {} cycles", o.stop == StopKind::lost_a ? "A" : "C", o.count);
     }
-    if (o.stop == StopKind::fault && o.fault_in_reply)
-        return who + " is in fault: its reply says so (FAULT set or ENABLED clear) and no fault report arrived";
-    if (o.stop == StopKind::fault) {
-        char bits[16];
-        std::snprintf(bits, sizeof bits, "0x%08x", o.fault_bits);
-        return who + " reported a fault (fault bits " + bits + ": " + proto::fault_text(o.fault_bits) + ")";
-    }
-    return who + " lost: no " + (o.stop == StopKind::lost_a ? "A" : "C") + " reply for " + std::to_string(o.count) +
-           " cycles";
+    return t;
 }
 
 }  // namespace vdc::master

@@ -11,8 +11,10 @@
 //     → resuming: ENABLE to all → running, the trajectory restarted at the measured pose
 //       with a time warp that starts it at rest (resume_ramp.hpp)
 //
-// Everything here is the management path: it may allocate (descriptors, messages, events);
-// the steady cycle, held or running, does not.
+// All of it runs on the edge's real-time thread and allocates nothing (fixed-size messages and
+// events, descriptor buffers reserved at assembly), except the admission of a candidate: its
+// descriptor parsed and compared, the baselines rebuilt. That allocates and is counted in
+// management_allocations_ (docs/master.md, "Recovery").
 #include <algorithm>
 #include <cmath>
 
@@ -22,6 +24,7 @@
 #include "vdcbus/master/startup.hpp"
 #include "vdcbus/protocol/management.hpp"
 #include "vdcbus/robot/robot_file.hpp"
+#include "vdcbus/rt/allocation_guard.hpp"
 
 namespace vdc::master {
 namespace {
@@ -29,13 +32,39 @@ using proto::MsgType;
 
 constexpr std::uint16_t kMasterIdle = 1;
 constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
-constexpr std::size_t kMaxEvents = 1024;  // a run that holds more often than this is broken anyway
-
 std::int64_t after(std::int64_t now_ns, double seconds) { return now_ns + static_cast<std::int64_t>(seconds * 1e9); }
 
-std::string position(const ModuleSlot& s) {
-    return s.info.name + " (address " + std::to_string(s.info.address) + ")";
+// "m2 (address 2)"
+FixedText<64> position(const ModuleSlot& s) noexcept {
+    FixedText<64> t;
+    t.format("{} (address {})", s.info.name, s.info.address);
+    return t;
 }
+
+// Back to no candidate, keeping the buffers reserved at assembly.
+void clear_candidate(ModuleInfo& c) noexcept {
+    c.name.clear();
+    c.serial.clear();
+    c.station = {};
+    c.address = 0;
+    c.bus_address = 0;
+    c.descriptor_text.clear();
+    c.descriptor = ModuleDescriptor{};
+    c.state_at_discovery = proto::ModuleState::unconfigured;
+}
+
+// What the spare admission allocates, added to `total` (management_allocations_).
+class ManagementAllocations {
+public:
+    explicit ManagementAllocations(std::uint64_t& total) noexcept : total_(total) {}
+    ~ManagementAllocations() { total_ += guard_.allocations(); }
+    ManagementAllocations(const ManagementAllocations&) = delete;
+    ManagementAllocations& operator=(const ManagementAllocations&) = delete;
+
+private:
+    rt::AllocationGuard guard_;
+    std::uint64_t& total_;
+};
 
 }  // namespace
 
@@ -51,16 +80,19 @@ const char* to_string(RecoveryKind k) {
 
 const char* to_string(OnLoss l) { return l == OnLoss::hold ? "hold" : "stop"; }
 
-void MasterNode::record(RecoveryKind kind, int module, const std::string& reason, std::int64_t now_ns) {
-    if (events_.size() >= kMaxEvents) return;
-    RecoveryEvent e;
+RecoveryEvent* MasterNode::record(RecoveryKind kind, int module, std::string_view reason, std::int64_t now_ns) noexcept {
+    if (events_.size() >= kMaxEvents) {
+        ++events_dropped_;
+        return nullptr;
+    }
+    RecoveryEvent& e = events_.emplace_back();  // within the capacity reserved at construction
     e.kind = kind;
     e.t_ns = now_ns;
     e.cycle = rt_ ? rt_->cycles_run : 0;
     e.module = module;
     if (module >= 0) e.module_name = slots_[static_cast<std::size_t>(module)].info.name;
     e.reason = reason;
-    events_.push_back(std::move(e));
+    return &e;
 }
 
 std::int64_t MasterNode::recovery_deadline_ns() const noexcept {
@@ -80,28 +112,31 @@ void MasterNode::begin_hold(const CycleOutcome& why, std::int64_t now_ns) {
     m.started = false;
     for (auto& s : slots_)
         if (!s.vacant()) s.state = SlotState::configured;  // what the STOP below makes of them
-    const std::string what = describe(why);
+    const MasterMessage what = describe_text(why);
     record(RecoveryKind::hold, why.module, what, now_ns);
-    std::string wait_for = "the module back or a spare";
-    if (why.module >= 0) wait_for = slots_[static_cast<std::size_t>(why.module)].info.name + " back or a spare at address " +
-                                    std::to_string(slots_[static_cast<std::size_t>(why.module)].info.address);
-    messages_.push_back("holding the arm: " + what +
-                        "; every module stopped (torque off, brakes on), the bus kept alive; waiting for " + wait_for +
-                        (o_.auto_resume ? ", then resuming" : "; then resume with SIGUSR1"));
+    FixedText<96> wait_for("the module back or a spare");
+    if (why.module >= 0) {
+        const ModuleInfo& lost = slots_[static_cast<std::size_t>(why.module)].info;
+        wait_for.assign({});
+        wait_for.format("{} back or a spare at address {}", lost.name, lost.address);
+    }
+    say("holding the arm: {}; every module stopped (torque off, brakes on), the bus kept alive; waiting for {}{}", what,
+        wait_for, o_.auto_resume ? ", then resuming" : "; then resume with SIGUSR1");
     send_state_command(proto::StateCommandCode::stop, now_ns);
     phase_ = MasterPhase::held;
     rediscover_ns_ = after(now_ns, o_.discovery_window_s);  // the STOP first
 }
 
-void MasterNode::vacate(std::size_t k, SlotState why, const std::string& reason, std::int64_t now_ns) {
+void MasterNode::vacate(std::size_t k, SlotState why, std::string_view reason, std::int64_t now_ns) {
     ModuleSlot& s = slots_[k];
     if (s.vacant()) return;
     s.state = why;
     s.recovery = Recovery::none;
     s.pending = {};
-    const std::string what = "module " + position(s) + ": " + reason;
+    MasterMessage what;
+    what.format("module {}: {}", position(s), reason);
     record(RecoveryKind::hold, static_cast<int>(k), what, now_ns);
-    messages_.push_back("held arm: " + what + "; the position is vacant");
+    say("held arm: {}; the position is vacant", what);
     if (rediscover_ns_ == kNever) rediscover_ns_ = after(now_ns, o_.discovery_window_s);
 }
 
@@ -125,8 +160,10 @@ void MasterNode::on_recovery(const proto::MessageView& v, const drv::Address& so
             ModuleSlot& s = *it;
             if (d.value.body.offset != s.spare.descriptor_text.size()) { ++c.late_replies; return; }
             const bool known = !s.spare.descriptor_text.empty();
-            if (d.value.body.total_length > kMaxDescriptorBytes || (known && d.value.body.total_length != s.descriptor_total))
+            if (d.value.body.total_length > kMaxDescriptorBytes || (known && d.value.body.total_length != s.descriptor_total)) {
+                const ManagementAllocations counted(management_allocations_);  // the refusal's text
                 return refuse(s, descriptor_size_problem(known, s.descriptor_total, d.value.body.total_length), now_ns);
+            }
             s.descriptor_total = d.value.body.total_length;
             s.spare.descriptor_text.append(reinterpret_cast<const char*>(d.value.body.chunk.data()), d.value.body.chunk.size());
             s.pending = {};
@@ -143,9 +180,11 @@ void MasterNode::on_recovery(const proto::MessageView& v, const drv::Address& so
                 // The candidate's answers to RESET and CONFIGURE.
                 if (s.recovery != Recovery::none && s.spare.station == source && s.pending.open()) {
                     if (s.recovery == Recovery::resetting && body.reason == proto::ReportReason::state_command_reply) {
-                        if (body.result != proto::ReportResult::accepted)
-                            return refuse(s, "it refused RESET (fault bits " + proto::fault_text(body.fault_bits) + ")",
-                                          now_ns);
+                        if (body.result != proto::ReportResult::accepted) {
+                            MasterMessage why;
+                            why.format("it refused RESET (fault bits {})", fault_names(body.fault_bits));
+                            return refuse(s, why, now_ns);
+                        }
                         s.recovery = Recovery::configuring;
                         s.resetting = false;
                         s.pending = {};
@@ -161,14 +200,17 @@ void MasterNode::on_recovery(const proto::MessageView& v, const drv::Address& so
                             s.spare.state_at_discovery = body.state;
                             return send_reset(s, s.spare, now_ns);
                         }
-                        return refuse(s, "it rejected CONFIGURE (address " + std::to_string(s.info.address) + ")", now_ns);
+                        MasterMessage why;
+                        why.format("it rejected CONFIGURE (address {})", s.info.address);
+                        return refuse(s, why, now_ns);
                     }
                 }
                 if (s.vacant() || s.info.station != source) continue;
                 // A module in place: its answer to the resume's ENABLE, or a fault.
                 if (body.state == proto::ModuleState::fault || body.reason == proto::ReportReason::fault_raised) {
-                    vacate(k, SlotState::faulted, "reported a fault (fault bits " + proto::fault_text(body.fault_bits) + ")",
-                           now_ns);
+                    MasterMessage why;
+                    why.format("reported a fault (fault bits {})", fault_names(body.fault_bits));
+                    vacate(k, SlotState::faulted, why, now_ns);
                     if (phase_ == MasterPhase::resuming) phase_deadline_ns_ = now_ns;  // the resume fails now
                     return;
                 }
@@ -193,10 +235,14 @@ void MasterNode::offer(const proto::Management<proto::DiscoveryReply>& m, const 
     if (phase_ != MasterPhase::held) return;
     for (const auto& s : slots_)
         if (!s.vacant() && s.info.station == source) return;
-    const std::string name(d.name.data(), proto::fixed_text_length(d.name));
-    const std::string serial(d.serial.data(), proto::fixed_text_length(d.serial));
+    const std::string_view name(d.name.data(), proto::fixed_text_length(d.name));
+    const std::string_view serial(d.serial.data(), proto::fixed_text_length(d.serial));
     for (const auto& r : refused_)
-        if (r.first == source && r.second == serial) return;  // refused once: not read again
+        if (r.station == source && r.serial == serial) return;  // refused once: not read again
+    // Remembered within the capacity reserved at construction (beyond it, read again).
+    auto remember = [&] {
+        if (refused_.size() < refused_.capacity()) refused_.push_back({source, FixedText<kSerialBytes>(serial)});
+    };
     ModuleSlot* target = nullptr;
     std::size_t vacant = 0;
     for (auto& s : slots_) {
@@ -208,10 +254,9 @@ void MasterNode::offer(const proto::Management<proto::DiscoveryReply>& m, const 
         target = &*std::find_if(slots_.begin(), slots_.end(), [](const ModuleSlot& s) { return s.vacant(); });
     if (target == nullptr) {
         if (vacant > 0) {
-            messages_.push_back("module '" + name + "' (" + drv::to_string(source) + ", serial '" + serial +
-                                "') answered, but no vacant position is named so and " + std::to_string(vacant) +
-                                " are vacant: not taken");
-            refused_.emplace_back(source, serial);
+            say("module '{}' ({}, serial '{}') answered, but no vacant position is named so and {} are vacant: not taken",
+                name, station_text(source), serial, vacant);
+            remember();
         }
         return;
     }
@@ -219,29 +264,32 @@ void MasterNode::offer(const proto::Management<proto::DiscoveryReply>& m, const 
     if (s.recovery != Recovery::none) return;  // one offer at a time per position
     // On CAN a module answers only on its own node id: one set for another position cannot take this one.
     if (o_.bus == drv::BusKind::can && m.header.address != s.info.address) {
-        messages_.push_back("module '" + name + "' (" + drv::to_string(source) + ", serial '" + serial +
-                            "') answered for position " + position(s) + ", but its CAN node id is " +
-                            std::to_string(m.header.address) + ": start its vdc-moduled with --node-id " +
-                            std::to_string(s.info.address) + " to take it");
-        refused_.emplace_back(source, serial);
+        say("module '{}' ({}, serial '{}') answered for position {}, but its CAN node id is {}: start its vdc-moduled "
+            "with --node-id {} to take it",
+            name, station_text(source), serial, position(s), m.header.address, s.info.address);
+        remember();
         return;
     }
-    s.spare = ModuleInfo{};
-    s.spare.name = name;
-    s.spare.serial = serial;
+    clear_candidate(s.spare);
+    s.spare.name.assign(name);  // within the reserved capacity: a protocol name is at most 32 bytes
+    s.spare.serial.assign(serial);
     s.spare.station = source;
     s.spare.address = s.info.address;
     s.spare.bus_address = m.header.address;
     s.spare.state_at_discovery = d.state;
     s.descriptor_total = 0;
+    s.spare_dynamics = false;
     s.pending = {};
     s.recovery = Recovery::reading;
-    messages_.push_back("position " + position(s) + ": module '" + name + "' (" + drv::to_string(source) + ", serial '" +
-                        serial + "') answered; reading its descriptor");
+    say("position {}: module '{}' ({}, serial '{}') answered; reading its descriptor", position(s), name,
+        station_text(source), serial);
     request_chunk(s, s.spare, now_ns);
 }
 
+// The spare admission: the one part of the recovery that allocates (yaml-cpp's parse, the
+// comparison's texts, a baseline controller rebuilt), once per offer; counted.
 void MasterNode::spare_described(ModuleSlot& s, std::int64_t now_ns) {
+    const ManagementAllocations counted(management_allocations_);
     try {
         s.spare.descriptor = parse_module_yaml(s.spare.descriptor_text, "descriptor of module " + label(s.spare));
     } catch (const std::exception& e) {
@@ -255,6 +303,7 @@ void MasterNode::spare_described(ModuleSlot& s, std::int64_t now_ns) {
                           ", the offered module has " + f.b,
                       now_ns, &f);
     }
+    s.spare_dynamics = !v.dynamics_changed.empty();
     std::string note = s.spare.serial == s.info.serial ? "same serial '" + s.info.serial + "'"
                                                        : "serial '" + s.info.serial + "' → '" + s.spare.serial + "'";
     if (s.spare.name != s.info.name) note += ", named '" + s.spare.name + "'";
@@ -262,7 +311,7 @@ void MasterNode::spare_described(ModuleSlot& s, std::int64_t now_ns) {
         note += "; its dynamics differ (" + v.dynamics_changed.front() +
                 (v.dynamics_changed.size() > 1 ? " and " + std::to_string(v.dynamics_changed.size() - 1) + " more" : "") +
                 "): they are its own nominal parameters";
-    messages_.push_back("position " + position(s) + ": the offered module fits (" + note + ")");
+    say("position {}: the offered module fits ({})", position(s), note);
     if (s.spare.state_at_discovery == proto::ModuleState::fault) {
         s.recovery = Recovery::resetting;
         return send_reset(s, s.spare, now_ns);
@@ -274,13 +323,13 @@ void MasterNode::spare_described(ModuleSlot& s, std::int64_t now_ns) {
 void MasterNode::spare_configured(ModuleSlot& s, std::int64_t now_ns) {
     MasterRuntime& m = *rt_;
     const auto k = static_cast<std::size_t>(&s - slots_.data());
-    const std::string before = s.info.serial;
+    const FixedText<kSerialBytes> before(s.info.serial);
     const bool itself = s.spare.station == s.info.station && s.spare.serial == s.info.serial;
-    const bool dynamics = !differences(s.info.descriptor, s.spare.descriptor).empty();
-    const std::string name = s.info.name;  // the position keeps its name
-    s.info = std::move(s.spare);
-    s.info.name = name;
-    s.spare = ModuleInfo{};
+    // The candidate takes the slot; the position keeps its name. Swapped, not copied: both
+    // keep buffers of the reserved size.
+    std::swap(s.info, s.spare);
+    s.info.name.swap(s.spare.name);
+    clear_candidate(s.spare);
     s.state = SlotState::configured;
     s.recovery = Recovery::none;
     s.resetting = false;
@@ -291,7 +340,8 @@ void MasterNode::spare_configured(ModuleSlot& s, std::int64_t now_ns) {
     m.a_replies.forget_misses(k);
     m.c_replies.forget_misses(k);
     // The baselines compute with every module's dynamics: rebuild them with the new one.
-    if (dynamics && m.controller != Controller::vdc) {
+    if (s.spare_dynamics && m.controller != Controller::vdc) {
+        const ManagementAllocations counted(management_allocations_);
         std::vector<ModuleDescriptor> desc;
         for (const auto& x : slots_) desc.push_back(x.info.descriptor);
         const Vec3 gravity = o_.robot ? o_.robot->gravity : Vec3(0.0, 0.0, -9.81);
@@ -299,35 +349,44 @@ void MasterNode::spare_configured(ModuleSlot& s, std::int64_t now_ns) {
         if (m.controller == Controller::pid) m.pid.emplace(o_.pid, desc);
         if (m.controller == Controller::ctc) m.ctc.emplace(o_.ctc, desc, base, gravity);
     }
-    const std::string what = itself ? "module " + position(s) + " is back (serial '" + before + "')"
-                                    : "module " + position(s) + " replaced: serial '" + before + "' → '" + s.info.serial + "'";
-    record(RecoveryKind::replacement_accepted, static_cast<int>(k), what + "; configured into the session", now_ns);
-    events_.back().serial_before = before;
-    events_.back().serial_after = s.info.serial;
-    messages_.push_back(what + "; configured into the session");
+    s.spare_dynamics = false;
+    MasterMessage what;
+    if (itself)
+        what.format("module {} is back (serial '{}')", position(s), before);
+    else
+        what.format("module {} replaced: serial '{}' → '{}'", position(s), before, s.info.serial);
+    what.append("; configured into the session");
+    if (RecoveryEvent* e = record(RecoveryKind::replacement_accepted, static_cast<int>(k), what, now_ns)) {
+        e->serial_before = before;
+        e->serial_after = s.info.serial;
+    }
+    note(what);
     if (std::none_of(slots_.begin(), slots_.end(), [](const ModuleSlot& x) { return x.vacant(); })) {
         rediscover_ns_ = kNever;
-        if (!o_.auto_resume) messages_.push_back("every position is filled: resume the arm with SIGUSR1");
+        if (!o_.auto_resume) note("every position is filled: resume the arm with SIGUSR1");
     }
     maybe_resume(now_ns);
 }
 
-void MasterNode::refuse(ModuleSlot& s, const std::string& why, std::int64_t now_ns, const FieldDifference* field) {
+void MasterNode::refuse(ModuleSlot& s, std::string_view why, std::int64_t now_ns, const FieldDifference* field) {
     const auto k = static_cast<int>(&s - slots_.data());
-    const std::string what = "module '" + s.spare.name + "' (" + drv::to_string(s.spare.station) + ", serial '" +
-                             s.spare.serial + "') refused for position " + position(s) + ": " + why;
-    record(RecoveryKind::replacement_refused, k, what, now_ns);
-    if (field) {
-        events_.back().field = field->key;
-        events_.back().expected = field->a;
-        events_.back().got = field->b;
+    MasterMessage what;
+    what.format("module '{}' ({}, serial '{}') refused for position {}: {}", s.spare.name, station_text(s.spare.station),
+                s.spare.serial, position(s), why);
+    if (RecoveryEvent* e = record(RecoveryKind::replacement_refused, k, what, now_ns)) {
+        if (field) {
+            e->field = field->key;
+            e->expected = field->a;
+            e->got = field->b;
+        }
+        e->serial_after = s.spare.serial;
     }
-    events_.back().serial_after = s.spare.serial;
-    messages_.push_back(what + "; the arm stays held");
-    refused_.emplace_back(s.spare.station, s.spare.serial);
-    s.spare = ModuleInfo{};
+    say("{}; the arm stays held", what);
+    if (refused_.size() < refused_.capacity()) refused_.push_back({s.spare.station, FixedText<kSerialBytes>(s.spare.serial)});
+    clear_candidate(s.spare);
     s.recovery = Recovery::none;
     s.resetting = false;
+    s.spare_dynamics = false;
     s.pending = {};
 }
 
@@ -338,8 +397,9 @@ void MasterNode::advance_recovery(std::int64_t now_ns) {
         if (s.recovery == Recovery::none || s.pending.deadline_ns > now_ns) continue;
         if (s.pending.tries >= std::max(1, o_.management_retries)) {
             // The candidate went quiet: drop the offer; the next rediscovery may offer it again.
-            messages_.push_back("position " + position(s) + ": module '" + s.spare.name + "' stopped answering; offer dropped");
-            s.spare = ModuleInfo{};
+            say("position {}: module '{}' stopped answering; offer dropped", position(s), s.spare.name);
+            clear_candidate(s.spare);
+            s.spare_dynamics = false;
             s.recovery = Recovery::none;
             s.resetting = false;
             s.pending = {};
@@ -373,13 +433,12 @@ void MasterNode::advance_recovery(std::int64_t now_ns) {
 NodeStep MasterNode::request_resume(std::int64_t now_ns) {
     tx_.clear();
     if (phase_ != MasterPhase::held) {
-        messages_.push_back(std::string("resume asked while ") + to_string(phase_) + ": nothing to resume");
+        say("resume asked while {}: nothing to resume", to_string(phase_));
         return step_result();
     }
     for (const auto& s : slots_)
         if (s.vacant() || s.recovery != Recovery::none) {
-            messages_.push_back("resume refused: position " + position(s) + " is " +
-                                (s.vacant() ? "vacant" : "being configured"));
+            say("resume refused: position {} is {}", position(s), s.vacant() ? "vacant" : "being configured");
             return step_result();
         }
     resume_requested_ = true;
@@ -393,27 +452,27 @@ void MasterNode::maybe_resume(std::int64_t now_ns) {
         if (s.vacant() || s.recovery != Recovery::none) return;
     if (!o_.auto_resume && !resume_requested_) return;
     resume_requested_ = false;
-    messages_.push_back("resuming: ENABLE to every module");
+    note("resuming: ENABLE to every module");
     send_state_command(proto::StateCommandCode::enable, now_ns);
     phase_ = MasterPhase::resuming;
 }
 
 void MasterNode::finish_resume(std::int64_t now_ns) {
     MasterRuntime& m = *rt_;
-    std::vector<std::size_t> bad;
-    for (std::size_t k = 0; k < slots_.size(); ++k)
-        if (slots_[k].vacant() || slots_[k].command_result != 1) bad.push_back(k);
-    if (!bad.empty()) {
-        std::string names;
-        for (const std::size_t k : bad) {
-            names += (names.empty() ? "" : ", ") + slots_[k].info.name;
-            if (!slots_[k].vacant())
-                vacate(k, SlotState::faulted,
-                       slots_[k].command_result < 0 ? "no answer to ENABLE" : "did not accept ENABLE", now_ns);
-        }
+    MasterMessage names;  // the modules that did not come back
+    bool failed = false;
+    for (std::size_t k = 0; k < slots_.size(); ++k) {
+        if (!slots_[k].vacant() && slots_[k].command_result == 1) continue;
+        names.format("{}{}", failed ? ", " : "", slots_[k].info.name);
+        failed = true;
+        if (!slots_[k].vacant())
+            vacate(k, SlotState::faulted, slots_[k].command_result < 0 ? "no answer to ENABLE" : "did not accept ENABLE",
+                   now_ns);
+    }
+    if (failed) {
         send_state_command(proto::StateCommandCode::stop, now_ns);
         phase_ = MasterPhase::held;
-        messages_.push_back("resume failed (" + names + "): the arm stays held");
+        say("resume failed ({}): the arm stays held", names);
         return;
     }
     // Running again. The trajectory restarts at the next cycle in which every module answers
@@ -429,11 +488,7 @@ void MasterNode::finish_resume(std::int64_t now_ns) {
     m.fault_bits = 0;
     m.fault_in_reply = false;
     for (std::size_t k = 0; k < m.n; ++k) m.qd_filter[k].reset();
-    if (m.controller == Controller::pid) {
-        std::vector<ModuleDescriptor> desc;
-        for (const auto& x : slots_) desc.push_back(x.info.descriptor);
-        m.pid.emplace(o_.pid, desc);
-    }
+    if (m.controller == Controller::pid) m.pid->reset();  // built with the modules' descriptors as they are
     for (auto& s : slots_) s.state = SlotState::enabled;
     rediscover_ns_ = kNever;
     record(RecoveryKind::resumed, -1, "every module enabled again; the trajectory restarts at the measured pose", now_ns);
@@ -441,8 +496,7 @@ void MasterNode::finish_resume(std::int64_t now_ns) {
     for (auto it = events_.rbegin(); it != events_.rend(); ++it)
         if (it->kind == RecoveryKind::hold) held_since = it->cycle;
         else if (it->kind == RecoveryKind::resumed && it != events_.rbegin()) break;
-    messages_.push_back("arm resumed after " + std::to_string(m.cycles_run - held_since) +
-                        " cycles held; the trajectory restarts at the measured pose");
+    say("arm resumed after {} cycles held; the trajectory restarts at the measured pose", m.cycles_run - held_since);
 }
 
 }  // namespace vdc::master

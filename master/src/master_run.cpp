@@ -2,8 +2,11 @@
 // send what it returns. One control cycle through it: docs/master.md, "One cycle".
 #include "vdcbus/master/master_run.hpp"
 
+#include <atomic>
+#include <chrono>
 #include <memory>
 #include <optional>
+#include <thread>
 
 #include <spdlog/spdlog.h>
 
@@ -15,9 +18,43 @@
 namespace vdc::master {
 namespace {
 
-void print_messages(MasterNode& node) {
-    for (const auto& m : node.take_messages()) spdlog::info("{}", m);
-}
+// The node's messages are printed by this thread, never by the real-time one: spdlog formats
+// and writes (it may allocate and block), the node only pushes fixed-size texts to its ring.
+class MessagePrinter {
+public:
+    explicit MessagePrinter(MasterNode& node) : node_(node), thread_([this] { run(); }) {}
+    ~MessagePrinter() { finish(); }
+    MessagePrinter(const MessagePrinter&) = delete;
+    MessagePrinter& operator=(const MessagePrinter&) = delete;
+    // Stops the thread and prints what is left (then the caller's own lines come after them).
+    void finish() {
+        if (thread_.joinable()) {
+            stop_.store(true, std::memory_order_relaxed);
+            thread_.join();
+        }
+        drain();
+        if (const std::uint64_t lost = node_.messages_dropped(); lost != reported_lost_) {
+            spdlog::warn("{} message(s) of the master were dropped: its message ring was full", lost - reported_lost_);
+            reported_lost_ = lost;
+        }
+    }
+
+private:
+    void run() {
+        while (!stop_.load(std::memory_order_relaxed)) {
+            drain();
+            std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        }
+    }
+    void drain() {
+        MasterMessage m;
+        while (node_.pop_message(m)) spdlog::info("{}", m.view());
+    }
+    MasterNode& node_;
+    std::atomic<bool> stop_{false};
+    std::uint64_t reported_lost_ = 0;
+    std::thread thread_;
+};
 
 // mlockall, SCHED_FIFO, affinity for the calling thread; each refusal is printed and the
 // master runs on with what it got.
@@ -85,13 +122,26 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
     int past_deadline = 0;
     int resumes_seen = o.resume ? o.resume->load(std::memory_order_relaxed) : 0;
     // Heap allocations of this (the real-time) thread from the enable to the end of the loop:
-    // start-up (discovery, configuration, the logger) is before it.
-    std::optional<rt::AllocationWatch> rt_allocs;
+    // start-up (discovery, configuration, the logger) is before it. What the node's spare
+    // admission allocates (MasterNode::management_allocations) is counted apart.
+    std::optional<rt::AllocationGuard> rt_allocs;
+    std::int64_t armed_ns = 0;
+    bool seen = false;
+    std::uint64_t first_cycle = 0;
+    std::int64_t first_after_ns = 0;
     auto cycles_run = [&] { return node->has_runtime() ? node->runtime().cycles_run : 0; };
+    auto cyclic_allocations = [&] { return rt_allocs ? rt_allocs->allocations() - node->management_allocations() : 0; };
+    auto check_allocations = [&] {  // once per pass: when the cyclic path first allocated
+        if (rt_allocs && !seen && cyclic_allocations() != 0) {
+            seen = true;
+            first_cycle = cycles_run();
+            first_after_ns = rt::now_ns() - armed_ns;
+        }
+    };
+    MessagePrinter printer(*node);
 
     send(node->start(rt::now_ns()));
     while (node->phase() != MasterPhase::done && node->phase() != MasterPhase::failed) {
-        print_messages(*node);
         if (o.interrupt) {
             if (const int sig = o.interrupt->load(std::memory_order_relaxed); sig != 0) node->request_stop(sig);
         }
@@ -118,10 +168,11 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
             node->set_cycle_ring(ring.get());
             apply_realtime(o);
             send(node->enable(rt::now_ns()));
-            rt_allocs.emplace(rt::now_ns());
+            armed_ns = rt::now_ns();
+            rt_allocs.emplace();
             continue;
         }
-        if (rt_allocs) rt_allocs->check(cycles_run());
+        check_allocations();
         const bool running = node->cycling();
         if (running != cyclic_wait) {  // spin (if asked) only while replies are awaited in the cycle
             cyclic_wait = running;
@@ -148,10 +199,10 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
             send(node->tick(now));
         }
     }
-    if (rt_allocs) rt_allocs->check(cycles_run());
-    const std::uint64_t rt_allocations = rt_allocs ? rt_allocs->allocations() : 0;
+    check_allocations();
+    const std::uint64_t rt_allocations = cyclic_allocations();
     transport.set_wait_mode(drv::WaitMode::sleep);
-    print_messages(*node);
+    printer.finish();
     if (node->phase() == MasterPhase::failed) {
         if (log) {  // stop the logger thread; nothing ran, so nothing is summarised
             RunSummary unused;
@@ -168,10 +219,12 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
             // null: the loop never enabled the arm, so there was no real-time part to count.
             j["rt_allocations"] = rt_allocs ? nlohmann::ordered_json(rt_allocations) : nlohmann::ordered_json();
             j["rt_first_allocation"] =
-                rt_allocs && rt_allocs->seen()
-                    ? nlohmann::ordered_json{{"cycle", rt_allocs->first_pass()},
-                                             {"after_enable_s", 1e-9 * static_cast<double>(rt_allocs->first_after_ns())}}
-                    : nlohmann::ordered_json();
+                seen ? nlohmann::ordered_json{{"cycle", first_cycle},
+                                              {"after_enable_s", 1e-9 * static_cast<double>(first_after_ns)}}
+                     : nlohmann::ordered_json();
+            // The spare admission's (docs/master.md, "Recovery"): not the cyclic path's.
+            j["management_allocations"] =
+                rt_allocs ? nlohmann::ordered_json(node->management_allocations()) : nlohmann::ordered_json();
             support::write_json(j, o.json);
         } catch (const std::exception& e) {
             spdlog::error("{}", e.what());

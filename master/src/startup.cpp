@@ -12,6 +12,37 @@
 namespace vdc::master {
 std::string label(const ModuleInfo& m) { return m.name + " (" + drv::to_string(m.station) + ")"; }
 
+FixedText<24> station_text(const drv::Address& a) noexcept {
+    FixedText<24> t;
+    if (a.mac != drv::MacAddress{})
+        t.format("{:02x}:{:02x}:{:02x}:{:02x}:{:02x}:{:02x}", a.mac[0], a.mac[1], a.mac[2], a.mac[3], a.mac[4], a.mac[5]);
+    else if (a.can_id == drv::kCanMasterStation)
+        t.append("CAN master");
+    else if (a.can_id == 0x7F)
+        t.append("CAN all nodes");
+    else
+        t.format("CAN node {}", a.can_id);
+    return t;
+}
+
+FixedText<256> fault_names(std::uint32_t bits) noexcept {
+    // proto::fault_text's names (tests/master checks both agree bit by bit).
+    static constexpr const char* names[] = {"over_temperature", "over_current",   "encoder",    "supply",
+                                            "cycle_watchdog",   "integrity",      "saturation", "configuration",
+                                            "position_limit",   "velocity_limit", "joint_link", "non_finite"};
+    FixedText<256> t;
+    for (unsigned i = 0; i < 32; ++i) {
+        if ((bits & (1u << i)) == 0) continue;
+        if (!t.empty()) t.append("|");
+        if (i < std::size(names))
+            t.append(names[i]);
+        else
+            t.format("bit{}", i);
+    }
+    if (t.empty()) t.append("none");
+    return t;
+}
+
 std::string descriptor_size_problem(bool known, std::uint32_t before, std::uint32_t now) {
     if (known && now != before)
         return "its descriptor's total length changed from " + std::to_string(before) + " to " + std::to_string(now) +

@@ -205,7 +205,7 @@ TEST(Recovery, SpareWithOtherKinematicsIsRefusedNamingTheFieldAndBothValues) {
     EXPECT_EQ(e.module_name, "m3");
     EXPECT_EQ(e.field, "tip_frame.xyz[2]");
     EXPECT_EQ(e.expected, "0.09");
-    EXPECT_EQ(std::stod(e.got), 0.09 + 0.01);
+    EXPECT_EQ(std::stod(e.got.str()), 0.09 + 0.01);
     EXPECT_NE(e.reason.find("m3"), std::string::npos) << e.reason;
     EXPECT_NE(e.reason.find("tip_frame.xyz[2]"), std::string::npos) << e.reason;
     EXPECT_NE(e.reason.find("SPARE-1"), std::string::npos) << e.reason;
@@ -326,4 +326,102 @@ TEST(Recovery, OnLossStopEndsTheRun) {
     EXPECT_EQ(arm.node->outcome().stop, StopKind::lost_a);
     EXPECT_TRUE(arm.node->events().empty());
     EXPECT_FALSE(arm.node->ended_held());
+}
+
+// The master's real-time thread allocates nothing from the hold on: the hold itself, the held
+// cycles with their rediscovery, the spare's descriptor read and configuration, the resume.
+// The one exception is the spare admission (its YAML parsed, compared with the lost module's,
+// the baselines rebuilt): it is counted apart, in management_allocations(), and is all the
+// recovery allocates. Counted as vdc-master counts: inside every call of the node.
+TEST(Recovery, HoldAndResumeAllocateNothingOnTheRealTimeThreadButTheSpareAdmission) {
+    for (Controller c : {Controller::vdc, Controller::pid}) {
+        SCOPED_TRACE(to_string(c));
+        const RobotDescription r = demo(3);
+        MasterOptions o = options(r, 8.0, true);
+        o.controller = c;
+        o.verbose = true;  // every message the node has, formatted on this thread
+        test::VirtualArm arm(r, o, c == Controller::vdc ? moduled::ControllerMode::vdc : moduled::ControllerMode::torque);
+        ASSERT_EQ(arm.start_up(), MasterPhase::running);
+        {  // the counter is live in this binary: the assertions below can fail
+            rt::AllocationGuard probe;
+            auto p = std::make_unique<int>(1);
+            ASSERT_EQ(probe.allocations(), 1u);
+        }
+        rt::SpscRing<CycleRecord> ring(4096);
+        arm.node->set_cycle_ring(&ring);
+        ASSERT_TRUE(arm.run_cycles(500));
+        (void)arm.node->take_messages();
+        arm.count_every_call = true;
+
+        // (a) Into the hold: m2 unplugged, lost after hold_cycles missed replies, every module STOPped.
+        arm.faults[1].unplugged = true;
+        ASSERT_TRUE(until_phase(arm, MasterPhase::held, o.hold_cycles + 3));
+        EXPECT_EQ(arm.every_call_allocations, 0u);
+        const auto hold = arm.node->take_messages();  // here, outside the counted calls
+        ASSERT_FALSE(hold.empty());
+        EXPECT_EQ(hold[0].rfind("holding the arm: module m2 (address 2) lost: no A reply for ", 0), 0u) << hold[0];
+        ASSERT_EQ(arm.node->events().size(), 1u);
+        EXPECT_EQ(arm.node->events()[0].module_name, "m2");
+
+        // (b) Held: 2000 cycles (10 rediscovery windows, the present modules answering each).
+        ASSERT_TRUE(arm.run_cycles(2000));
+        EXPECT_EQ(arm.node->phase(), MasterPhase::held);
+        EXPECT_EQ(arm.every_call_allocations, 0u);
+        EXPECT_EQ(arm.node->management_allocations(), 0u);
+        EXPECT_EQ(arm.request_resume(), 0u);  // refused while m2 is vacant: a message, no allocation
+        EXPECT_EQ(arm.every_call_allocations, 0u);
+        const auto refused = arm.node->take_messages();
+        ASSERT_EQ(refused.size(), 1u);
+        EXPECT_EQ(refused[0], "resume refused: position m2 (address 2) is vacant");
+
+        // A spare with dynamics of its own: read, admitted (the counted exception), configured.
+        ModuleDescriptor spare = r.modules[1];
+        spare.distal_link.mass *= 1.05;
+        arm.replace_module(1, spare, "SPARE-9", c == Controller::vdc ? moduled::ControllerMode::vdc
+                                                                      : moduled::ControllerMode::torque);
+        arm.faults[1].unplugged = false;
+        ASSERT_TRUE(arm.run_until([&] { return arm.node->events().size() >= 2; }, 2'000'000'000));
+        EXPECT_EQ(arm.node->events()[1].kind, RecoveryKind::replacement_accepted);
+        EXPECT_EQ(arm.node->events()[1].serial_after, "SPARE-9");
+        const std::uint64_t admission = arm.node->management_allocations();
+        EXPECT_GT(admission, 0u);  // yaml-cpp's parse alone allocates
+        EXPECT_EQ(arm.every_call_allocations, admission);
+
+        // (c) The resume (--auto-resume) and 1000 cycles running again.
+        ASSERT_TRUE(until_phase(arm, MasterPhase::running, 200));
+        ASSERT_TRUE(arm.run_cycles(1000));
+        EXPECT_EQ(arm.node->phase(), MasterPhase::running);
+        EXPECT_EQ(arm.every_call_allocations - arm.node->management_allocations(), 0u);
+        EXPECT_EQ(arm.node->management_allocations(), admission);
+        const auto after = arm.node->take_messages();
+        EXPECT_TRUE(std::any_of(after.begin(), after.end(), [](const std::string& m) {
+            return m.rfind("arm resumed after ", 0) == 0 && m.ends_with(" cycles held; the trajectory restarts at the measured pose");
+        }));
+        EXPECT_TRUE(std::any_of(after.begin(), after.end(), [](const std::string& m) {
+            return m == "module m2 (address 2) replaced: serial 'SN2' → 'SPARE-9'; configured into the session";
+        }));
+        ASSERT_EQ(arm.node->events().size(), 3u);
+        EXPECT_EQ(arm.node->events()[2].kind, RecoveryKind::resumed);
+        EXPECT_EQ(arm.node->events_dropped(), 0u);
+        EXPECT_EQ(arm.node->messages_dropped(), 0u);
+    }
+}
+
+// The real-time thread's texts: a message longer than its buffer is cut and marked, and the
+// fault names are proto::fault_text's, bit by bit.
+TEST(Recovery, FixedTextsAreCutVisiblyAndFaultNamesMatchTheProtocol) {
+    FixedText<16> t;
+    t.format("{} {}", "abcdefgh", 12345678);
+    EXPECT_EQ(t, "abcdefgh 123...");  // 15 bytes: the last three say it was cut
+    EXPECT_TRUE(t.truncated());
+    FixedText<16> u("short");
+    u.format(" {}", 7);
+    EXPECT_EQ(u, "short 7");
+    EXPECT_FALSE(u.truncated());
+    for (unsigned i = 0; i < 32; ++i) EXPECT_EQ(fault_names(1u << i), proto::fault_text(1u << i)) << i;
+    EXPECT_EQ(fault_names(0), proto::fault_text(0));
+    EXPECT_EQ(fault_names(0xFFFu), proto::fault_text(0xFFFu));
+    EXPECT_EQ(station_text(drv::Address{{0x02, 0x76, 0x64, 0x63, 0x00, 0x02}, 0}),
+              drv::to_string(drv::Address{{0x02, 0x76, 0x64, 0x63, 0x00, 0x02}, 0}));
+    EXPECT_EQ(station_text(drv::Address{{}, 3}), "CAN node 3");
 }

@@ -203,7 +203,7 @@ public:
     }
     // The operator's resume (vdc-master: SIGUSR1): returns how many frames the master sent.
     std::size_t request_resume() {
-        const master::NodeStep s = node->request_resume(now);
+        const master::NodeStep s = call_master([&] { return node->request_resume(now); });
         deliver_from_master(s);
         return s.send.size();
     }
@@ -233,6 +233,10 @@ public:
     // Allocations made inside MasterNode calls once it is running.
     std::uint64_t running_allocations = 0;
     std::uint64_t running_calls = 0;
+    // With count_every_call: allocations made inside every MasterNode call (held, resuming,
+    // stopping too), as vdc-master counts its real-time thread from the enable on.
+    bool count_every_call = false;
+    std::uint64_t every_call_allocations = 0;
 
 private:
     struct Delivery {
@@ -275,6 +279,12 @@ private:
     }
 
     master::NodeStep call_master(const std::function<master::NodeStep()>& call) {
+        if (count_every_call) {
+            rt::AllocationGuard guard;
+            const master::NodeStep s = call();
+            every_call_allocations += guard.allocations();
+            return s;
+        }
         if (node->phase() != master::MasterPhase::running) return call();
         rt::AllocationGuard guard;
         const master::NodeStep s = call();

@@ -30,6 +30,8 @@ public:
     PidLaw(const PidGains& g, std::span<const ModuleDescriptor> modules);
     void compute(std::span<const double> q, std::span<const double> qd, std::span<const JointSetpoint> desired,
                  double dt, std::span<double> tau) noexcept;
+    // The integrators back to zero (a resume: nothing of before the hold is carried over).
+    void reset() noexcept { integral_.fill(0.0); }
 
 private:
     PidGains g_;

@@ -11,14 +11,24 @@
 // and every cycle. Start-up (discovery, descriptor read, assembly, configure, enable) is a
 // sequence of these states with per-module transactions, never a blocking wait.
 //
-// Start-up and shutdown may allocate (descriptors, messages); running allocates nothing.
+// Start-up and shutdown may allocate (descriptors, messages). From enable() on the node runs
+// on the edge's real-time thread and allocates nothing, running or held: messages and events
+// are fixed-size texts in storage made at construction (a message ring, an event vector with
+// a cap), descriptors are read into buffers reserved at assembly. The one exception is the
+// admission of a module offered for a vacant position (its descriptor parsed, compared with
+// the lost one's, a baseline controller rebuilt): it allocates, once per offer, and counts what
+// it allocated in management_allocations() so the edge can keep rt_allocations exact.
 #pragma once
 #include <cstdint>
 #include <limits>
 #include <memory>
 #include <span>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
+
+#include <fmt/format.h>
 
 #include "vdcbus/master/master.hpp"
 #include "vdcbus/master/descriptor_compare.hpp"
@@ -29,6 +39,12 @@
 #include "vdcbus/protocol/management.hpp"
 
 namespace vdc::master {
+
+// One line the node has to say (docs/master.md's messages), cut and marked at the size.
+using MasterMessage = FixedText<kReasonBytes>;
+constexpr std::size_t kMaxMessages = 256;  // a burst of a hold with 64 modules vacated fits
+constexpr std::size_t kMaxEvents = 1024;   // a run that holds more often than this is broken anyway
+constexpr std::size_t kMaxRefused = 256;
 
 enum class MasterPhase : std::uint8_t {
     discovering,  // DISCOVERY broadcast, replies collected for a window, retried
@@ -86,8 +102,16 @@ public:
     // failed: what went wrong and the exit code (1 runtime, 2 configuration).
     const std::string& error() const noexcept { return error_; }
     int exit_code() const noexcept { return exit_code_; }
-    // Start-up and shutdown messages for the edge to print (cleared by the call).
+    // The node's messages for the edge to print, oldest first. pop_message takes one (no
+    // allocation: the edge's printing thread drains the ring while the RT thread pushes);
+    // take_messages takes all as strings (allocates: for a single-threaded caller).
+    bool pop_message(MasterMessage& m) noexcept { return messages_.pop(m); }
     std::vector<std::string> take_messages();
+    // Messages lost because the ring was full (the printer fell behind).
+    std::uint64_t messages_dropped() const noexcept { return messages_.dropped(); }
+    // Heap allocations the spare admission made (see above); the edge subtracts them from its
+    // real-time thread's count.
+    std::uint64_t management_allocations() const noexcept { return management_allocations_; }
 
     const std::vector<ModuleSlot>& slots() const noexcept { return slots_; }
     // The assembled chain (valid from configuring on).
@@ -97,18 +121,29 @@ public:
     // Why the run ended (stop = none: the planned number of cycles ran).
     const CycleOutcome& outcome() const noexcept { return outcome_; }
     // "module m3 (address 3) lost: no A reply for 4 cycles"
-    std::string describe(const CycleOutcome& o) const;
+    std::string describe(const CycleOutcome& o) const { return std::string(describe_text(o).view()); }
+    MasterMessage describe_text(const CycleOutcome& o) const noexcept;
     // Modules that did not accept the final DISABLE/STOP ("m2 (no answer)").
     std::vector<std::string> unacknowledged() const;
     const MasterCounters& counters() const noexcept;
     // Holds, replacements and resumes, in order (the JSON summary's "events").
+    // At most kMaxEvents (reserved at construction); beyond, they are counted here.
     const std::vector<RecoveryEvent>& events() const noexcept { return events_; }
+    std::uint64_t events_dropped() const noexcept { return events_dropped_; }
     // The run ended while the arm was held (what held it: outcome()).
     bool ended_held() const noexcept { return ended_held_; }
     // Where each cycle's record goes (the logger's ring); set before enable().
     void set_cycle_ring(rt::SpscRing<CycleRecord>* ring) noexcept { ring_ = ring; }
 
 private:
+    // A message to print: formatted into a fixed-size text and pushed to the ring.
+    template <class... A>
+    void say(fmt::format_string<A...> f, A&&... args) noexcept {
+        MasterMessage m;
+        m.format(f, std::forward<A>(args)...);
+        messages_.push(m);
+    }
+    void note(std::string_view text) noexcept { say("{}", text); }
     NodeStep step_result();
     // With a key: tag `f` with the key its type and destination call for (docs/protocol.md
     // §3.7), and check a received frame's tag the same way (counted by reason when refused).
@@ -131,16 +166,17 @@ private:
     void begin_stopping(const CycleOutcome& why, std::int64_t now_ns);
     // Recovery (master_recovery.cpp).
     void begin_hold(const CycleOutcome& why, std::int64_t now_ns);
-    void vacate(std::size_t k, SlotState why, const std::string& reason, std::int64_t now_ns);
+    void vacate(std::size_t k, SlotState why, std::string_view reason, std::int64_t now_ns);
     void on_recovery(const proto::MessageView& v, const drv::Address& source, std::int64_t now_ns);
     void offer(const proto::Management<proto::DiscoveryReply>& m, const drv::Address& source, std::int64_t now_ns);
     void spare_described(ModuleSlot& s, std::int64_t now_ns);
     void spare_configured(ModuleSlot& s, std::int64_t now_ns);
-    void refuse(ModuleSlot& s, const std::string& why, std::int64_t now_ns, const FieldDifference* field = nullptr);
+    void refuse(ModuleSlot& s, std::string_view why, std::int64_t now_ns, const FieldDifference* field = nullptr);
     void advance_recovery(std::int64_t now_ns);
     void maybe_resume(std::int64_t now_ns);
     void finish_resume(std::int64_t now_ns);
-    void record(RecoveryKind kind, int module, const std::string& reason, std::int64_t now_ns);
+    // The new event, or nullptr past kMaxEvents (counted in events_dropped_).
+    RecoveryEvent* record(RecoveryKind kind, int module, std::string_view reason, std::int64_t now_ns) noexcept;
     std::int64_t recovery_deadline_ns() const noexcept;
     void end_exchange(bool a, std::int64_t now_ns);
     void after_cycle(const CycleOutcome& out, std::int64_t now_ns);
@@ -156,7 +192,7 @@ private:
     rt::SpscRing<CycleRecord>* ring_ = nullptr;
     TxQueue tx_;
     SessionKeys keys_;  // with a key (MasterOptions::auth)
-    std::vector<std::string> messages_;
+    rt::SpscRing<MasterMessage> messages_{kMaxMessages};
     std::string error_;
     int exit_code_ = 0;
     CycleOutcome outcome_;
@@ -171,8 +207,14 @@ private:
     bool resume_requested_ = false;
     bool ended_held_ = false;
     std::int64_t rediscover_ns_ = std::numeric_limits<std::int64_t>::max();
-    std::vector<RecoveryEvent> events_;
-    std::vector<std::pair<drv::Address, std::string>> refused_;  // (station, serial) offers refused
+    std::vector<RecoveryEvent> events_;  // reserved: kMaxEvents
+    std::uint64_t events_dropped_ = 0;
+    struct RefusedOffer {
+        drv::Address station;
+        FixedText<kSerialBytes> serial;
+    };
+    std::vector<RefusedOffer> refused_;  // offers refused (reserved: kMaxRefused; beyond, read again)
+    std::uint64_t management_allocations_ = 0;
 };
 
 }  // namespace vdc::master

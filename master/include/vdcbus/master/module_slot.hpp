@@ -19,6 +19,7 @@
 
 #include "vdcbus/core/module_descriptor.hpp"
 #include "vdcbus/drivers/transport.hpp"
+#include "vdcbus/master/recovery_event.hpp"
 #include "vdcbus/protocol/management.hpp"
 
 namespace vdc::master {
@@ -44,6 +45,10 @@ struct ModuleInfo {
 
 // "m2 (02:76:64:63:00:02)": how messages name a module.
 std::string label(const ModuleInfo& m);
+// The same without allocating (the real-time thread's messages): the station as
+// drv::to_string writes it, and the fault bits' names as proto::fault_text does.
+FixedText<24> station_text(const drv::Address& a) noexcept;
+FixedText<256> fault_names(std::uint32_t bits) noexcept;
 // Why a descriptor read cannot go on: a total length above kMaxDescriptorBytes, or one that
 // changed between chunks (`known`: an earlier chunk said `before`).
 std::string descriptor_size_problem(bool known, std::uint32_t before, std::uint32_t now);
@@ -76,6 +81,7 @@ struct ModuleSlot {
     // Recovery of a vacant position: the candidate (same address) and its stage.
     ModuleInfo spare;
     Recovery recovery = Recovery::none;
+    bool spare_dynamics = false;  // the candidate fits, with dynamics of its own (baselines rebuilt)
     bool vacant() const { return state == SlotState::lost || state == SlotState::faulted; }
 };
 
