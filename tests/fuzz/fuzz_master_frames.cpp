@@ -12,14 +12,35 @@
 //     done and failed are final, a cycling master has its runtime, cycle counters only grow.
 // The first byte picks the setup: bit 0 full32, bits 1-2 the controller (vdc, ctc, pid),
 // bit 3 --on-loss stop, bit 4 the bus key.
+//
+// Speed: a start-up (discovery, descriptors, CONFIGURE, ENABLE) costs far more than a short
+// input's cycles, and neither MasterNode (it owns its runtime) nor the arm can be copied. So one
+// start-up serves many inputs: each setup keeps a long-running session and every input is
+// appended to it as more records of its run, the module faults cleared first (replies delivered
+// as normal). A session starts anew only when its master leaves the running states (running,
+// held, resuming: at its planned end, stopping, done, or failed) or after kSessionInputs inputs.
+// The run lasts the shipped 10 s (10^4 cycles, some hundreds of inputs), so sessions still reach
+// their planned end. The checks hold across the whole session (a cycle count may not go down
+// from one input to the next either), so none is weaker. The trade-off: an input no longer
+// replays alone when what it broke depended on the inputs before it in its session.
+// VDCBUS_FUZZ_FRESH=1 in the environment starts a fresh arm for every input (the slow way, each
+// input alone): replay a crash file with it; if that passes, the failure needed its session, and
+// the failing check writes the session's inputs to session-crash-<pid>/, and running the target
+// on that directory's files (in order, one process) plays the session again.
 #include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
+#include <cstdio>
 #include <cstring>
+#include <string>
 #include <memory>
 #include <span>
 #include <vector>
+
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "virtual_arm.hpp"
 #include "vdcbus/protocol/crc32c.hpp"
@@ -33,8 +54,31 @@ namespace p = vdc::proto;
 
 namespace {
 
+// The inputs of the session being run, in order (the first one started it).
+std::vector<std::vector<std::uint8_t>>* session_inputs = nullptr;
+
+// A failure can need the inputs before it: they are written to session-crash-<pid>/, numbered,
+// so that `vdc_fuzz_master_frames session-crash-<pid>/*` runs them again in order.
+void save_session() {
+    if (session_inputs == nullptr || session_inputs->empty()) return;
+    const std::string dir = "session-crash-" + std::to_string(::getpid());
+    if (::mkdir(dir.c_str(), 0755) != 0) return;
+    for (std::size_t i = 0; i < session_inputs->size(); ++i) {
+        char name[32];
+        std::snprintf(name, sizeof name, "/%06zu", i);
+        if (std::FILE* f = std::fopen((dir + name).c_str(), "wb")) {
+            std::fwrite((*session_inputs)[i].data(), 1, (*session_inputs)[i].size(), f);
+            std::fclose(f);
+        }
+    }
+    std::fprintf(stderr, "vdc_fuzz_master_frames: the session's %zu inputs are in %s/\n", session_inputs->size(),
+                 dir.c_str());
+}
+
 void check(bool ok) {
-    if (!ok) __builtin_trap();
+    if (ok) return;
+    save_session();
+    __builtin_trap();
 }
 
 struct Input {
@@ -82,7 +126,7 @@ public:
     explicit Harness(std::uint8_t setup) {
         const RobotDescription& r = robot();
         o_.robot = r;
-        o_.duration_s = 1.0;
+        o_.duration_s = 10.0;  // the shipped default: a session ends (stopping, done) every ~10^4 cycles
         o_.profile = (setup & 1) ? p::Profile::full32 : p::Profile::compact16;
         const int c = (setup >> 1) & 3;
         o_.controller = c == 1 ? Controller::ctc : c == 2 ? Controller::pid : Controller::vdc;
@@ -108,6 +152,17 @@ public:
         observe();
         return ph == MasterPhase::running;
     }
+
+    // Whether the session can take more inputs: its master in the control cycle or recovering.
+    bool in_session() const {
+        const MasterPhase ph = arm_->node->phase();
+        return ph == MasterPhase::running || ph == MasterPhase::held || ph == MasterPhase::resuming;
+    }
+    // Each input's records begin with the modules' replies delivered as normal.
+    void clear_faults() {
+        for (test::ModuleFaults& f : arm_->faults) f = test::ModuleFaults{};
+    }
+    std::vector<std::vector<std::uint8_t>> inputs;  // this session's, in order
 
     void run(Input& in) {
         while (in.more() && !arm_->finished()) {
@@ -235,16 +290,34 @@ private:
 
 }  // namespace
 
+namespace {
+bool fresh_per_input = false;
+// Bounds a session's length (virtual time, the plant's drift, the master's event log).
+constexpr std::size_t kSessionInputs = 1000;
+}  // namespace
+
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
     (void)robot();
+    const char* fresh = std::getenv("VDCBUS_FUZZ_FRESH");
+    fresh_per_input = fresh != nullptr && std::strcmp(fresh, "1") == 0;
     return 0;
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     if (size < 1 || size > 4096) return 0;
     Input in{data, size};
-    Harness h(in.u8());
-    check(h.start());  // the arm reaches the control cycle before anything is fuzzed
-    h.run(in);
+    const std::uint8_t setup = in.u8() & 31;  // the five bits the harness reads
+    static std::array<std::unique_ptr<Harness>, 32> sessions;
+    std::unique_ptr<Harness>& h = sessions[setup];
+    if (fresh_per_input || !h || !h->in_session() || h->inputs.size() >= kSessionInputs) {
+        session_inputs = nullptr;
+        h.reset();
+        h = std::make_unique<Harness>(setup);
+        check(h->start());  // the arm reaches the control cycle before anything is fuzzed
+    }
+    h->inputs.emplace_back(data, data + size);
+    session_inputs = &h->inputs;
+    h->clear_faults();
+    h->run(in);
     return 0;
 }
