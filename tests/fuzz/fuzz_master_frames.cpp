@@ -54,8 +54,24 @@ namespace p = vdc::proto;
 
 namespace {
 
-// The inputs of the session being run, in order (the first one started it).
-std::vector<std::vector<std::uint8_t>>* session_inputs = nullptr;
+// A session's inputs, in order (the first one started it), back to back: storage reserved when
+// the session starts, so that recording an input allocates nothing (libFuzzer runs an input
+// again under LeakSanitizer whenever it leaves more allocations than it found).
+struct SessionInputs {
+    std::vector<std::uint8_t> bytes;
+    std::vector<std::size_t> ends;
+    std::size_t size() const { return ends.size(); }
+    bool empty() const { return ends.empty(); }
+    std::span<const std::uint8_t> operator[](std::size_t i) const {
+        const std::size_t begin = i == 0 ? 0 : ends[i - 1];
+        return std::span<const std::uint8_t>(bytes).subspan(begin, ends[i] - begin);
+    }
+    void add(const std::uint8_t* data, std::size_t size) {
+        bytes.insert(bytes.end(), data, data + size);
+        ends.push_back(bytes.size());
+    }
+};
+SessionInputs* session_inputs = nullptr;
 
 // A failure can need the inputs before it: they are written to session-crash-<pid>/, numbered,
 // so that `vdc_fuzz_master_frames session-crash-<pid>/*` runs them again in order.
@@ -67,7 +83,8 @@ void save_session() {
         char name[32];
         std::snprintf(name, sizeof name, "/%06zu", i);
         if (std::FILE* f = std::fopen((dir + name).c_str(), "wb")) {
-            std::fwrite((*session_inputs)[i].data(), 1, (*session_inputs)[i].size(), f);
+            const std::span<const std::uint8_t> in = (*session_inputs)[i];
+            std::fwrite(in.data(), 1, in.size(), f);
             std::fclose(f);
         }
     }
@@ -162,7 +179,7 @@ public:
     void clear_faults() {
         for (test::ModuleFaults& f : arm_->faults) f = test::ModuleFaults{};
     }
-    std::vector<std::vector<std::uint8_t>> inputs;  // this session's, in order
+    SessionInputs inputs;  // this session's
 
     void run(Input& in) {
         while (in.more() && !arm_->finished()) {
@@ -313,9 +330,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         session_inputs = nullptr;
         h.reset();
         h = std::make_unique<Harness>(setup);
+        h->inputs.bytes.reserve(kSessionInputs * 256);
+        h->inputs.ends.reserve(kSessionInputs);
         check(h->start());  // the arm reaches the control cycle before anything is fuzzed
     }
-    h->inputs.emplace_back(data, data + size);
+    h->inputs.add(data, size);
     session_inputs = &h->inputs;
     h->clear_faults();
     h->run(in);
