@@ -177,7 +177,7 @@ TEST(Recovery, UnpluggedModuleHoldsTheArmAndResumesWhenItIsBackWithoutATorqueSte
     obs.cycles(3000);
     EXPECT_EQ(arm.node->phase(), MasterPhase::running);
     // The cycles after a resume are the same real-time path as before: nothing allocated (the
-    // step into the hold does allocate: its message and event, once, with the torque off).
+    // hold and the resume neither: HoldAndResumeAllocateNothing... below).
     EXPECT_EQ(arm.running_allocations, allocations_at_resume);
     EXPECT_GT(arm.running_calls, calls_at_resume + 5000u);
     std::cout << "tracking RMS before the fault " << rms_before << " rad, after the resume " << obs.rms() << " rad\n";
