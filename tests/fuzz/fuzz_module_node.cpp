@@ -404,6 +404,7 @@ private:
         check(r.replies <= width);
         check_replies(r.replies);
         check_after(true);
+        note(r.replies);
         if (!may_change) check(snapshot() == before && r.replies == 0 && !r.accepted_configure);
         return r.replies;
     }
@@ -412,7 +413,29 @@ private:
         const std::size_t n = node_->tick(now_, out_);
         check_replies(n);
         check_after(false);
+        note(n);
     }
+
+    // With a transcript: every reply and the node's and joint's state after every call.
+    VDC_NO_COVERAGE void note(std::size_t replies) {
+        if (transcript_ == nullptr) return;
+        for (std::size_t i = 0; i < replies; ++i)
+            transcript_->insert(transcript_->end(), out_[i].bytes.begin(), out_[i].bytes.begin() + out_[i].length);
+        const Snapshot s = snapshot();
+        // Field by field: the struct's padding is not part of the state.
+        const auto put = [this](const auto& v) {
+            const auto* b = reinterpret_cast<const std::uint8_t*>(&v);
+            transcript_->insert(transcript_->end(), b, b + sizeof v);
+        };
+        put(s.state), put(s.session), put(s.address), put(s.fault_bits), put(s.commands), put(s.enabled), put(s.brake),
+            put(s.torque);
+        for (const std::uint64_t c : counters_of(*node_)) put(c);
+    }
+
+public:
+    void record(std::vector<std::uint8_t>* t) { transcript_ = t; }
+
+private:
 
     void advance(std::int64_t ns) { now_ += ns; }
 
@@ -438,6 +461,7 @@ private:
         std::int64_t now;
     };
     std::optional<Saved> saved_;
+    std::vector<std::uint8_t>* transcript_ = nullptr;
     std::array<ReplyFrame, kMaxRepliesPerCall> out_{};
     std::array<std::uint8_t, 1600> buf_{};
     std::size_t last_replies_ = 0;
@@ -464,6 +488,26 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         ready[setup] = std::make_unique<Harness>(setup);
         ready[setup]->bring_up();
         ready[setup]->save();
+        // The saved state must be the bring-up's: the same records, from a node brought up and
+        // from the copy restored after a run, give the same replies and states, call for call.
+        std::array<std::uint8_t, 2048> probe;
+        std::uint32_t x = 0x9E3779B9u ^ setup;
+        for (auto& b : probe) b = static_cast<std::uint8_t>((x = x * 1664525u + 1013904223u) >> 24);
+        std::vector<std::uint8_t> fresh_t, restored_t;
+        Harness fresh(setup);
+        fresh.bring_up();
+        fresh.record(&fresh_t);
+        Input a{probe.data(), probe.size()};
+        fresh.run(a);
+        Input used{probe.data() + 1, probe.size() - 1};
+        ready[setup]->restore();
+        ready[setup]->run(used);
+        ready[setup]->restore();
+        ready[setup]->record(&restored_t);
+        Input b{probe.data(), probe.size()};
+        ready[setup]->run(b);
+        ready[setup]->record(nullptr);
+        check(!fresh_t.empty() && fresh_t == restored_t);
     }
     Harness& h = *ready[setup];
     h.restore();
