@@ -1,3 +1,5 @@
+#include <algorithm>
+
 #include "vdcbus/master/baseline_laws.hpp"
 
 namespace vdc::master {
@@ -29,7 +31,10 @@ KDL::Chain kdl_chain_of(std::span<const ModuleDescriptor> modules, const Pose& b
 CtcLaw::CtcLaw(const CtcGains& g, std::span<const ModuleDescriptor> modules, const Pose& base_mount,
                const Vec3& gravity)
     : g_(g), chain_(kdl_chain_of(modules, base_mount)) {
-    for (const auto& m : modules) drive_.push_back(m.drive);
+    for (const auto& m : modules) {
+        drive_.push_back(m.drive);
+        torque_limit_.push_back(m.limits.torque);
+    }
     solver_ = std::make_unique<KDL::ChainIdSolver_RNE>(chain_, KDL::Vector(gravity.x(), gravity.y(), gravity.z()));
     const unsigned n = chain_.getNrOfJoints();
     q_.resize(n);
@@ -52,7 +57,8 @@ void CtcLaw::compute(std::span<const double> q, std::span<const double> qd, std:
     for (std::size_t k = 0; k < n; ++k) {
         const Drive& d = drive_[k];
         const double sgn = (qd[k] > 0) - (qd[k] < 0);
-        tau[k] = tau_(k) + d.rotor_inertia * qdd_(k) + d.coulomb * sgn + d.viscous * qd[k] + d.offset;
+        const double t = tau_(k) + d.rotor_inertia * qdd_(k) + d.coulomb * sgn + d.viscous * qd[k] + d.offset;
+        tau[k] = std::clamp(t, -torque_limit_[k], torque_limit_[k]);  // what the module would clamp it to
     }
 }
 

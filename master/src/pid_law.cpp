@@ -18,7 +18,8 @@ void PidLaw::compute(std::span<const double> q, std::span<const double> qd, std:
             const double cap = torque_limit_[k] / g_.ki;
             integral_[k] = std::clamp(integral_[k] + e * dt, -cap, cap);
         }
-        tau[k] = g_.kp * e + g_.ki * integral_[k] + g_.kd * de;
+        // The module clamps what reaches its joint anyway; the law does not ask beyond it either.
+        tau[k] = std::clamp(g_.kp * e + g_.ki * integral_[k] + g_.kd * de, -torque_limit_[k], torque_limit_[k]);
     }
 }
 

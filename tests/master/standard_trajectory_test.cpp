@@ -3,6 +3,8 @@
 // velocity, sampled every 5 ms over 20 s from q0 = 0.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "vdcbus/master/baseline_laws.hpp"
 #include "vdcbus/master/trajectory.hpp"
 #include "vdcbus/robot/robot_file.hpp"
@@ -42,3 +44,26 @@ void check(const std::string& file, double amplitude = TrajectoryOptions{}.stand
 
 TEST(StandardTrajectory, Demo6WithinLimits) { check("demo6.yaml"); }
 TEST(StandardTrajectory, Demo12WithinLimits) { check("demo12.yaml"); }
+
+// The baselines never ask a joint for more than its limits.torque, however large the error:
+// a far setpoint saturates each joint's torque at exactly its limit.
+TEST(BaselineLaws, TheTorqueSentIsClampedToEachJointsLimit) {
+    const RobotDescription r = load_robot_file(std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml");
+    const std::size_t n = r.modules.size();
+    std::vector<double> q(n, 0.0), qd(n, 0.0), tau(n, 0.0);
+    std::vector<JointSetpoint> far(n, JointSetpoint{100.0, 50.0, 1000.0});
+    CtcLaw ctc(CtcGains{}, r.modules, r.base_mount, r.gravity);
+    ctc.compute(q, qd, far, tau);
+    // (M(q) a couples the joints, so a joint's sign need not be its own error's: the size is the limit.)
+    for (std::size_t k = 0; k < n; ++k) EXPECT_EQ(std::abs(tau[k]), r.modules[k].limits.torque) << "ctc joint " << k + 1;
+    PidLaw pid(PidGains{}, r.modules);
+    for (auto& s : far) s = JointSetpoint{-100.0, -50.0, 0.0};
+    for (int c = 0; c < 10; ++c) pid.compute(q, qd, far, 1e-3, tau);
+    for (std::size_t k = 0; k < n; ++k) EXPECT_EQ(tau[k], -r.modules[k].limits.torque) << "pid joint " << k + 1;
+    // Within the limit nothing changes: a small error gives the unclamped law.
+    PidLaw small(PidGains{}, r.modules);
+    std::vector<JointSetpoint> near(n, JointSetpoint{1e-3, 0.0, 0.0});
+    small.compute(q, qd, near, 1e-3, tau);
+    const PidGains g{};
+    EXPECT_DOUBLE_EQ(tau[0], g.kp * 1e-3 + g.ki * 1e-3 * 1e-3);
+}

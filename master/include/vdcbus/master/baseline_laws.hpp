@@ -57,6 +57,7 @@ public:
 private:
     CtcGains g_;
     std::vector<Drive> drive_;
+    std::vector<double> torque_limit_;  // limits.torque per joint: the output is clamped to it
     KDL::Chain chain_;
     std::unique_ptr<KDL::ChainIdSolver_RNE> solver_;
     KDL::JntArray q_, qd_, qdd_, tau_;
