@@ -26,7 +26,8 @@
 // VDCBUS_FUZZ_FRESH=1 in the environment starts a fresh arm for every input (the slow way, each
 // input alone): replay a crash file with it; if that passes, the failure needed its session, and
 // the failing check writes the session's inputs to session-crash-<pid>/, and running the target
-// on that directory's files (in order, one process) plays the session again.
+// on that directory's files (in order, one process, -detect_leaks=0 so that none runs twice)
+// plays the session again, not yet exactly (tests/fuzz/findings/master_pid_torque_beyond_limit).
 #include <array>
 #include <cmath>
 #include <cstddef>
