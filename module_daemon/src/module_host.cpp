@@ -111,15 +111,21 @@ void ModuleHost::serve(std::size_t i, std::int64_t& last_frame_ns) noexcept {
         drv::Received r;
         const drv::Status st = h.transport->try_receive(rx_, r);
         if (st == drv::Status::truncated) continue;  // counted by the transport; no vdc message is that long
-        if (st != drv::Status::ok) return;           // nothing queued (or an error the counters show)
+        if (st != drv::Status::ok) {                 // nothing queued (or an error the counters show)
+            h.queue_empty_ns = rt::now_ns();
+            return;
+        }
         const std::int64_t now = rt::now_ns();
         last_frame_ns = now;
         ++c_.frames;
         const bool unicast = r.destination == own;
         const bool from_master = h.node->session() != 0 && r.source == h.master;
-        // The kernel's arrival time: a D that waited behind a stall of this thread is not applied.
+        // How long the frame waited for us: from the kernel's arrival stamp, but never from before
+        // we last found the queue empty (time in the kernel's backlog is not our stall). A D that
+        // waited behind a stall of this thread for more than a period is not applied.
+        const std::int64_t arrived = std::max(r.kernel_monotonic_ns, h.queue_empty_ns);
         const HandleResult res = h.node->handle({rx_.data(), r.length}, now, unicast, out_, from_master,
-                                                drv::station_bytes(r.source).span(), r.kernel_monotonic_ns);
+                                                drv::station_bytes(r.source).span(), arrived);
         if (res.accepted_configure) h.master = r.source;
         send(i, res.replies, r.source);
     }

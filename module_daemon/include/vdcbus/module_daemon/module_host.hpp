@@ -49,6 +49,10 @@ struct HostedNode {
     std::unique_ptr<ModuleNode> node;
     drv::Address master{};  // where spontaneous reports go: the group until a CONFIGURE names the master
     NodeRecipe recipe;      // what `node` was built from; its spares are built the same way
+    // When the RT thread last found this node's socket empty: a frame read later arrived after
+    // it, so it cannot have waited in our queue for longer (the kernel's stamp also counts time
+    // the frame spent in the kernel's backlog before it reached the socket).
+    std::int64_t queue_empty_ns = 0;
 };
 
 struct HostOptions {
