@@ -120,10 +120,7 @@ int main(int argc, char** argv) {
              "`ip link del " + bridge + "`); give another --bridge NAME");
         return 2;
     }
-    struct sigaction sa {};
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    for (int s : {SIGINT, SIGTERM, SIGHUP}) sigaction(s, &sa, nullptr);
+    vdc::support::on_stop_signals(on_signal);
     ::signal(SIGPIPE, SIG_IGN);
 
     const pid_t owner = ::getpid();

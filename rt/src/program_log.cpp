@@ -1,5 +1,7 @@
 #include "vdcbus/support/program_log.hpp"
 
+#include <signal.h>
+
 #include <spdlog/pattern_formatter.h>
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_sinks.h>
@@ -46,6 +48,13 @@ std::shared_ptr<spdlog::logger> make_program_logger(std::string_view program, co
     logger->flush_on(spdlog::level::info);
     spdlog::set_default_logger(logger);
     return logger;
+}
+
+void on_stop_signals(void (*handler)(int)) {
+    struct sigaction sa {};
+    sa.sa_handler = handler;
+    sigemptyset(&sa.sa_mask);
+    for (int s : {SIGINT, SIGTERM, SIGHUP}) sigaction(s, &sa, nullptr);
 }
 
 }  // namespace vdc::support

@@ -255,10 +255,7 @@ int main(int argc, char** argv) {
     }
     o.restart_master_at_s = restart_master_at;
 
-    struct sigaction sa {};
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    for (int s : {SIGINT, SIGTERM, SIGHUP}) sigaction(s, &sa, nullptr);
+    vdc::support::on_stop_signals(on_signal);
     ::signal(SIGPIPE, SIG_IGN);
     return vdc::hil::run_hil(o, g_signal);
 }

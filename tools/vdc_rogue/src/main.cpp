@@ -146,10 +146,7 @@ int main(int argc, char** argv) {
         return 2;
     }
     vdc::support::make_program_logger("vdc-rogue");
-    struct sigaction sa {};
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    for (int s : {SIGINT, SIGTERM, SIGHUP}) sigaction(s, &sa, nullptr);
+    vdc::support::on_stop_signals(on_signal);
 
     nlohmann::ordered_json report;
     int code = 0;

@@ -16,4 +16,8 @@ namespace vdc::support {
 // time stamp; throws spdlog::spdlog_ex if it cannot be opened. Level: info.
 std::shared_ptr<spdlog::logger> make_program_logger(std::string_view program, const std::string& log_file = {});
 
+// SIGINT, SIGTERM and SIGHUP call `handler` (which should only set a flag the program's loop
+// reads): how every tool here is asked to stop, write its report and exit.
+void on_stop_signals(void (*handler)(int));
+
 }  // namespace vdc::support
