@@ -99,11 +99,11 @@ void log_diagnostics(const std::string& name, const NodeDiagnostics& d) {
     spdlog::info(
         "{}: diagnostics: state {} faults {} address {} session {} cycle {} profile {} rate {} Hz | q {:.6f} qd {:.6f} "
         "tau {:.4f} | A {} B {} C {} D {} torque {} | crc {} decode {} session {} stale {} d_without_b {} "
-        "held_b {} d_too_old {} a_missed {} clamped {} watchdog {} limits {} hw {} (joint: {})",
+        "held_b {} d_too_old {} d_late {} a_missed {} clamped {} watchdog {} limits {} hw {} (joint: {})",
         name, to_string(d.state), fault_text(d.fault_bits), d.address, d.session, d.cycle, proto::to_string(d.profile),
         d.rate_hz, d.joint_position, d.joint_velocity, d.last_torque, c.a_requests, c.b_received, c.c_replies,
         c.d_received, c.torque_commands, c.crc_errors, c.decode_errors, c.wrong_session, c.stale_cycle,
-        c.d_without_b, c.d_with_held_b, c.d_too_old, c.a_request_missed, c.torque_clamped, c.watchdog_trips, c.limit_trips, c.hardware_faults,
+        c.d_without_b, c.d_with_held_b, c.d_too_old, c.d_late_applied, c.a_request_missed, c.torque_clamped, c.watchdog_trips, c.limit_trips, c.hardware_faults,
         drv::joint_fault_text(d.joint_faults));
     spdlog::info("{}: estimates: joint [I_m k_c k_v c] = [{:.6g} {:.6g} {:.6g} {:.6g}], link masses {:.6g} / {:.6g}",
                  name, d.joint_estimate[0], d.joint_estimate[1], d.joint_estimate[2], d.joint_estimate[3],
@@ -151,6 +151,7 @@ json node_json(const HostedNode& h, bool open, std::uint32_t replacements, const
           {"d_without_b", c.d_without_b},
           {"d_with_held_b", c.d_with_held_b},
           {"d_too_old", c.d_too_old},
+          {"d_late_applied", c.d_late_applied},
           {"a_request_missed", c.a_request_missed},
           {"torque_commands", c.torque_commands},
           {"torque_clamped", c.torque_clamped},

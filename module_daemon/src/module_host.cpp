@@ -113,6 +113,8 @@ void ModuleHost::serve(std::size_t i, std::int64_t& last_frame_ns) noexcept {
         if (st == drv::Status::truncated) continue;  // counted by the transport; no vdc message is that long
         if (st != drv::Status::ok) {                 // nothing queued (or an error the counters show)
             h.queue_empty_ns = rt::now_ns();
+            // Nothing behind a late D: it is the newest torque, applied now.
+            send(i, h.node->queue_drained(h.queue_empty_ns, out_), h.master);
             return;
         }
         const std::int64_t now = rt::now_ns();
@@ -122,7 +124,8 @@ void ModuleHost::serve(std::size_t i, std::int64_t& last_frame_ns) noexcept {
         const bool from_master = h.node->session() != 0 && r.source == h.master;
         // How long the frame waited for us: from the kernel's arrival stamp, but never from before
         // we last found the queue empty (time in the kernel's backlog is not our stall). A D that
-        // waited behind a stall of this thread for more than a period is not applied.
+        // waited behind a stall of this thread for more than a period is applied only if nothing
+        // is queued behind it (queue_drained above).
         const std::int64_t arrived = std::max(r.kernel_monotonic_ns, h.queue_empty_ns);
         const HandleResult res = h.node->handle({rx_.data(), r.length}, now, unicast, out_, from_master,
                                                 drv::station_bytes(r.source).span(), arrived);

@@ -482,6 +482,7 @@ bool ModuleNode::open_period(std::uint32_t cycle, std::int64_t now, Out& out) {
     cycle_known_ = true;
     // A new period: B and D must now carry this cycle (FSoE black channel: repetition,
     // reordering and delay are found by the counter).
+    drop_late_d();  // frames of a newer cycle were queued behind it: overtaken
     have_cycle_ = true;
     cycle_ = cycle;
     last_sent_cycle_ = cycle_;
@@ -592,13 +593,47 @@ void ModuleNode::on_d(const proto::MessageView& msg, std::int64_t now, Out& out)
         ++c_.stale_cycle;
         return;
     }
-    // No D older than its cycle: one that waited in our queue for more than a period (this
-    // daemon was stalled) has been overtaken by the next cycle's; applying the backlog would
-    // play several periods' torques within microseconds.
+    const double value = torque_mode ? joint_d.value.value.joint_torque : vdc_d.value.value.projection_torque;
     if (now - received_ns_ > period_ns_) {
-        ++c_.d_too_old;
+        // It waited behind a stall of this thread for more than a period. With frames queued
+        // behind it, the next cycle's D overtakes it (playing a backlog would apply several
+        // periods' torques within microseconds); alone, it is still the newest torque the master
+        // sent, better than the drive's older one. Which of the two is known once the edge has
+        // emptied the queue: queue_drained() applies it, the next period's frames drop it.
+        late_d_ = LateD{true, cycle_, session_, value};
         return;
     }
+    apply_d(value, now, out);
+}
+
+void ModuleNode::drop_late_d() noexcept {
+    if (!late_d_.pending) return;
+    late_d_.pending = false;
+    ++c_.d_too_old;
+}
+
+std::size_t ModuleNode::queue_drained(std::int64_t now_ns, std::span<ReplyFrame> frames) noexcept {
+    if (!late_d_.pending) return 0;
+    Out out{frames, 0};
+    late_d_.pending = false;
+    if (late_d_.cycle != cycle_ || late_d_.session != session_) {  // defensive: open_period drops it
+        ++c_.d_too_old;
+        return 0;
+    }
+    if (d_done_) {  // a repeat of it came in time and was applied
+        ++c_.stale_cycle;
+        return 0;
+    }
+    ++c_.d_late_applied;
+    apply_d(late_d_.value, now_ns, out);
+    tag_replies(out);
+    return out.n;
+}
+
+// The D of the open period (seed Step 8), once: `value` is D_k, or the baselines' τ_k in torque
+// mode.
+void ModuleNode::apply_d(double value, std::int64_t now, Out& out) {
+    const bool torque_mode = options_.controller == ControllerMode::torque;
     ++c_.d_received;
     if (sm_.state() != State::enabled) {  // no torque before enabled (nor in fault)
         ++c_.ignored_in_state;
@@ -606,7 +641,7 @@ void ModuleNode::on_d(const proto::MessageView& msg, std::int64_t now, Out& out)
     }
     double tau = 0.0;
     if (torque_mode) {
-        tau = joint_d.value.value.joint_torque;
+        tau = value;
     } else {
         if (!b_done_) {
             // This cycle's B was lost. Step 8 then uses the last Step 4's products (required
@@ -622,7 +657,7 @@ void ModuleNode::on_d(const proto::MessageView& msg, std::int64_t now, Out& out)
             ++c_.d_with_held_b;
             data_.joint_velocity = qd_;
         }
-        tau = joint_control_torque(model_, data_, vdc_d.value.value, dt_);  // Step 8 (seed eqs. 19-23)
+        tau = joint_control_torque(model_, data_, CommD{value}, dt_);  // Step 8 (seed eqs. 19-23)
     }
     d_done_ = true;
     if (!std::isfinite(tau)) {
@@ -675,6 +710,7 @@ void ModuleNode::check_joint_faults(std::int64_t now, Out& out) {
 }
 
 void ModuleNode::torque_off() noexcept {
+    drop_late_d();
     joint_.command_torque(0.0);  // refused when not enabled: nothing is applied then anyway
     joint_.disable();
     joint_.set_brake(true);

@@ -9,6 +9,8 @@
 //   - while not enabled the joint is disabled, braked and at zero torque;
 //   - the replies fit the caller's buffers and are well-formed messages (tagged, with a key);
 //   - every counter only grows, and `frames` by exactly one per handle();
+// Frames arrive at the start of their record's time step, so a long step makes a late D, and
+// some "time passes" records are the edge finding the queue empty (queue_drained).
 //   - with a bus key (NodeOptions::auth): a frame without a valid tag of a key the master holds
 //     changes nothing (state, session, address, faults, joint) and is not answered.
 // The first byte picks the setup: bit 0 torque mode (ctc/pid baselines), bit 1 full32, bit 2
@@ -209,7 +211,7 @@ public:
         session_ = s.session;
         cycle_ = s.cycle;
         sequence_ = s.sequence;
-        now_ = s.now;
+        now_ = arrived_ = s.now;
     }
 
     void run(Input& in) {
@@ -273,8 +275,9 @@ public:
                     }
                     break;
                 }
-                case 7: {  // only time passes
+                case 7: {  // only time passes; sometimes the edge finds the queue empty
                     call_tick();
+                    if (h & 0x80) call_drained();
                     break;
                 }
             }
@@ -399,7 +402,8 @@ private:
         const Snapshot before = snapshot();
         const bool may_change = !keyed_ || validly_tagged(f);
         const std::size_t width = 1 + (f.size() % out_.size());  // sometimes fewer buffers than replies
-        const HandleResult r = node_->handle(f, now_, unicast, std::span(out_).first(width), from_master, kMasterMac);
+        const HandleResult r = node_->handle(f, now_, unicast, std::span(out_).first(width), from_master, kMasterMac,
+                                                arrived_);
         last_replies_ = r.replies;
         check(r.replies <= width);
         check_replies(r.replies);
@@ -407,6 +411,13 @@ private:
         note(r.replies);
         if (!may_change) check(snapshot() == before && r.replies == 0 && !r.accepted_configure);
         return r.replies;
+    }
+
+    void call_drained() {
+        const std::size_t n = node_->queue_drained(now_, out_);
+        check_replies(n);
+        check_after(false);
+        note(n);
     }
 
     void call_tick() {
@@ -437,7 +448,12 @@ public:
 
 private:
 
-    void advance(std::int64_t ns) { now_ += ns; }
+    // A frame arrives when the time before its record's step began: after a step longer than a
+    // period it has waited longer than one (the late-D path).
+    void advance(std::int64_t ns) {
+        arrived_ = now_;
+        now_ += ns;
+    }
 
     bool torque_mode_, keyed_;
     p::ProtocolConfig cfg_;
@@ -469,6 +485,7 @@ private:
     std::uint16_t session_ = 0x5A5A;
     std::uint32_t cycle_ = 100, sequence_ = 100;
     std::int64_t now_ = 1'000'000'000;
+    std::int64_t arrived_ = now_;
 };
 
 }  // namespace

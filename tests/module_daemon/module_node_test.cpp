@@ -1227,8 +1227,8 @@ TEST(ModuleNode, ALostARequestIsOpenedByItsBAndTheTorqueStillActs) {
     EXPECT_EQ(r.node->counters().a_request_missed, 2u);
 }
 
-// A D that waited in the queue for more than a period is not applied: a stalled daemon that
-// wakes to five cycles' backlog applies only the one still within its period.
+// A D that waited in the queue for more than a period behind newer frames is not applied: a
+// stalled daemon that wakes to five cycles' backlog applies only the one still within its period.
 TEST(ModuleNode, ADThatWaitedLongerThanAPeriodIsNotApplied) {
     Rig r(ControllerMode::torque, p::Profile::full32, 50);
     r.bring_up();
@@ -1252,6 +1252,63 @@ TEST(ModuleNode, ADThatWaitedLongerThanAPeriodIsNotApplied) {
     EXPECT_EQ(r.node->handle(r.master.d_joint_torque(0.7), t, false, r.out, true, {}, t - period).replies, 0u);
     EXPECT_EQ(r.joint.commands, 2);
     EXPECT_EQ(r.node->counters().d_too_old, 4u);
+}
+
+// A D that waited longer than a period with nothing queued behind it is the newest torque the
+// master sent: kept until the edge says the queue is empty, then applied (a single late frame
+// must not leave the drive on an older torque). Dropped instead when a newer cycle comes first,
+// or when the torque goes off meanwhile.
+TEST(ModuleNode, ALateDAloneIsAppliedOnceTheQueueIsEmpty) {
+    Rig r(ControllerMode::torque, p::Profile::full32, 50);
+    r.bring_up();
+    const std::int64_t period = 1'000'000;
+    ++r.master.cycle;
+    r.now += period;
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    // Arrived 1.5 periods before it is handled: kept, not yet applied.
+    EXPECT_EQ(r.node->handle(r.master.d_joint_torque(0.25), r.now, false, r.out, true, {}, r.now - 3 * period / 2)
+                  .replies,
+              0u);
+    EXPECT_EQ(r.joint.commands, 0);
+    EXPECT_EQ(r.node->queue_drained(r.now, r.out), 0u);
+    EXPECT_EQ(r.joint.commands, 1);
+    EXPECT_DOUBLE_EQ(r.joint.torque, 0.25);
+    EXPECT_EQ(r.node->counters().d_late_applied, 1u);
+    EXPECT_EQ(r.node->counters().d_too_old, 0u);
+    // Once only: a second drain (and a repeat of the frame) applies nothing more.
+    EXPECT_EQ(r.node->queue_drained(r.now, r.out), 0u);
+    EXPECT_EQ(r.node->handle(r.master.d_joint_torque(0.25), r.now, false, r.out, true, {}, r.now).replies, 0u);
+    EXPECT_EQ(r.joint.commands, 1);
+
+    // Late, but the next cycle's A request was queued behind it: overtaken, never applied.
+    ++r.master.cycle;
+    r.now += period;
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    r.node->handle(r.master.d_joint_torque(0.5), r.now, false, r.out, true, {}, r.now - 2 * period);
+    ++r.master.cycle;
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    EXPECT_EQ(r.node->queue_drained(r.now, r.out), 0u);
+    EXPECT_EQ(r.joint.commands, 1);
+    EXPECT_EQ(r.node->counters().d_too_old, 1u);
+
+    // Late, and the same cycle's D came again in time behind it: that one acts, the late one not.
+    r.node->handle(r.master.d_joint_torque(0.6), r.now, false, r.out, true, {}, r.now - 2 * period);
+    r.node->handle(r.master.d_joint_torque(0.6), r.now, false, r.out, true, {}, r.now);
+    EXPECT_EQ(r.joint.commands, 2);
+    EXPECT_EQ(r.node->queue_drained(r.now, r.out), 0u);
+    EXPECT_EQ(r.joint.commands, 2);
+
+    // Late, then a DISABLE queued behind it: the torque is off and stays off.
+    ++r.master.cycle;
+    r.now += period;
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    r.node->handle(r.master.d_joint_torque(0.7), r.now, false, r.out, true, {}, r.now - 2 * period);
+    r.send(r.master.command(p::StateCommandCode::disable));
+    ASSERT_NE(r.node->state(), State::enabled);
+    const int commands = r.joint.commands;
+    EXPECT_EQ(r.node->queue_drained(r.now, r.out), 0u);
+    EXPECT_EQ(r.joint.commands, commands);
+    EXPECT_EQ(r.node->counters().d_late_applied, 1u);
 }
 
 // The drive's own watchdog is armed at each configuration, one period behind the node's.

@@ -102,7 +102,8 @@ struct NodeCounters {
     std::uint64_t d_received = 0, d_without_b = 0, torque_commands = 0;
     std::uint64_t d_with_held_b = 0;     // D applied with the last B's Step 4 (this cycle's B lost)
     std::uint64_t a_request_missed = 0;  // a B or D opened its period: the A request was lost
-    std::uint64_t d_too_old = 0;         // D that waited in the queue longer than a period (not applied)
+    std::uint64_t d_too_old = 0;         // D that waited longer than a period and was overtaken by a newer cycle's frames (not applied)
+    std::uint64_t d_late_applied = 0;    // D that waited longer than a period with nothing queued behind it (applied)
     std::uint64_t torque_clamped = 0;     // D result beyond ±limits.torque
     std::uint64_t encoder_saturated = 0;  // values the protocol encoder clamped in our replies
     std::uint64_t watchdog_trips = 0, limit_trips = 0, hardware_faults = 0;
@@ -186,10 +187,15 @@ public:
     // `sender`: the frame's source as an authentication tag names it (its MAC, or its CAN
     // station byte); used only with NodeOptions::auth.
     // `received_ns`: when the frame arrived (the kernel's receive time on CLOCK_MONOTONIC; 0 =
-    // unknown, taken as now_ns): a D that waited longer than a period is not applied.
+    // unknown, taken as now_ns): a D that waited longer than a period is kept until
+    // queue_drained() (applied) or a newer cycle's frame (dropped, `d_too_old`).
     HandleResult handle(std::span<const std::uint8_t> message, std::int64_t now_ns, bool unicast,
                         std::span<ReplyFrame> out, bool from_master = false,
                         std::span<const std::uint8_t> sender = {}, std::int64_t received_ns = 0) noexcept;
+
+    // The edge has handled every frame that was queued: a late D kept by handle() is the newest
+    // torque there is, and is applied now. Replies (a fault it raised) are spontaneous.
+    std::size_t queue_drained(std::int64_t now_ns, std::span<ReplyFrame> out) noexcept;
 
     // Time-driven checks (watchdog, joint faults). Call whenever a receive deadline passes
     // and after each handled frame. Replies are spontaneous (to_sender = false).
@@ -243,6 +249,8 @@ private:
     bool open_period_without_a(std::uint32_t cycle, std::int64_t now, Out& out);
     void check_limits(std::int64_t now, Out& out);
     void on_d(const proto::MessageView& msg, std::int64_t now, Out& out);
+    void apply_d(double value, std::int64_t now, Out& out);
+    void drop_late_d() noexcept;
 
     void check_watchdog(std::int64_t now, Out& out);
     void check_joint_faults(std::int64_t now, Out& out);
@@ -300,6 +308,14 @@ private:
     bool step4_valid_ = false;      // a Step 4 ran since ENABLE (a held B may be used)
     unsigned held_b_run_ = 0;       // consecutive D applied with a held B
     std::int64_t received_ns_ = 0;  // arrival of the frame being handled
+    // A D that waited longer than a period, until the queue behind it is known to be empty.
+    struct LateD {
+        bool pending = false;
+        std::uint32_t cycle = 0;
+        std::uint16_t session = 0;
+        double value = 0.0;  // D_k, or τ_k in torque mode
+    };
+    LateD late_d_;
     std::uint32_t last_sent_cycle_ = 0;  // header cycle of spontaneous reports
     double q_ = 0.0, qd_ = 0.0, last_torque_ = 0.0;
     drv::FaultBits joint_faults_ = drv::fault::none;  // what the joint reported at the last joint fault
