@@ -22,7 +22,6 @@ add_executable(vdc-moduled src/main.cpp)
 # vdc_rt_allocation_counter: the host's rt_allocations in --json counts (docs/results.md "Soak").
 target_link_libraries(vdc-moduled PRIVATE vdc_module_host vdc_robot vdc_eth vdc_can vdc_joint_factory vdc_rt
                       vdc_rt_allocation_counter CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json)
-target_compile_definitions(vdc-moduled PRIVATE VDCBUS_VERSION="${PROJECT_VERSION}")
 # Joint plugins named without a '/' are found in the build's lib/ (the example plugin is built
 # there, and with the daemon).
 set_target_properties(vdc-moduled PROPERTIES BUILD_RPATH "\$ORIGIN/../lib")

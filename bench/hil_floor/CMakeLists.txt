@@ -3,4 +3,3 @@
 find_package(nlohmann_json 3 REQUIRED)
 add_executable(bench_hil_floor main.cpp)
 target_link_libraries(bench_hil_floor PRIVATE vdc_hil_lib CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_compile_definitions(bench_hil_floor PRIVATE VDCBUS_VERSION="${PROJECT_VERSION}")

@@ -23,6 +23,7 @@
 #include "process.hpp"
 #include "topology.hpp"
 #include "vdcbus/protocol/config.hpp"
+#include "vdcbus/support/command_line.hpp"
 #include "vdcbus/support/json_output.hpp"
 #include "vdcbus/support/program_log.hpp"
 
@@ -103,12 +104,8 @@ int main(int argc, char** argv) {
     app.add_option("--bridge", bridge, "The bridge's name (not vdc-hil's vdcbr0, so both can run)")
         ->check([](const std::string& s) { return s.empty() || s.size() > 15 ? "1 to 15 characters" : ""; })
         ->capture_default_str();
-    app.set_version_flag("--version", std::string(kName) + " " + VDCBUS_VERSION);
-    try {
-        app.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-        return app.exit(e) == 0 ? 0 : 2;
-    }
+    vdc::support::add_version_flag(app, kName);
+    if (const auto rc = vdc::support::parse_command_line(app, argc, argv)) return *rc;
     vdc::support::make_program_logger(kName);
 
     if (::geteuid() != 0) {
@@ -160,7 +157,7 @@ int main(int argc, char** argv) {
     const double ratio_p99 = ratio(r.four_exchanges.p99_us, r.one_to_n.p99_us);
     const json j = {
         {"benchmark", "hil_floor"},
-        {"version", VDCBUS_VERSION},
+        {"version", vdc::support::version()},
         {"modules", modules},
         {"rate_hz", rate_hz},
         {"cycles_per_pattern", cycles},

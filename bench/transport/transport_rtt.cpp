@@ -25,6 +25,7 @@
 #include "netns.hpp"
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/rt/clock.hpp"
+#include "vdcbus/support/command_line.hpp"
 #include "vdcbus/support/json_output.hpp"
 #include "vdcbus/support/percentile.hpp"
 #include "vdcbus/support/program_log.hpp"
@@ -99,7 +100,8 @@ int main(int argc, char** argv) {
     app.add_option("--payload", payload_len, "payload bytes per frame (after the 14-byte header)")
         ->check(CLI::Range(46, 1500));
     app.add_flag("--json", json, "print the results as one JSON object instead of a table");
-    CLI11_PARSE(app, argc, argv);
+    vdc::support::add_version_flag(app, "bench_transport_rtt");
+    if (const auto rc = vdc::support::parse_command_line(app, argc, argv)) return *rc;
 
     vdc::support::make_program_logger("bench_transport_rtt");
     if (geteuid() != 0) {

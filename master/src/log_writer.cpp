@@ -19,7 +19,7 @@ LogWriter::LogWriter(rt::SpscRing<CycleRecord>& ring, std::size_t n, const std::
     : ring_(ring), n_(n), console_(console), lost_(n, 0), late_per_(n, 0) {
     if (!csv_path.empty()) {
         csv_ = std::fopen(csv_path.c_str(), "w");
-        if (!csv_) throw std::runtime_error(csv_path + ": cannot create the --log file");
+        if (!csv_) throw std::runtime_error(csv_path + ": cannot create the --cycle-log file");
         std::fprintf(csv_, "cycle,t_s");
         // q_des: the desired position (qd would read as q̇, as the code names the velocity).
         for (const char* p : {"q", "q_des", "tau"})

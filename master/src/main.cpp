@@ -13,6 +13,7 @@
 #include "vdcbus/master/master_run.hpp"
 #include "vdcbus/robot/key_file.hpp"
 #include "vdcbus/robot/robot_file.hpp"
+#include "vdcbus/support/command_line.hpp"
 #include "vdcbus/support/program_log.hpp"
 
 using namespace vdc;
@@ -142,7 +143,9 @@ int main(int argc, char** argv) {
     app.add_option("--c-deadline", o.c_deadline_fraction, "C replies are due by wake-up + this fraction of the period")
         ->capture_default_str();
     app.add_option("--json", o.json, "write the run summary (JSON) here at exit");
-    app.add_option("--log", o.log_csv, "write the per-cycle log (CSV) here");
+    app.add_option("--cycle-log", o.log_csv, "write the per-cycle log (CSV, docs/master.md) here");
+    std::string message_log;
+    app.add_option("--log", message_log, "also write the messages to this file (with time stamps)");
     app.add_option("--discovery-window", o.discovery_window_s, "seconds to collect discovery replies per attempt")->capture_default_str();
     app.add_option("--discovery-attempts", o.discovery_attempts, "discovery broadcasts until the expected count answered")->capture_default_str();
     app.add_option("--management-timeout", o.management_timeout_s, "seconds to wait for each management reply")->capture_default_str();
@@ -177,12 +180,9 @@ int main(int argc, char** argv) {
                    "that it starts at rest, s")
         ->check(CLI::Range(0.0, 60.0))
         ->capture_default_str();
-    try {
-        app.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-        return app.exit(e) == 0 ? 0 : 2;
-    }
-    support::make_program_logger("vdc-master");
+    vdc::support::add_version_flag(app, "vdc-master");
+    if (const auto rc = vdc::support::parse_command_line(app, argc, argv)) return *rc;
+    if (!support::open_program_log("vdc-master", message_log)) return 2;
     if (bus_text.empty() && interface.empty()) {
         spdlog::error("the bus is required: --bus eth:IFACE|can:IFACE (or --interface IFACE)");
         return 2;

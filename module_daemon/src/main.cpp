@@ -33,6 +33,7 @@
 #include "vdcbus/robot/key_file.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 #include "vdcbus/rt/realtime.hpp"
+#include "vdcbus/support/command_line.hpp"
 #include "vdcbus/support/json_output.hpp"
 #include "vdcbus/support/program_log.hpp"
 
@@ -197,6 +198,10 @@ json node_json(const HostedNode& h, bool open, std::uint32_t replacements, const
           {"wakeups", hc.wakeups},
           {"frames", hc.frames},
           {"spin_hits", hc.spin_hits},
+          {"spin_s", 1e-9 * static_cast<double>(hc.spin_ns)},
+          {"spin_budget_spent", hc.spin_budget_spent},
+          {"max_busy_share", hc.max_busy_share},
+          {"busy_seconds_above_90", hc.busy_seconds_above_90},
           {"send_errors", hc.send_errors},
           {"wait_errors", hc.wait_errors},
           {"replaced_nodes", hc.replaced_nodes},
@@ -310,7 +315,7 @@ int main(int argc, char** argv) {
         "                  as its descriptor (else module K of --robot); the other modules run on\n"
         "  SIGINT/SIGTERM  torque off, brake on, exit 0\n"
         "See docs/module-daemon.md."};
-    app.set_version_flag("--version", std::string("vdc-moduled ") + VDCBUS_VERSION);
+    vdc::support::add_version_flag(app, "vdc-moduled");
     app.add_option("--module", o.modules,
                    "1-based index K of the module in the robot file; repeatable, also as a list or range "
                    "(--module 3, --module 1-12, --module 1,4,7)")
@@ -379,23 +384,13 @@ int main(int argc, char** argv) {
         ->check(CLI::IsMember({"off", "required"}));
     app.add_option("--auth-key", o.auth_key,
                    "the bus key file (YAML key_id and key; mode 0600, owned by the user running the daemon)");
-    app.add_option("--log", o.log, "also write the log to this file");
+    app.add_option("--log", o.log, "also write the messages to this file (with time stamps)");
     app.add_option("--json", o.json,
                    "write diagnostics at exit: state, counters, parameter estimates (with several modules the "
                    "name must contain {K}: one file per module)");
-    try {
-        app.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-        return app.exit(e) == 0 ? 0 : 2;
-    }
+    if (const auto rc = vdc::support::parse_command_line(app, argc, argv)) return *rc;
 
-    try {
-        support::make_program_logger("vdc-moduled", o.log);
-    } catch (const spdlog::spdlog_ex& e) {
-        support::make_program_logger("vdc-moduled");
-        spdlog::error("--log {}: {}", o.log, e.what());
-        return 2;
-    }
+    if (!support::open_program_log("vdc-moduled", o.log)) return 2;
 
     RobotDescription robot, spare;
     std::vector<unsigned> ks;

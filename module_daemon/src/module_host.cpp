@@ -214,6 +214,27 @@ std::int64_t ModuleHost::spin_cap_ns() const noexcept {
     return static_cast<std::int64_t>(opt_.spin_period_fraction * static_cast<double>(shortest));
 }
 
+std::int64_t ModuleHost::spin_budget(std::int64_t now) noexcept {
+    const std::int64_t cap = spin_cap_ns();
+    if (budget_at_ns_ != 0 && now > budget_at_ns_)
+        budget_ns_ += static_cast<std::int64_t>(opt_.spin_period_fraction * static_cast<double>(now - budget_at_ns_));
+    budget_at_ns_ = now;
+    budget_ns_ = std::min(budget_ns_, cap);
+    return budget_ns_;
+}
+
+void ModuleHost::note_busy(std::int64_t woke, std::int64_t asleep) noexcept {
+    if (busy_window_start_ns_ == 0) busy_window_start_ns_ = woke;
+    busy_in_window_ns_ += asleep - woke;
+    const std::int64_t window = asleep - busy_window_start_ns_;
+    if (window < 1'000'000'000) return;
+    const double share = static_cast<double>(busy_in_window_ns_) / static_cast<double>(window);
+    c_.max_busy_share = std::max(c_.max_busy_share, share);
+    if (share > 0.9) ++c_.busy_seconds_above_90;
+    busy_window_start_ns_ = asleep;
+    busy_in_window_ns_ = 0;
+}
+
 std::int64_t ModuleHost::next_deadline(std::int64_t now) const noexcept {
     std::int64_t d = now + opt_.max_wait_ns;
     for (std::size_t i = 0; i < nodes_.size(); ++i)
@@ -224,10 +245,13 @@ std::int64_t ModuleHost::next_deadline(std::int64_t now) const noexcept {
 void ModuleHost::run(const std::atomic<bool>& stop) noexcept {
     rt::AllocationWatch allocs(rt::now_ns());
     const std::size_t n = nodes_.size();
+    std::int64_t woke = 0;
     while (!stop.load(std::memory_order_relaxed)) {
-        const int ready = waits_.wait(next_deadline(rt::now_ns()), ready_);
+        const std::int64_t asleep = rt::now_ns();
+        if (woke != 0) note_busy(woke, asleep);
+        const int ready = waits_.wait(next_deadline(asleep), ready_);
         ++c_.wakeups;
-        const std::int64_t woke = rt::now_ns();
+        woke = rt::now_ns();
         std::int64_t last_frame = 0;
         if (ready < 0) {
             ++c_.wait_errors;
@@ -244,17 +268,25 @@ void ModuleHost::run(const std::atomic<bool>& stop) noexcept {
             const std::size_t i = ready_[static_cast<std::size_t>(r)];
             if (i < n && open_[i].load(std::memory_order_relaxed)) serve(i, last_frame);
         }
-        // Poll for the next phase of the cycle instead of sleeping (HostOptions::spin_ns).
-        const std::int64_t spin_until = woke + (opt_.spin_ns > 0 ? spin_cap_ns() : 0);
-        while (opt_.spin_ns > 0 && last_frame != 0 && rt::now_ns() - last_frame < opt_.spin_ns &&
-               rt::now_ns() < spin_until && !stop.load(std::memory_order_relaxed)) {
-            const std::uint64_t before = c_.frames;
-            for (std::size_t i = 0; i < n; ++i)
-                if (open_[i].load(std::memory_order_relaxed)) serve(i, last_frame);
-            c_.spin_hits += c_.frames - before;
+        // Poll for the next phase of the cycle instead of sleeping (HostOptions::spin_ns), within
+        // the polling budget (HostOptions::spin_period_fraction).
+        if (opt_.spin_ns > 0 && last_frame != 0) {
+            const std::int64_t spin_start = rt::now_ns();
+            const std::int64_t spin_until = spin_start + spin_budget(spin_start);
+            std::int64_t t = spin_start;
+            while (t - last_frame < opt_.spin_ns && t < spin_until && !stop.load(std::memory_order_relaxed)) {
+                const std::uint64_t before = c_.frames;
+                for (std::size_t i = 0; i < n; ++i)
+                    if (open_[i].load(std::memory_order_relaxed)) serve(i, last_frame);
+                c_.spin_hits += c_.frames - before;
 #if defined(__x86_64__) || defined(__i386__)
-            __builtin_ia32_pause();
+                __builtin_ia32_pause();
 #endif
+                t = rt::now_ns();
+            }
+            if (t >= spin_until && t - last_frame < opt_.spin_ns) ++c_.spin_budget_spent;
+            budget_ns_ = std::max<std::int64_t>(0, budget_ns_ - (t - spin_start));
+            c_.spin_ns += t - spin_start;
         }
         // Every node's time-driven checks (watchdog, joint faults), whichever socket woke us.
         const std::int64_t now = rt::now_ns();

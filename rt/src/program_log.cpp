@@ -50,6 +50,17 @@ std::shared_ptr<spdlog::logger> make_program_logger(std::string_view program, co
     return logger;
 }
 
+bool open_program_log(std::string_view program, const std::string& log_file) {
+    try {
+        make_program_logger(program, log_file);
+        return true;
+    } catch (const spdlog::spdlog_ex& e) {
+        make_program_logger(program);
+        spdlog::error("--log {}: {}", log_file, e.what());
+        return false;
+    }
+}
+
 void on_stop_signals(void (*handler)(int)) {
     struct sigaction sa {};
     sa.sa_handler = handler;

@@ -304,7 +304,7 @@ private:
     unsigned n_;
 };
 
-// From the arm's own log (vdc-sim-arm --log: t, q1..qn, qd1..qn, tau1..taun, τ = applied): the
+// From the arm's own log (vdc-sim-arm --cycle-log: t, q1..qn, qd1..qn, tau1..taun, τ = applied): the
 // torque with which each joint starts again after the hold, against the static torque that
 // holds the pose the brakes held, and the gravity torque's largest change over one period
 // before the kill. The static torque is G(q) + c: the arm's drive consumes τ − c (the robot

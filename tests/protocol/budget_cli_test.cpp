@@ -1,4 +1,4 @@
-// Runs the vdc-budget binary with --json, parses the output with a small strict JSON parser
+// Runs the vdc-budget binary with --json - (stdout), parses the output with a small strict JSON parser
 // and compares it with compute_budget.
 #include <gtest/gtest.h>
 
@@ -64,7 +64,7 @@ struct Json {
 
 TEST(VdcBudgetCli, JsonParsesAndMatchesLibrary) {
     int st = -1;
-    const std::string out = run("--bus eth100 --modules 12 --rate 1000 --profile compact16 --json", st);
+    const std::string out = run("--bus eth100 --modules 12 --rate 1000 --profile compact16 --json -", st);
     ASSERT_EQ(st, 0) << out;
     Json j{out};
     ASSERT_TRUE(j.parse()) << "not JSON at byte " << j.i << ":\n" << out;
@@ -81,7 +81,7 @@ TEST(VdcBudgetCli, JsonParsesAndMatchesLibrary) {
 
 TEST(VdcBudgetCli, CanFdJsonAndPaper) {
     int st = -1;
-    const std::string out = run("--bus canfd:1M/5M --modules 1 --json", st);
+    const std::string out = run("--bus canfd:1M/5M --modules 1 --json -", st);
     ASSERT_EQ(st, 0) << out;
     Json j{out};
     ASSERT_TRUE(j.parse()) << out;

@@ -60,7 +60,7 @@ TEST(SimArmBinary, ServesStopsOnSigtermAndWritesTheTruth) {
     const std::string robot = std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml";
     std::vector<std::string> args = {VDC_SIM_ARM_BIN, "--robot", robot, "--modules", "2", "--shm", shm,
                                      "--clock", "lockstep", "--perturb", "0.2", "--seed", "3",
-                                     "--initial-q", "0.1,0.2", "--json", json, "--log", csv};
+                                     "--initial-q", "0.1,0.2", "--json", json, "--cycle-log", csv};
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);

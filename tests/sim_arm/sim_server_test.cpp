@@ -687,6 +687,45 @@ TEST(SimServer, OneThreadHostingTwelveJointsWaitsOnOneWord) {
     EXPECT_EQ(j[0]->lockstep_wait_stats().timed_out, 0u);
 }
 
+// One thread serving several joints gives up on a step once: when the arm does not step (a
+// slot's torque is missing), the first read waits its read wait and returns the old sample,
+// the other joints' reads of that thread return the same sample at once instead of waiting in
+// turn (three reads would otherwise hold the thread for three waits).
+TEST(SimServer, AThreadThatGaveUpOnAStepDoesNotWaitForItAgain) {
+    constexpr int n = 4;
+    const auto robot = simtest::random_robot(n, 35);
+    Rig rig(robot, lockstep(), Eigen::VectorXd::Zero(n));
+    std::vector<std::unique_ptr<SimulatedJoint>> j;
+    for (int k = 0; k < n; ++k) {
+        j.push_back(std::make_unique<SimulatedJoint>(rig.seg.name(), static_cast<unsigned>(k)));
+        j.back()->set_lockstep_read_wait(20'000'000);  // 20 ms
+        j.back()->enable();
+    }
+    vdc::drv::JointReading r;
+    for (auto& x : j) ASSERT_TRUE(x->read(r));
+    for (int k = 0; k < n - 1; ++k) ASSERT_TRUE(j[static_cast<std::size_t>(k)]->command_torque(0.0));
+    // Joint n-1 sends nothing: the arm waits for it (timeout 5 s) and does not step.
+    for (int k = 0; k < n - 1; ++k) {
+        ASSERT_TRUE(j[static_cast<std::size_t>(k)]->read(r));
+        EXPECT_EQ(r.sample, 1u) << "joint " << k << ": the arm did not step, the sample is the first";
+    }
+    EXPECT_EQ(j[0]->lockstep_wait_stats().waits, 1u);
+    EXPECT_EQ(j[0]->lockstep_wait_stats().gave_up, 1u);
+    for (int k = 1; k < n - 1; ++k) {
+        EXPECT_EQ(j[static_cast<std::size_t>(k)]->lockstep_wait_stats().waits, 0u) << "joint " << k;
+        EXPECT_EQ(j[static_cast<std::size_t>(k)]->lockstep_wait_stats().skipped, 1u) << "joint " << k;
+    }
+    // The last torque comes, the arm steps, every read has the new sample and skips nothing.
+    ASSERT_TRUE(j[n - 1]->command_torque(0.0));
+    ASSERT_TRUE(rig.wait_cycle(1));
+    for (int k = 0; k < n; ++k) {
+        ASSERT_TRUE(j[static_cast<std::size_t>(k)]->read(r));
+        EXPECT_EQ(r.sample, 2u) << "joint " << k;
+    }
+    for (int k = 1; k < n - 1; ++k) EXPECT_EQ(j[static_cast<std::size_t>(k)]->lockstep_wait_stats().skipped, 1u);
+    rig.finish();
+}
+
 // A read blocked on the step returns as soon as the simulator stops (it announces the stop),
 // not when its sleep (about a second, see LockstepReadBlockedOnTheStepIsWoken) runs out.
 TEST(SimServer, StopWakesABlockedRead) {

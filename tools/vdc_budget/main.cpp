@@ -8,6 +8,7 @@
 
 #include "vdcbus/protocol/budget.hpp"
 #include "vdcbus/protocol/config.hpp"
+#include "vdcbus/support/command_line.hpp"
 #include "vdcbus/support/json_output.hpp"
 #include "vdcbus/support/program_log.hpp"
 
@@ -45,6 +46,17 @@ nlohmann::ordered_json budget_object(const Budget& b) {
     return j;
 }
 
+// --json FILE|-: false (and said) when it cannot be written.
+bool write_report(const nlohmann::ordered_json& j, const std::string& file) {
+    try {
+        vdc::support::write_json(j, file);
+        return true;
+    } catch (const std::exception& e) {
+        spdlog::error("{}", e.what());
+        return false;
+    }
+}
+
 void print_text(const Budget& b) {
     std::printf("bus %s, profile %s, %zu modules at %.1f Hz (period %.1f us, bus share limit %.2f, tag %zu bytes)\n",
                 to_string(b.bus).c_str(), std::string(to_string(b.profile)).c_str(), b.modules, b.rate_hz, b.period_us,
@@ -80,7 +92,7 @@ int main(int argc, char** argv) {
     double rate = 1000.0;
     double share = 1.0;
     std::string profile_text(to_string(Profile::compact16));
-    bool json = false;
+    std::string json_file;
     bool paper = false;
     app.add_option("--bus", bus_text,
                    "ethMBIT (eth100, eth1000, ...) | canfd:ARB/DATA | can:BITRATE; CAN rates in bit/s with optional k/M suffix, "
@@ -101,11 +113,12 @@ int main(int argc, char** argv) {
                    "bytes of authentication tag every message carries (16: the keyed tag of docs/protocol.md 3.6; 0 none)")
         ->check(CLI::Range(0, 255))
         ->capture_default_str();
-    app.add_flag("--json", json, "print one JSON object instead of text");
+    app.add_option("--json", json_file, "write the budget as one JSON object to FILE ('-': stdout, instead of the text)");
     app.add_flag("--paper", paper,
                  "print the seed's bit-rate arithmetic (8 bits x 40 bytes x 4 packages x n / 200 us) next to the "
                  "same cycle computed with full framing on --bus");
-    CLI11_PARSE(app, argc, argv);
+    vdc::support::add_version_flag(app, "vdc-budget");
+    if (const auto rc = vdc::support::parse_command_line(app, argc, argv)) return *rc;
     vdc::support::make_program_logger("vdc-budget");
 
     const Decoded<Bus> bus = parse_bus(bus_text);
@@ -134,16 +147,17 @@ int main(int argc, char** argv) {
         const double window = 200e-6;  // seed IV-B: communication limited to 200 us
         const double seed_bps = paper_bitrate(modules, window);
         const double framed_bits = b.value.wire_us_per_cycle * 1e-6 * b.value.bus.bitrate;
-        if (json) {
-            vdc::support::write_json({{"modules", modules},
+        if (!json_file.empty()) {
+            if (!write_report({{"modules", modules},
                                       {"window_us", 200},
                                       {"paper_bitrate_bps", seed_bps},
                                       {"bus", to_string(b.value.bus)},
                                       {"framed_bits_per_cycle", framed_bits},
                                       {"framed_bitrate_bps", framed_bits / window},
                                       {"framed_wire_us", b.value.wire_us_per_cycle}},
-                                     "-");
-            return 0;
+                              json_file))
+                return 1;
+            if (json_file == "-") return 0;
         }
         std::printf("seed (Section IV-B): 8 bits x 40 bytes x 4 packages x %zu nodes / 200 us = %.1f Mbit/s\n", modules,
                     seed_bps / 1e6);
@@ -155,7 +169,7 @@ int main(int argc, char** argv) {
             std::printf("(CAN FD: bits counted at the arbitration rate; the wire time mixes both rates)\n");
         return 0;
     }
-    if (json) vdc::support::write_json(budget_object(b.value), "-");
-    else print_text(b.value);
+    if (!json_file.empty() && !write_report(budget_object(b.value), json_file)) return 1;
+    if (json_file != "-") print_text(b.value);
     return 0;
 }

@@ -8,4 +8,3 @@ target_link_libraries(vdc_drive_sim_core PUBLIC vdc_canopen vdc_joint)
 
 add_executable(vdc-drive-sim src/main.cpp)
 target_link_libraries(vdc-drive-sim PRIVATE vdc_drive_sim_core vdc_canopen_port vdc_support CLI11::CLI11)
-target_compile_definitions(vdc-drive-sim PRIVATE VDCBUS_VERSION="${PROJECT_VERSION}")

@@ -13,6 +13,8 @@
 
 #include "vdcbus/core/in_process_arm.hpp"
 #include "vdcbus/robot/robot_file.hpp"
+#include "vdcbus/support/command_line.hpp"
+#include "vdcbus/support/json_output.hpp"
 #include "vdcbus/support/number_field.hpp"
 #include "vdcbus/support/program_log.hpp"
 
@@ -46,17 +48,16 @@ int main(int argc, char** argv) {
         "accelerations) for each state in STATES.csv, computed by the module-side and master-side code the\n"
         "daemons run. Output: a header tau_1,...,tau_n and one row per state, 17 significant digits.\n"
         "Exit status 2 on bad input."};
-    std::string robot_path, states_path;
+    std::string robot_path, states_path, json_file;
     app.add_option("--robot", robot_path, "robot file (YAML, see docs/robot-file.md)")->required();
     app.add_option("--states", states_path,
                    "CSV: a header line, then rows of 3n numbers q_1..q_n, qd_1..qd_n, qdd_1..qdd_n (rad, rad/s, rad/s^2)")
         ->required();
-    try {
-        app.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-        const int rc = app.exit(e);
-        return rc == 0 ? 0 : kBadInput;
-    }
+    app.add_option("--json", json_file,
+                   "also write the torques as JSON to FILE ('-': stdout, instead of the CSV): "
+                   "{robot, states, joints, tau: [[tau_1..tau_n] per state]}");
+    vdc::support::add_version_flag(app, "vdc-dynamics");
+    if (const auto rc = vdc::support::parse_command_line(app, argc, argv)) return *rc;
     vdc::support::make_program_logger("vdc-dynamics");
 
     try {
@@ -90,6 +91,11 @@ int main(int argc, char** argv) {
             torques.push_back(tau);
         }
         // Print only once every row parsed: bad input produces no partial table.
+        if (!json_file.empty()) {
+            nlohmann::ordered_json j{{"robot", robot_path}, {"states", states_path}, {"joints", n}, {"tau", torques}};
+            vdc::support::write_json(j, json_file);  // doubles as the shortest text that reads back the same
+            if (json_file == "-") return 0;
+        }
         for (std::size_t k = 0; k < n; ++k) std::printf("%stau_%zu", k ? "," : "", k + 1);
         std::printf("\n");
         for (const auto& t : torques) {
@@ -103,5 +109,8 @@ int main(int argc, char** argv) {
     } catch (const InputError& e) {
         spdlog::error("{}", e.what());
         return kBadInput;
+    } catch (const std::runtime_error& e) {  // --json FILE could not be written
+        spdlog::error("{}", e.what());
+        return 1;
     }
 }

@@ -1,4 +1,3 @@
 # vdc-keygen: make a bus key file, or show which key a file holds (docs/security.md, "Keys").
 add_executable(vdc-keygen main.cpp)
 target_link_libraries(vdc-keygen PRIVATE vdc_robot vdc_support CLI11::CLI11)
-target_compile_definitions(vdc-keygen PRIVATE VDCBUS_VERSION="${PROJECT_VERSION}")

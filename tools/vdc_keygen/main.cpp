@@ -10,13 +10,14 @@
 #include <string>
 
 #include "vdcbus/robot/key_file.hpp"
+#include "vdcbus/support/command_line.hpp"
 #include "vdcbus/support/json_output.hpp"
 #include "vdcbus/support/program_log.hpp"
 
 int main(int argc, char** argv) {
     CLI::App app{"vdc-keygen: make a bus key file (32 random bytes and a key id, YAML, mode 0600) or check one "
                  "and print its key id and fingerprint (docs/security.md)"};
-    app.set_version_flag("--version", std::string("vdc-keygen ") + VDCBUS_VERSION);
+    vdc::support::add_version_flag(app, "vdc-keygen");
     std::string file, json_path;
     unsigned key_id = 1;
     bool show = false;
@@ -26,11 +27,7 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     app.add_flag("--show", show, "check FILE as vdc-master and vdc-moduled do and print its id and fingerprint");
     app.add_option("--json", json_path, "also write {file, key_id, fingerprint} as JSON to FILE (- for stdout)");
-    try {
-        app.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-        return app.exit(e) == 0 ? 0 : 2;
-    }
+    if (const auto rc = vdc::support::parse_command_line(app, argc, argv)) return *rc;
     vdc::support::make_program_logger("vdc-keygen");
     try {
         if (!show) vdc::write_new_bus_key(file, static_cast<std::uint8_t>(key_id));

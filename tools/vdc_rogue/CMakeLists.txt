@@ -9,4 +9,3 @@ target_include_directories(vdc_rogue_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src
 target_link_libraries(vdc_rogue_core PUBLIC vdc_protocol nlohmann_json::nlohmann_json)
 add_executable(vdc-rogue src/main.cpp src/rogue.cpp src/packet_socket.cpp src/capture_file.cpp)
 target_link_libraries(vdc-rogue PRIVATE vdc_rogue_core vdc_support vdc_rt PkgConfig::PCAP CLI11::CLI11)
-target_compile_definitions(vdc-rogue PRIVATE VDCBUS_VERSION="${PROJECT_VERSION}")

@@ -54,9 +54,21 @@ std::uint64_t SimulatedJoint::simulator_cycle() const noexcept {
 bool SimulatedJoint::read(JointReading& out) noexcept {
     if (!simulator_running()) return false;
     const auto& h = seg_.segment().header;
-    if (h.clock == sim::ClockMode::lockstep && last_command_tag_ != ~0ull &&
-        slot_->enabled.load(std::memory_order_relaxed) != 0 &&
-        slot_->state_cycle.load(std::memory_order_acquire) <= last_command_tag_) {
+    // One thread serving several modules of one arm (vdc-moduled's host) gives up on a step
+    // once: the next joint's read would wait for the same step (the arm steps all joints at
+    // once), and serially n reads would hold the thread for n read waits. What it gave up on:
+    // that simulator's cycle, honoured for one read wait (the reads of one pass of the host;
+    // each joint maps the segment itself, so the mapping's address is no name for the arm).
+    thread_local std::uint32_t gave_up_sim = 0;
+    thread_local std::uint64_t gave_up_cycle = 0;
+    thread_local std::int64_t gave_up_ns = 0;
+    const bool awaits_step = h.clock == sim::ClockMode::lockstep && last_command_tag_ != ~0ull &&
+                             slot_->enabled.load(std::memory_order_relaxed) != 0 &&
+                             slot_->state_cycle.load(std::memory_order_acquire) <= last_command_tag_;
+    if (awaits_step && gave_up_sim == h.sim_pid && gave_up_cycle == h.cycle.load(std::memory_order_acquire) &&
+        monotonic_ns() - gave_up_ns < lockstep_read_wait_ns_) {
+        ++wait_stats_.skipped;
+    } else if (awaits_step) {
         // The step usually follows within microseconds: poll for at most 50 us, then block
         // on the arm's step word (futex), never spin-yield: see sim::wait_step. `seen` is read
         // before the condition, so a step published after the check changes the word the
@@ -74,6 +86,9 @@ bool SimulatedJoint::read(JointReading& out) noexcept {
             const std::int64_t now = monotonic_ns();
             if (now >= give_up) {
                 ++wait_stats_.gave_up;
+                gave_up_sim = hdr.sim_pid;
+                gave_up_cycle = hdr.cycle.load(std::memory_order_acquire);
+                gave_up_ns = now;
                 break;
             }
             if (now - start < 50'000) continue;

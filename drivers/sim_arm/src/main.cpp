@@ -23,6 +23,7 @@
 #include "vdcbus/drivers/sim_report.hpp"
 #include "vdcbus/drivers/sim_server.hpp"
 #include "vdcbus/robot/robot_file.hpp"
+#include "vdcbus/support/command_line.hpp"
 #include "vdcbus/support/json_output.hpp"
 #include "vdcbus/support/number_field.hpp"
 #include "vdcbus/support/program_log.hpp"
@@ -181,13 +182,16 @@ int main(int argc, char** argv) {
                    "commands as missing. Either way that module gets zero torque, counted")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
-    app.add_option("--log", log_file, "Write per-cycle truth at exit: CSV t,q1..,qd1..,tau1.. (applied)");
+    app.add_option("--cycle-log", log_file, "Write the per-cycle truth: CSV t,q1..,qd1..,tau1.. (applied)");
+    std::string message_log;
+    app.add_option("--log", message_log, "Also write the messages to this file (with time stamps)");
     app.add_option("--json", json_file, "Write a JSON summary at exit, with the true (perturbed) parameters");
     app.add_option("--mjcf", mjcf_file, "Also write the generated MuJoCo model (MJCF XML) to this file");
     app.add_flag("--query", query, "Print the running simulator's state (per joint: position, applied torque, "
                                    "enabled, brake, faults, counters) as JSON and exit");
-    CLI11_PARSE(app, argc, argv);
-    vdc::support::make_program_logger("vdc-sim-arm");
+    vdc::support::add_version_flag(app, "vdc-sim-arm");
+    if (const auto rc = vdc::support::parse_command_line(app, argc, argv)) return *rc;
+    if (!vdc::support::open_program_log("vdc-sim-arm", message_log)) return 2;
 
     try {
         if (query) {

@@ -19,6 +19,7 @@
 #include "vdcbus/canopen/cob_id.hpp"
 #include "vdcbus/canopen/emcy.hpp"
 #include "vdcbus/rt/clock.hpp"
+#include "vdcbus/support/command_line.hpp"
 #include "vdcbus/support/json_output.hpp"
 #include "vdcbus/support/program_log.hpp"
 
@@ -124,7 +125,7 @@ int main(int argc, char** argv) {
         "last RPDO and sends its TPDOs. EMCY on faults. The joint is joint K of the virtual arm (--segment\n"
         "--module) or one of its own (--inertia, --viscous, --coulomb). Signals: SIGUSR1 raises --fault-code;\n"
         "SIGINT/SIGTERM end it. See docs/canopen.md."};
-    app.set_version_flag("--version", std::string("vdc-drive-sim ") + VDCBUS_VERSION);
+    vdc::support::add_version_flag(app, "vdc-drive-sim");
     app.add_option("--interface", o.interface, "CAN interface (e.g. can0, vcan0)")->required();
     app.add_option("--node", o.node, "CANopen node id (1..127)")->check(CLI::Range(1u, 127u))->capture_default_str();
     auto* seg = app.add_option("--segment", o.segment,
@@ -187,19 +188,9 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0.0, 1e7))
         ->capture_default_str();
     app.add_option("--json", o.json, "at exit, write the counters as JSON to FILE ('-' = stdout)");
-    app.add_option("--log", o.log, "also write the log to this file");
-    try {
-        app.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-        return app.exit(e) == 0 ? 0 : 2;
-    }
-    try {
-        support::make_program_logger("vdc-drive-sim", o.log);
-    } catch (const spdlog::spdlog_ex& e) {
-        support::make_program_logger("vdc-drive-sim");
-        spdlog::error("--log {}: {}", o.log, e.what());
-        return 2;
-    }
+    app.add_option("--log", o.log, "also write the messages to this file (with time stamps)");
+    if (const auto rc = vdc::support::parse_command_line(app, argc, argv)) return *rc;
+    if (!support::open_program_log("vdc-drive-sim", o.log)) return 2;
     if (!o.segment.empty() && o.module == 0) {
         spdlog::error("--segment {} needs --module K (1..64): which joint of the arm this drive moves", o.segment);
         return 2;

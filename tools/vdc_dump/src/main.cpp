@@ -23,6 +23,7 @@
 #include "tag_check.hpp"
 #include "vdcbus/robot/key_file.hpp"
 #include "vdcbus/robot/robot_file.hpp"
+#include "vdcbus/support/command_line.hpp"
 #include "vdcbus/support/json_output.hpp"
 #include "vdcbus/support/program_log.hpp"
 
@@ -84,7 +85,7 @@ int main(int argc, char** argv) {
         "shows its key id, nonce and role; with --auth-key the bus key checks them, following the sessions of the "
         "capture (CONFIGURE and its acceptance give the session keys), and each says ok, bad, no key or untagged. "
         "Exit status: 0 ok, 2 bad input or usage. See docs/debugging.md."};
-    app.set_version_flag("--version", std::string("vdc-dump ") + VDCBUS_VERSION);
+    vdc::support::add_version_flag(app, "vdc-dump");
     std::string iface, rfile, cfile, wfile, robot, ethertype_text, json_out, key_file;
     long long count = -1;
     bool summary = false;
@@ -138,12 +139,7 @@ int main(int argc, char** argv) {
     app.add_option("--ethertype", ethertype_text,
                    "EtherType of the bus (default 0x88B5, or the robot file's); used for the live BPF filter and "
                    "to pick vdc frames out of a file");
-    try {
-        app.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-        const int rc = app.exit(e);
-        return rc == 0 ? 0 : 2;
-    }
+    if (const auto rc = vdc::support::parse_command_line(app, argc, argv)) return *rc;
     vdc::support::make_program_logger("vdc-dump");
     const bool json = json_opt->count() > 0;
     if (iface.empty() && rfile.empty() && cfile.empty()) return fail("give -i INTERFACE, -r FILE or --candump LOG (see --help)");

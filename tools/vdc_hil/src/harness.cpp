@@ -432,7 +432,7 @@ void Run::start_processes() {
     for (const std::string& a :
          {bin("vdc-sim-arm"), std::string("--robot"), robot_path_, std::string("--shm"), shm, std::string("--rate"),
           fmt(o_.rate_hz), std::string("--clock"), o_.clock, std::string("--perturb"), fmt(o_.perturb),
-          std::string("--seed"), std::to_string(o_.seed), std::string("--log"), work("arm.csv"), std::string("--json"),
+          std::string("--seed"), std::to_string(o_.seed), std::string("--cycle-log"), work("arm.csv"), std::string("--json"),
           work("arm.json")})
         sim_cmd.push_back(a);
     if (o_.clock == "lockstep") {
@@ -585,7 +585,7 @@ std::vector<std::string> Run::master_command(double duration_s, const std::strin
         argv.push_back(o_.on_loss);
     }
     if (o_.auto_resume) argv.push_back("--auto-resume");
-    for (const std::string& a : {std::string("--json"), json_path, std::string("--log"), csv_path}) argv.push_back(a);
+    for (const std::string& a : {std::string("--json"), json_path, std::string("--cycle-log"), csv_path}) argv.push_back(a);
     if (o_.bus == "can") {
         argv.push_back("--can-bitrate");
         argv.push_back(o_.can_bitrate);

@@ -14,6 +14,7 @@
 #include "harness.hpp"
 #include "impair.hpp"
 #include "vdcbus/protocol/config.hpp"
+#include "vdcbus/support/command_line.hpp"
 #include "vdcbus/support/program_log.hpp"
 
 namespace {
@@ -230,11 +231,8 @@ int main(int argc, char** argv) {
                  "lost replies per minute rise, and print the soak table (./vdcbus soak)");
     app.add_flag("--quiet", o.quiet, "No progress messages and no human summary");
     // Bad command line: exit 2, as every other check of vdc-hil's input (docs/hil.md).
-    try {
-        app.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-        return app.exit(e) == 0 ? 0 : 2;
-    }
+    vdc::support::add_version_flag(app, "vdc-hil");
+    if (const auto rc = vdc::support::parse_command_line(app, argc, argv)) return *rc;
     vdc::support::make_program_logger("vdc-hil");
 
     const int n = o.modules > 0 ? static_cast<int>(o.modules) : 64;

@@ -25,7 +25,7 @@ struct MasterEvent {
 // integer t_ns and cycle are skipped.
 std::vector<MasterEvent> master_events(const nlohmann::json& master_report);
 
-// The master's --log reduced to tracking: per row the cycle, Σ_k (q_des_k − q_k)² and the held
+// The master's --cycle-log reduced to tracking: per row the cycle, Σ_k (q_des_k − q_k)² and the held
 // flag (0 where the log has no `held` column), found by column name.
 struct TrackingLog {
     std::size_t joints = 0;

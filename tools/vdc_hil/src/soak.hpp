@@ -22,7 +22,7 @@ struct ProcMemory {
 };
 std::optional<ProcMemory> read_proc_memory(pid_t pid);
 
-// The master's per-cycle log (--log CSV) read as it grows: complete lines only, the cycles
+// The master's per-cycle log (--cycle-log CSV) read as it grows: complete lines only, the cycles
 // and the sum of the lost_replies column so far. A file not there yet reads as nothing.
 class MasterLogTail {
 public:

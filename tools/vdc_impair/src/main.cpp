@@ -11,6 +11,7 @@
 
 #include "forwarder.hpp"
 #include "spec.hpp"
+#include "vdcbus/support/command_line.hpp"
 #include "vdcbus/support/json_output.hpp"
 #include "vdcbus/support/program_log.hpp"
 
@@ -36,7 +37,7 @@ int main(int argc, char** argv) {
         "counters received, forwarded, dropped, duplicated, reordered, corrupted, delayed, queue_full,\n"
         "send_errors, oversize. Exit 0; 1 when an interface fails; 2 on a bad command line.\n\n" +
         vdc::impair::spec_grammar()};
-    app.set_version_flag("--version", std::string("vdc-impair ") + VDCBUS_VERSION);
+    vdc::support::add_version_flag(app, "vdc-impair");
     app.add_option("--a", o.a, "The first interface")->required();
     app.add_option("--b", o.b, "The second interface")->required();
     app.add_option("--spec", both, "SPEC of both directions (grammar below)");
@@ -56,7 +57,7 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     app.add_option("--json", json_file, "Write the report here at exit ('-': stdout)");
     try {
-        app.parse(argc, argv);
+        if (const auto rc = vdc::support::parse_command_line(app, argc, argv)) return *rc;
         if (!both.empty()) o.a_to_b = o.b_to_a = vdc::impair::parse_spec(both);
         if (!a_to_b.empty()) o.a_to_b = vdc::impair::parse_spec(a_to_b);
         if (!b_to_a.empty()) o.b_to_a = vdc::impair::parse_spec(b_to_a);

@@ -15,6 +15,7 @@
 
 #include "packet_socket.hpp"
 #include "rogue.hpp"
+#include "vdcbus/support/command_line.hpp"
 #include "vdcbus/support/json_output.hpp"
 #include "vdcbus/support/program_log.hpp"
 
@@ -76,7 +77,7 @@ int main(int argc, char** argv) {
         "active_s and achieved_fps.\n"
         "Needs CAP_NET_RAW. Exit 0 when the attacks ran, 1 when no master was seen or the interface failed, 2 on a\n"
         "bad command line."};
-    app.set_version_flag("--version", std::string("vdc-rogue ") + VDCBUS_VERSION);
+    vdc::support::add_version_flag(app, "vdc-rogue");
     app.add_option("--interface,-i", o.interface, "The interface on the bus (e.g. vdcbus0 in vdc-hil's rogue namespace)")
         ->required();
     app.add_option("--attack", attacks,
@@ -130,7 +131,7 @@ int main(int argc, char** argv) {
     app.add_option("--cpu", o.cpu, "Pin to this CPU (-1: none)")->check(CLI::Range(-1, 1023))->capture_default_str();
     app.add_option("--json", json_file, "Write the report here ('-': stdout): what was learnt and sent, per attack");
     try {
-        app.parse(argc, argv);
+        if (const auto rc = vdc::support::parse_command_line(app, argc, argv)) return *rc;
         o.replay_as_master = !replay_verbatim;
         o.attacks = vdc::rogue::parse_attack_list(attacks, !o.replay_file.empty());
         for (const auto& m : module_macs) o.module_macs.insert(parse_module_mac(m));

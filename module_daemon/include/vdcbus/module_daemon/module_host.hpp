@@ -62,11 +62,14 @@ struct HostOptions {
     // saves the wake-up, and a CPU kept busy does not halt, which on a VM is the largest single
     // cost (a halted vCPU can take hundreds of µs to run again).
     std::int64_t spin_ns = 0;
-    // But never poll longer than this fraction of the shortest configured period since the
-    // wake-up: the host then sleeps in every period, so it stays below the kernel's real-time
-    // bandwidth limit (sched_rt_runtime_us, 95 % of a CPU), past which every SCHED_FIFO thread
-    // on the CPU is stopped for the rest of the second (50 ms stalls, seen with an uncapped spin).
-    double spin_period_fraction = 0.8;
+    // But poll for at most this fraction of the time that passes, whatever the number of
+    // wake-ups (a budget that refills at this rate, up to this fraction of the shortest
+    // configured period). The rest of the CPU is left to its SCHED_OTHER threads: where they
+    // get less than 5 % of a second, the kernel stops every real-time thread on that CPU for up
+    // to 50 ms to run them (the RT bandwidth limit, sched_rt_runtime_us; since Linux 6.12 the
+    // fair deadline server). A cap per wake-up did not bound that: back-to-back wake-ups each
+    // polled their share, and the soak saw a 50 ms stall of the host every few minutes.
+    double spin_period_fraction = 0.6;
     // The longest single wait, so that a stop request is seen within it.
     std::int64_t max_wait_ns = 20'000'000;
     // Ethernet pads every frame to its 46-byte minimum payload; 0 sends frames as they are.
@@ -78,6 +81,12 @@ struct HostCounters {
     std::uint64_t wakeups = 0;           // returns from the kernel wait
     std::uint64_t frames = 0;            // frames handed to nodes
     std::uint64_t spin_hits = 0;         // frames found while polling after a wake-up
+    std::int64_t spin_ns = 0;            // time spent polling
+    std::uint64_t spin_budget_spent = 0;  // polls cut short because the budget ran out
+    // The thread's busy share (not asleep in the kernel wait) per second of wall time: the
+    // largest, and the seconds above 0.9 (near the kernel's real-time bandwidth limit).
+    double max_busy_share = 0.0;
+    std::uint64_t busy_seconds_above_90 = 0;
     std::uint64_t send_errors = 0;       // replies a transport refused (also in its Counters)
     std::uint64_t wait_errors = 0;       // the wait itself failed (then the host sleeps 1 ms)
     std::uint64_t closed_nodes = 0;
@@ -150,6 +159,9 @@ private:
     void swap_in(std::size_t i, NodeParts* spare) noexcept;
     std::int64_t next_deadline(std::int64_t now) const noexcept;
     std::int64_t spin_cap_ns() const noexcept;
+    // The polling budget at `now` (refilled at spin_period_fraction since the last call).
+    std::int64_t spin_budget(std::int64_t now) noexcept;
+    void note_busy(std::int64_t woke, std::int64_t asleep) noexcept;
     void watch_joints() noexcept;
 
     std::vector<HostedNode> nodes_;
@@ -170,6 +182,8 @@ private:
     std::atomic<bool> want_diagnostics_{false};
     rt::SpscRing<Snapshot> snapshots_;
     std::vector<std::uint32_t> ready_;
+    std::int64_t budget_ns_ = 0, budget_at_ns_ = 0;     // the polling budget and when it was refilled
+    std::int64_t busy_window_start_ns_ = 0, busy_in_window_ns_ = 0;
     std::vector<int> joint_fd_;  // the joint descriptor watched per node (-1: none)
     std::vector<std::uint8_t> rx_;  // the largest max_payload() of the transports
     std::array<ReplyFrame, kMaxRepliesPerCall> out_{};

@@ -51,6 +51,7 @@ struct LockstepWaitStats {
     std::uint64_t blocked = 0;    // futex waits on the step word (after the 50 us poll)
     std::uint64_t timed_out = 0;  // ... of which slept to their end: the read wait or the heartbeat's
                                   //     staleness limit passed, no step came
+    std::uint64_t skipped = 0;    // read()s that did not wait: their thread gave up on that step already
 };
 
 // Which lock-step cycle a torque answers (see above).
