@@ -707,8 +707,12 @@ void Run::supervise() {
         } else {
             inject_faults(1e-9 * static_cast<double>(now - *enabled_ns_));
             watch_recovery(mono_ns());
-            // The last 3 s of the run: the master's end values are read until it exits.
-            if (soak_) soak_->tick(mono_ns(), 1e-9 * static_cast<double>(now - *enabled_ns_) >= o_.duration_s - 3.0);
+            // Samples while the master cycles: densely in its last 3 s, so that its end is read
+            // just before its cycles end, and none after (its exit works out the run's
+            // statistics, 24 MB for an hour: not the running program's memory). The arm and the
+            // module side are read once more at the end (Run::stop).
+            const double t = 1e-9 * static_cast<double>(now - *enabled_ns_);
+            if (soak_ && t < o_.duration_s) soak_->tick(mono_ns(), t >= o_.duration_s - 3.0);
         }
         if (std::chrono::steady_clock::now() > deadline_) {
             fail(master_->name() + " did not finish within --duration + --startup-timeout (" +
