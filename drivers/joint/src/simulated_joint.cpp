@@ -15,6 +15,17 @@ std::int64_t monotonic_ns() noexcept {
     return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
+// The step this thread last gave up waiting for: that simulator's cycle, until one read wait
+// has passed or until the thread commands a torque (which may complete the cycle, so that the
+// step is due at once). Each joint maps the segment itself: the mapping's address is no name
+// for the arm.
+struct GaveUp {
+    std::uint32_t sim = 0;
+    std::uint64_t cycle = ~0ull;
+    std::int64_t until_ns = 0;
+};
+thread_local GaveUp gave_up_here;
+
 }  // namespace
 
 SimulatedJoint::SimulatedJoint(const std::string& shm_name, unsigned module_index)
@@ -55,18 +66,13 @@ bool SimulatedJoint::read(JointReading& out) noexcept {
     if (!simulator_running()) return false;
     const auto& h = seg_.segment().header;
     // One thread serving several modules of one arm (vdc-moduled's host) gives up on a step
-    // once: the next joint's read would wait for the same step (the arm steps all joints at
-    // once), and serially n reads would hold the thread for n read waits. What it gave up on:
-    // that simulator's cycle, honoured for one read wait (the reads of one pass of the host;
-    // each joint maps the segment itself, so the mapping's address is no name for the arm).
-    thread_local std::uint32_t gave_up_sim = 0;
-    thread_local std::uint64_t gave_up_cycle = 0;
-    thread_local std::int64_t gave_up_ns = 0;
+    // once (see gave_up_here): the next joint's read would wait for the same step, and
+    // serially n reads would hold the thread for n read waits.
     const bool awaits_step = h.clock == sim::ClockMode::lockstep && last_command_tag_ != ~0ull &&
                              slot_->enabled.load(std::memory_order_relaxed) != 0 &&
                              slot_->state_cycle.load(std::memory_order_acquire) <= last_command_tag_;
-    if (awaits_step && gave_up_sim == h.sim_pid && gave_up_cycle == h.cycle.load(std::memory_order_acquire) &&
-        monotonic_ns() - gave_up_ns < lockstep_read_wait_ns_) {
+    if (awaits_step && gave_up_here.sim == h.sim_pid && gave_up_here.cycle == h.cycle.load(std::memory_order_acquire) &&
+        monotonic_ns() < gave_up_here.until_ns) {
         ++wait_stats_.skipped;
     } else if (awaits_step) {
         // The step usually follows within microseconds: poll for at most 50 us, then block
@@ -86,9 +92,7 @@ bool SimulatedJoint::read(JointReading& out) noexcept {
             const std::int64_t now = monotonic_ns();
             if (now >= give_up) {
                 ++wait_stats_.gave_up;
-                gave_up_sim = hdr.sim_pid;
-                gave_up_cycle = hdr.cycle.load(std::memory_order_acquire);
-                gave_up_ns = now;
+                gave_up_here = {hdr.sim_pid, hdr.cycle.load(std::memory_order_acquire), now + lockstep_read_wait_ns_};
                 break;
             }
             if (now - start < 50'000) continue;
@@ -123,6 +127,7 @@ bool SimulatedJoint::command_torque(double torque) noexcept {
     } else {
         tag = last_read_cycle_ != ~0ull ? last_read_cycle_ : slot_->state_cycle.load(std::memory_order_acquire);
     }
+    gave_up_here.cycle = ~0ull;  // this torque may complete the cycle: its step is worth a wait again
     slot_->torque.store(torque, std::memory_order_relaxed);
     slot_->last_command_ns.store(now, std::memory_order_relaxed);
     last_command_ns_ = now;
