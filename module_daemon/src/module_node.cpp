@@ -90,7 +90,8 @@ HandleResult ModuleNode::handle(std::span<const std::uint8_t> message, std::int6
             switch (v.header.type) {
                 case proto::MsgType::discovery_request: on_discovery(v, out); break;
                 case proto::MsgType::descriptor_read_request: on_descriptor_read(v, unicast, out); break;
-                case proto::MsgType::configure: on_configure(v, unicast, from_master, now_ns, r, out); break;
+                case proto::MsgType::diagnostics_request: on_diagnostics(v, unicast, out); break;
+                case proto::MsgType::configure: on_configure(v, unicast, from_master, sender, now_ns, r, out); break;
                 case proto::MsgType::state_command: on_state_command(v, unicast, now_ns, out); break;
                 case proto::MsgType::a_request: on_a_request(v, now_ns, out); break;
                 case proto::MsgType::b: on_b(v, now_ns, out); break;
@@ -168,7 +169,8 @@ void ModuleNode::tag_replies(Out& out) noexcept {
         // a session under our module key; the reply to CONFIGURE carries our new nonce.
         const auto type = static_cast<proto::MsgType>(f.bytes[1]);
         const bool session_keyed = !f.bus_keyed && session_keys_ && type != proto::MsgType::discovery_reply &&
-                                   type != proto::MsgType::descriptor_read_reply;
+                                   type != proto::MsgType::descriptor_read_reply &&
+                                   type != proto::MsgType::diagnostics_reply;
         const proto::Encoded e =
             session_keyed ? proto::add_auth_tag(f.bytes, f.length, module_key_, me)
                           : proto::add_auth_tag(f.bytes, f.length, *options_.auth, me, f.bus_keyed ? &nonce_ : nullptr);
@@ -255,8 +257,56 @@ void ModuleNode::on_descriptor_read(const proto::MessageView& msg, bool unicast,
     }
 }
 
-void ModuleNode::on_configure(const proto::MessageView& msg, bool unicast, bool from_master, std::int64_t now,
-                              HandleResult& r, Out& out) {
+// Read-only, from any station (an operator tool beside a running master): nothing changes, the
+// reply goes to the asker under the bus key, its header cycle echoing the request's token.
+void ModuleNode::on_diagnostics(const proto::MessageView& msg, bool unicast, Out& out) {
+    const auto d = proto::decode_diagnostics_request(msg);
+    if (!d.ok()) return count_decode_error(d.error);
+    const std::uint8_t to = d.value.header.address;
+    if (!unicast && to != proto::kBroadcast && (address_ == proto::kUnconfigured || to != address_)) {
+        ++c_.not_addressed;
+        return;
+    }
+    ReplyFrame* f = out.next(true);
+    if (f == nullptr) {
+        ++c_.replies_dropped;
+        return;
+    }
+    const auto clip = [](std::uint64_t n) { return n > 0xFFFFFFFFull ? 0xFFFFFFFFu : static_cast<std::uint32_t>(n); };
+    proto::DiagnosticsReply v;
+    v.state = wire_state(sm_.state());
+    v.flags = static_cast<std::uint8_t>((owned_ ? proto::kDiagOwned : 0) | (confirmed_ ? proto::kDiagConfirmed : 0));
+    v.session = session_;
+    v.fault_bits = fault_bits_;
+    v.saturation_count = saturation_count();
+    if (owned_) v.owner = owner_;
+    v.watchdog_periods = static_cast<std::uint16_t>(std::min(options_.watchdog_periods, 0xFFFFu));
+    namespace dg = proto::diag;
+    v.counters[dg::frames] = clip(c_.frames);
+    v.counters[dg::crc_errors] = clip(c_.crc_errors);
+    v.counters[dg::decode_errors] = clip(c_.decode_errors);
+    v.counters[dg::wrong_session] = clip(c_.wrong_session);
+    v.counters[dg::stale_cycle] = clip(c_.stale_cycle + c_.cycle_not_newer + c_.cycle_beyond_window);
+    v.counters[dg::foreign_source] = clip(c_.foreign_source + c_.configure_refused_owned);
+    v.counters[dg::auth_refused] = clip(c_.auth_no_tag + c_.auth_wrong_key + c_.auth_bad_tag + c_.auth_no_session +
+                                        c_.auth_unconfirmed + c_.auth_bus_keyed_command + c_.management_not_newer);
+    v.counters[dg::a_replies] = clip(c_.a_replies);
+    v.counters[dg::torques_applied] = clip(c_.torque_commands);
+    v.counters[dg::held_b] = clip(c_.d_with_held_b);
+    v.counters[dg::d_too_old] = clip(c_.d_too_old);
+    v.counters[dg::watchdog_trips] = clip(c_.watchdog_trips);
+    v.counters[dg::limit_trips] = clip(c_.limit_trips);
+    v.counters[dg::hardware_faults] = clip(c_.hardware_faults + c_.hardware_refusals);
+    const auto e = proto::encode_diagnostics_reply(f->bytes, {d.value.header.cycle, session_, header_status(), {}},
+                                                   cfg_.profile, address_, v);
+    if (e.ok()) {
+        f->length = e.length;
+        ++out.n;
+    }
+}
+
+void ModuleNode::on_configure(const proto::MessageView& msg, bool unicast, bool from_master,
+                              std::span<const std::uint8_t> sender, std::int64_t now, HandleResult& r, Out& out) {
     if (!unicast) {  // docs/protocol.md §5.3: CONFIGURE goes to the module's own MAC (or CAN node id)
         ++c_.not_addressed;
         return;
@@ -303,6 +353,8 @@ void ModuleNode::on_configure(const proto::MessageView& msg, bool unicast, bool 
     address_ = v.address;
     session_ = v.session;
     owned_ = true;
+    owner_ = {};
+    std::copy_n(sender.begin(), std::min(sender.size(), owner_.size()), owner_.begin());
     cycle_known_ = false;  // a new configuration starts its own count
     if (options_.auth) {  // docs/protocol.md §3.7: a fresh nonce of ours for every session
         const proto::Nonce master = proto::nonce_of(msg);

@@ -60,7 +60,9 @@ KeyRole key_role(const Header& h) noexcept {
         case MsgType::discovery_reply:
         case MsgType::descriptor_read_request:
         case MsgType::descriptor_read_reply:
-        case MsgType::configure: break;
+        case MsgType::configure:
+        case MsgType::diagnostics_request:
+        case MsgType::diagnostics_reply: break;
     }
     return KeyRole::bus;
 }

@@ -15,9 +15,11 @@ CanFunction can_function(MsgType t) {
         case MsgType::c_reply: return CanFunction::c_reply;
         case MsgType::discovery_request:
         case MsgType::descriptor_read_request:
-        case MsgType::configure: return CanFunction::mgmt_request;
+        case MsgType::configure:
+        case MsgType::diagnostics_request: return CanFunction::mgmt_request;
         case MsgType::discovery_reply:
-        case MsgType::descriptor_read_reply: return CanFunction::mgmt_reply;
+        case MsgType::descriptor_read_reply:
+        case MsgType::diagnostics_reply: return CanFunction::mgmt_reply;
     }
     return CanFunction::mgmt_request;
 }

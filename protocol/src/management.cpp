@@ -16,6 +16,25 @@ std::string fault_text(std::uint32_t bits) {
     return support::bit_names(bits, names);
 }
 
+const char* diagnostic_counter_name(std::size_t i) noexcept {
+    static constexpr const char* names[diag::count] = {
+        "frames",         "crc_errors",      "decode_errors", "wrong_session",  "stale_cycle",
+        "foreign_source", "auth_refused",    "a_replies",     "torques_applied", "held_b",
+        "d_too_old",      "watchdog_trips",  "limit_trips",   "hardware_faults"};
+    return i < diag::count ? names[i] : "?";
+}
+
+const char* to_string(ModuleState s) noexcept {
+    switch (s) {
+        case ModuleState::unconfigured: return "unconfigured";
+        case ModuleState::configured: return "configured";
+        case ModuleState::enabled: return "enabled";
+        case ModuleState::stopped: return "stopped";
+        case ModuleState::fault: return "fault";
+    }
+    return "?";
+}
+
 namespace {
 
 using detail::Reader;
@@ -27,6 +46,8 @@ constexpr std::size_t kDescriptorReplyFixed = 10;
 constexpr std::size_t kConfigureBytes = 72;
 constexpr std::size_t kStateCommandBytes = 1;
 constexpr std::size_t kStatusReportBytes = 12;
+constexpr std::size_t kDiagnosticsFixed = 20;
+constexpr std::size_t kDiagnosticsReplyBytes = kDiagnosticsFixed + 4 * diag::count;
 
 template <class Body>
 Encoded encode_mgmt(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile, MsgType type,
@@ -250,6 +271,53 @@ Decoded<Management<StatusReport>> decode_status_report(const MessageView& msg) {
 }
 Decoded<Management<StatusReport>> decode_status_report(std::span<const std::uint8_t> msg) {
     return from_bytes<StatusReport>(msg, &decode_status_report);
+}
+
+Encoded encode_diagnostics_request(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
+                                   std::uint8_t address) {
+    return encode_mgmt(out, ctx, profile, MsgType::diagnostics_request, address, 0, [](Writer&) {});
+}
+Decoded<Management<Empty>> decode_diagnostics_request(const MessageView& msg) {
+    return decode_mgmt<Empty>(msg, MsgType::diagnostics_request, 0, false, [](Reader&, Empty&) { return Error::ok; });
+}
+Decoded<Management<Empty>> decode_diagnostics_request(std::span<const std::uint8_t> msg) {
+    return from_bytes<Empty>(msg, &decode_diagnostics_request);
+}
+
+Encoded encode_diagnostics_reply(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
+                                 std::uint8_t address, const DiagnosticsReply& v) {
+    if (!state_valid(static_cast<std::uint8_t>(v.state)) || (v.flags & ~(kDiagOwned | kDiagConfirmed)) != 0)
+        return {0, 0, Error::bad_field};
+    return encode_mgmt(out, ctx, profile, MsgType::diagnostics_reply, address, kDiagnosticsReplyBytes,
+                       [&](Writer& w) {
+        w.u8(static_cast<std::uint8_t>(v.state));
+        w.u8(v.flags);
+        w.u16(v.session);
+        w.u32(v.fault_bits);
+        w.u32(v.saturation_count);
+        w.bytes(v.owner);
+        w.u16(v.watchdog_periods);
+        for (const std::uint32_t c : v.counters) w.u32(c);
+    });
+}
+Decoded<Management<DiagnosticsReply>> decode_diagnostics_reply(const MessageView& msg) {
+    return decode_mgmt<DiagnosticsReply>(msg, MsgType::diagnostics_reply, kDiagnosticsReplyBytes, false,
+                                         [](Reader& r, DiagnosticsReply& v) {
+        const std::uint8_t s = r.u8();
+        v.flags = r.u8();
+        v.session = r.u16();
+        v.fault_bits = r.u32();
+        v.saturation_count = r.u32();
+        std::memcpy(v.owner.data(), r.bytes(6).data(), 6);
+        v.watchdog_periods = r.u16();
+        for (std::uint32_t& c : v.counters) c = r.u32();
+        if (!state_valid(s) || (v.flags & ~(kDiagOwned | kDiagConfirmed)) != 0) return Error::bad_field;
+        v.state = static_cast<ModuleState>(s);
+        return Error::ok;
+    });
+}
+Decoded<Management<DiagnosticsReply>> decode_diagnostics_reply(std::span<const std::uint8_t> msg) {
+    return from_bytes<DiagnosticsReply>(msg, &decode_diagnostics_reply);
 }
 
 }  // namespace vdc::proto

@@ -8,7 +8,7 @@
 namespace vdc::proto {
 
 bool is_known_type(std::uint8_t t) {
-    return (t >= 0x01 && t <= 0x05) || (t >= 0x10 && t <= 0x16);
+    return (t >= 0x01 && t <= 0x05) || (t >= 0x10 && t <= 0x18);
 }
 
 Decoded<MessageView> decode_message(std::span<const std::uint8_t> bytes) {

@@ -149,6 +149,15 @@ void management(std::span<const std::uint8_t> m) {
                      a.body.result == b.body.result && a.body.fault_bits == b.body.fault_bits &&
                      a.body.saturation_count == b.body.saturation_count;
           });
+    agree(v, [&] { return decode_diagnostics_request(m); },
+          [](const MessageView& w) { return decode_diagnostics_request(w); },
+          [](const auto& a, const auto& b) { return same(a.header, b.header); });
+    agree(v, [&] { return decode_diagnostics_reply(m); }, [](const MessageView& w) { return decode_diagnostics_reply(w); },
+          [](const auto& a, const auto& b) {
+              return same(a.header, b.header) && a.body.state == b.body.state && a.body.flags == b.body.flags &&
+                     a.body.session == b.body.session && a.body.fault_bits == b.body.fault_bits &&
+                     a.body.owner == b.body.owner && a.body.counters == b.body.counters;
+          });
     const auto r = decode_descriptor_read_reply(m);
     if (r.ok()) check(r.value.body.chunk.size() <= kMaxDescriptorChunk && r.value.body.chunk.data() >= m.data() &&
                       r.value.body.chunk.data() + r.value.body.chunk.size() <= m.data() + m.size());

@@ -1322,3 +1322,59 @@ TEST(ModuleNode, TheDrivesWatchdogIsArmedOnePeriodBehindTheNodes) {
     EXPECT_EQ(r.node->state(), State::fault);
     EXPECT_NE(status_of(r.reply(0)).fault_bits & p::fault::cycle_watchdog, 0u);
 }
+
+// DIAGNOSTICS_REQUEST is read-only and from anyone: asked by another station in the middle of
+// a session, the node answers with its state, session, owner and counters, echoes the token,
+// and nothing of the session changes (the next cycle's torque still acts, no state change).
+TEST(ModuleNode, DiagnosticsAnswerAnyStationAndChangeNothing) {
+    Rig r(ControllerMode::torque, p::Profile::full32, 50);
+    const std::array<std::uint8_t, 6> master_mac{2, 0, 0, 0, 0, 1}, tool_mac{2, 0, 0, 0, 0, 9};
+    ASSERT_EQ(r.send(r.master.discovery()), 1u);
+    ASSERT_EQ(r.node->handle(r.master.configure(1), r.now, true, r.out, true, master_mac).replies, 1u);
+    ASSERT_EQ(r.send(r.master.command(p::StateCommandCode::enable)), 1u);
+    ++r.master.cycle;
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    ASSERT_EQ(r.send(r.master.d_joint_torque(1.5)), 0u);
+    const auto before = r.node->counters();
+
+    std::array<std::uint8_t, 1600> buf{};
+    const Frame ask = take(buf, p::encode_diagnostics_request(buf, {0xABCD1234, 0, 0, {}}, p::Profile::compact16,
+                                                              p::kBroadcast));
+    ASSERT_EQ(r.node->handle(ask, r.now, false, r.out, false, tool_mac).replies, 1u);
+    EXPECT_TRUE(r.out[0].to_sender);
+    const auto d = p::decode_diagnostics_reply(r.reply(0));
+    ASSERT_TRUE(d.ok()) << p::to_string(d.error);
+    EXPECT_EQ(d.value.header.cycle, 0xABCD1234u);
+    EXPECT_EQ(d.value.header.address, 1);
+    EXPECT_EQ(d.value.body.state, p::ModuleState::enabled);
+    EXPECT_EQ(d.value.body.flags, p::kDiagOwned);
+    EXPECT_EQ(d.value.body.session, r.master.session);
+    EXPECT_EQ(d.value.body.owner, master_mac);
+    EXPECT_EQ(d.value.body.watchdog_periods, 50);
+    EXPECT_EQ(d.value.body.fault_bits, 0u);
+    EXPECT_EQ(d.value.body.counters[p::diag::frames], before.frames + 1);  // the request itself counts
+    EXPECT_EQ(d.value.body.counters[p::diag::a_replies], before.a_replies);
+    EXPECT_EQ(d.value.body.counters[p::diag::torques_applied], 1u);
+    EXPECT_EQ(r.node->state(), State::enabled);
+    EXPECT_EQ(r.node->counters().foreign_source, 0u);
+    // The session goes on as before.
+    ++r.master.cycle;
+    ASSERT_EQ(r.send(r.master.a_request()), 1u);
+    ASSERT_EQ(r.send(r.master.d_joint_torque(-2.0)), 0u);
+    EXPECT_EQ(r.joint.commands, 2);
+    EXPECT_FLOAT_EQ(r.joint.torque, -2.0f);
+
+    // Addressed to another module: not answered.
+    const Frame other = take(buf, p::encode_diagnostics_request(buf, {1, 0, 0, {}}, p::Profile::compact16, 7));
+    EXPECT_EQ(r.node->handle(other, r.now, false, r.out, false, tool_mac).replies, 0u);
+    // After the watchdog ends the session: not owned any more, the fault named.
+    ASSERT_EQ(r.node->tick(r.now + 100'000'000, r.out), 1u);
+    ASSERT_EQ(r.node->handle(ask, r.now + 100'000'000, true, r.out, false, tool_mac).replies, 1u);
+    const auto f = p::decode_diagnostics_reply(r.reply(0));
+    ASSERT_TRUE(f.ok());
+    EXPECT_EQ(f.value.body.state, p::ModuleState::fault);
+    EXPECT_EQ(f.value.body.flags, 0);
+    EXPECT_EQ(f.value.body.owner, (std::array<std::uint8_t, 6>{}));
+    EXPECT_EQ(f.value.body.fault_bits, p::fault::cycle_watchdog);
+    EXPECT_EQ(f.value.body.counters[p::diag::watchdog_trips], 1u);
+}

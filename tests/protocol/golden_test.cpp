@@ -234,6 +234,19 @@ std::map<std::string, Bytes> encoded() {
         StatusReport s{ModuleState::fault, ReportReason::fault_raised, ReportResult::accepted, fault::over_temperature, 3};
         return encode_status_report(o, {1000, 0x1234, 4 | kStatusFault}, Profile::compact16, 2, s);
     });
+    m["diagnostics_reply"] = run([&](auto o) {
+        DiagnosticsReply d;
+        d.state = ModuleState::enabled;
+        d.flags = kDiagOwned;
+        d.session = 0x1234;
+        d.saturation_count = 3;
+        d.owner = kMasterMac;
+        d.watchdog_periods = 50;
+        d.counters[diag::frames] = 4000;
+        d.counters[diag::a_replies] = 1000;
+        d.counters[diag::torques_applied] = 999;
+        return encode_diagnostics_reply(o, {0x00C0FFEE, 0x1234, 2}, Profile::compact16, 2, d);
+    });
     {
         Bytes f(1514);
         const Encoded e = encode_a_request(std::span(f).subspan(kEthHeaderBytes), c16, kMaster, 1, 2);
@@ -351,6 +364,13 @@ TEST(Golden, DocumentBytesDecodeAsTheDocumentSays) {
     const auto st = decode_status_report(h.at("status_report"));
     ASSERT_TRUE(st.ok());
     EXPECT_EQ(st.value.body.fault_bits, fault::over_temperature);
+    const auto dg = decode_diagnostics_reply(h.at("diagnostics_reply"));
+    ASSERT_TRUE(dg.ok());
+    EXPECT_EQ(dg.value.header.cycle, 0x00C0FFEEu);  // the request's token, echoed
+    EXPECT_EQ(dg.value.body.state, ModuleState::enabled);
+    EXPECT_EQ(dg.value.body.owner, kMasterMac);
+    EXPECT_EQ(dg.value.body.counters[diag::frames], 4000u);
+    EXPECT_EQ(dg.value.body.counters[diag::hardware_faults], 0u);
 
     const Bytes& eth = h.at("eth_a_request");
     const auto eh = parse_eth_header(eth, 0x88B5);

@@ -3,6 +3,7 @@
 #include <array>
 #include <cstring>
 
+#include "vdcbus/protocol/crc32c.hpp"
 #include "vdcbus/protocol/management.hpp"
 
 using namespace vdc::proto;
@@ -126,6 +127,62 @@ TEST(Management, StateCommandAndStatusReport) {
     EXPECT_EQ(d.value.header.status & kStatusFault, kStatusFault);
     s.state = static_cast<ModuleState>(9);
     EXPECT_EQ(encode_status_report(buf, {}, Profile::compact16, 3, s).error, Error::bad_field);
+}
+
+// DIAGNOSTICS: the request is empty and carries the asker's token in `cycle`; the reply's
+// fixed layout round-trips every field, and a state or flag outside the defined ones is refused
+// both ways (a newer module's extra flag must not be read as something it is not).
+TEST(Management, DiagnosticsRoundTripAndRefuseUndefinedValues) {
+    using namespace vdc::proto;
+    std::array<std::uint8_t, 256> buf{};
+    Encoded e = encode_diagnostics_request(buf, {0xBEEF, 0, 1}, Profile::compact16, kBroadcast);
+    ASSERT_TRUE(e.ok());
+    EXPECT_EQ(e.length, message_length(0));
+    const auto q = decode_diagnostics_request(std::span(buf).first(e.length));
+    ASSERT_TRUE(q.ok());
+    EXPECT_EQ(q.value.header.cycle, 0xBEEFu);
+    EXPECT_EQ(q.value.header.address, kBroadcast);
+
+    DiagnosticsReply r;
+    r.state = ModuleState::fault;
+    r.flags = kDiagOwned | kDiagConfirmed;
+    r.session = 0x4321;
+    r.fault_bits = fault::cycle_watchdog | fault::position_limit;
+    r.saturation_count = 5;
+    r.owner = {2, 0x76, 0x64, 0x63, 0, 9};
+    r.watchdog_periods = 50;
+    for (std::size_t i = 0; i < diag::count; ++i) r.counters[i] = 0xFFFFFF00u + static_cast<std::uint32_t>(i);
+    e = encode_diagnostics_reply(buf, {0xBEEF, 0x4321, 4 | kStatusFault}, Profile::full32, 7, r);
+    ASSERT_TRUE(e.ok());
+    EXPECT_EQ(e.length, message_length(20 + 4 * diag::count));
+    const auto d = decode_diagnostics_reply(std::span(buf).first(e.length));
+    ASSERT_TRUE(d.ok());
+    EXPECT_EQ(d.value.header.address, 7);
+    EXPECT_EQ(d.value.body.state, ModuleState::fault);
+    EXPECT_EQ(d.value.body.flags, kDiagOwned | kDiagConfirmed);
+    EXPECT_EQ(d.value.body.session, 0x4321);
+    EXPECT_EQ(d.value.body.fault_bits, fault::cycle_watchdog | fault::position_limit);
+    EXPECT_EQ(d.value.body.saturation_count, 5u);
+    EXPECT_EQ(d.value.body.owner, r.owner);
+    EXPECT_EQ(d.value.body.watchdog_periods, 50);
+    EXPECT_EQ(d.value.body.counters, r.counters);
+    EXPECT_STREQ(diagnostic_counter_name(diag::frames), "frames");
+    EXPECT_STREQ(diagnostic_counter_name(diag::hardware_faults), "hardware_faults");
+    EXPECT_STREQ(to_string(ModuleState::stopped), "stopped");
+
+    r.flags = 0x04;
+    EXPECT_EQ(encode_diagnostics_reply(buf, {}, Profile::compact16, 7, r).error, Error::bad_field);
+    r.flags = 0;
+    r.state = static_cast<ModuleState>(5);
+    EXPECT_EQ(encode_diagnostics_reply(buf, {}, Profile::compact16, 7, r).error, Error::bad_field);
+    // The same refusal on the receiving side: patch the state byte of a valid reply, fix its CRC.
+    r.state = ModuleState::enabled;
+    e = encode_diagnostics_reply(buf, {}, Profile::compact16, 7, r);
+    ASSERT_TRUE(e.ok());
+    buf[kHeaderBytes] = 5;
+    const std::uint32_t crc = crc32c(std::span(buf).first(e.length - kCrcBytes));
+    for (int i = 0; i < 4; ++i) buf[e.length - 4 + i] = static_cast<std::uint8_t>(crc >> (24 - 8 * i));
+    EXPECT_EQ(decode_diagnostics_reply(std::span(buf).first(e.length)).error, Error::bad_field);
 }
 
 // The master's stop message and the daemon's log name fault bits with this: each bit by its

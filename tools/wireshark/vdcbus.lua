@@ -48,7 +48,7 @@ local type_names = {
     [0x01] = "A_REQUEST", [0x02] = "A_REPLY", [0x03] = "B", [0x04] = "C_REPLY", [0x05] = "D",
     [0x10] = "DISCOVERY_REQUEST", [0x11] = "DISCOVERY_REPLY", [0x12] = "DESCRIPTOR_READ_REQUEST",
     [0x13] = "DESCRIPTOR_READ_REPLY", [0x14] = "CONFIGURE", [0x15] = "STATE_COMMAND",
-    [0x16] = "STATUS_REPORT",
+    [0x16] = "STATUS_REPORT", [0x17] = "DIAGNOSTICS_REQUEST", [0x18] = "DIAGNOSTICS_REPLY",
 }
 local profile_names = { [0] = "compact16", [1] = "full32" }
 local module_state_names = { [0] = "unconfigured", [1] = "configured", [2] = "enabled", [3] = "stopped", [4] = "fault" }
@@ -154,6 +154,17 @@ f("result", ProtoField.uint8("vdcbus.report.result", "Result", base.DEC, result_
 f("reserved", ProtoField.uint8("vdcbus.report.reserved", "Reserved"))
 f("fault_bits", ProtoField.uint32("vdcbus.report.fault_bits", "Fault bits", base.HEX))
 f("sat_count", ProtoField.uint32("vdcbus.report.saturation_count", "Saturation count"))
+-- DIAGNOSTICS_REPLY (docs/protocol.md 5.6): counters in wire order.
+local diag_counter_names = { "frames", "crc_errors", "decode_errors", "wrong_session", "stale_cycle",
+    "foreign_source", "auth_refused", "a_replies", "torques_applied", "held_b", "d_too_old",
+    "watchdog_trips", "limit_trips", "hardware_faults" }
+f("diag_flags", ProtoField.uint8("vdcbus.diag.flags", "Flags", base.HEX))
+f("diag_owned", ProtoField.bool("vdcbus.diag.owned", "Owned by a session", 8, nil, 0x01))
+f("diag_confirmed", ProtoField.bool("vdcbus.diag.confirmed", "Session confirmed", 8, nil, 0x02))
+f("diag_session", ProtoField.uint16("vdcbus.diag.session", "Session", base.HEX))
+f("diag_owner", ProtoField.bytes("vdcbus.diag.owner", "Owner station"))
+f("diag_watchdog", ProtoField.uint16("vdcbus.diag.watchdog_periods", "Watchdog periods"))
+for _, n in ipairs(diag_counter_names) do f("diag_" .. n, ProtoField.uint32("vdcbus.diag." .. n, n)) end
 
 local field_list = {}
 for _, v in pairs(F) do field_list[#field_list + 1] = v end
@@ -317,6 +328,17 @@ local function dissect_management(tree, buf, p0, plen, mtype)
         local e = need(12); if e then return e end
         tree:add(F.mstate, buf(p0, 1)); tree:add(F.reason, buf(p0 + 1, 1)); tree:add(F.result, buf(p0 + 2, 1))
         tree:add(F.reserved, buf(p0 + 3, 1)); tree:add(F.fault_bits, buf(p0 + 4, 4)); tree:add(F.sat_count, buf(p0 + 8, 4))
+    elseif mtype == 0x17 then
+        return need(0)
+    elseif mtype == 0x18 then
+        local e = need(20 + 4 * #diag_counter_names); if e then return e end
+        tree:add(F.mstate, buf(p0, 1))
+        local fl = tree:add(F.diag_flags, buf(p0 + 1, 1))
+        fl:add(F.diag_owned, buf(p0 + 1, 1)); fl:add(F.diag_confirmed, buf(p0 + 1, 1))
+        tree:add(F.diag_session, buf(p0 + 2, 2)); tree:add(F.fault_bits, buf(p0 + 4, 4))
+        tree:add(F.sat_count, buf(p0 + 8, 4)); tree:add(F.diag_owner, buf(p0 + 12, 6))
+        tree:add(F.diag_watchdog, buf(p0 + 18, 2))
+        for i, n in ipairs(diag_counter_names) do tree:add(F["diag_" .. n], buf(p0 + 20 + (i - 1) * 4, 4)) end
     end
     return nil
 end
@@ -324,7 +346,7 @@ end
 -- The CAN identifier a message goes out on (docs/protocol.md 6.2), or nil and why not.
 local can_function_of = {
     [0x15] = 0, [0x16] = 1, [0x05] = 2, [0x03] = 3, [0x01] = 4, [0x02] = 5, [0x04] = 6,
-    [0x10] = 7, [0x12] = 7, [0x14] = 7, [0x11] = 8, [0x13] = 8,
+    [0x10] = 7, [0x12] = 7, [0x14] = 7, [0x17] = 7, [0x11] = 8, [0x13] = 8, [0x18] = 8,
 }
 local function can_id_for_message(buf, mtype, address, plen)
     if (mtype == 0x03 or mtype == 0x05) and plen >= 2 then

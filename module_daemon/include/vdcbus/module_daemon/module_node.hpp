@@ -235,8 +235,9 @@ private:
     void tag_replies(Out& out) noexcept;
     void note_auth(AuthNotice what, std::uint64_t count, std::int64_t now) noexcept;
     void on_descriptor_read(const proto::MessageView& msg, bool unicast, Out& out);
-    void on_configure(const proto::MessageView& msg, bool unicast, bool from_master, std::int64_t now,
-                      HandleResult& r, Out& out);
+    void on_diagnostics(const proto::MessageView& msg, bool unicast, Out& out);
+    void on_configure(const proto::MessageView& msg, bool unicast, bool from_master,
+                      std::span<const std::uint8_t> sender, std::int64_t now, HandleResult& r, Out& out);
     void on_state_command(const proto::MessageView& msg, bool unicast, std::int64_t now, Out& out);
     void on_a_request(const proto::MessageView& msg, std::int64_t now, Out& out);
     void on_b(const proto::MessageView& msg, std::int64_t now, Out& out);
@@ -288,6 +289,7 @@ private:
     // Ownership: the session of the accepted CONFIGURE owns the node until its watchdog trips
     // or its master STOPs or RESETs it; only then may another station CONFIGURE.
     bool owned_ = false;
+    std::array<std::uint8_t, 6> owner_{};  // the owning master's station bytes (DIAGNOSTICS_REPLY)
     // Freshness: the last accepted A cycle of this configuration (none yet: any cycle starts it).
     bool cycle_known_ = false;
     // Session keys (with NodeOptions::auth): derived at each accepted CONFIGURE from the

@@ -77,6 +77,44 @@ struct StatusReport {
     std::uint32_t saturation_count = 0;
 };
 
+// DIAGNOSTICS_REPLY (docs/protocol.md §5.6): what an operator tool reads of a module without
+// changing anything: its state, faults, owner and counters. Counters saturate at 2^32 − 1.
+namespace diag {
+enum Counter : std::size_t {
+    frames,            // messages received
+    crc_errors,        // CRC-32C failed
+    decode_errors,     // any other decode failure
+    wrong_session,     // session id not the configured one
+    stale_cycle,       // B/D not of the current cycle, repeats, A requests not newer or too far ahead
+    foreign_source,    // commands from a station that does not own the session, CONFIGURE refused
+    auth_refused,      // frames refused by the tag check, every reason
+    a_replies,         // cycles answered
+    torques_applied,   // D frames that commanded the joint
+    held_b,            // D applied with the last B's Step 4 (this cycle's B lost)
+    d_too_old,         // D frames dropped for age
+    watchdog_trips,    // no valid D within the watchdog's periods
+    limit_trips,       // position or velocity limit
+    hardware_faults,   // the joint reported a fault or refused a command
+    count
+};
+}  // namespace diag
+// The counters' names, in wire order ("frames", "crc_errors", ...).
+const char* diagnostic_counter_name(std::size_t i) noexcept;
+constexpr std::uint8_t kDiagOwned = 0x01;      // a session is configured (`session`, `owner` are its)
+constexpr std::uint8_t kDiagConfirmed = 0x02;  // with keyed tags: the session's master confirmed it
+
+struct DiagnosticsReply {
+    ModuleState state = ModuleState::unconfigured;
+    std::uint8_t flags = 0;    // kDiagOwned | kDiagConfirmed
+    std::uint16_t session = 0;  // 0: none
+    std::uint32_t fault_bits = 0;
+    std::uint32_t saturation_count = 0;
+    // The owning master's station: its MAC on Ethernet; on CAN one station byte then zeros.
+    std::array<std::uint8_t, 6> owner{};
+    std::uint16_t watchdog_periods = 0;
+    std::array<std::uint32_t, diag::count> counters{};
+};
+
 // A management message decoded with its header (address, cycle, session, status).
 template <class T>
 struct Management {
@@ -116,6 +154,19 @@ Encoded encode_status_report(std::span<std::uint8_t> out, const MessageContext& 
                              std::uint8_t address, const StatusReport& v);
 Decoded<Management<StatusReport>> decode_status_report(const MessageView& msg);
 Decoded<Management<StatusReport>> decode_status_report(std::span<const std::uint8_t> msg);
+// DIAGNOSTICS_REQUEST: address = one module or kBroadcast, no payload; the header `cycle` is the
+// requester's token, echoed by the reply.
+Encoded encode_diagnostics_request(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
+                                   std::uint8_t address);
+Decoded<Management<Empty>> decode_diagnostics_request(const MessageView& msg);
+Decoded<Management<Empty>> decode_diagnostics_request(std::span<const std::uint8_t> msg);
+Encoded encode_diagnostics_reply(std::span<std::uint8_t> out, const MessageContext& ctx, Profile profile,
+                                 std::uint8_t address, const DiagnosticsReply& v);
+Decoded<Management<DiagnosticsReply>> decode_diagnostics_reply(const MessageView& msg);
+Decoded<Management<DiagnosticsReply>> decode_diagnostics_reply(std::span<const std::uint8_t> msg);
+
+// "unconfigured", "configured", "enabled", "stopped", "fault".
+const char* to_string(ModuleState s) noexcept;
 
 // Copy a C string into a fixed NUL-padded field (truncating) and read one back as a view.
 template <std::size_t N>

@@ -30,6 +30,8 @@ enum class MsgType : std::uint8_t {
     configure = 0x14,
     state_command = 0x15,
     status_report = 0x16,
+    diagnostics_request = 0x17,
+    diagnostics_reply = 0x18,
 };
 bool is_known_type(std::uint8_t t);
 
