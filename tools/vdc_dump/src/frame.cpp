@@ -1,5 +1,7 @@
 #include "frame.hpp"
 
+#include "type_names.hpp"
+
 #include <array>
 
 namespace vdc::dump {
@@ -111,16 +113,8 @@ void decode_management(DecodedFrame& f, const proto::MessageView& msg) {
 }  // namespace
 
 bool from_master(MsgType t) {
-    switch (t) {
-        case MsgType::a_request:
-        case MsgType::b:
-        case MsgType::d:
-        case MsgType::discovery_request:
-        case MsgType::descriptor_read_request:
-        case MsgType::configure:
-        case MsgType::state_command: return true;
-        default: return false;
-    }
+    const auto e = find_type(t);
+    return e && e->from_master;
 }
 
 const char* tag_verdict_name(TagVerdict v) {
@@ -201,21 +195,8 @@ DecodedFrame decode_frame(std::span<const std::uint8_t> bytes, std::size_t wire_
 }
 
 const char* type_name(MsgType t) {
-    switch (t) {
-        case MsgType::a_request: return "A_REQUEST";
-        case MsgType::a_reply: return "A_REPLY";
-        case MsgType::b: return "B";
-        case MsgType::c_reply: return "C_REPLY";
-        case MsgType::d: return "D";
-        case MsgType::discovery_request: return "DISCOVERY_REQUEST";
-        case MsgType::discovery_reply: return "DISCOVERY_REPLY";
-        case MsgType::descriptor_read_request: return "DESCRIPTOR_READ_REQUEST";
-        case MsgType::descriptor_read_reply: return "DESCRIPTOR_READ_REPLY";
-        case MsgType::configure: return "CONFIGURE";
-        case MsgType::state_command: return "STATE_COMMAND";
-        case MsgType::status_report: return "STATUS_REPORT";
-    }
-    return "UNKNOWN";
+    const auto e = find_type(t);
+    return e ? e->name : "UNKNOWN";
 }
 
 const char* state_name(unsigned state, bool master_frame) {

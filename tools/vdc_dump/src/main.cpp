@@ -17,10 +17,13 @@
 
 #include "can_link.hpp"
 #include "candump.hpp"
+#include "display_filter.hpp"
 #include "frame.hpp"
 #include "output.hpp"
 #include "summary.hpp"
 #include "tag_check.hpp"
+#include "time_format.hpp"
+#include "type_names.hpp"
 #include "vdcbus/robot/key_file.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 #include "vdcbus/support/command_line.hpp"
@@ -117,7 +120,29 @@ int main(int argc, char** argv) {
                    "sender's, an earlier session's, or another key); tag no key (session-keyed, and its session's "
                    "CONFIGURE is not in the capture); untagged. --summary counts them. Without it a tag is shown "
                    "with its key id, nonce and role as unchecked");
-    app.add_flag("--summary", summary, "rebuild the cycles and print timing and error statistics instead of messages");
+    auto* summary_opt =
+        app.add_flag("--summary", summary, "rebuild the cycles and print timing and error statistics instead of messages");
+    std::string type_list, time_text = "epoch";
+    std::vector<unsigned> addresses;
+    auto* type_opt = app.add_option("--type", type_list,
+                                    "show only these message types: a comma-separated list of " +
+                                        vdc::dump::type_option_names() +
+                                        " (master: the types the master sends, module: those a module sends)");
+    auto* address_opt =
+        app.add_option("--address", addresses,
+                       "show only messages that concern these modules (comma-separated or repeated, 0-255): the "
+                       "header address (a master message's destination, a module message's sender) or, in "
+                       "A_REQUEST/B/D, a package for the module (only those packages are printed)")
+            ->delimiter(',')
+            ->check(CLI::Range(0u, 255u));
+    type_opt->excludes(summary_opt);
+    address_opt->excludes(summary_opt);
+    app.add_option("--time", time_text,
+                   "time stamp of each text line, as tcpdump's -t family: none (-t), epoch (seconds since the epoch, "
+                   "-tt), absolute (UTC date and time, -tttt), delta (since the previous line, -ttt), relative (since "
+                   "the first record, -ttttt). JSON's \"ts\" is always epoch")
+        ->check(CLI::IsMember({"none", "epoch", "absolute", "delta", "relative"}))
+        ->capture_default_str();
     vdc::dump::CycleTracker::Deadlines deadlines;
     app.add_option("--a-deadline-us", deadlines.a_us,
                    "--summary: the master's A reply deadline after its wake-up, us (vdc-master --a-deadline x "
@@ -142,6 +167,16 @@ int main(int argc, char** argv) {
     if (const auto rc = vdc::support::parse_command_line(app, argc, argv)) return *rc;
     vdc::support::make_program_logger("vdc-dump");
     const bool json = json_opt->count() > 0;
+    vdc::dump::DisplayFilter filter;
+    if (type_opt->count()) {
+        try {
+            filter.types = vdc::dump::parse_type_list(type_list);
+        } catch (const std::exception& e) {
+            return fail(std::string("--type: ") + e.what());
+        }
+    }
+    for (const unsigned a : addresses) filter.addresses.insert(static_cast<std::uint8_t>(a));
+    vdc::dump::TimeFormat times(*vdc::dump::parse_time_mode(time_text));
     if (iface.empty() && rfile.empty() && cfile.empty()) return fail("give -i INTERFACE, -r FILE or --candump LOG (see --help)");
 
     vdc::proto::ProtocolConfig cfg;
@@ -256,13 +291,15 @@ int main(int argc, char** argv) {
         tags.check(f);
         if (summary) {
             tracker.add(f);
+        } else if (!filter.keep(f)) {
+            return;
         } else if (json) {
             // Other EtherTypes and other CAN frames are left out of JSON (shown in text).
             const bool other = f.link == vdc::dump::Link::can ? f.can.event == vdc::dump::CanEvent::not_vdc
                                                               : (f.ethernet_ok && !f.is_vdc);
             if (!other) jout << vdc::support::json_line(vdc::dump::frame_json(f)) << '\n';
         } else {
-            std::cout << vdc::dump::frame_text(f) << '\n';
+            std::cout << vdc::dump::frame_text(f, times.stamp(f.timestamp_ns)) << '\n';
         }
     };
     auto take_can = [&](const vdc::dump::CanRecord& r) {
@@ -286,6 +323,7 @@ int main(int argc, char** argv) {
             ++n;
             tracker.record();
             last_ts = r.timestamp_ns;
+            times.record(r.timestamp_ns);
             if (dumper) {
                 const std::vector<std::uint8_t> rec = vdc::dump::socketcan_record(r);
                 pcap_pkthdr ph{};
@@ -314,6 +352,7 @@ int main(int argc, char** argv) {
         const std::int64_t ts = static_cast<std::int64_t>(hdr->ts.tv_sec) * 1000000000 +
                                 static_cast<std::int64_t>(hdr->ts.tv_usec) * (nano ? 1 : 1000);
         last_ts = ts;
+        times.record(ts);
         if (link.source == Source::ethernet) {
             auto f = vdc::dump::decode_frame({data, hdr->caplen}, hdr->len, ts, cfg.ethertype, cfg.scales);
             emit(f);
@@ -330,7 +369,10 @@ int main(int argc, char** argv) {
                 o.captured = hdr->caplen;
                 o.wire_length = hdr->len;
                 o.can.event = vdc::dump::CanEvent::not_vdc;
-                if (!summary && !json) std::cout << vdc::dump::timestamp_text(ts) << " not a CAN frame: " << why << '\n';
+                if (!summary && !json && !filter.active()) {
+                    const std::string stamp = times.stamp(ts);
+                    std::cout << stamp << (stamp.empty() ? "" : " ") << "not a CAN frame: " << why << '\n';
+                }
                 else if (summary) tracker.add(o);
             }
         }

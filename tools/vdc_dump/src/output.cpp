@@ -159,6 +159,53 @@ const char* command_name(proto::StateCommandCode c) {
     return "unknown";
 }
 
+const char* reason_name(proto::ReportReason r) {
+    switch (r) {
+        case proto::ReportReason::configure_reply: return "configure_reply";
+        case proto::ReportReason::state_command_reply: return "state_command_reply";
+        case proto::ReportReason::fault_raised: return "fault_raised";
+        case proto::ReportReason::fault_cleared: return "fault_cleared";
+    }
+    return "unknown";
+}
+
+const char* result_name(proto::ReportResult r) {
+    switch (r) {
+        case proto::ReportResult::accepted: return "accepted";
+        case proto::ReportResult::rejected_invalid: return "rejected_invalid";
+        case proto::ReportResult::rejected_state: return "rejected_state";
+    }
+    return "unknown";
+}
+
+// DISCOVERY_REPLY's profile bits: "compact16,full32"; unknown bits as "bitN".
+std::string profiles_text(std::uint8_t bits) {
+    std::string s;
+    for (int b = 0; b < 8; ++b) {
+        if (!(bits & (1u << b))) continue;
+        if (!s.empty()) s += ",";
+        s += (1u << b) == proto::kProfileCompact16Bit ? std::string("compact16")
+             : (1u << b) == proto::kProfileFull32Bit  ? std::string("full32")
+                                                      : "bit" + std::to_string(b);
+    }
+    return s.empty() ? "none" : s;
+}
+
+std::string text_field(const char* data, std::size_t n) {
+    std::string s = "\"";
+    for (std::size_t i = 0; i < n; ++i) {
+        const unsigned char c = static_cast<unsigned char>(data[i]);
+        if (c < 0x20 || c == 0x7f || c == '"' || c == '\\') {
+            char e[8];
+            std::snprintf(e, sizeof e, "\\x%02x", c);
+            s += e;
+        } else {
+            s += static_cast<char>(c);
+        }
+    }
+    return s + "\"";
+}
+
 ordered_json scales_json(const proto::WireScales& w) {
     return ordered_json{{"position_rad", w.position},           {"joint_velocity_rad_s", w.joint_velocity},
                         {"linear_velocity_m_s", w.linear_velocity}, {"angular_velocity_rad_s", w.angular_velocity},
@@ -184,6 +231,7 @@ ordered_json management_json(const DecodedFrame& f) {
         }
         j["descriptor_hash"] = h;
         j["profiles"] = d.profiles;
+        j["profile_names"] = profiles_text(d.profiles);
         j["state"] = state_name(static_cast<unsigned>(d.state), false);
     }
     if (f.descriptor_read_request) {
@@ -206,11 +254,63 @@ ordered_json management_json(const DecodedFrame& f) {
     if (f.status_report) {
         j["state"] = state_name(static_cast<unsigned>(f.status_report->state), false);
         j["reason"] = static_cast<int>(f.status_report->reason);
+        j["reason_name"] = reason_name(f.status_report->reason);
         j["result"] = static_cast<int>(f.status_report->result);
+        j["result_name"] = result_name(f.status_report->result);
         j["fault_bits"] = f.status_report->fault_bits;
+        j["faults"] = proto::fault_text(f.status_report->fault_bits);
         j["saturation_count"] = f.status_report->saturation_count;
     }
     return j;
+}
+
+// The management body for people: " name \"m1\" serial ... state unconfigured" ("" if none).
+std::string management_text(const DecodedFrame& f) {
+    char b[512];
+    if (f.discovery_reply) {
+        const auto& d = *f.discovery_reply;
+        std::string hash;
+        for (std::size_t i = 0; i < 4; ++i) {
+            char c[3];
+            std::snprintf(c, sizeof c, "%02x", d.descriptor_hash[i]);
+            hash += c;
+        }
+        std::snprintf(b, sizeof b, " firmware %u.%u.%u descriptor %u bytes hash %s... profiles %s state %s",
+                      d.firmware_major, d.firmware_minor, d.firmware_patch, d.descriptor_length, hash.c_str(),
+                      profiles_text(d.profiles).c_str(), state_name(static_cast<unsigned>(d.state), false));
+        return " name " + text_field(d.name.data(), proto::fixed_text_length(d.name)) + " serial " +
+               text_field(d.serial.data(), proto::fixed_text_length(d.serial)) + b;
+    }
+    if (f.descriptor_read_request) {
+        std::snprintf(b, sizeof b, " offset %u length %u", f.descriptor_read_request->offset,
+                      f.descriptor_read_request->length);
+        return b;
+    }
+    if (f.descriptor_read_reply) {
+        std::snprintf(b, sizeof b, " offset %u length %zu of %u", f.descriptor_read_reply->offset, f.chunk_text.size(),
+                      f.descriptor_read_reply->total_length);
+        return b;
+    }
+    if (f.configure) {
+        const proto::Configure& c = *f.configure;
+        const proto::WireScales& w = c.scales;
+        std::snprintf(b, sizeof b,
+                      " address %u profile %s session 0x%04x rate %u Hz scales q %.6g rad, qdot %.6g rad/s, v %.6g m/s, "
+                      "w %.6g rad/s, g %.6g m/s^2, f %.6g N, m %.6g N*m, D %.6g N*m",
+                      c.address, std::string(proto::to_string(c.profile)).c_str(), c.session, c.cycle_rate_hz,
+                      w.position, w.joint_velocity, w.linear_velocity, w.angular_velocity, w.gravity, w.force, w.moment,
+                      w.torque);
+        return b;
+    }
+    if (f.state_command) return std::string(" command ") + command_name(*f.state_command);
+    if (f.status_report) {
+        const proto::StatusReport& r = *f.status_report;
+        std::snprintf(b, sizeof b, " state %s reason %s result %s faults %s saturations %u",
+                      state_name(static_cast<unsigned>(r.state), false), reason_name(r.reason), result_name(r.result),
+                      proto::fault_text(r.fault_bits).c_str(), r.saturation_count);
+        return b;
+    }
+    return "";
 }
 
 template <class Bytes>
@@ -337,9 +437,17 @@ ordered_json frame_json(const DecodedFrame& f) {
     return j;
 }
 
-std::string frame_text(const DecodedFrame& f) {
+std::string frame_text(const DecodedFrame& f) { return frame_text(f, timestamp(f.timestamp_ns)); }
+
+std::string frame_text(const DecodedFrame& f, const std::string& stamp) {
+    std::string s = frame_body_text(f);
+    // Every part after the stamp starts with a space; without a stamp the line starts with it.
+    return stamp.empty() ? s.substr(1) : stamp + s;
+}
+
+std::string frame_body_text(const DecodedFrame& f) {
     char b[512];
-    std::string s = timestamp(f.timestamp_ns);
+    std::string s;
     if (f.link == Link::can) {
         const CanInfo& c = f.can;
         s += " " + can_identity_text(f);
@@ -419,8 +527,7 @@ std::string frame_text(const DecodedFrame& f) {
         }
         for (const Package& p : f.packages) s += "\n" + package_text(f, p);
     } else if (f.error == proto::Error::ok) {
-        const auto body = management_json(f);
-        if (!body.empty()) s += " " + body.dump(-1, ' ', false, ordered_json::error_handler_t::replace);
+        s += management_text(f);
     }
     return s;
 }
