@@ -114,6 +114,9 @@ CycleOutcome end_cycle(MasterRuntime& m, std::int64_t now_ns, CycleOutcome out) 
         rec.q_d[k] = m.desired[k].position;
         rec.tau[k] = m.tau[k];
     }
+    rec.slot_state = m.slot_state;
+    rec.fault_module = m.fault_module;
+    rec.fault_bits = m.fault_module >= 0 ? m.fault_bits : 0;
     out.missed = now_ns > m.wake_ns + m.period_ns;
     rec.missed = out.missed ? 1 : 0;
     if (m.ring) m.ring->push(rec);

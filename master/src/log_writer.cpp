@@ -8,6 +8,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include "vdcbus/master/module_slot.hpp"
+#include "vdcbus/protocol/management.hpp"
 #include "vdcbus/rt/clock.hpp"
 #include "vdcbus/support/json_output.hpp"
 #include "vdcbus/support/percentile.hpp"
@@ -16,7 +18,7 @@ namespace vdc::master {
 
 LogWriter::LogWriter(rt::SpscRing<CycleRecord>& ring, std::size_t n, const std::string& csv_path, bool console,
                      std::size_t expected_cycles)
-    : ring_(ring), n_(n), console_(console), lost_(n, 0), late_per_(n, 0) {
+    : ring_(ring), n_(n), console_(console), lost_(n, 0), late_per_(n, 0), last_fault_bits_(n, 0) {
     if (!csv_path.empty()) {
         csv_ = std::fopen(csv_path.c_str(), "w");
         if (!csv_) throw std::runtime_error(csv_path + ": cannot create the --cycle-log file");
@@ -54,6 +56,10 @@ void LogWriter::run() {
 }
 
 void LogWriter::consume(const CycleRecord& r) {
+    const std::lock_guard<std::mutex> live(live_mutex_);
+    last_ = r;
+    if (r.fault_module >= 0 && static_cast<std::size_t>(r.fault_module) < n_)
+        last_fault_bits_[static_cast<std::size_t>(r.fault_module)] = r.fault_bits;
     ++cycles_;
     held_ += r.held;
     // A held cycle is the A exchange alone and has no desired motion: it is logged, but kept
@@ -116,6 +122,60 @@ void LogWriter::finish(RunSummary& s) {
     s.rejected_frames = rejected_;
     s.records_dropped = ring_.dropped();
     s.held_cycles = held_;
+}
+
+nlohmann::ordered_json LogWriter::live_status(std::span<const std::string> names, std::span<const std::string> stations,
+                                              std::size_t window) const {
+    using nlohmann::ordered_json;
+    std::vector<double> comm, wake;
+    ordered_json j;
+    {
+        const std::lock_guard<std::mutex> live(live_mutex_);
+        const std::size_t from = comm_us_.size() > window ? comm_us_.size() - window : 0;
+        comm.assign(comm_us_.begin() + static_cast<std::ptrdiff_t>(from), comm_us_.end());
+        wake.assign(wake_us_.begin() + static_cast<std::ptrdiff_t>(from), wake_us_.end());
+        j["cycle"] = cycles_ > 0 ? ordered_json(last_.cycle) : ordered_json();
+        j["t_s"] = last_.t_s;
+        j["held"] = last_.held != 0;
+        j["cycles_logged"] = cycles_;
+        j["held_cycles"] = held_;
+        j["missed_deadlines"] = missed_;
+        std::uint64_t lost = 0;
+        for (auto v : lost_) lost += v;
+        j["lost_replies"] = lost;
+        j["late_replies"] = late_;
+        j["rejected_frames"] = rejected_;
+        j["records_dropped"] = ring_.dropped();
+        j["tracking_rms"] = tracking_.rms();
+        ordered_json mods = ordered_json::array();
+        for (std::size_t k = 0; k < n_; ++k) {
+            ordered_json m;
+            m["name"] = k < names.size() ? names[k] : "m" + std::to_string(k + 1);
+            m["station"] = k < stations.size() ? stations[k] : "";
+            m["state"] = cycles_ > 0 ? to_string(static_cast<SlotState>(last_.slot_state[k])) : "configured";
+            m["lost_replies"] = lost_[k];
+            m["late_replies"] = late_per_[k];
+            m["fault_bits"] = last_fault_bits_[k];
+            m["faults"] = proto::fault_text(last_fault_bits_[k]);
+            m["q"] = last_.q[k];
+            m["q_d"] = last_.q_d[k];
+            m["tau"] = last_.tau[k];
+            mods.push_back(std::move(m));
+        }
+        j["modules"] = std::move(mods);
+    }
+    // The percentiles outside the lock: the logger goes on meanwhile.
+    auto figures = [](std::vector<double>& v) {
+        std::sort(v.begin(), v.end());
+        return ordered_json{{"p50", support::percentile_of_sorted(v, 50)},
+                            {"p99", support::percentile_of_sorted(v, 99)},
+                            {"p999", support::percentile_of_sorted(v, 99.9)},
+                            {"max", support::percentile_of_sorted(v, 100)}};
+    };
+    j["window_cycles"] = comm.size();
+    j["comm_us"] = figures(comm);
+    j["wake_us"] = figures(wake);
+    return j;
 }
 
 nlohmann::ordered_json summary_object(const RunSummary& s) {

@@ -560,8 +560,14 @@ void MasterNode::end_exchange(bool a, std::int64_t now_ns) {
     if (rt_->phase == CyclePhase::idle) after_cycle(out, now_ns);
 }
 
-// Every module's cyclic step, then the next wake-up, a hold or the stop.
+// Every module's cyclic step, then the next wake-up, a hold or the stop; the positions' states
+// go into the next cycle's record (the live status).
 void MasterNode::after_cycle(const CycleOutcome& out, std::int64_t now_ns) {
+    step_after_cycle(out, now_ns);
+    for (std::size_t k = 0; k < rt_->n; ++k) rt_->slot_state[k] = static_cast<std::uint8_t>(slots_[k].state);
+}
+
+void MasterNode::step_after_cycle(const CycleOutcome& out, std::int64_t now_ns) {
     MasterRuntime& m = *rt_;
     if (m.held) {
         // A module that goes silent while the arm is held is vacant too (it will be rediscovered).

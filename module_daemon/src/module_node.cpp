@@ -279,7 +279,7 @@ void ModuleNode::on_diagnostics(const proto::MessageView& msg, bool unicast, Out
     v.session = session_;
     v.fault_bits = fault_bits_;
     v.saturation_count = saturation_count();
-    if (owned_) v.owner = owner_;
+    v.owner = owner_;  // kept after the session ended: commands still come only from it
     v.watchdog_periods = static_cast<std::uint16_t>(std::min(options_.watchdog_periods, 0xFFFFu));
     namespace dg = proto::diag;
     v.counters[dg::frames] = clip(c_.frames);

@@ -1367,14 +1367,14 @@ TEST(ModuleNode, DiagnosticsAnswerAnyStationAndChangeNothing) {
     // Addressed to another module: not answered.
     const Frame other = take(buf, p::encode_diagnostics_request(buf, {1, 0, 0, {}}, p::Profile::compact16, 7));
     EXPECT_EQ(r.node->handle(other, r.now, false, r.out, false, tool_mac).replies, 0u);
-    // After the watchdog ends the session: not owned any more, the fault named.
+    // After the watchdog ends the session: not owned any more, the fault named, the owner kept.
     ASSERT_EQ(r.node->tick(r.now + 100'000'000, r.out), 1u);
     ASSERT_EQ(r.node->handle(ask, r.now + 100'000'000, true, r.out, false, tool_mac).replies, 1u);
     const auto f = p::decode_diagnostics_reply(r.reply(0));
     ASSERT_TRUE(f.ok());
     EXPECT_EQ(f.value.body.state, p::ModuleState::fault);
     EXPECT_EQ(f.value.body.flags, 0);
-    EXPECT_EQ(f.value.body.owner, (std::array<std::uint8_t, 6>{}));
+    EXPECT_EQ(f.value.body.owner, master_mac);  // the station commands must still come from
     EXPECT_EQ(f.value.body.fault_bits, p::fault::cycle_watchdog);
     EXPECT_EQ(f.value.body.counters[p::diag::watchdog_trips], 1u);
 }

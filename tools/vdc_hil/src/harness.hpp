@@ -22,6 +22,7 @@ struct HilOptions {
     std::string profile{vdc::proto::to_string(vdc::proto::Profile::compact16)};
     std::string controller = "vdc";
     std::string trajectory = "standard";
+    std::string status_socket;  // passed on as vdc-master --status-socket (docs/master.md, "Live status")
     double perturb = 0.0;
     std::uint64_t seed = 1;
     std::string clock = "realtime";

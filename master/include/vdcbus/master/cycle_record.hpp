@@ -27,6 +27,11 @@ struct CycleRecord {
     std::uint32_t late_replies = 0;  // replies of an earlier cycle (or phase) that arrived in this one (discarded)
     std::array<std::uint8_t, kMaxModules> late{};  // the same, per module (saturating at 255)
     std::uint32_t rejected_frames = 0;  // frames that failed to decode or came from a wrong sender
+    // For the live status (docs/master.md, "Live status"): each position's SlotState as the
+    // previous cycle left it, and the fault this cycle ended on (module index, its bits).
+    std::array<std::uint8_t, kMaxModules> slot_state{};
+    std::int32_t fault_module = -1;
+    std::uint32_t fault_bits = 0;
 };
 static_assert(std::is_trivially_copyable_v<CycleRecord>);
 

@@ -3,8 +3,10 @@
 // end produces the JSON summary (columns and fields: docs/master.md, "Outputs").
 #pragma once
 #include <atomic>
+#include <mutex>
 #include <cstdio>
 #include <optional>
+#include <span>
 #include <string>
 #include <thread>
 #include <vector>
@@ -64,6 +66,12 @@ public:
     // Drain the ring, join the thread and fill the statistics part of `s`.
     void finish(RunSummary& s);
 
+    // The run so far for the live status (docs/master.md, "Live status"), from any non-real-time
+    // thread: the last cycle's record, counts since the start, and percentiles of the last
+    // `window` cycles. `names`/`stations` label the modules. Takes the logger's lock briefly.
+    nlohmann::ordered_json live_status(std::span<const std::string> names, std::span<const std::string> stations,
+                                       std::size_t window) const;
+
 private:
     void run();
     void consume(const CycleRecord& r);
@@ -80,6 +88,10 @@ private:
     std::vector<std::uint64_t> lost_, late_per_;
     std::int64_t last_console_ns_ = 0;
     std::uint64_t console_missed_ = 0;
+    // The live status' share: consume() holds it per record, live_status() while it copies.
+    mutable std::mutex live_mutex_;
+    CycleRecord last_{};
+    std::vector<std::uint32_t> last_fault_bits_;  // per module: the bits of its last fault (0: none)
 };
 
 }  // namespace vdc::master

@@ -180,6 +180,7 @@ private:
     std::int64_t recovery_deadline_ns() const noexcept;
     void end_exchange(bool a, std::int64_t now_ns);
     void after_cycle(const CycleOutcome& out, std::int64_t now_ns);
+    void step_after_cycle(const CycleOutcome& out, std::int64_t now_ns);
     ModuleSlot* slot_of(const drv::Address& station);
 
     MasterOptions o_;
