@@ -278,6 +278,7 @@ public:
                 case 7: {  // only time passes; sometimes the edge finds the queue empty
                     call_tick();
                     if (h & 0x80) call_drained();
+                    if (h & 0x40) diagnostics(unicast, tag, in.u8());  // and an operator tool asks
                     break;
                 }
             }
@@ -354,6 +355,24 @@ private:
         known_.push_back(*module_key_);
         known_.push_back(p::derive_group_key(bus_, session_, master_nonce_));
         if (known_.size() > 16) known_.erase(known_.begin(), known_.begin() + 2);
+    }
+
+    // DIAGNOSTICS_REQUEST (read-only): it changes nothing, and its answer says what the node is.
+    void diagnostics(bool unicast, bool tag, std::uint8_t to) {
+        call_tick();  // the watchdog's due work first (send() does it too): then nothing may change
+        const Snapshot before = snapshot();
+        const std::uint8_t address = (to & 3) == 0 ? 1 : (to & 3) == 1 ? p::kBroadcast : to;
+        const std::uint32_t token = 0xD1A60000u | to;
+        if (send_template(take(p::encode_diagnostics_request(buf_, {token, 0, 1, {}}, cfg_.profile, address)), unicast,
+                          tag) == 0) {
+            check(snapshot() == before);
+            return;
+        }
+        check(snapshot() == before);
+        const auto d = p::decode_diagnostics_reply(std::span<const std::uint8_t>(out_[0].bytes.data(), out_[0].length));
+        check(d.ok() && d.value.header.cycle == token);
+        check(d.value.body.state == wire_state(node_->state()) && d.value.body.fault_bits == node_->fault_bits() &&
+              d.value.body.session == node_->session());
     }
 
     std::size_t send_template(Frame f, bool unicast, bool tag) {
