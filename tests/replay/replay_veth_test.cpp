@@ -3,9 +3,10 @@
 // each on a veth pair bridged to the other, is captured on the bridge with vdc-dump -w; the
 // capture is then replayed with --timed onto a fresh vdc-moduled on another veth pair, and that
 // daemon must apply the same torques.
-// 250 Hz: a D that reaches the daemon more than a period after its A request is dropped or
-// applied late by the daemon's own timing (d_too_old, d_late_applied), which a replay cannot
-// reproduce; 4 ms periods keep a scheduling stall of this shared machine from causing one.
+// 100 Hz and SCHED_FIFO (kPriority): a D that waited in the daemon's queue for more than a period
+// is dropped or applied late by the daemon's own timing (d_too_old, d_late_applied), which a
+// replay cannot reproduce; 10 ms periods and real-time priorities keep the stalls of this
+// shared machine from causing one (at 250 Hz a run in four had one).
 //
 // Why the comparison is exact: in torque mode the daemon commands D's value as the joint
 // torque, and the plugin joint advances its model by a fixed dt per torque command, so the
@@ -44,14 +45,20 @@ namespace {
 
 const std::string kRobot = std::string(VDCBUS_SOURCE_DIR) + "/tests/replay/replay1.yaml";
 // J = 0.08 kg·m² and 0.8 N·m·s/rad (near the robot file's reflected rotor inertia and viscous
-// friction), one 4 ms step per torque command as the 250 Hz master runs; with Kp 20 N·m/rad and
-// Kd 1 N·m·s/rad (ω_n 16 rad/s, ζ 0.7, Kd·dt/J 0.05) the PID follows its small sine, well
+// friction), one 10 ms step per torque command as the 100 Hz master runs; with Kp 20 N·m/rad and
+// Kd 1 N·m·s/rad (ω_n 16 rad/s, ζ 0.7, Kd·dt/J 0.125) the PID follows its small sine, well
 // inside the velocity limit.
-const std::string kJoint = "plugin:libvdc_joint_example.so:inertia=0.08,stiffness=0,damping=0.8,dt=0.004";
+const std::string kJoint = "plugin:libvdc_joint_example.so:inertia=0.08,stiffness=0,damping=0.8,dt=0.01";
+
+// SCHED_FIFO for the master, both daemons and the replay: time-shared, any of them can stall
+// for milliseconds behind a build on this machine, and a D that reaches the daemon more than a
+// period after its A request is dropped or applied late (d_too_old, d_late_applied) in one run
+// and not in the other.
+const char* const kPriority = "40";
 
 Daemon start_moduled(const std::string& iface, const std::string& json_file, const std::string& log) {
     return Daemon({VDC_MODULED_BIN, "--interface", iface, "--robot", kRobot, "--module", "1", "--joint", kJoint,
-                   "--controller", "torque", "--priority", "0", "--json", json_file},
+                   "--controller", "torque", "--priority", kPriority, "--json", json_file},
                   log);
 }
 
@@ -130,11 +137,11 @@ TEST(ReplayVeth, AReplayedMasterMakesAFreshDaemonApplyTheSameTorques) {
         ASSERT_GT(moduled.pid, 0);
         Daemon capture = start_capture(br.name, p("orig.pcap"), p("orig_summary.json"), p("orig_dump.log"));
         ASSERT_GT(capture.pid, 0);
-        const RunResult master = run_tool({VDC_MASTER_BIN, "--interface", m.a, "--robot", kRobot, "--rate", "250",
+        const RunResult master = run_tool({VDC_MASTER_BIN, "--interface", m.a, "--robot", kRobot, "--rate", "100",
                                            "--duration", "1", "--controller", "pid", "--pid-kp", "20", "--pid-ki", "0",
                                            "--pid-kd", "1", "--trajectory", "sine",
                                            "--sine-amplitude", "0.05", "--sine-frequency", "2", "--sine-ramp", "0.1",
-                                           "--priority", "0", "--no-console-statistics", "--json", p("master.json")});
+                                           "--priority", kPriority, "--no-console-statistics", "--json", p("master.json")});
         ASSERT_EQ(master.exit_code, 0) << master.out << master.err;
         // The master disabled the module at its end: nothing changes any more.
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -144,7 +151,7 @@ TEST(ReplayVeth, AReplayedMasterMakesAFreshDaemonApplyTheSameTorques) {
     }
     const json orig = read_json(p("orig_module.json"));
     const long torques = orig["counters"]["torque_commands"].get<long>();
-    ASSERT_GT(torques, 200) << "the original run applied few torques: " << orig.dump(2);
+    ASSERT_GT(torques, 80) << "the original run applied few torques: " << orig.dump(2);
     ASSERT_NE(orig["joint"]["position"].get<double>(), 0.0) << "the torques did not move the joint";
     const std::map<std::string, long> recorded = types_in(p("orig.pcap"));
     long master_frames = 0, module_frames = 0;
@@ -164,7 +171,8 @@ TEST(ReplayVeth, AReplayedMasterMakesAFreshDaemonApplyTheSameTorques) {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the daemon is listening
     Daemon capture = start_capture(veth.a, p("replay.pcap"), p("replay_summary.json"), p("replay_dump.log"));
     const auto t0 = std::chrono::steady_clock::now();
-    const RunResult rep = run_tool({VDC_REPLAY_BIN, "-r", p("orig.pcap"), "-i", veth.a, "--timed", "--json", p("replay.json")});
+    const RunResult rep = run_tool({VDC_REPLAY_BIN, "-r", p("orig.pcap"), "-i", veth.a, "--timed",
+                                     "--priority", kPriority, "--json", p("replay.json")});
     const double replay_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ASSERT_EQ(rep.exit_code, 0) << rep.out << rep.err;
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -193,7 +201,7 @@ TEST(ReplayVeth, AReplayedMasterMakesAFreshDaemonApplyTheSameTorques) {
     for (const char* c : {"torque_commands", "d_received", "d_too_old", "d_late_applied", "a_replies", "a_requests", "torque_clamped",
                           "watchdog_trips", "limit_trips", "hardware_faults", "wrong_session", "foreign_source",
                           "stale_cycle", "crc_errors", "decode_errors"})
-        EXPECT_EQ(fresh["counters"][c], orig["counters"][c]) << c;
+        EXPECT_EQ(fresh["counters"][c], orig["counters"][c]) << "counter " << c;
     EXPECT_EQ(fresh["state"], orig["state"]);
     EXPECT_EQ(fresh["session"], orig["session"]);
     EXPECT_EQ(fresh["joint"]["last_torque"].get<double>(), orig["joint"]["last_torque"].get<double>());
@@ -201,7 +209,7 @@ TEST(ReplayVeth, AReplayedMasterMakesAFreshDaemonApplyTheSameTorques) {
     EXPECT_EQ(fresh["joint"]["velocity"].get<double>(), orig["joint"]["velocity"].get<double>());
     // And every cycle's A reply: the joint's state after the torques before it.
     const auto before = a_replies(p("orig.pcap")), after = a_replies(p("replay.pcap"));
-    ASSERT_GT(before.size(), 200u);
+    ASSERT_GT(before.size(), 80u);
     EXPECT_EQ(after.size(), before.size());
     std::size_t differ = 0;
     for (const auto& [cycle, qv] : before) {

@@ -26,6 +26,7 @@
 #include "unicast_map.hpp"
 #include "vdcbus/drivers/eth_transport.hpp"
 #include "vdcbus/rt/clock.hpp"
+#include "vdcbus/rt/realtime.hpp"
 #include "vdcbus/support/command_line.hpp"
 #include "vdcbus/support/json_output.hpp"
 #include "vdcbus/support/program_log.hpp"
@@ -76,6 +77,7 @@ struct Counts {
     std::map<std::string, std::uint64_t> sent_by_type;
     std::map<std::string, std::uint64_t> errors_by_reason;
     std::int64_t max_late_ns = 0;  // timed / rate: the latest a frame went out after its deadline
+    std::int64_t learn_wait_ns = 0;  // learn: time spent waiting for live modules' DISCOVERY_REPLYs
 };
 
 }  // namespace
@@ -102,6 +104,7 @@ int main(int argc, char** argv) {
     bool timed = false;
     double speed = 1.0, rate = 0.0, learn_timeout_s = 2.0;
     long long count = -1;
+    int priority = 0;
     app.add_option("-r,--read", rfile, "the capture file (pcap or pcapng, link type Ethernet)")->required();
     app.add_option("-i,--interface", iface, "send on this interface (needs CAP_NET_RAW/root)")->required();
     auto* timed_opt = app.add_flag("--timed", timed,
@@ -134,6 +137,12 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0.0, 60.0))
         ->capture_default_str();
     app.add_option("-c,--count", count, "stop after sending this many frames")->check(CLI::PositiveNumber);
+    app.add_option("--priority", priority,
+                   "SCHED_FIFO priority while replaying (1..99; 0 = SCHED_OTHER): on a busy host a time-shared "
+                   "replay can fall milliseconds behind the capture's timing, and a daemon drops a D that comes "
+                   "more than a period after its A request")
+        ->check(CLI::Range(0, 99))
+        ->capture_default_str();
     app.add_option("--ethertype", ethertype_text, "EtherType of the bus (default 0x88B5); other frames are skipped");
     auto* json_opt = app.add_option("--json", json_out,
                                     "at the end, write the counts (records, sent, skipped by reason, errors) as JSON "
@@ -191,6 +200,12 @@ int main(int argc, char** argv) {
         return fail(iface + ": " + e.what());
     }
     support::on_stop_signals(on_stop);
+    if (priority > 0) {
+        rt::RealtimeSettings rs;
+        rs.priority = priority;
+        const rt::RealtimeReport rr = rt::apply_realtime(rs);
+        if (!rr.warnings.empty()) spdlog::warn("{}", rr.warnings);
+    }
 
     Counts n;
     std::array<std::uint8_t, 2048> rx{};
@@ -249,7 +264,7 @@ int main(int argc, char** argv) {
             start_ns = rt::now_ns();
             first_capture_ns = ts;
         }
-        const std::int64_t due = replay::due_ns(pacing, *start_ns, *first_capture_ns, ts, n.sent);
+        std::int64_t due = replay::due_ns(pacing, *start_ns, *first_capture_ns, ts, n.sent);
         sleep_until(due);
         if (g_stop) break;
         drain();
@@ -257,13 +272,20 @@ int main(int argc, char** argv) {
         std::optional<proto::MacAddress> dst = dst0;
         if (!dst && !map.recorded_serial(f.eth.dst).empty()) {
             // The live module may still be answering the replayed DISCOVERY_REQUEST.
-            const std::int64_t until = rt::now_ns() + static_cast<std::int64_t>(learn_timeout_s * 1e9);
+            const std::int64_t wait_start = rt::now_ns();
+            const std::int64_t until = wait_start + static_cast<std::int64_t>(learn_timeout_s * 1e9);
             drv::Received rr;
             while (!dst && !g_stop && rt::now_ns() < until) {
                 const auto st = eth->receive(rx, std::min(until, rt::now_ns() + 100'000'000), rr);
                 if (st == drv::Status::ok) take_live(rr);
                 dst = map.destination(f.eth.dst);
             }
+            // The replay's clock stands still while it waits: the frames after keep their
+            // spacing instead of going out in a burst to catch up.
+            const std::int64_t waited = rt::now_ns() - wait_start;
+            n.learn_wait_ns += waited;
+            *start_ns += waited;
+            due += waited;
         }
         const char* tname = dump::type_name(f.header.type);
         if (!dst) {
@@ -317,6 +339,7 @@ int main(int argc, char** argv) {
         for (const auto& [rec, live] : map.learned()) learned[replay::mac_text(rec)] = replay::mac_text(live);
         j["unicast_map"] = learned;
         j["max_late_us"] = static_cast<double>(n.max_late_ns) * 1e-3;
+        j["learn_wait_ms"] = static_cast<double>(n.learn_wait_ns) * 1e-6;
         j["elapsed_s"] = elapsed_s;
         j["interrupted"] = g_stop != 0;
         try {
