@@ -118,7 +118,9 @@ int main(int argc, char** argv) {
                    "joint PID (ctc and pid need modules in --controller torque)")
         ->check(CLI::IsMember({"vdc", "ctc", "pid"}))
         ->capture_default_str();
-    app.add_option("--trajectory", trajectory, "standard | hold | sine | quintic | csv:FILE (docs/trajectories.md)")
+    app.add_option("--trajectory", trajectory,
+                   "standard | hold | sine | quintic | csv:FILE | stream:SOCKET (docs/trajectories.md; stream: "
+                   "set-points from a client on the Unix-domain socket SOCKET, docs/streaming.md)")
         ->capture_default_str();
     app.add_option("--priority", o.priority, "SCHED_FIFO priority (0 = SCHED_OTHER)")->check(CLI::Range(0, 99))->capture_default_str();
     app.add_option("--cpu", o.cpu, "pin the real-time thread to this CPU (-1 = no pinning)")->capture_default_str();
@@ -161,6 +163,18 @@ int main(int argc, char** argv) {
     app.add_option("--csv-interpolation", interpolation, "csv: linear | cubic (natural spline)")
         ->check(CLI::IsMember({"linear", "cubic"}))->capture_default_str();
     app.add_option("--csv-approach", o.trajectory.csv_approach_s, "csv: quintic move from the start position to the first row, s")->capture_default_str();
+    app.add_option("--stream-timeout", o.trajectory.stream.timeout_s,
+                   "stream: no set-point taken for this long, the arm decelerates to rest and holds, s")
+        ->capture_default_str();
+    app.add_option("--stream-max-step", o.trajectory.stream.max_step,
+                   "stream: a set-point may move q_d by at most this much from the master's extrapolation, rad")
+        ->capture_default_str();
+    app.add_option("--stream-max-velocity-step", o.trajectory.stream.max_velocity_step,
+                   "stream: ... and its velocity by at most this much, rad/s")
+        ->capture_default_str();
+    app.add_option("--stream-max-acceleration", o.trajectory.stream.max_acceleration,
+                   "stream: largest |qdd| of a set-point and the deceleration of the stop on a timeout, rad/s^2")
+        ->capture_default_str();
     app.add_option("--pid-kp", o.pid.kp, "pid: Kp, N·m/rad")->capture_default_str();
     app.add_option("--pid-ki", o.pid.ki, "pid: Ki, N·m/(rad·s)")->capture_default_str();
     app.add_option("--pid-kd", o.pid.kd, "pid: Kd, N·m·s/rad")->capture_default_str();
@@ -207,8 +221,11 @@ int main(int argc, char** argv) {
         else if (trajectory.rfind("csv:", 0) == 0) {
             o.trajectory.kind = TrajectoryKind::csv;
             o.trajectory.table = load_trajectory_csv(trajectory.substr(4));
+        } else if (trajectory.rfind("stream:", 0) == 0 && trajectory.size() > 7) {
+            o.trajectory.kind = TrajectoryKind::stream;
+            o.trajectory.stream.socket = trajectory.substr(7);
         } else {
-            spdlog::error("--trajectory '{}': allowed standard, hold, sine, quintic, csv:FILE", trajectory);
+            spdlog::error("--trajectory '{}': allowed standard, hold, sine, quintic, csv:FILE, stream:SOCKET", trajectory);
             return 2;
         }
         if (!robot_file.empty()) o.robot = load_robot_file(robot_file);

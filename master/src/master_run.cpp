@@ -13,6 +13,8 @@
 #include "vdcbus/rt/allocation_guard.hpp"
 #include "vdcbus/rt/clock.hpp"
 #include "vdcbus/rt/realtime.hpp"
+#include "vdcbus/master/stream_check.hpp"
+#include "vdcbus/master/stream_feed.hpp"
 #include "vdcbus/support/json_output.hpp"
 
 namespace vdc::master {
@@ -139,6 +141,19 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
         }
     };
     MessagePrinter printer(*node);
+    // --trajectory stream:SOCKET: the socket thread and its hand-over to the cycle (docs/streaming.md).
+    std::unique_ptr<StreamServer> stream;
+    std::optional<StreamFeed> stream_feed;
+    if (o.trajectory.kind == TrajectoryKind::stream) {
+        try {
+            stream = std::make_unique<StreamServer>(o.trajectory.stream);
+        } catch (const std::exception& e) {
+            spdlog::error("{}", e.what());
+            return 2;
+        }
+        stream_feed.emplace(*stream);
+        spdlog::info("stream: listening on {} (docs/streaming.md)", o.trajectory.stream.socket);
+    }
 
     send(node->start(rt::now_ns()));
     while (node->phase() != MasterPhase::done && node->phase() != MasterPhase::failed) {
@@ -166,6 +181,12 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
             }
             log->start();
             node->set_cycle_ring(ring.get());
+            if (stream) {  // the joints' limits from the descriptors, before the loop goes real-time
+                std::vector<StreamJointLimits> limits;
+                for (const auto& slot : node->slots())
+                    limits.push_back(stream_limits(slot.info.descriptor.limits, o.trajectory.stream.max_acceleration));
+                stream->configure(o.rate_hz, std::move(limits));
+            }
             apply_realtime(o);
             send(node->enable(rt::now_ns()));
             armed_ns = rt::now_ns();
@@ -182,6 +203,7 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
         if (running && node->runtime().phase == CyclePhase::idle) {
             // Between cycles: sleep to the wake-up (absolute deadline: no drift). Frames that
             // come meanwhile are read in the next exchange (and counted late there).
+            if (stream_feed) stream_feed->before_cycle(*node, node->runtime(), deadline);
             rt::sleep_until_ns(deadline);
             send(node->tick(rt::now_ns()));
             continue;
@@ -202,6 +224,7 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
     check_allocations();
     const std::uint64_t rt_allocations = cyclic_allocations();
     transport.set_wait_mode(drv::WaitMode::sleep);
+    if (stream) stream->stop();  // the last replies written to the client
     printer.finish();
     if (node->phase() == MasterPhase::failed) {
         if (log) {  // stop the logger thread; nothing ran, so nothing is summarised
@@ -225,6 +248,7 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
             // The spare admission's (docs/master.md, "Recovery"): not the cyclic path's.
             j["management_allocations"] =
                 rt_allocs ? nlohmann::ordered_json(node->management_allocations()) : nlohmann::ordered_json();
+            if (stream) j["stream"] = stream_summary(*stream, *stream_feed);
             support::write_json(j, o.json);
         } catch (const std::exception& e) {
             spdlog::error("{}", e.what());

@@ -55,6 +55,19 @@ Trajectory::Trajectory(const TrajectoryOptions& options, std::size_t n) : o_(opt
             require(o_.quintic_duration_s > 0.0, "--quintic-duration must be > 0 s");
             break;
         case TrajectoryKind::hold: break;
+        case TrajectoryKind::stream: {
+            const StreamOptions& so = o_.stream;
+            require(std::isfinite(so.timeout_s) && so.timeout_s >= 0.005 && so.timeout_s <= 10.0,
+                    "--stream-timeout must be in [0.005, 10] s");
+            require(std::isfinite(so.max_step) && so.max_step > 0.0 && so.max_step <= 1.0,
+                    "--stream-max-step must be in (0, 1] rad");
+            require(std::isfinite(so.max_velocity_step) && so.max_velocity_step > 0.0 && so.max_velocity_step <= 10.0,
+                    "--stream-max-velocity-step must be in (0, 10] rad/s");
+            require(std::isfinite(so.max_acceleration) && so.max_acceleration > 0.0 && so.max_acceleration <= 1000.0,
+                    "--stream-max-acceleration must be in (0, 1000] rad/s^2");
+            stream_.emplace(so, n);
+            break;
+        }
         case TrajectoryKind::csv: {
             const auto& tb = o_.table;
             require(tb.q.size() == n, tb.source + ": has " + std::to_string(tb.q.size()) + " joint columns, the arm has " +
@@ -92,10 +105,15 @@ Trajectory::Trajectory(const TrajectoryOptions& options, std::size_t n) : o_(opt
 
 void Trajectory::start(std::span<const double> q0) noexcept {
     for (std::size_t k = 0; k < n_ && k < q0.size(); ++k) q0_[k] = q0[k];
+    if (stream_) stream_->start(q0.first(std::min(q0.size(), n_)));
 }
 
 void Trajectory::evaluate(double t, std::span<JointSetpoint> out) const noexcept {
     t = std::max(t, 0.0);
+    if (stream_) {
+        stream_->evaluate(t, out.first(std::min(out.size(), n_)));
+        return;
+    }
     for (std::size_t k = 0; k < n_ && k < out.size(); ++k) {
         JointSetpoint& s = out[k];
         const double A = amplitude_[k], w = kTwoPi * frequency_[k];
@@ -122,6 +140,7 @@ void Trajectory::evaluate(double t, std::span<JointSetpoint> out) const noexcept
                 break;
             }
             case TrajectoryKind::csv: evaluate_table(k, t, s); break;
+            case TrajectoryKind::stream: break;  // stream_ above
         }
     }
 }

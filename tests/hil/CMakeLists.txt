@@ -94,3 +94,14 @@ add_dependencies(test_hil_soak vdc-hil vdc-sim-arm vdc-moduled vdc-master)
 gtest_discover_tests(test_hil_soak TEST_PREFIX "unit." TEST_FILTER "SoakTrend.*:SoakMasterLog.*:SoakMemory.*:SoakBounds.*" PROPERTIES LABELS unit)
 gtest_discover_tests(test_hil_soak TEST_PREFIX "hil." TEST_FILTER "SoakRun.*" PROPERTIES LABELS hil RUN_SERIAL TRUE
                      TIMEOUT 120)
+
+# Set-point streaming (vdc-master --trajectory stream:SOCKET, docs/streaming.md): vdc-hil runs
+# the arm, the test runs the Python example client (python3, standard library) against the
+# socket; a streamed sine against the built-in one, a stream that stops, a set-point past a
+# limit. Needs root and fails without it instead of skipping: CI runs as root. Four short runs.
+add_executable(test_hil_stream stream_test.cpp)
+target_link_libraries(test_hil_stream PRIVATE vdc_hil_lib GTest::gtest_main)
+target_compile_definitions(test_hil_stream PRIVATE VDC_HIL_BIN="$<TARGET_FILE:vdc-hil>"
+                           STREAM_SINE_PY="${PROJECT_SOURCE_DIR}/tools/vdc_stream/stream_sine.py")
+add_dependencies(test_hil_stream vdc-hil vdc-sim-arm vdc-moduled vdc-master)
+gtest_discover_tests(test_hil_stream TEST_PREFIX "hil." PROPERTIES LABELS hil RUN_SERIAL TRUE TIMEOUT 200)

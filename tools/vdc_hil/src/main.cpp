@@ -66,7 +66,9 @@ int main(int argc, char** argv) {
                    "and pid the daemons run --controller torque")
         ->check(CLI::IsMember({"vdc", "ctc", "pid"}))
         ->capture_default_str();
-    app.add_option("--trajectory", o.trajectory, "The master's trajectory: standard|hold|sine|quintic|csv:FILE")
+    app.add_option("--trajectory", o.trajectory,
+                   "The master's trajectory: standard|hold|sine|quintic|csv:FILE|stream:SOCKET (passed on as it is; "
+                   "with stream, a client program streams set-points to SOCKET, docs/streaming.md)")
         ->capture_default_str();
     app.add_option("--perturb", o.perturb,
                    "The virtual arm's true parameters differ from the robot file by up to this fraction, in [0, 1)")

@@ -1,19 +1,22 @@
 // Desired joint motion q_d(t), q̇_d(t), q̈_d(t) (docs/trajectories.md). Pure: the caller
 // passes t (seconds since the first cycle) and the measured start position q0; evaluate()
-// allocates nothing (the CSV table is read once at start-up).
+// allocates nothing (the CSV table is read once at start-up). stream: the motion comes from a
+// client's set-points (docs/streaming.md), which the edge hands to stream() between cycles.
 #pragma once
 #include <array>
 #include <cstddef>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
 #include "vdcbus/core/master_law.hpp"
 #include "vdcbus/master/limits.hpp"
+#include "vdcbus/master/stream_follower.hpp"
 
 namespace vdc::master {
 
-enum class TrajectoryKind { standard, hold, sine, quintic, csv };
+enum class TrajectoryKind { standard, hold, sine, quintic, csv, stream };
 enum class Interpolation { linear, cubic };
 
 // A table of (t, q_1..q_n) rows with strictly increasing t, as read from a CSV file.
@@ -40,6 +43,8 @@ struct TrajectoryOptions {
     TrajectoryTable table;
     Interpolation interpolation = Interpolation::cubic;
     double csv_approach_s = 2.0;
+    // stream: set-points from a client on a Unix-domain socket (docs/streaming.md).
+    StreamOptions stream;
 };
 
 // One fifth-order blend s(u) = 10u³ − 15u⁴ + 6u⁵ on [0, 1] and its derivatives by u.
@@ -62,6 +67,9 @@ public:
     std::size_t joints() const noexcept { return n_; }
     double amplitude(std::size_t k) const noexcept { return amplitude_[k]; }
     double frequency(std::size_t k) const noexcept { return frequency_[k]; }
+    // stream: what takes the client's set-points (nullptr for every other kind).
+    StreamFollower* stream() noexcept { return stream_ ? &*stream_ : nullptr; }
+    const StreamFollower* stream() const noexcept { return stream_ ? &*stream_ : nullptr; }
 
 private:
     void evaluate_table(std::size_t k, double t, JointSetpoint& out) const noexcept;
@@ -73,6 +81,7 @@ private:
     std::array<double, kMaxModules> frequency_{};
     // Natural cubic spline second derivatives at the knots, per joint (cubic interpolation).
     std::vector<std::vector<double>> m_;
+    std::optional<StreamFollower> stream_;
 };
 
 // Reads "t,q_1,...,q_n" rows (a header line of non-numbers is skipped, '#' lines ignored).
