@@ -11,7 +11,7 @@ add_library(vdc_master STATIC
   src/trajectory.cpp src/trajectory_csv.cpp src/statistics.cpp src/descriptor_compare.cpp
   src/pid_law.cpp src/ctc_law.cpp src/startup.cpp src/control_cycle.cpp src/master_node.cpp
   src/master_recovery.cpp src/replacement.cpp
-  src/log_writer.cpp src/master_run.cpp src/bus_budget.cpp
+  src/log_writer.cpp src/status_server.cpp src/master_run.cpp src/bus_budget.cpp
   # --trajectory stream:SOCKET (docs/streaming.md)
   src/stream_check.cpp src/stream_follower.cpp src/stream_server.cpp src/stream_feed.cpp)
 target_include_directories(vdc_master PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${orocos_kdl_INCLUDE_DIRS})

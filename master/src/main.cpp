@@ -146,6 +146,8 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     app.add_option("--json", o.json, "write the run summary (JSON) here at exit");
     app.add_option("--cycle-log", o.log_csv, "write the per-cycle log (CSV, docs/master.md) here");
+    app.add_option("--status-socket", o.status_socket,
+                   "answer live status queries on this Unix socket (vdc-ctl status; docs/master.md, \"Live status\")");
     std::string message_log;
     app.add_option("--log", message_log, "also write the messages to this file (with time stamps)");
     app.add_option("--discovery-window", o.discovery_window_s, "seconds to collect discovery replies per attempt")->capture_default_str();

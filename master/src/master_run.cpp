@@ -13,12 +13,17 @@
 #include "vdcbus/rt/allocation_guard.hpp"
 #include "vdcbus/rt/clock.hpp"
 #include "vdcbus/rt/realtime.hpp"
+#include "vdcbus/master/status_server.hpp"
 #include "vdcbus/master/stream_check.hpp"
 #include "vdcbus/master/stream_feed.hpp"
 #include "vdcbus/support/json_output.hpp"
 
 namespace vdc::master {
 namespace {
+
+// The live status' percentiles: over the last 10 s at 1 kHz (a window, so a query costs the same
+// in the first minute and the tenth hour).
+constexpr std::size_t kLiveWindowCycles = 10000;
 
 // The node's messages are printed by this thread, never by the real-time one: spdlog formats
 // and writes (it may allocate and block), the node only pushes fixed-size texts to its ring.
@@ -141,6 +146,32 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
         }
     };
     MessagePrinter printer(*node);
+    // --status-socket: a thread of its own answers from the logger's figures and an atomic phase
+    // (docs/master.md, "Live status"); `live` is published once the logger runs.
+    struct LiveView {
+        LogWriter* log = nullptr;
+        std::vector<std::string> names, stations;
+    };
+    std::unique_ptr<LiveView> live_view;
+    std::atomic<LiveView*> live{nullptr};
+    std::atomic<int> live_phase{static_cast<int>(node->phase())};
+    std::unique_ptr<StatusServer> status;
+    if (!o.status_socket.empty()) {
+        try {
+            status = std::make_unique<StatusServer>(o.status_socket, [&] {
+                nlohmann::ordered_json j;
+                j["phase"] = to_string(static_cast<MasterPhase>(live_phase.load(std::memory_order_relaxed)));
+                const LiveView* v = live.load(std::memory_order_acquire);
+                if (v == nullptr) return j;
+                j.update(v->log->live_status(v->names, v->stations, kLiveWindowCycles));
+                return j;
+            });
+        } catch (const std::exception& e) {
+            spdlog::error("{}", e.what());
+            return 2;
+        }
+        spdlog::info("status: answering on {}", o.status_socket);
+    }
     // --trajectory stream:SOCKET: the socket thread and its hand-over to the cycle (docs/streaming.md).
     std::unique_ptr<StreamServer> stream;
     std::optional<StreamFeed> stream_feed;
@@ -157,6 +188,7 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
 
     send(node->start(rt::now_ns()));
     while (node->phase() != MasterPhase::done && node->phase() != MasterPhase::failed) {
+        live_phase.store(static_cast<int>(node->phase()), std::memory_order_relaxed);
         if (o.interrupt) {
             if (const int sig = o.interrupt->load(std::memory_order_relaxed); sig != 0) node->request_stop(sig);
         }
@@ -181,6 +213,15 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
             }
             log->start();
             node->set_cycle_ring(ring.get());
+            if (status) {
+                live_view = std::make_unique<LiveView>();
+                live_view->log = log.get();
+                for (const auto& slot : node->slots()) {
+                    live_view->names.push_back(slot.info.name);
+                    live_view->stations.push_back(drv::to_string(slot.info.station));
+                }
+                live.store(live_view.get(), std::memory_order_release);
+            }
             if (stream) {  // the joints' limits from the descriptors, before the loop goes real-time
                 std::vector<StreamJointLimits> limits;
                 for (const auto& slot : node->slots())
@@ -222,6 +263,7 @@ int run_master(const MasterOptions& o, drv::Transport& transport, const drv::Add
         }
     }
     check_allocations();
+    live_phase.store(static_cast<int>(node->phase()), std::memory_order_relaxed);
     const std::uint64_t rt_allocations = cyclic_allocations();
     transport.set_wait_mode(drv::WaitMode::sleep);
     if (stream) stream->stop();  // the last replies written to the client

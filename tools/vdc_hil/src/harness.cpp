@@ -585,6 +585,10 @@ std::vector<std::string> Run::master_command(double duration_s, const std::strin
         argv.push_back(o_.on_loss);
     }
     if (o_.auto_resume) argv.push_back("--auto-resume");
+    if (!o_.status_socket.empty()) {
+        argv.push_back("--status-socket");
+        argv.push_back(o_.status_socket);
+    }
     for (const std::string& a : {std::string("--json"), json_path, std::string("--cycle-log"), csv_path}) argv.push_back(a);
     if (o_.bus == "can") {
         argv.push_back("--can-bitrate");

@@ -82,6 +82,8 @@ int main(int argc, char** argv) {
         ->check(CLI::IsMember({"lockstep", "realtime"}))
         ->capture_default_str();
     app.add_option("--json", o.json_file, "Write the merged JSON summary here (fields: docs/hil.md)");
+    app.add_option("--status-socket", o.status_socket,
+                   "Passed on as vdc-master --status-socket: vdc-ctl status --socket PATH reads the running master");
     app.add_option("--plot", o.plot_file, "Write a PNG (gnuplot): q and q_d per joint, tracking error, histogram of "
                                           "the communication time");
     app.add_option("--bridge", o.bridge, "Name of the Linux bridge in the root namespace (at most 15 characters)")

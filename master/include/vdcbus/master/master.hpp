@@ -100,6 +100,7 @@ struct MasterOptions {
     CtcGains ctc;
     // Output.
     std::string log_csv;
+    std::string status_socket;  // non-empty: answer live status queries there (status_server.hpp)
     std::string json;
     bool console_statistics = true;  // at most one line per second on stderr
     bool verbose = true;             // start-up messages on stderr
@@ -187,6 +188,7 @@ struct MasterRuntime {
     std::int64_t wake_ns = 0;            // programmed wake-up of the current (or next) cycle
     std::int64_t t_a_ns = 0, t_b_ns = 0;  // A request / first B handed to the edge
     CycleRecord rec{};                   // the current cycle's record
+    std::array<std::uint8_t, kMaxModules> slot_state{};  // SlotState of each position after the last cycle
 };
 
 }  // namespace vdc::master
