@@ -8,6 +8,9 @@
 #include <Eigen/Core>
 #include <atomic>
 #include <cerrno>
+#include <cmath>
+#include <functional>
+#include <numbers>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -18,6 +21,7 @@
 #include <vector>
 
 #include "vdcbus/drivers/perturbation.hpp"
+#include "vdcbus/drivers/plant_effects.hpp"
 #include "vdcbus/drivers/shared_segment.hpp"
 #include "vdcbus/drivers/sim_arm.hpp"
 #include "vdcbus/drivers/sim_report.hpp"
@@ -149,7 +153,7 @@ int main(int argc, char** argv) {
     app.add_option("--rate", rate, "Control rate in Hz: one simulator cycle = 1/rate s")
         ->check(CLI::Range(1.0, 100000.0))
         ->capture_default_str();
-    app.add_option("--substeps", substeps, "MuJoCo steps per control period (timestep = 1/(rate*substeps))")
+    CLI::Option* substeps_opt = app.add_option("--substeps", substeps, "MuJoCo steps per control period (timestep = 1/(rate*substeps))")
         ->check(CLI::Range(1, 100))
         ->capture_default_str();
     app.add_option("--integrator", integrator, "MuJoCo integrator: rk4 (default: no contacts, smooth, 4th order), "
@@ -164,7 +168,50 @@ int main(int argc, char** argv) {
                                          "the file by up to this fraction (uniform), in [0, 1)")
         ->check(CLI::Range(0.0, 0.999999))
         ->capture_default_str();
-    app.add_option("--seed", seed, "Seed of the perturbation (same seed, same truth)")->capture_default_str();
+    app.add_option("--seed", seed, "Seed of the perturbation and of the plant's noise (same seed, same truth; each "
+                                   "effect draws from its own stream)")
+        ->capture_default_str();
+    // The plant (docs/sim-arm.md "The plant"): a preset, and every effect as its own option,
+    // which overrides the preset's value when given.
+    std::string plant_name = "ideal";
+    app.add_option("--plant", plant_name, "ideal: exact sensors, the file's friction, rigid joints, an instantaneous "
+                                          "drive (as before). realistic: every effect below at its documented default")
+        ->check(CLI::IsMember({"ideal", "realistic"}))
+        ->capture_default_str();
+    vdc::drv::PlantEffects given;
+    std::vector<std::function<void(vdc::drv::PlantEffects&)>> overrides;
+    // Each effect option writes into `given`; the member pointer copies it over the preset.
+    const auto effect = [&](const char* name, auto member, const char* help, auto low, auto high) {
+        CLI::Option* o = app.add_option(name, given.*member, help)->check(CLI::Range(low, high))->group("Plant effects");
+        overrides.push_back([o, member, &given](vdc::drv::PlantEffects& p) {
+            if (o->count() > 0) p.*member = given.*member;
+        });
+    };
+    using PE = vdc::drv::PlantEffects;
+    effect("--gear-ratio", &PE::gear_ratio, "Motor revolutions per joint revolution (encoder counts, ripple angle); "
+                                             "realistic 100", 1.0, 1e4);
+    effect("--encoder-lines", &PE::encoder_lines, "Encoder lines per motor revolution; 0 = exact position "
+                                                   "(realistic 2000)", 0, 1'000'000);
+    effect("--encoder-edges", &PE::encoder_edges, "Counts per line: 4 = quadrature (default), 2, 1", 1, 4);
+    effect("--position-noise", &PE::position_noise, "σ of Gaussian position noise, rad (realistic 5e-6)", 0.0, 0.1);
+    effect("--torque-noise", &PE::torque_noise, "σ of Gaussian noise on the reported torque, N·m (realistic 0.05)",
+           0.0, 100.0);
+    effect("--extra-coulomb", &PE::extra_coulomb, "Coulomb friction beyond the file's, N·m (realistic 0.1)", 0.0,
+           1000.0);
+    effect("--extra-viscous", &PE::extra_viscous, "Viscous friction beyond the file's, N·m·s/rad (realistic 0.2)",
+           0.0, 1000.0);
+    effect("--ripple", &PE::ripple, "Torque ripple amplitude, fraction of the delivered torque (realistic 0.02)", 0.0,
+           0.5);
+    effect("--ripple-cycles", &PE::ripple_cycles, "Ripple cycles per motor revolution (realistic 24)", 0, 1000);
+    effect("--joint-stiffness", &PE::joint_stiffness, "Harmonic drive torsional stiffness between motor and link, "
+                                                       "N·m/rad; 0 = rigid (realistic 1e4)", 0.0, 1e8);
+    effect("--joint-damping", &PE::joint_damping, "Damping of that spring, N·m·s/rad (realistic 2)", 0.0, 1e4);
+    double lag_ms = 0.0;
+    CLI::Option* lag_opt = app.add_option("--current-lag", lag_ms, "Current-loop time constant, ms: first-order lag "
+                                                                   "of the torque (realistic 0.3)")
+                               ->check(CLI::Range(0.0, 100.0))
+                               ->group("Plant effects");
+
     app.add_option("--duration", duration, "Simulated seconds to run; 0 = until SIGINT/SIGTERM")
         ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
@@ -211,6 +258,16 @@ int main(int argc, char** argv) {
             spdlog::error("--initial-q has {} values, the arm has {} joints", initial_q.size(), n);
             return 2;
         }
+        vdc::drv::PlantEffects plant = plant_name == "realistic" ? vdc::drv::realistic_plant() : vdc::drv::ideal_plant();
+        for (const auto& apply : overrides) apply(plant);
+        if (lag_opt->count() > 0) plant.current_lag_s = lag_ms * 1e-3;
+        plant.seed = seed;
+        if (const std::string bad = vdc::drv::check_plant(plant); !bad.empty()) {
+            spdlog::error("{}", bad);
+            return 2;
+        }
+        Eigen::VectorXd q0 = Eigen::VectorXd::Zero(n);
+        for (int k = 0; k < static_cast<int>(initial_q.size()); ++k) q0[k] = initial_q[static_cast<std::size_t>(k)];
 
         vdc::drv::SimArmOptions ao;
         ao.control_period_s = 1.0 / rate;
@@ -218,10 +275,34 @@ int main(int argc, char** argv) {
         ao.integrator = integrator == "euler"      ? vdc::drv::Integrator::euler
                         : integrator == "implicit" ? vdc::drv::Integrator::implicit
                                                    : vdc::drv::Integrator::rk4;
+        ao.plant = plant;
+        if (plant.elastic()) {
+            // The substep must resolve the highest motor-link resonance: ω h ≤ 0.25 keeps the
+            // frequency error of the coupling below 0.3 % ((ω h)² / 24). Without --substeps the
+            // arm takes as many as that needs; given ones beyond ω h = 1 are refused.
+            vdc::drv::SimArm probe(truth, ao);
+            probe.set_state(q0, Eigen::VectorXd::Zero(n));
+            const double wh1 = probe.elastic_frequency_bound() * ao.control_period_s;
+            const int needed = std::max(1, static_cast<int>(std::ceil(wh1 / vdc::drv::kElasticSubstepOmegaH)));
+            if (substeps_opt->count() == 0) {
+                if (needed > 100) {
+                    spdlog::error("--joint-stiffness {:g}: the resonance at up to {:.0f} Hz needs {} substeps at "
+                                  "--rate {:g}, more than 100; lower the stiffness or raise the rate",
+                                  plant.joint_stiffness, wh1 / ao.control_period_s / (2.0 * std::numbers::pi), needed, rate);
+                    return 2;
+                }
+                substeps = std::max(substeps, needed);
+            } else if (wh1 / substeps > 1.0) {
+                spdlog::error("--substeps {}: the elastic joints' resonance at up to {:.0f} Hz needs at least {} "
+                              "(ω h ≤ 1; {} for ω h ≤ {:g}) at --rate {:g}",
+                              substeps, wh1 / ao.control_period_s / (2.0 * std::numbers::pi), static_cast<int>(std::ceil(wh1)),
+                              needed, vdc::drv::kElasticSubstepOmegaH, rate);
+                return 2;
+            }
+            ao.substeps = substeps;
+        }
         vdc::drv::SimArm arm(truth, ao);
         if (!mjcf_file.empty()) vdc::drv::write_text_file(mjcf_file, arm.mjcf());
-        Eigen::VectorXd q0 = Eigen::VectorXd::Zero(n);
-        for (int k = 0; k < static_cast<int>(initial_q.size()); ++k) q0[k] = initial_q[static_cast<std::size_t>(k)];
         arm.set_state(q0, Eigen::VectorXd::Zero(n));
 
         const auto mode = clock == "realtime" ? vdc::drv::sim::ClockMode::realtime : vdc::drv::sim::ClockMode::lockstep;
@@ -244,8 +325,9 @@ int main(int argc, char** argv) {
             so.truth = &truth_log->ring();
         }
         vdc::drv::SimServer server(arm, seg, truth, so);
-        spdlog::info("{} joints, {} clock at {:g} Hz ({} substeps, {}), shm /dev/shm/{}", n, clock, rate, substeps,
-                     vdc::drv::integrator_name(ao.integrator), vdc::drv::sim::SharedSegment::normalized(shm).substr(1));
+        spdlog::info("{} joints, {} clock at {:g} Hz ({} substeps, {}), shm /dev/shm/{}, plant {}", n, clock, rate,
+                     substeps, vdc::drv::integrator_name(ao.integrator),
+                     vdc::drv::sim::SharedSegment::normalized(shm).substr(1), plant_name);
         const vdc::drv::SimRunSummary sum = server.run(g_stop);
         spdlog::info("stopped after {} cycles ({:.3f} s simulated, {:.3f} s wall)", sum.cycles, sum.sim_time_s,
                      sum.wall_time_s);
@@ -257,6 +339,7 @@ int main(int argc, char** argv) {
             vdc::drv::SimRunInfo info{robot_file, clock, vdc::drv::integrator_name(ao.integrator), rate, substeps,
                                       arm.timestep(), perturb, seed, shm};
             nlohmann::ordered_json j = vdc::drv::summary_json(info, truth, sum);
+            j["plant"] = vdc::drv::plant_json(plant_name, plant);
             j["rt_allocations"] = sum.rt_allocations;
             j["rt_first_allocation"] =
                 sum.rt_first_allocation_after_ns < 0

@@ -3,6 +3,7 @@
 #include <mujoco/mujoco.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstring>
 #include <memory>
 #include <stdexcept>
@@ -11,11 +12,33 @@ namespace vdc::drv {
 
 SimArm::SimArm(const RobotDescription& truth, const SimArmOptions& options)
     : n_(static_cast<int>(truth.modules.size())), substeps_(options.substeps),
-      brake_armature_(options.brake_armature) {
+      brake_armature_(options.brake_armature), plant_(options.plant), drive_(options.plant.drive_effects()) {
+    if (const std::string bad = check_plant(options.plant); !bad.empty()) throw std::invalid_argument(bad);
     if (options.substeps < 1 || options.substeps > 100)
         throw std::invalid_argument("substeps " + std::to_string(options.substeps) + " is outside 1..100");
     if (!(options.control_period_s > 0.0)) throw std::invalid_argument("control period must be > 0 s");
-    mjcf_ = robot_to_mjcf(truth, {options.control_period_s / options.substeps, options.integrator});
+    // Drive effects that are model parameters go into the generated model (MuJoCo 2.2 takes
+    // armature from the compiled model only: changing dof_armature afterwards has no effect).
+    // The ideal plant's model is the truth's, unchanged.
+    RobotDescription model = truth;
+    if (drive_) {
+        for (std::size_t k = 0; k < model.modules.size(); ++k) {
+            auto& drive = model.modules[k].drive;
+            // Friction the file does not know, in MuJoCo's own terms (damping and the
+            // dry-friction constraint), so that it sticks at rest like the file's.
+            drive.viscous += plant_.extra_viscous;
+            drive.coulomb += plant_.extra_coulomb;
+            if (plant_.elastic()) {
+                if (!(drive.rotor_inertia > 0.0))
+                    throw std::invalid_argument("--joint-stiffness needs a rotor inertia > 0 for the motor side; module " +
+                                                std::to_string(k + 1) + " has none");
+                // The rotor moves to the motor side; the link keeps the spring (jnt_stiffness
+                // about qpos_spring = the motor's midpoint angle, below).
+                drive.rotor_inertia = 0.0;
+            }
+        }
+    }
+    mjcf_ = robot_to_mjcf(model, {options.control_period_s / options.substeps, options.integrator});
 
     // Load from memory through MuJoCo's virtual file system: no temporary files.
     auto vfs = std::make_unique<mjVFS>();
@@ -44,6 +67,25 @@ SimArm::SimArm(const RobotDescription& truth, const SimArmOptions& options)
     }
     braked_.assign(static_cast<std::size_t>(n_), 0);
     held_.assign(static_cast<std::size_t>(n_), 0.0);
+    const auto n = static_cast<std::size_t>(n_);
+    for (const auto& mod : truth.modules) limit_.push_back(mod.limits.torque);
+    lag_.assign(n, CurrentLoopLag{plant_.current_lag_s, 0.0});
+    motor_.assign(n, MotorSide{});
+    motor_inertia_.assign(armature_.begin(), armature_.end());  // the file's rotor inertia
+    applied_.assign(n, 0.0);
+    mean_applied_.assign(n, 0.0);
+    substep_torque_.assign(n, 0.0);
+    link_q_.assign(n, 0.0);
+    damper_.assign(n, 0.0);
+    if (drive_) {
+        for (int k = 0; k < n_; ++k) {
+            coulomb_[static_cast<std::size_t>(k)] += plant_.extra_coulomb;  // for inverse_dynamics
+            if (plant_.elastic()) {
+                armature_[static_cast<std::size_t>(k)] = 0.0;  // the link's (set_brake)
+                m_->jnt_stiffness[k] = plant_.joint_stiffness;
+            }
+        }
+    }
     mj_forward(m_, d_);
 }
 
@@ -73,8 +115,35 @@ void SimArm::set_state(const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
         d_->qpos[k] = q[k];
         d_->qvel[k] = braked_[static_cast<std::size_t>(k)] ? 0.0 : qd[k];
         held_[static_cast<std::size_t>(k)] = q[k];
+        // The motor starts where the link is, the spring relaxed, the current loop at rest.
+        motor_[static_cast<std::size_t>(k)] = {q[k], d_->qvel[k]};
+        if (drive_ && plant_.elastic()) m_->qpos_spring[k] = q[k];
+        lag_[static_cast<std::size_t>(k)].torque = 0.0;
+        applied_[static_cast<std::size_t>(k)] = 0.0;
+        mean_applied_[static_cast<std::size_t>(k)] = 0.0;
     }
     mj_forward(m_, d_);
+}
+
+double SimArm::sensor_position(int k) const noexcept {
+    return drive_ && plant_.elastic() ? motor_[static_cast<std::size_t>(k)].angle : d_->qpos[k];
+}
+
+double SimArm::sensor_velocity(int k) const noexcept {
+    return drive_ && plant_.elastic() ? motor_[static_cast<std::size_t>(k)].velocity : d_->qvel[k];
+}
+
+double SimArm::elastic_frequency_bound() {
+    if (!(drive_ && plant_.elastic())) return 0.0;
+    mj_forward(m_, d_);
+    std::vector<double> M(static_cast<std::size_t>(n_) * static_cast<std::size_t>(n_));
+    mj_fullM(m_, M.data(), d_->qM);
+    double w = 0.0;
+    for (int k = 0; k < n_; ++k) {
+        const double link = M[static_cast<std::size_t>(k) * static_cast<std::size_t>(n_ + 1)];
+        w = std::max(w, elastic_resonance(plant_.joint_stiffness, motor_inertia_[static_cast<std::size_t>(k)], link));
+    }
+    return w;
 }
 
 void SimArm::set_brake(int k, bool engaged) noexcept {
@@ -89,6 +158,14 @@ void SimArm::set_brake(int k, bool engaged) noexcept {
 }
 
 void SimArm::step_period(const double* tau) noexcept {
+    if (drive_) {
+        step_with_effects(tau);
+        return;
+    }
+    for (int k = 0; k < n_; ++k) {
+        applied_[static_cast<std::size_t>(k)] = tau[k];
+        mean_applied_[static_cast<std::size_t>(k)] = tau[k];
+    }
     for (int k = 0; k < n_; ++k) d_->qfrc_applied[k] = tau[k] - offset_[static_cast<std::size_t>(k)];
     for (int s = 0; s < substeps_; ++s) {
         mj_step(m_, d_);
@@ -99,6 +176,50 @@ void SimArm::step_period(const double* tau) noexcept {
                 d_->qpos[k] = held_[static_cast<std::size_t>(k)];
                 d_->qvel[k] = 0.0;
             }
+    }
+}
+
+void SimArm::step_with_effects(const double* tau) noexcept {
+    const double h = m_->opt.timestep;
+    const bool elastic = plant_.elastic();
+    for (int k = 0; k < n_; ++k) mean_applied_[static_cast<std::size_t>(k)] = 0.0;
+    for (int s = 0; s < substeps_; ++s) {
+        for (int k = 0; k < n_; ++k) {
+            const auto ku = static_cast<std::size_t>(k);
+            const double delivered = lag_[ku].advance(tau[k], h);
+            const double angle = elastic ? motor_[ku].angle : d_->qpos[k];
+            const double t = saturate(
+                ripple_torque(delivered, angle, plant_.ripple, plant_.ripple_cycles, plant_.gear_ratio), limit_[ku]);
+            substep_torque_[ku] = t;
+            mean_applied_[ku] += t / substeps_;
+            if (elastic) {
+                link_q_[ku] = d_->qpos[k];
+                damper_[ku] = damper_torque(motor_[ku], d_->qvel[k], plant_.joint_damping);
+                m_->qpos_spring[k] = motor_midpoint(motor_[ku], h);
+                d_->qfrc_applied[k] = damper_[ku] - offset_[ku];
+            } else {
+                d_->qfrc_applied[k] = t - offset_[ku];
+            }
+        }
+        mj_step(m_, d_);
+        for (int k = 0; k < n_; ++k) {
+            const auto ku = static_cast<std::size_t>(k);
+            if (braked_[ku]) {
+                d_->qpos[k] = held_[ku];
+                d_->qvel[k] = 0.0;
+                motor_[ku].velocity = 0.0;  // the brake sits on the motor shaft: both sides held
+            } else if (elastic) {
+                step_motor(motor_[ku], substep_torque_[ku], 0.5 * (link_q_[ku] + d_->qpos[k]), damper_[ku],
+                           plant_.joint_stiffness, motor_inertia_[ku], h);
+            }
+        }
+    }
+    // What the drive delivers now (the current loop's state, rippled and clipped at the end angle).
+    for (int k = 0; k < n_; ++k) {
+        const auto ku = static_cast<std::size_t>(k);
+        const double angle = elastic ? motor_[ku].angle : d_->qpos[k];
+        applied_[ku] = saturate(
+            ripple_torque(lag_[ku].torque, angle, plant_.ripple, plant_.ripple_cycles, plant_.gear_ratio), limit_[ku]);
     }
 }
 

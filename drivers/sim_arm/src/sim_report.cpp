@@ -97,4 +97,22 @@ nlohmann::ordered_json summary_json(const SimRunInfo& info, const RobotDescripti
     };
 }
 
+nlohmann::ordered_json plant_json(const std::string& preset, const PlantEffects& p) {
+    return {{"preset", preset},
+            {"gear_ratio", p.gear_ratio},
+            {"encoder_lines", p.encoder_lines},
+            {"encoder_edges", p.encoder_edges},
+            {"encoder_step_rad", p.encoder_step()},
+            {"position_noise_rad", p.position_noise},
+            {"torque_noise_nm", p.torque_noise},
+            {"extra_coulomb_nm", p.extra_coulomb},
+            {"extra_viscous_nms", p.extra_viscous},
+            {"ripple", p.ripple},
+            {"ripple_cycles", p.ripple_cycles},
+            {"joint_stiffness_nm_per_rad", p.joint_stiffness},
+            {"joint_damping_nms", p.joint_damping},
+            {"current_lag_s", p.current_lag_s},
+            {"seed", p.seed}};
+}
+
 }  // namespace vdc::drv

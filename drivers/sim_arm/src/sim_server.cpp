@@ -34,6 +34,10 @@ SimServer::SimServer(SimArm& arm, sim::SharedSegment& segment, const RobotDescri
     if (!(options.command_timeout_s > 0.0)) throw std::invalid_argument("--command-timeout must be > 0");
     for (const auto& m : truth.modules) torque_limit_.push_back(m.limits.torque);
     tau_.assign(static_cast<std::size_t>(n_), 0.0);
+    sensors_ = PlantSensors(arm.plant(), n_, options.period_s);
+    pre_q_.assign(static_cast<std::size_t>(n_), 0.0);
+    pre_qd_.assign(static_cast<std::size_t>(n_), 0.0);
+    mean_tau_.assign(static_cast<std::size_t>(n_), 0.0);
     was_enabled_.assign(static_cast<std::size_t>(n_), 0);
     tripped_.assign(static_cast<std::size_t>(n_), 0);
     sum_.missed_commands.assign(static_cast<std::size_t>(n_), 0);
@@ -49,9 +53,28 @@ SimServer::SimServer(SimArm& arm, sim::SharedSegment& segment, const RobotDescri
     }
 }
 
+double SimServer::reported_position(int k) const noexcept {
+    return sensors_.active() ? sensors_.position(k) : arm_.sensor_position(k);
+}
+
+double SimServer::reported_velocity(int k) const noexcept {
+    return sensors_.active() ? sensors_.velocity(k) : arm_.sensor_velocity(k);
+}
+
 void SimServer::publish(std::uint64_t cycle, const double* applied) noexcept {
-    for (int k = 0; k < n_; ++k)
-        sim::write_state(seg_.slots[k], {cycle, arm_.position(k), arm_.velocity(k), applied[k]});
+    if (sensors_.active()) {
+        for (int k = 0; k < n_; ++k) {
+            if (sensors_started_)
+                sensors_.sample(k, arm_.sensor_position(k), arm_.sensor_velocity(k), applied[k]);
+            else
+                sensors_.start(k, arm_.sensor_position(k), arm_.sensor_velocity(k), applied[k]);
+            sim::write_state(seg_.slots[k], {cycle, sensors_.position(k), sensors_.velocity(k), sensors_.torque(k)});
+        }
+        sensors_started_ = true;
+    } else {
+        for (int k = 0; k < n_; ++k)
+            sim::write_state(seg_.slots[k], {cycle, arm_.sensor_position(k), arm_.sensor_velocity(k), applied[k]});
+    }
     seg_.header.sim_time.store(static_cast<double>(cycle) * opt_.period_s, std::memory_order_relaxed);
     seg_.header.cycle.store(cycle, std::memory_order_release);
     // Lock-step clients block on the arm's step word until the step their torque completes:
@@ -76,7 +99,7 @@ void SimServer::observe_enable(int k, std::int64_t t) noexcept {
             st.max_last_command_to_zero_s = std::max(st.max_last_command_to_zero_s, 1e-9 * static_cast<double>(t - last));
         // Show the zero at once (the query reads applied_torque), not only after the next step.
         // Same cycle: no step, so nobody's wait condition changes and nobody is woken.
-        sim::write_state(slot, {cycle_, arm_.position(k), arm_.velocity(k), 0.0});
+        sim::write_state(slot, {cycle_, reported_position(k), reported_velocity(k), 0.0});
     }
     if (!en) tripped_[static_cast<std::size_t>(k)] = 0;  // a disable acknowledges the drive's watchdog
     was = en;
@@ -102,7 +125,7 @@ bool SimServer::check_watchdog(int k, std::int64_t t) noexcept {
     ++st.watchdog_trips;
     const std::int64_t last = slot.last_command_ns.load(std::memory_order_relaxed);
     st.max_last_command_to_trip_s = std::max(st.max_last_command_to_trip_s, 1e-9 * static_cast<double>(t - last));
-    sim::write_state(slot, {cycle_, arm_.position(k), arm_.velocity(k), 0.0});  // the zero shows at once
+    sim::write_state(slot, {cycle_, reported_position(k), reported_velocity(k), 0.0});  // the zero shows at once
     return true;
 }
 
@@ -115,6 +138,7 @@ double SimServer::decide_torque(int k, bool command_present) noexcept {
     arm_.set_brake(k, braked);
     sum_.commands[ku] = slot.command_count.load(std::memory_order_relaxed);
     if (!enabled || tripped_[ku]) {
+        arm_.cut_drive(k);  // a drive switched off delivers nothing at once (no current-loop lag)
         if (tripped_[ku]) slot.faults.fetch_or(fault::command_watchdog, std::memory_order_acq_rel);  // latched
         return 0.0;
     }
@@ -136,14 +160,14 @@ double SimServer::decide_torque(int k, bool command_present) noexcept {
     return tau;
 }
 
-void SimServer::record_row(double t, const double* tau) {
+void SimServer::record_row(double t, const double* q, const double* qd, const double* tau) {
     if (opt_.truth) {
         TruthRow r;
         r.width = static_cast<std::uint32_t>(1 + 3 * n_);
         r.v[0] = t;
         for (int k = 0; k < n_; ++k) {
-            r.v[1 + k] = arm_.position(k);
-            r.v[1 + n_ + k] = arm_.velocity(k);
+            r.v[1 + k] = q[k];
+            r.v[1 + n_ + k] = qd[k];
             r.v[1 + 2 * n_ + k] = tau[k];
         }
         if (!opt_.truth->push(r)) ++sum_.truth_rows_dropped;
@@ -151,9 +175,27 @@ void SimServer::record_row(double t, const double* tau) {
     }
     if (!opt_.record) return;
     rows_.push_back(t);
-    for (int k = 0; k < n_; ++k) rows_.push_back(arm_.position(k));
-    for (int k = 0; k < n_; ++k) rows_.push_back(arm_.velocity(k));
+    for (int k = 0; k < n_; ++k) rows_.push_back(q[k]);
+    for (int k = 0; k < n_; ++k) rows_.push_back(qd[k]);
     for (int k = 0; k < n_; ++k) rows_.push_back(tau[k]);
+}
+
+void SimServer::step_and_record() {
+    // The row holds the state at the period's start (the link's true q, q̇) and the torque that
+    // acted over it; with drive effects that is known only after the step.
+    const double t = arm_.time();
+    for (int k = 0; k < n_; ++k) {
+        pre_q_[static_cast<std::size_t>(k)] = arm_.position(k);
+        pre_qd_[static_cast<std::size_t>(k)] = arm_.velocity(k);
+    }
+    if (!arm_.drive_effects()) {
+        record_row(t, pre_q_.data(), pre_qd_.data(), tau_.data());
+        arm_.step_period(tau_.data());
+        return;
+    }
+    arm_.step_period(tau_.data());
+    for (int k = 0; k < n_; ++k) mean_tau_[static_cast<std::size_t>(k)] = arm_.mean_applied_torque(k);
+    record_row(t, pre_q_.data(), pre_qd_.data(), mean_tau_.data());
 }
 
 bool SimServer::duration_reached(std::uint64_t cycle) const noexcept {
@@ -208,10 +250,9 @@ void SimServer::run_lockstep(const std::atomic<bool>& stop) {
             if (!present && was_enabled_[static_cast<std::size_t>(k)]) check_watchdog(k, decided);
             tau_[static_cast<std::size_t>(k)] = decide_torque(k, present);
         }
-        record_row(arm_.time(), tau_.data());
-        arm_.step_period(tau_.data());
+        step_and_record();
         ++cycle_;
-        publish(cycle_, tau_.data());
+        publish(cycle_, applied());
     }
 }
 
@@ -232,8 +273,7 @@ void SimServer::run_realtime(const std::atomic<bool>& stop) {
                                      : last > 0 && t - last <= timeout_ns;
             tau_[static_cast<std::size_t>(k)] = decide_torque(k, fresh);
         }
-        record_row(arm_.time(), tau_.data());
-        arm_.step_period(tau_.data());
+        step_and_record();
         tick += period_ns;
         if (now_ns() > tick) {
             ++sum_.overruns;
@@ -241,7 +281,7 @@ void SimServer::run_realtime(const std::atomic<bool>& stop) {
         }
         sleep_until_ns(tick);
         ++cycle_;
-        publish(cycle_, tau_.data());
+        publish(cycle_, applied());
     }
 }
 
@@ -250,7 +290,7 @@ SimRunSummary SimServer::run(const std::atomic<bool>& stop) {
     allocs_.emplace(start);
     cycle_ = seg_.header.cycle.load(std::memory_order_acquire);
     std::fill(tau_.begin(), tau_.end(), 0.0);
-    publish(cycle_, tau_.data());
+    publish(cycle_, applied());
     seg_.header.heartbeat_ns.store(now_ns(), std::memory_order_relaxed);
     seg_.header.running.store(1, std::memory_order_release);
     if (opt_.clock == sim::ClockMode::lockstep)

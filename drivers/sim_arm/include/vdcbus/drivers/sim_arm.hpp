@@ -11,7 +11,10 @@
 #include <string>
 #include <vector>
 
+#include "vdcbus/drivers/drive_torque.hpp"
+#include "vdcbus/drivers/elastic_joint.hpp"
 #include "vdcbus/drivers/mjcf_model.hpp"
+#include "vdcbus/drivers/plant_effects.hpp"
 #include "vdcbus/robot/robot_description.hpp"
 
 struct mjModel_;
@@ -27,6 +30,10 @@ struct SimArmOptions {
     // joint carries this much extra armature (kg·m², so the other joints feel a locked joint:
     // it accelerates by |τ| / brake_armature), and after it position and velocity are reset.
     double brake_armature = 1e4;
+    // The plant's non-ideal effects (plant_effects.hpp); SimArm applies the drive's and the
+    // joint's (lag, ripple, saturation of the output, extra friction, elasticity), SimServer the
+    // sensors'. All off: the ideal plant, stepped exactly as without them.
+    PlantEffects plant = {};
 };
 
 class SimArm {
@@ -53,8 +60,29 @@ public:
     void set_brake(int k, bool engaged) noexcept;
     bool brake(int k) const noexcept { return braked_[static_cast<std::size_t>(k)] != 0; }
 
-    // One control period with the joint torques tau[0..n-1] held constant. No allocation.
+    // One control period with the commanded joint torques tau[0..n-1] held constant. With drive
+    // effects, per substep h: the current loop's lag gives the mean delivered torque over h,
+    // the ripple multiplies it at the substep's motor angle, and the drive limit clips it;
+    // that torque drives the joint (rigid) or the motor (elastic). No allocation.
     void step_period(const double* tau) noexcept;
+
+    const PlantEffects& plant() const noexcept { return plant_; }
+    bool drive_effects() const noexcept { return drive_; }
+    // The torque the drive delivers at the end of the last period (after lag, ripple and
+    // saturation; without drive effects: the last command), one per joint.
+    const double* applied_torques() const noexcept { return applied_.data(); }
+    // Its mean over the last period (the joint's impulse / period; the command without effects).
+    double mean_applied_torque(int k) const noexcept { return mean_applied_[static_cast<std::size_t>(k)]; }
+    // The drive was switched off (disabled, watchdog): the current is gone at once, no lag.
+    void cut_drive(int k) noexcept { lag_[static_cast<std::size_t>(k)].torque = 0.0; }
+    // What the encoder on the motor shaft sees, joint-referred: the motor side of an elastic
+    // joint, else the joint itself.
+    double sensor_position(int k) const noexcept;
+    double sensor_velocity(int k) const noexcept;
+    // Elastic joints: max over joints of sqrt(k (1/J_m + 1/J_l)) with J_l the link's diagonal
+    // of the mass matrix at the current state, rad/s (0 when rigid). The highest resonance the
+    // substep must resolve.
+    double elastic_frequency_bound();
 
     // The torque the plant needs for q̈ at (q, q̇): the left-hand side above, with k_c sign(q̇)
     // added analytically (MuJoCo's inverse dynamics treats frictionloss as a constraint).
@@ -74,6 +102,7 @@ public:
 
 private:
     void check_size(const Eigen::VectorXd& v, const char* what) const;
+    void step_with_effects(const double* tau) noexcept;
 
     std::string mjcf_;
     mjModel_* m_ = nullptr;
@@ -86,6 +115,15 @@ private:
     std::vector<double> armature_;       // I_m as in the file (without a brake)
     std::vector<unsigned char> braked_;
     std::vector<double> held_;           // where each brake caught its joint
+    PlantEffects plant_;
+    bool drive_ = false;                 // plant_.drive_effects()
+    std::vector<double> limit_;          // limits.torque (≤ 0: none)
+    std::vector<CurrentLoopLag> lag_;
+    std::vector<MotorSide> motor_;       // elastic joints' motor side
+    std::vector<double> motor_inertia_;  // J_m (the file's rotor inertia), elastic joints
+    std::vector<double> applied_, mean_applied_, substep_torque_;
+    std::vector<double> link_q_;  // elastic joints: the link's angle at the substep's start
+    std::vector<double> damper_;  // and the damper's torque on it over the substep
 };
 
 }  // namespace vdc::drv

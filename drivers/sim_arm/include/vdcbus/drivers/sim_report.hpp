@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "vdcbus/drivers/plant_effects.hpp"
 #include "vdcbus/drivers/sim_server.hpp"
 
 namespace vdc::drv {
@@ -27,6 +28,8 @@ void write_truth_csv(const std::string& path, int joints, const std::vector<doub
 
 // The summary document; vdc-sim-arm writes it with support::write_json.
 nlohmann::ordered_json summary_json(const SimRunInfo& info, const RobotDescription& truth, const SimRunSummary& summary);
+// The plant's settings as the summary's "plant" object: the preset's name and every effect.
+nlohmann::ordered_json plant_json(const std::string& preset, const PlantEffects& plant);
 void write_text_file(const std::string& path, const std::string& text);
 
 }  // namespace vdc::drv

@@ -24,6 +24,7 @@
 #include "vdcbus/rt/allocation_guard.hpp"
 #include "vdcbus/rt/spsc_ring.hpp"
 
+#include "vdcbus/drivers/plant_sensors.hpp"
 #include "vdcbus/drivers/shared_segment.hpp"
 #include "vdcbus/drivers/sim_arm.hpp"
 #include "vdcbus/robot/robot_description.hpp"
@@ -90,7 +91,8 @@ public:
     int joints() const noexcept { return n_; }
 
     // What the loop does after every step: writes each slot's state as that of `cycle`
-    // (position and velocity from the arm, `applied` torques), then the header's cycle, then
+    // (position and velocity from the arm, `applied` torques; through the plant's sensors,
+    // plant_sensors.hpp, when the arm's plant has sensor effects), then the header's cycle, then
     // announces the step on the arm's one futex word (sim::announce_step: FUTEX_WAKE only if
     // a client waits). Public for the benchmark; never call it while run() runs.
     void publish(std::uint64_t cycle, const double* applied) noexcept;
@@ -102,7 +104,14 @@ private:
     bool check_watchdog(int k, std::int64_t now_ns) noexcept;
     // When slot k's watchdog expires (INT64_MAX: none armed, not enabled, or tripped already).
     std::int64_t watchdog_expiry(int k) const noexcept;
-    void record_row(double t, const double* tau);
+    void record_row(double t, const double* q, const double* qd, const double* tau);
+    // Records the truth row of the coming period and steps the arm. τ in the row: the
+    // command (ideal drive) or the drive's mean delivered torque over the period.
+    void step_and_record();
+    const double* applied() const noexcept { return arm_.drive_effects() ? arm_.applied_torques() : tau_.data(); }
+    // The state last published for joint k (what its client reads).
+    double reported_position(int k) const noexcept;
+    double reported_velocity(int k) const noexcept;
     bool duration_reached(std::uint64_t cycle) const noexcept;
     void run_lockstep(const std::atomic<bool>& stop);
     void run_realtime(const std::atomic<bool>& stop);
@@ -116,6 +125,9 @@ private:
     std::vector<std::uint32_t> was_enabled_;
     std::vector<std::uint8_t> tripped_;  // the drive's watchdog latched (cleared by a disable)
     std::vector<double> rows_;
+    PlantSensors sensors_;
+    bool sensors_started_ = false;
+    std::vector<double> pre_q_, pre_qd_, mean_tau_;  // step_and_record with drive effects
     std::optional<rt::AllocationWatch> allocs_;  // while run() runs, checked once a cycle
     SimRunSummary sum_;
     std::uint64_t cycle_ = 0;
