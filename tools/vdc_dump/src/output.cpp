@@ -191,6 +191,8 @@ std::string profiles_text(std::uint8_t bits) {
     return s.empty() ? "none" : s;
 }
 
+// A fixed text field in quotes; control bytes, quotes and backslashes as \xNN (a module's
+// name is whatever bytes it sent).
 std::string text_field(const char* data, std::size_t n) {
     std::string s = "\"";
     for (std::size_t i = 0; i < n; ++i) {

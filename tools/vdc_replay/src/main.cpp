@@ -156,9 +156,13 @@ int main(int argc, char** argv) {
     replay::Selection sel;
     try {
         sel.types = dump::parse_type_list(type_list);
+    } catch (const std::exception& e) {
+        return fail(std::string("--type: ") + e.what());
+    }
+    try {
         for (const auto& s : source_texts) sel.sources.push_back(replay::parse_mac(s));
     } catch (const std::exception& e) {
-        return fail(std::string(source_texts.empty() ? "--type: " : "--type/--source: ") + e.what());
+        return fail(std::string("--source: ") + e.what());
     }
     replay::UnicastMap map;
     if (unicast == "learn") {
