@@ -105,14 +105,32 @@ std::map<std::uint32_t, std::pair<double, double>> a_replies(const std::string& 
     return out;
 }
 
-// Frames of the capture by type name.
-std::map<std::string, long> types_in(const std::string& pcap) {
+bool master_type(const std::string& type) {
+    return type == "A_REQUEST" || type == "B" || type == "D" || type == "DISCOVERY_REQUEST" ||
+           type == "DESCRIPTOR_READ_REQUEST" || type == "CONFIGURE" || type == "STATE_COMMAND";
+}
+
+// Frames of the capture by type name, and the time from its first master frame to its last.
+struct Recorded {
+    std::map<std::string, long> types;
+    double master_span_s = 0;
+};
+Recorded recorded_in(const std::string& pcap) {
     const RunResult r = run_tool({VDC_DUMP_BIN, "-r", pcap, "--json"});
     EXPECT_EQ(r.exit_code, 0) << r.err;
-    std::map<std::string, long> n;
-    for (const json& f : json_lines(r.out))
-        if (f.contains("type") && f["type"].is_string()) ++n[f["type"].get<std::string>()];
-    return n;
+    Recorded out;
+    double first = -1, last = -1;
+    for (const json& f : json_lines(r.out)) {
+        if (!f.contains("type") || !f["type"].is_string()) continue;
+        const std::string type = f["type"].get<std::string>();
+        ++out.types[type];
+        if (!master_type(type)) continue;
+        const double ts = std::stod(f["ts"].get<std::string>());
+        if (first < 0) first = ts;
+        last = ts;
+    }
+    out.master_span_s = last - first;
+    return out;
 }
 
 }  // namespace
@@ -153,15 +171,13 @@ TEST(ReplayVeth, AReplayedMasterMakesAFreshDaemonApplyTheSameTorques) {
     const long torques = orig["counters"]["torque_commands"].get<long>();
     ASSERT_GT(torques, 80) << "the original run applied few torques: " << orig.dump(2);
     ASSERT_NE(orig["joint"]["position"].get<double>(), 0.0) << "the torques did not move the joint";
-    const std::map<std::string, long> recorded = types_in(p("orig.pcap"));
+    const Recorded rec = recorded_in(p("orig.pcap"));
+    const std::map<std::string, long>& recorded = rec.types;
     long master_frames = 0, module_frames = 0;
-    for (const auto& [type, n] : recorded) {
-        const bool m = type == "A_REQUEST" || type == "B" || type == "D" || type == "DISCOVERY_REQUEST" ||
-                       type == "DESCRIPTOR_READ_REQUEST" || type == "CONFIGURE" || type == "STATE_COMMAND";
-        (m ? master_frames : module_frames) += n;
-    }
+    for (const auto& [type, n] : recorded) (master_type(type) ? master_frames : module_frames) += n;
     ASSERT_GT(recorded.count("CONFIGURE"), 0u);
-    ASSERT_EQ(recorded.at("D"), orig["counters"]["d_received"].get<long>()) << "the capture missed D frames";
+    ASSERT_EQ(recorded.at("D"), orig["counters"]["d_received"].get<long>() + orig["counters"]["d_too_old"].get<long>())
+        << "the capture missed D frames";
 
     // 2. The replay onto a fresh daemon (another interface, so another MAC), captured too.
     VethPair veth("rp", "r");
@@ -192,10 +208,15 @@ TEST(ReplayVeth, AReplayedMasterMakesAFreshDaemonApplyTheSameTorques) {
     EXPECT_EQ(r["unicast_map"].begin().value(), fresh["station"]);
     EXPECT_EQ(r["unicast_map"].begin().key(), module_mac);
     EXPECT_NE(fresh["station"], orig["station"]);
-    // --timed: the replay took about as long as the recording (the master's run and discovery).
+    // --timed: the replay took as long as the recorded master's frames did (discovery to the
+    // last D), plus the wait for the fresh module's DISCOVERY_REPLY, during which its clock
+    // stands still, and the start-up and the end of the program (well under 0.5 s).
+    const double elapsed = r["elapsed_s"].get<double>(), waited = r["learn_wait_ms"].get<double>() * 1e-3;
+    EXPECT_GE(elapsed, rec.master_span_s + waited) << "faster than recorded";
+    EXPECT_LT(elapsed, rec.master_span_s + waited + 0.5) << "slower than recorded";
     const json master = read_json(p("master.json"));
-    std::cout << "replay: " << r["sent"] << " frames in " << replay_s << " s, max late " << r["max_late_us"]
-              << " us; master cycles " << master.value("cycles", json()) << "\n";
+    std::cout << "replay: " << r["sent"] << " frames in " << replay_s << " s (recorded " << rec.master_span_s
+              << " s), max late " << r["max_late_us"] << " us; master cycles " << master.value("cycles", json()) << "\n";
 
     // The same torques applied: counts, the last torque and the joint state, exactly.
     for (const char* c : {"torque_commands", "d_received", "d_too_old", "d_late_applied", "a_replies", "a_requests", "torque_clamped",
