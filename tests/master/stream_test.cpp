@@ -166,7 +166,7 @@ TEST(StreamRateLimit, TheNewestOfAPeriodWinsTheOthersAreSkipped) {
 
 // ---- Follower ----
 
-class Follower : public ::testing::Test {
+class StreamFollowing : public ::testing::Test {
 protected:
     StreamOptions o;
     std::array<JointSetpoint, 2> out{};
@@ -176,7 +176,7 @@ protected:
     }
 };
 
-TEST_F(Follower, HoldsTheStartPoseUntilTheFirstSetpoint) {
+TEST_F(StreamFollowing, HoldsTheStartPoseUntilTheFirstSetpoint) {
     StreamFollower f(o, 2);
     const double q0[2] = {0.3, -0.4};
     f.start(q0);
@@ -185,7 +185,7 @@ TEST_F(Follower, HoldsTheStartPoseUntilTheFirstSetpoint) {
     EXPECT_EQ(at(f, 5.0, 1).velocity, 0.0);
 }
 
-TEST_F(Follower, ExtrapolatesBetweenSetpoints) {
+TEST_F(StreamFollowing, ExtrapolatesBetweenSetpoints) {
     StreamFollower f(o, 2);
     const double q0[2] = {0.0, 0.0};
     f.start(q0);
@@ -206,7 +206,7 @@ TEST_F(Follower, ExtrapolatesBetweenSetpoints) {
     EXPECT_EQ(b.acceleration, 0.0);
 }
 
-TEST_F(Follower, RefusesJumpsAndStaleStamps) {
+TEST_F(StreamFollowing, RefusesJumpsAndStaleStamps) {
     StreamFollower f(o, 2);
     const double q0[2] = {0.5, 0.5};
     f.start(q0);
@@ -229,7 +229,7 @@ TEST_F(Follower, RefusesJumpsAndStaleStamps) {
 // extrapolated from there. A constant-velocity stream then gives q_d(t) = v (t − t0 − 5 ms) in
 // every cycle, off by at most what the delay estimate's leak adds between two set-points on the
 // floor (1e-3 · 16 ms · v = 8 µrad); without the mapping the error would be v · 3 ms = 1.5 mrad.
-TEST_F(Follower, ArrivalJitterDoesNotMoveTheMotion) {
+TEST_F(StreamFollowing, ArrivalJitterDoesNotMoveTheMotion) {
     StreamFollower f(o, 2);
     const double q0[2] = {0.0, 0.0};
     f.start(q0);
@@ -255,7 +255,7 @@ TEST_F(Follower, ArrivalJitterDoesNotMoveTheMotion) {
 
 // A stream that stops: the arm follows the extrapolation up to the timeout, then comes to rest
 // within the acceleration limit with no jump in position or velocity, and stays there.
-TEST_F(Follower, TimeoutStopsSmoothlyAndHolds) {
+TEST_F(StreamFollowing, TimeoutStopsSmoothlyAndHolds) {
     o.max_velocity_step = 2.0;  // start moving at once (from rest the default allows 0.2 rad/s)
     StreamFollower f(o, 2);
     const double q0[2] = {0.0, 1.0};
@@ -295,7 +295,7 @@ TEST_F(Follower, TimeoutStopsSmoothlyAndHolds) {
     EXPECT_GT(peak, 0.99 * o.max_acceleration) << "the stop uses the allowed deceleration";
 }
 
-TEST_F(Follower, AStreamAtRestStopsOverTheShortestStop) {
+TEST_F(StreamFollowing, AStreamAtRestStopsOverTheShortestStop) {
     StreamFollower f(o, 2);
     const double q0[2] = {0.0, 0.0};
     f.start(q0);
