@@ -15,6 +15,8 @@
 #include <thread>
 
 #include "vdcbus/drivers/perturbation.hpp"
+#include "vdcbus/drivers/plant_effects.hpp"
+#include "vdcbus/drivers/shared_segment.hpp"
 #include "vdcbus/drivers/simulated_joint.hpp"
 #include "vdcbus/robot/robot_file.hpp"
 
@@ -147,6 +149,93 @@ TEST(SimArmBinary, BadInputSaysWhatIsWrong) {
     const std::string q = run_capture(std::string(VDC_SIM_ARM_BIN) + " --query --shm vdc-test-none-" +
                                       std::to_string(::getpid()) + " 2>&1");
     EXPECT_NE(q.find("start vdc-sim-arm"), std::string::npos) << q;
+}
+
+// vdc-sim-arm --plant realistic in lock-step, driven for 100 cycles with constant torques: what
+// the clients read, per cycle and joint (position, velocity, reported torque).
+std::vector<double> realistic_run(std::uint64_t seed) {
+    const std::string shm = "vdc-test-plant-bin-" + std::to_string(::getpid()) + "-" + std::to_string(seed);
+    const std::string robot = std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml";
+    std::vector<std::string> args = {VDC_SIM_ARM_BIN, "--robot", robot, "--modules", "2", "--shm", shm, "--clock",
+                                     "lockstep", "--command-timeout", "5000", "--plant", "realistic", "--seed",
+                                     std::to_string(seed)};
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    Child child;
+    std::vector<double> out;
+    if (::posix_spawn(&child.pid, VDC_SIM_ARM_BIN, nullptr, nullptr, argv.data(), environ) != 0) return out;
+    std::unique_ptr<vdc::drv::SimulatedJoint> j[2];
+    for (int i = 0; i < 500 && !j[1]; ++i) {
+        try {
+            j[0] = std::make_unique<vdc::drv::SimulatedJoint>(shm, 0);
+            j[1] = std::make_unique<vdc::drv::SimulatedJoint>(shm, 1);
+        } catch (const std::runtime_error&) {
+            std::this_thread::sleep_for(10ms);
+        }
+    }
+    if (!j[1]) return out;
+    auto seg = vdc::drv::sim::SharedSegment::open(shm);
+    for (auto& joint : j) joint->set_lockstep_read_wait(2'000'000'000);
+    for (int i = 0; i < 500 && !j[0]->enable(); ++i) std::this_thread::sleep_for(10ms);
+    j[1]->enable();
+    for (auto& joint : j) joint->set_brake(false);
+    vdc::drv::JointReading r;
+    for (int c = 0; c < 100; ++c) {
+        for (int k = 0; k < 2; ++k) {
+            if (!j[k]->read(r)) return {};
+            vdc::drv::sim::StateSample st;
+            vdc::drv::sim::read_state(seg.segment().slots[k], st);
+            out.insert(out.end(), {r.position, r.velocity, st.applied_torque});
+        }
+        j[0]->command_torque(0.5);
+        j[1]->command_torque(-0.25);
+    }
+    ::kill(child.pid, SIGTERM);
+    ::waitpid(child.pid, nullptr, 0);
+    child.pid = -1;
+    return out;
+}
+
+// Same seed, same run to the last bit; another seed, other noise. The clients see whole encoder
+// counts and the difference of them as velocity (the encoder of --plant realistic).
+TEST(SimArmBinary, RealisticPlantIsReproducibleFromItsSeed) {
+    const auto a = realistic_run(5), b = realistic_run(5), c = realistic_run(6);
+    ASSERT_EQ(a.size(), 600u);
+    EXPECT_EQ(a, b);
+    ASSERT_EQ(c.size(), 600u);
+    int same_torque = 0;
+    for (std::size_t i = 2; i < a.size(); i += 3) same_torque += a[i] == c[i];
+    EXPECT_EQ(same_torque, 0);
+    const double step = vdc::drv::realistic_plant().encoder_step();
+    for (std::size_t i = 0; i < a.size(); i += 3) {
+        EXPECT_NEAR(a[i] / step, std::nearbyint(a[i] / step), 1e-6) << i;  // |q| < 1 rad: ~1e-10 counts of rounding
+        if (i >= 6) EXPECT_EQ(a[i + 1], (a[i] - a[i - 6]) / 1e-3) << i;      // the same joint's previous cycle
+    }
+}
+
+TEST(SimArmBinary, BadPlantValuesExitTwoNamingTheOption) {
+    const std::string robot = std::string(VDCBUS_SOURCE_DIR) + "/robots/demo6.yaml";
+    const auto run = [&](const std::string& extra, std::string& out) {
+        out.clear();
+        FILE* p = ::popen((std::string(VDC_SIM_ARM_BIN) + " --robot " + robot + " --shm vdc-test-bad-" +
+                           std::to_string(::getpid()) + " --duration 0.01 " + extra + " 2>&1")
+                              .c_str(),
+                          "r");
+        char buf[4096];
+        while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+        const int status = ::pclose(p);
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    };
+    std::string out;
+    EXPECT_EQ(run("--ripple 0.9", out), 2);
+    EXPECT_NE(out.find("--ripple"), std::string::npos) << out;
+    EXPECT_EQ(run("--encoder-edges 3", out), 2);
+    EXPECT_NE(out.find("--encoder-edges 3 is not 1, 2 or 4"), std::string::npos) << out;
+    EXPECT_EQ(run("--plant stiff", out), 2);
+    EXPECT_NE(out.find("--plant"), std::string::npos) << out;
+    EXPECT_EQ(run("--plant realistic --substeps 1", out), 2);
+    EXPECT_NE(out.find("--substeps 1: the elastic joints' resonance"), std::string::npos) << out;
 }
 
 }  // namespace
