@@ -432,6 +432,7 @@ void Run::start_processes() {
     for (const std::string& a :
          {bin("vdc-sim-arm"), std::string("--robot"), robot_path_, std::string("--shm"), shm, std::string("--rate"),
           fmt(o_.rate_hz), std::string("--clock"), o_.clock, std::string("--perturb"), fmt(o_.perturb),
+          std::string("--plant"), o_.plant,
           std::string("--seed"), std::to_string(o_.seed), std::string("--cycle-log"), work("arm.csv"), std::string("--json"),
           work("arm.json")})
         sim_cmd.push_back(a);

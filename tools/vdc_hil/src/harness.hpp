@@ -25,6 +25,7 @@ struct HilOptions {
     std::string status_socket;  // passed on as vdc-master --status-socket (docs/master.md, "Live status")
     double perturb = 0.0;
     std::uint64_t seed = 1;
+    std::string plant = "ideal";  // vdc-sim-arm --plant ideal|realistic (docs/sim-arm.md)
     std::string clock = "realtime";
     std::string json_file, plot_file, keep_logs;
     std::string bridge = "vdcbr0";

@@ -75,6 +75,11 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0.0, 0.999999))
         ->capture_default_str();
     app.add_option("--seed", o.seed, "Seed of the perturbation")->capture_default_str();
+    app.add_option("--plant", o.plant, "The virtual arm's plant, passed on to vdc-sim-arm: ideal, or realistic "
+                                       "(encoder, noise, friction, ripple, elastic joints, current lag; "
+                                       "docs/sim-arm.md)")
+        ->check(CLI::IsMember({"ideal", "realistic"}))
+        ->capture_default_str();
     app.add_option("--clock", o.clock,
                    "The virtual arm's clock: realtime (the arm moves on wall-clock time whether or not a torque "
                    "arrived, like real hardware: the default) or lockstep (one period per cycle of torques: "
