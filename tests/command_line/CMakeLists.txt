@@ -1,7 +1,7 @@
 # Every program keeps the same command-line habits (README.md, "Command-line habits"):
 # each built one is run with --version, --help and an unknown option.
 set(_programs vdc-master vdc-moduled vdc-sim-arm vdc-hil vdc-dump vdc-dynamics vdc-budget vdc-rogue
-              vdc-impair vdc-keygen vdc-drive-sim vdc-replay bench_transport_rtt bench_hil_floor)
+              vdc-impair vdc-keygen vdc-drive-sim vdc-replay vdc-scan vdc-ctl bench_transport_rtt bench_hil_floor)
 set(_list "")
 foreach(p ${_programs})
   list(APPEND _list "${p}=$<TARGET_FILE:${p}>")

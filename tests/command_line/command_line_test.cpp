@@ -75,6 +75,6 @@ TEST(CommandLine, AValueOutOfItsRangeIsAUsageErrorWithTheRange) {
     FAIL() << "vdc-impair is not among the programs";
 }
 
-TEST(CommandLine, EveryProgramIsChecked) { EXPECT_EQ(programs().size(), 14u); }
+TEST(CommandLine, EveryProgramIsChecked) { EXPECT_EQ(programs().size(), 16u); }
 
 }  // namespace

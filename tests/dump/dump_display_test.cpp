@@ -282,3 +282,60 @@ TEST_F(DumpDisplay, EveryTimeMode) {
     EXPECT_EQ(bad.exit_code, 2);
     EXPECT_NE((bad.out + bad.err).find("epoch"), std::string::npos) << bad.out << bad.err;
 }
+
+// DIAGNOSTICS (docs/protocol.md §5.6): the request by name, the reply's state, faults, owner and
+// every counter by name, in text and in JSON.
+TEST(DumpDiagnostics, RequestAndReplyByName) {
+    using namespace proto;
+    ProtocolConfig cfg;
+    std::vector<Rec> recs;
+    std::vector<std::uint8_t> buf(kEthMaxPayload);
+    auto emit = [&](std::int64_t us, const MacAddress& src, const MacAddress& dst, const Encoded& e) {
+        ASSERT_TRUE(e.ok());
+        Rec r{kT0 + us * 1000, std::vector<std::uint8_t>(kEthMaxFrame, 0)};
+        std::copy(buf.begin(), buf.begin() + static_cast<long>(e.length), r.bytes.begin() + kEthHeaderBytes);
+        const Encoded fin = finish_eth_frame(r.bytes, EthHeader{dst, src, cfg.ethertype}, e.length);
+        ASSERT_TRUE(fin.ok());
+        r.bytes.resize(fin.length);
+        recs.push_back(std::move(r));
+    };
+    const MacAddress tool{0x02, 0, 0, 0, 0, 0x09};
+    emit(0, tool, kModule, encode_diagnostics_request(buf, {0xBEEF, 0, 1, {}}, Profile::compact16, kBroadcast));
+    DiagnosticsReply d;
+    d.state = ModuleState::fault;
+    d.session = 0x4242;
+    d.fault_bits = fault::cycle_watchdog;
+    d.owner = kMaster;
+    d.watchdog_periods = 50;
+    d.counters[diag::frames] = 123;
+    d.counters[diag::watchdog_trips] = 1;
+    emit(80, kModule, tool, encode_diagnostics_reply(buf, {0xBEEF, 0x4242, 4 | kStatusFault, {}}, Profile::compact16, 3, d));
+    const fs::path dir = fs::temp_directory_path() / ("vdc_dump_diag_" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    const std::string file = (dir / "diag.pcap").string();
+    write_pcap_records(file, DLT_EN10MB, recs, [](const Rec& r) { return r.bytes; });
+
+    const RunResult r = run_tool({VDC_DUMP_BIN, "-r", file});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto m = message_lines(r.out);
+    ASSERT_EQ(m.size(), 2u) << r.out;
+    EXPECT_NE(m[0].find("DIAGNOSTICS_REQUEST cycle 48879 addr 0xff"), std::string::npos) << m[0];
+    EXPECT_NE(m[1].find("DIAGNOSTICS_REPLY cycle 48879 addr 0x03"), std::string::npos) << m[1];
+    EXPECT_NE(m[1].find(" crc ok state fault faults cycle_watchdog session 0x4242 (ended) owner 020000000001 "
+                        "watchdog 50 saturations 0 frames=123 crc_errors=0"),
+              std::string::npos)
+        << m[1];
+    EXPECT_NE(m[1].find(" watchdog_trips=1 limit_trips=0 hardware_faults=0"), std::string::npos) << m[1];
+
+    const RunResult j = run_tool({VDC_DUMP_BIN, "-r", file, "--json", "--type", "diagnostics_reply"});
+    ASSERT_EQ(j.exit_code, 0) << j.err;
+    const auto js = json_lines(j.out);
+    ASSERT_EQ(js.size(), 1u) << j.out;
+    EXPECT_EQ(js[0]["type"], "DIAGNOSTICS_REPLY");
+    EXPECT_EQ(js[0]["body"]["state"], "fault");
+    EXPECT_EQ(js[0]["body"]["faults"], "cycle_watchdog");
+    EXPECT_EQ(js[0]["body"]["owned"], false);
+    EXPECT_EQ(js[0]["body"]["counters"]["frames"], 123);
+    EXPECT_EQ(js[0]["body"]["counters"]["watchdog_trips"], 1);
+    fs::remove_all(dir);
+}

@@ -106,6 +106,10 @@ void decode_management(DecodedFrame& f, const proto::MessageView& msg) {
         case MsgType::configure: take_management(f, proto::decode_configure(msg), f.configure); break;
         case MsgType::state_command: take_management(f, proto::decode_state_command(msg), f.state_command); break;
         case MsgType::status_report: take_management(f, proto::decode_status_report(msg), f.status_report); break;
+        case MsgType::diagnostics_request: f.error = proto::decode_diagnostics_request(msg).error; break;
+        case MsgType::diagnostics_reply:
+            take_management(f, proto::decode_diagnostics_reply(msg), f.diagnostics_reply);
+            break;
         default: break;
     }
 }

@@ -131,6 +131,7 @@ struct DecodedFrame {
     std::optional<proto::Configure> configure;
     std::optional<proto::StateCommandCode> state_command;
     std::optional<proto::StatusReport> status_report;
+    std::optional<proto::DiagnosticsReply> diagnostics_reply;
 };
 
 // The shared part: decode the vdc message `msg` (what follows the link layer) into `f`.

@@ -215,6 +215,17 @@ ordered_json scales_json(const proto::WireScales& w) {
                         {"moment_Nm", w.moment},                 {"torque_Nm", w.torque}};
 }
 
+template <class Bytes>
+std::string hex(const Bytes& b) {
+    std::string s;
+    char c[3];
+    for (const auto x : b) {
+        std::snprintf(c, sizeof c, "%02x", x);
+        s += c;
+    }
+    return s;
+}
+
 ordered_json management_json(const DecodedFrame& f) {
     ordered_json j = ordered_json::object();
     if (f.discovery_reply) {
@@ -262,6 +273,21 @@ ordered_json management_json(const DecodedFrame& f) {
         j["fault_bits"] = f.status_report->fault_bits;
         j["faults"] = proto::fault_text(f.status_report->fault_bits);
         j["saturation_count"] = f.status_report->saturation_count;
+    }
+    if (f.diagnostics_reply) {
+        const proto::DiagnosticsReply& d = *f.diagnostics_reply;
+        j["state"] = state_name(static_cast<unsigned>(d.state), false);
+        j["owned"] = (d.flags & proto::kDiagOwned) != 0;
+        j["confirmed"] = (d.flags & proto::kDiagConfirmed) != 0;
+        j["session"] = d.session;
+        j["fault_bits"] = d.fault_bits;
+        j["faults"] = proto::fault_text(d.fault_bits);
+        j["saturation_count"] = d.saturation_count;
+        j["owner"] = hex(d.owner);
+        j["watchdog_periods"] = d.watchdog_periods;
+        ordered_json c;
+        for (std::size_t i = 0; i < proto::diag::count; ++i) c[proto::diagnostic_counter_name(i)] = d.counters[i];
+        j["counters"] = c;
     }
     return j;
 }
@@ -312,18 +338,18 @@ std::string management_text(const DecodedFrame& f) {
                       proto::fault_text(r.fault_bits).c_str(), r.saturation_count);
         return b;
     }
-    return "";
-}
-
-template <class Bytes>
-std::string hex(const Bytes& b) {
-    std::string s;
-    char c[3];
-    for (const auto x : b) {
-        std::snprintf(c, sizeof c, "%02x", x);
-        s += c;
+    if (f.diagnostics_reply) {
+        const proto::DiagnosticsReply& d = *f.diagnostics_reply;
+        std::snprintf(b, sizeof b, " state %s faults %s session 0x%04x (%s) owner %s watchdog %u saturations %u",
+                      state_name(static_cast<unsigned>(d.state), false), proto::fault_text(d.fault_bits).c_str(),
+                      d.session, (d.flags & proto::kDiagOwned) ? "on" : "ended", hex(d.owner).c_str(),
+                      d.watchdog_periods, d.saturation_count);
+        std::string s = b;
+        for (std::size_t i = 0; i < proto::diag::count; ++i)
+            s += " " + std::string(proto::diagnostic_counter_name(i)) + "=" + std::to_string(d.counters[i]);
+        return s;
     }
-    return s;
+    return "";
 }
 
 // The tag as TagChecker described and judged it; null when the CRC failed (trailer untrusted).

@@ -24,6 +24,8 @@ constexpr TypeName kTypes[] = {
     {MsgType::configure, "CONFIGURE", true},
     {MsgType::state_command, "STATE_COMMAND", true},
     {MsgType::status_report, "STATUS_REPORT", false},
+    {MsgType::diagnostics_request, "DIAGNOSTICS_REQUEST", true},
+    {MsgType::diagnostics_reply, "DIAGNOSTICS_REPLY", false},
 };
 
 std::string lower(std::string_view s) {
