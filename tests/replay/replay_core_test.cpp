@@ -34,11 +34,13 @@ TEST(ReplayTypes, ListsByNameAnyCaseAndTheGroups) {
     EXPECT_EQ(dump::parse_type_list("d, A_Reply"), (std::set<MsgType>{MsgType::d, MsgType::a_reply}));
     const auto master = dump::parse_type_list("master");
     EXPECT_EQ(master, (std::set<MsgType>{MsgType::a_request, MsgType::b, MsgType::d, MsgType::discovery_request,
-                                         MsgType::descriptor_read_request, MsgType::configure, MsgType::state_command}));
+                                         MsgType::descriptor_read_request, MsgType::configure, MsgType::state_command,
+                                         MsgType::diagnostics_request}));
     const auto module = dump::parse_type_list("module");
     EXPECT_EQ(module.count(MsgType::a_reply) + module.count(MsgType::c_reply) + module.count(MsgType::status_report) +
-                  module.count(MsgType::discovery_reply) + module.count(MsgType::descriptor_read_reply),
-              5u);
+                  module.count(MsgType::discovery_reply) + module.count(MsgType::descriptor_read_reply) +
+                  module.count(MsgType::diagnostics_reply),
+              6u);
     EXPECT_EQ(module.count(MsgType::d), 0u);
     try {
         dump::parse_type_list("d,e");

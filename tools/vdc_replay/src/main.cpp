@@ -121,7 +121,8 @@ int main(int argc, char** argv) {
     timed_opt->excludes(rate_opt);
     app.add_option("--type", type_list,
                    "send only these message types, a comma-separated list of " + dump::type_option_names() +
-                       " (master: every type the master sends; module: every type a module sends)")
+                       " (master: every type sent to modules, the master's and the operator tools' DIAGNOSTICS_REQUEST;"
+                       " module: every type a module sends)")
         ->capture_default_str();
     app.add_option("--source", source_texts,
                    "send only frames whose recorded source MAC is this one (repeatable; default: any)");
