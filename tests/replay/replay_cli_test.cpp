@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -53,4 +54,25 @@ TEST(ReplayCli, AMissingOrNonEthernetCaptureIsAnInputError) {
     vdc::dumptest::write_pcap_records(can, 227 /* DLT_CAN_SOCKETCAN */, recs, [](const Rec& r) { return r.bytes; });
     expect_usage_error({"-r", can, "-i", "lo"}, "is not Ethernet (DLT_EN10MB)");
     std::filesystem::remove(can);
+}
+
+// --candump: the Ethernet-only options are usage errors with it, -r and --candump exclude each
+// other, a missing log names the file, and a line that is not candump's names file and line,
+// all before the CAN interface is opened.
+TEST(ReplayCli, CandumpLogErrorsExit2BeforeTheInterfaceIsOpened) {
+    expect_usage_error({"--candump", "x.log", "-i", "can:vcan0", "--source", "02:00:00:00:00:01"}, "--source");
+    expect_usage_error({"--candump", "x.log", "-i", "can:vcan0", "--unicast-to", "recorded"}, "--unicast-to");
+    expect_usage_error({"--candump", "x.log", "-i", "can:vcan0", "--ethertype", "0x88b6"}, "--ethertype");
+    expect_usage_error({"--candump", "x.log", "-r", "x.pcap", "-i", "vcan0"}, "--candump");
+    expect_usage_error({"-i", "vcan0"}, "--candump LOG");
+    expect_usage_error({"-r", "x.pcap", "-i", "can:vcan0"}, "a CAN log with --candump");
+    const std::string missing = temp("missing.log");
+    expect_usage_error({"--candump", missing, "-i", "can:vcan0"}, missing);
+    const std::string bad = temp("bad.log");
+    {
+        std::ofstream out(bad);
+        out << "(1702745000.000100) vcan0 204#8001020304\n(1702745000.000200) vcan0 20Z#00\n";
+    }
+    expect_usage_error({"--candump", bad, "-i", "can:vcan0"}, bad + ":2: identifier '20Z' is not hexadecimal");
+    std::filesystem::remove(bad);
 }

@@ -1,10 +1,15 @@
 // vdc-replay's pure parts: when each frame is due (fast, timed with a speed factor, a fixed
-// rate), which frames are sent (the master's by default; --type and --source), and where a
-// frame for one recorded module goes (learned by serial, recorded, fixed).
+// rate), which frames are sent (the master's by default; --type and --source; on CAN per
+// reassembled message), and where a frame for one recorded module goes (learned by serial,
+// recorded, fixed).
 #include <gtest/gtest.h>
 
 #include <stdexcept>
 
+#include "vdcbus/protocol/cyclic.hpp"
+#include "vdcbus/protocol/management.hpp"
+
+#include "can_selection.hpp"
 #include "pacing.hpp"
 #include "selection.hpp"
 #include "type_names.hpp"
@@ -114,4 +119,106 @@ TEST(ReplayUnicast, LearnsTheLiveModuleBySerialAndKeepsGroups) {
     const replay::UnicastMap fixed(replay::UnicastMap::Mode::fixed, live1);
     EXPECT_EQ(fixed.destination(rec2), live1);
     EXPECT_EQ(fixed.destination(group), group);
+}
+
+namespace {
+
+// `msg` cut into frames on its protocol identifier (classic CAN or FD with BRS), as records.
+std::vector<dump::CanRecord> can_frames(std::span<const std::uint8_t> msg, proto::CanMode mode, std::int64_t ts) {
+    const auto id = proto::can_id_for_message(msg);
+    EXPECT_TRUE(id.ok());
+    std::vector<proto::CanFrame> seg(proto::kMaxSegments);
+    const proto::Encoded e = proto::can_segment(msg, id.value, mode, seg);
+    EXPECT_TRUE(e.ok());
+    std::vector<dump::CanRecord> out;
+    for (std::size_t i = 0; i < e.length; ++i) {
+        dump::CanRecord r;
+        r.timestamp_ns = ts + static_cast<std::int64_t>(i);
+        r.can_id = seg[i].id;
+        r.fd = mode == proto::CanMode::fd;
+        r.fd_flags = r.fd ? dump::kCanFdBrs : 0;
+        r.len = seg[i].len;
+        std::copy_n(seg[i].data.begin(), seg[i].len, r.data.begin());
+        out.push_back(r);
+    }
+    return out;
+}
+
+std::vector<Verdict> verdicts(const std::vector<dump::CanRecord>& log, const std::set<proto::MsgType>& types) {
+    std::vector<Verdict> v;
+    for (const auto& c : replay::choose_can_frames(log, types)) v.push_back(c.verdict);
+    return v;
+}
+
+}  // namespace
+
+// Per message on CAN: a CONFIGURE in several classic segments, interleaved with an A_REQUEST's
+// and the module's A_REPLY's segments, is sent whole (each of its segments, typed CONFIGURE); the
+// module's reply and an extended-identifier frame are not; with --type module only the reply is.
+TEST(ReplayCanSelection, SegmentsOfAMessageAreChosenTogetherByItsType) {
+    const proto::ProtocolConfig pc;
+    std::array<std::uint8_t, 256> b1{}, b2{}, b3{};
+    proto::Configure c;
+    c.address = 2;
+    const auto conf = proto::encode_configure(b1, {0, 0, 1, {}}, proto::Profile::compact16, 2, c);
+    const auto areq = proto::encode_a_request(b2, pc, {7, 1, 2, {}}, 2, 1);
+    const auto arep = proto::encode_a_reply(b3, pc, {7, 1, 0}, 2, 0, CommA{});
+    ASSERT_TRUE(conf.ok() && areq.ok() && arep.ok());
+    const auto seg = can_frames(std::span(b1).first(conf.length), proto::CanMode::classic, 100);
+    const auto req = can_frames(std::span(b2).first(areq.length), proto::CanMode::classic, 200);
+    const auto rep = can_frames(std::span(b3).first(arep.length), proto::CanMode::classic, 300);
+    ASSERT_GE(seg.size(), 3u);
+    ASSERT_GE(req.size(), 2u);
+    ASSERT_GE(rep.size(), 2u);
+    // Round robin over the three messages, as their senders' frames interleave on a bus.
+    std::vector<dump::CanRecord> log;
+    std::vector<proto::MsgType> type_of;
+    for (std::size_t i = 0; i < std::max({seg.size(), req.size(), rep.size()}); ++i) {
+        if (i < seg.size()) log.push_back(seg[i]), type_of.push_back(proto::MsgType::configure);
+        if (i < req.size()) log.push_back(req[i]), type_of.push_back(proto::MsgType::a_request);
+        if (i < rep.size()) log.push_back(rep[i]), type_of.push_back(proto::MsgType::a_reply);
+    }
+    dump::CanRecord ext;
+    ext.can_id = 0x12345 | dump::kCanEffFlag;
+    ext.len = 1;
+    log.push_back(ext);
+
+    const auto master = replay::choose_can_frames(log, dump::parse_type_list("master"));
+    const auto module = verdicts(log, dump::parse_type_list("module"));
+    ASSERT_EQ(master.size(), log.size());
+    for (std::size_t i = 0; i + 1 < log.size(); ++i) {
+        const bool from_master = type_of[i] != proto::MsgType::a_reply;
+        EXPECT_EQ(master[i].verdict, from_master ? Verdict::send : Verdict::type) << i;
+        EXPECT_EQ(master[i].type, type_of[i]) << i;
+        EXPECT_EQ(module[i], from_master ? Verdict::type : Verdict::send) << i;
+    }
+    EXPECT_EQ(master.back().verdict, Verdict::not_vdc);
+    EXPECT_EQ(module.back(), Verdict::not_vdc);
+}
+
+// A message whose last segment never came (a new index 0 on its identifier, or the log's end) is
+// not sent, nor one whose reassembled bytes fail the CRC; the complete one between them is.
+TEST(ReplayCanSelection, IncompleteAndCorruptMessagesAreNotSent) {
+    const proto::ProtocolConfig pc;
+    std::array<std::uint8_t, 256> b{};
+    const auto areq = proto::encode_a_request(b, pc, {7, 1, 2, {}}, 2, 1);
+    ASSERT_TRUE(areq.ok());
+    const auto req = can_frames(std::span(b).first(areq.length), proto::CanMode::classic, 0);
+    ASSERT_GE(req.size(), 2u);
+    auto bad = req;
+    bad.back().data[1] ^= 0xFF;  // inside the message: the CRC fails
+    std::vector<dump::CanRecord> log{req[0]};
+    std::vector<Verdict> want{Verdict::incomplete};
+    log.insert(log.end(), req.begin(), req.end());
+    want.insert(want.end(), req.size(), Verdict::send);
+    log.insert(log.end(), bad.begin(), bad.end());
+    want.insert(want.end(), bad.size(), Verdict::corrupt);
+    log.push_back(req[0]);
+    want.push_back(Verdict::incomplete);
+    EXPECT_EQ(verdicts(log, {}), want);
+    EXPECT_STREQ(replay::verdict_name(Verdict::incomplete), "incomplete");
+    // On CAN FD the same A_REQUEST is one frame.
+    const auto fd = can_frames(std::span(b).first(areq.length), proto::CanMode::fd, 0);
+    ASSERT_EQ(fd.size(), 1u);
+    EXPECT_EQ(verdicts(fd, dump::parse_type_list("master")), std::vector<Verdict>{Verdict::send});
 }

@@ -3,7 +3,8 @@
 // canplayer replays a CAN log. Every record is decoded with vdc-dump's decoder; the selection
 // (default: the master's messages), the pacing and the unicast destinations are pure parts
 // (selection.hpp, pacing.hpp, unicast_map.hpp); frames go out through the project's raw
-// Ethernet transport, so their source is this interface's MAC.
+// Ethernet transport, so their source is this interface's MAC. A candump log (--candump) is
+// replayed onto a CAN interface instead (can_replay.hpp).
 // Exit 0 every selected frame sent, 1 some could not be sent, 2 bad input or usage.
 #include <CLI/CLI.hpp>
 #include <pcap/pcap.h>
@@ -19,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "can_replay.hpp"
 #include "frame.hpp"
 #include "pacing.hpp"
 #include "selection.hpp"
@@ -84,8 +86,9 @@ struct Counts {
 
 int main(int argc, char** argv) {
     CLI::App app{
-        "vdc-replay: replay a capture (pcap or pcapng of Ethernet frames, as vdc-dump -w or tcpdump -w write) onto "
-        "an interface, to test a module daemon (vdc-moduled) against a recorded master. By default only the "
+        "vdc-replay: replay a capture (pcap or pcapng of Ethernet frames, as vdc-dump -w or tcpdump -w write; or a "
+        "candump log of CAN frames) onto an interface, to test a module daemon (vdc-moduled) against a recorded "
+        "master. By default only the "
         "master's messages are sent (A_REQUEST, B, D, DISCOVERY_REQUEST, DESCRIPTOR_READ_REQUEST, CONFIGURE, "
         "STATE_COMMAND): the modules' replies are what the daemon under test answers. Frames that are not vdcbus, "
         "do not decode (CRC) or were cut by the snap length are skipped. Each frame is sent as recorded (header, "
@@ -96,17 +99,29 @@ int main(int argc, char** argv) {
         "default; --timed keeps the capture's spacing (absolute deadlines on CLOCK_MONOTONIC, --speed scales it); "
         "--rate sends a fixed number of frames per second. A daemon with --auth required refuses a replay: keyed "
         "tags carry fresh nonces and session keys per session, so recorded tags do not check in a new one (by "
-        "design, docs/security.md). Ethernet only (CAN captures are not replayed). Exit status: 0 every selected "
+        "design, docs/security.md). CAN: --candump LOG replays a candump log (candump -l / -L) onto the SocketCAN "
+        "interface -i (IFACE or can:IFACE): a message's segments are chosen together by its type (reassembled per "
+        "identifier), the default 'master' being the master's functions 0, 2, 3, 4 and 7, and each frame is sent as "
+        "recorded (identifier, FD or classic, bit-rate switch, data); node ids are fixed, so nothing is learned "
+        "(--source, --unicast-to, --learn-timeout and --ethertype do not apply). Exit status: 0 every selected "
         "frame sent, 1 some could not be sent, 2 bad input or usage. See docs/debugging.md."};
     support::add_version_flag(app, "vdc-replay");
-    std::string rfile, iface, json_out, log_file, type_list = "master", unicast = "learn", ethertype_text;
+    std::string rfile, cfile, iface, json_out, log_file, type_list = "master", unicast = "learn", ethertype_text;
     std::vector<std::string> source_texts;
     bool timed = false;
     double speed = 1.0, rate = 0.0, learn_timeout_s = 2.0;
     long long count = -1;
     int priority = 0;
-    app.add_option("-r,--read", rfile, "the capture file (pcap or pcapng, link type Ethernet)")->required();
-    app.add_option("-i,--interface", iface, "send on this interface (needs CAP_NET_RAW/root)")->required();
+    auto* r_opt = app.add_option("-r,--read", rfile, "the capture file (pcap or pcapng, link type Ethernet)");
+    auto* c_opt = app.add_option("--candump", cfile,
+                                 "replay this candump log (can-utils 'candump -l' file or 'candump -L' output) onto "
+                                 "the CAN interface -i");
+    r_opt->excludes(c_opt);
+    c_opt->excludes(r_opt);
+    app.add_option("-i,--interface", iface,
+                   "send on this interface (needs CAP_NET_RAW/root): Ethernet with -r, SocketCAN (IFACE or "
+                   "can:IFACE) with --candump")
+        ->required();
     auto* timed_opt = app.add_flag("--timed", timed,
                                    "keep the capture's timing: each frame is due at the start + its time stamp "
                                    "minus the first sent frame's (divided by --speed)");
@@ -124,15 +139,15 @@ int main(int argc, char** argv) {
                        " (master: every type sent to modules, the master's and the operator tools' DIAGNOSTICS_REQUEST;"
                        " module: every type a module sends)")
         ->capture_default_str();
-    app.add_option("--source", source_texts,
+    auto* source_opt = app.add_option("--source", source_texts,
                    "send only frames whose recorded source MAC is this one (repeatable; default: any)");
-    app.add_option("--unicast-to", unicast,
+    auto* unicast_opt = app.add_option("--unicast-to", unicast,
                    "where a frame the capture sent to one module's MAC goes: learn (the live module that answers "
                    "DISCOVERY with the serial the recorded one gave; the capture must hold its DISCOVERY_REPLY), "
                    "recorded (the capture's destination, e.g. the same daemon on the same interface), or a MAC "
                    "(every such frame there). Group and broadcast destinations are kept")
         ->capture_default_str();
-    app.add_option("--learn-timeout", learn_timeout_s,
+    auto* learn_opt = app.add_option("--learn-timeout", learn_timeout_s,
                    "learn: seconds to wait for the live module's DISCOVERY_REPLY before a frame for it counts as an "
                    "error")
         ->check(CLI::Range(0.0, 60.0))
@@ -144,7 +159,9 @@ int main(int argc, char** argv) {
                    "more than a period after its A request")
         ->check(CLI::Range(0, 99))
         ->capture_default_str();
-    app.add_option("--ethertype", ethertype_text, "EtherType of the bus (default 0x88B5); other frames are skipped");
+    auto* ethertype_opt = app.add_option("--ethertype", ethertype_text,
+                                         "EtherType of the bus (default 0x88B5); other frames are skipped");
+    for (auto* eth_only : {source_opt, unicast_opt, learn_opt, ethertype_opt}) eth_only->excludes(c_opt);
     auto* json_opt = app.add_option("--json", json_out,
                                     "at the end, write the counts (records, sent, skipped by reason, errors) as JSON "
                                     "to FILE or '-' (stdout, also when no FILE is given)")
@@ -153,6 +170,7 @@ int main(int argc, char** argv) {
     app.add_option("--log", log_file, "also write the messages to this file (with time stamps)");
     if (const auto rc = support::parse_command_line(app, argc, argv)) return *rc;
     if (!support::open_program_log("vdc-replay", log_file)) return 2;
+    if (rfile.empty() && cfile.empty()) return fail("give -r/--read CAPTURE (Ethernet) or --candump LOG (CAN)");
 
     replay::Selection sel;
     try {
@@ -183,6 +201,22 @@ int main(int argc, char** argv) {
     replay::Pacing pacing;
     if (timed) pacing = {replay::Pacing::Mode::timed, speed, 0.0};
     if (rate_opt->count()) pacing = {replay::Pacing::Mode::rate, 1.0, rate};
+    if (!cfile.empty()) {
+        replay::CanReplayOptions co;
+        co.log = cfile;
+        co.interface = iface.starts_with("can:") ? iface.substr(4) : iface;
+        if (co.interface.empty()) return fail("-i '" + iface + "': expected a CAN interface, as can0 or can:can0");
+        co.types = sel.types;
+        co.pacing = pacing;
+        co.count = count;
+        co.priority = priority;
+        co.json = json_opt->count() > 0;
+        co.json_out = json_out;
+        support::on_stop_signals(on_stop);
+        return replay::replay_candump(co, g_stop);
+    }
+    if (iface.starts_with("can:"))
+        return fail("-i '" + iface + "': a pcap capture is replayed onto Ethernet; a CAN log with --candump LOG");
 
     char errbuf[PCAP_ERRBUF_SIZE] = {};
     pcap_t* h = pcap_open_offline_with_tstamp_precision(rfile.c_str(), PCAP_TSTAMP_PRECISION_NANO, errbuf);
@@ -192,7 +226,8 @@ int main(int argc, char** argv) {
         const char* name = pcap_datalink_val_to_name(dlt);
         pcap_close(h);
         return fail(rfile + ": link type " + std::to_string(dlt) + " (" + (name ? name : "?") +
-                    ") is not Ethernet (DLT_EN10MB): vdc-replay replays Ethernet captures only");
+                    ") is not Ethernet (DLT_EN10MB): vdc-replay replays Ethernet captures, and CAN traffic from a "
+                                        "candump log (--candump)");
     }
     std::optional<drv::EthTransport> eth;
     try {

@@ -16,6 +16,7 @@ const char* verdict_name(Verdict v) {
         case Verdict::cut: return "cut";
         case Verdict::type: return "type";
         case Verdict::source: return "source";
+        case Verdict::incomplete: return "incomplete";
     }
     return "unknown";
 }

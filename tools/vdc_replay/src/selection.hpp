@@ -21,6 +21,7 @@ enum class Verdict : std::uint8_t {
     cut,        // the record is shorter than the frame was on the wire (snaplen)
     type,       // its type is not selected
     source,     // its source MAC is not selected
+    incomplete, // CAN: a segment of a message that never completed (can_selection.hpp)
 };
 const char* verdict_name(Verdict v);  // "not_vdc", "corrupt", ... (JSON keys)
 
