@@ -35,6 +35,35 @@ const char* to_string(ModuleState s) noexcept {
     return "?";
 }
 
+const char* to_string(StateCommandCode c) noexcept {
+    switch (c) {
+        case StateCommandCode::enable: return "enable";
+        case StateCommandCode::disable: return "disable";
+        case StateCommandCode::stop: return "stop";
+        case StateCommandCode::reset: return "reset";
+    }
+    return "unknown";
+}
+
+const char* to_string(ReportReason r) noexcept {
+    switch (r) {
+        case ReportReason::configure_reply: return "configure_reply";
+        case ReportReason::state_command_reply: return "state_command_reply";
+        case ReportReason::fault_raised: return "fault_raised";
+        case ReportReason::fault_cleared: return "fault_cleared";
+    }
+    return "unknown";
+}
+
+const char* to_string(ReportResult r) noexcept {
+    switch (r) {
+        case ReportResult::accepted: return "accepted";
+        case ReportResult::rejected_invalid: return "rejected_invalid";
+        case ReportResult::rejected_state: return "rejected_state";
+    }
+    return "unknown";
+}
+
 namespace {
 
 using detail::Reader;

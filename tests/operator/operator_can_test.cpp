@@ -5,7 +5,6 @@
 // BLAKE2b-256 is the hash the module announced. vdc-ctl diag answers (exit 0); enable of a
 // never-configured module is refused before anything is sent (exit 1).
 #include <gtest/gtest.h>
-#include <sodium.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -17,6 +16,7 @@
 #include <thread>
 
 #include "command_output.hpp"
+#include "descriptor_hash.hpp"
 #include "daemon_process.hpp"
 
 namespace {
@@ -26,15 +26,6 @@ std::string env_or(const char* name, const char* fallback) {
     return v && *v ? v : fallback;
 }
 
-std::string hex(const unsigned char* b, std::size_t n) {
-    std::string s;
-    char t[3];
-    for (std::size_t i = 0; i < n; ++i) {
-        std::snprintf(t, sizeof t, "%02x", b[i]);
-        s += t;
-    }
-    return s;
-}
 
 void scan_one_module(const std::string& interface) {
     vdc::test::Daemon d({VDC_MODULED_BIN, "--bus", "can:" + interface, "--node-id", "2", "--robot",
@@ -66,10 +57,7 @@ void scan_one_module(const std::string& interface) {
     ASSERT_TRUE(m.contains("descriptor"));
     const std::string text = m["descriptor"];
     EXPECT_EQ(text.size(), m["descriptor_length"].get<std::size_t>());
-    ASSERT_GE(sodium_init(), 0);
-    unsigned char h[32];
-    crypto_generichash(h, sizeof h, reinterpret_cast<const unsigned char*>(text.data()), text.size(), nullptr, 0);
-    EXPECT_EQ(hex(h, sizeof h), m["descriptor_hash"]);
+    EXPECT_EQ(vdc::test::blake2b_256_hex(text), m["descriptor_hash"]);
 
     std::tie(rc, out) = vdc::test::command_output(std::string(VDC_CTL_BIN) + " --bus can:" + interface +
                                                   " --module m2 diag");

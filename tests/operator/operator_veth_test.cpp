@@ -5,7 +5,6 @@
 // its serial, state, fault and descriptor; vdc-ctl diag reads its counters; vdc-ctl reset brings
 // it back to configured, as the module's own DIAGNOSTICS confirm.
 #include <gtest/gtest.h>
-#include <sodium.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -16,6 +15,7 @@
 #include <thread>
 
 #include "command_output.hpp"
+#include "descriptor_hash.hpp"
 #include "cycle_driver.hpp"
 #include "daemon_process.hpp"
 #include "vdcbus/drivers/eth_transport.hpp"
@@ -32,15 +32,6 @@ nlohmann::json read_json(const std::string& path) {
     return nlohmann::json::parse(in, nullptr, false);
 }
 
-std::string hex(const unsigned char* b, std::size_t n) {
-    std::string s;
-    char t[3];
-    for (std::size_t i = 0; i < n; ++i) {
-        std::snprintf(t, sizeof t, "%02x", b[i]);
-        s += t;
-    }
-    return s;
-}
 
 }  // namespace
 
@@ -129,10 +120,7 @@ TEST(OperatorVeth, ScanListsAFaultedModuleAndCtlResetBringsItBack) {
     ASSERT_TRUE(m.contains("descriptor"));
     const std::string text = m["descriptor"];
     EXPECT_EQ(text.size(), m["descriptor_length"].get<std::size_t>());
-    ASSERT_GE(sodium_init(), 0);
-    unsigned char h[32];
-    crypto_generichash(h, sizeof h, reinterpret_cast<const unsigned char*>(text.data()), text.size(), nullptr, 0);
-    EXPECT_EQ(hex(h, sizeof h), m["descriptor_hash"]);
+    EXPECT_EQ(vdc::test::blake2b_256_hex(text), m["descriptor_hash"]);
     EXPECT_NE(text.find("m2"), std::string::npos);
 
     // vdc-ctl diag: exit 0, the same fault in words.

@@ -3,7 +3,7 @@
 find_package(nlohmann_json 3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
-add_library(vdc_dump_core STATIC src/frame.cpp src/type_names.cpp src/time_format.cpp src/display_filter.cpp src/can_link.cpp src/candump.cpp src/summary.cpp src/output.cpp src/tag_check.cpp)
+add_library(vdc_dump_core STATIC src/frame.cpp src/type_names.cpp src/time_format.cpp src/display_filter.cpp src/can_link.cpp src/candump.cpp src/summary.cpp src/output.cpp src/tag_check.cpp src/ethertype_option.cpp)
 target_include_directories(vdc_dump_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(vdc_dump_core PUBLIC vdc_protocol vdc_support)
 add_executable(vdc-dump src/main.cpp)

@@ -15,7 +15,6 @@
 #include "status_client.hpp"
 #include "vdcbus/drivers/bus_spec.hpp"
 #include "vdcbus/protocol/management.hpp"
-#include "vdcbus/robot/key_file.hpp"
 #include "vdcbus/station/module_text.hpp"
 #include "vdcbus/station/open_station.hpp"
 #include "vdcbus/station/station.hpp"
@@ -44,15 +43,6 @@ proto::ModuleState state_after(proto::StateCommandCode c) {
         case proto::StateCommandCode::reset: break;
     }
     return proto::ModuleState::configured;
-}
-
-const char* result_text(proto::ReportResult r) {
-    switch (r) {
-        case proto::ReportResult::accepted: return "accepted";
-        case proto::ReportResult::rejected_invalid: return "rejected (invalid value)";
-        case proto::ReportResult::rejected_state: return "rejected (not allowed in its state)";
-    }
-    return "?";
 }
 
 bool matches(const station::FoundModule& m, const std::string& which) {
@@ -126,35 +116,22 @@ int main(int argc, char** argv) {
         spdlog::error("{} needs --bus and --module (see --help)", command);
         return 2;
     }
-    std::string why;
-    const auto bus = drv::parse_bus_spec(bus_text, why);
-    if (!bus) {
-        spdlog::error("--bus '{}': {}", bus_text, why);
-        return 2;
-    }
-    station::StationOptions so;
-    try {
-        if (!auth_key.empty()) so.key = load_bus_key(auth_key);
-    } catch (const std::exception& e) {
-        spdlog::error("--auth-key: {}", e.what());
-        return 2;
-    }
     const std::optional<proto::StateCommandCode> code = command_code(command);
-    if (code && so.key && *code != proto::StateCommandCode::reset) {
+    if (code && !auth_key.empty() && *code != proto::StateCommandCode::reset) {
         spdlog::error("{} with --auth-key: {}", command,
                       *station::command_refusal(proto::DiagnosticsReply{}, {}, *code, true));
         return 2;
     }
-    station::OpenedBus opened;
+    station::ToolBus tool;
     try {
-        opened = station::open_station(*bus);
-    } catch (const std::exception& e) {
+        tool = station::open_tool_bus(bus_text, auth_key, timeout_ms);
+    } catch (const station::ToolBusError& e) {
         spdlog::error("{}", e.what());
-        return 1;
+        return e.exit_code();
     }
-    so.identity = drv::station_bytes(opened.transport->local_address());
-    so.all = opened.all;
-    so.reply_timeout_ns = static_cast<std::int64_t>(timeout_ms * 1e6);
+    const auto* bus = &tool.spec;
+    station::OpenedBus& opened = tool.bus;
+    const station::StationOptions& so = tool.options;
     station::Station st(*opened.transport, so);
 
     auto found = st.discover(static_cast<std::int64_t>(wait_ms * 1e6));
@@ -224,7 +201,7 @@ int main(int argc, char** argv) {
         // lacks, so DIAGNOSTICS (bus key) confirms the state instead.
         bool ok = report ? report->result == proto::ReportResult::accepted
                          : after && after->state == state_after(*code) && so.key.has_value();
-        const std::string verdict = report ? result_text(report->result)
+        const std::string verdict = report ? proto::to_string(report->result)
                                    : ok    ? "accepted (confirmed by DIAGNOSTICS)"
                                            : problem;
         if (after) r["after"] = station::diagnostics_json(*after, opened.can);

@@ -15,6 +15,7 @@
 #include <vector>
 #include <string>
 
+#include "ethertype_option.hpp"
 #include "can_link.hpp"
 #include "candump.hpp"
 #include "display_filter.hpp"
@@ -40,18 +41,6 @@ void on_signal(int) {
 int fail(const std::string& msg) {
     spdlog::error("{}", msg);
     return 2;
-}
-
-bool parse_ethertype(const std::string& s, std::uint16_t& out) {
-    try {
-        std::size_t pos = 0;
-        const unsigned long v = std::stoul(s, &pos, 0);
-        if (pos != s.size() || v < 0x0600 || v > 0xFFFF) return false;
-        out = static_cast<std::uint16_t>(v);
-        return true;
-    } catch (const std::exception&) {
-        return false;
-    }
 }
 
 // What the capture's link type makes of a record.
@@ -187,7 +176,7 @@ int main(int argc, char** argv) {
             return fail(std::string("--robot: ") + e.what());
         }
     }
-    if (!ethertype_text.empty() && !parse_ethertype(ethertype_text, cfg.ethertype))
+    if (!ethertype_text.empty() && !vdc::dump::parse_ethertype(ethertype_text, cfg.ethertype))
         return fail("--ethertype '" + ethertype_text + "': expected a number in 0x0600..0xFFFF");
     vdc::dump::TagChecker tags;
     if (!key_file.empty()) {

@@ -149,35 +149,6 @@ std::string package_text(const DecodedFrame& f, const Package& p) {
     return s;
 }
 
-const char* command_name(proto::StateCommandCode c) {
-    switch (c) {
-        case proto::StateCommandCode::enable: return "enable";
-        case proto::StateCommandCode::disable: return "disable";
-        case proto::StateCommandCode::stop: return "stop";
-        case proto::StateCommandCode::reset: return "reset";
-    }
-    return "unknown";
-}
-
-const char* reason_name(proto::ReportReason r) {
-    switch (r) {
-        case proto::ReportReason::configure_reply: return "configure_reply";
-        case proto::ReportReason::state_command_reply: return "state_command_reply";
-        case proto::ReportReason::fault_raised: return "fault_raised";
-        case proto::ReportReason::fault_cleared: return "fault_cleared";
-    }
-    return "unknown";
-}
-
-const char* result_name(proto::ReportResult r) {
-    switch (r) {
-        case proto::ReportResult::accepted: return "accepted";
-        case proto::ReportResult::rejected_invalid: return "rejected_invalid";
-        case proto::ReportResult::rejected_state: return "rejected_state";
-    }
-    return "unknown";
-}
-
 // DISCOVERY_REPLY's profile bits: "compact16,full32"; unknown bits as "bitN".
 std::string profiles_text(std::uint8_t bits) {
     std::string s;
@@ -263,13 +234,13 @@ ordered_json management_json(const DecodedFrame& f) {
         j["cycle_rate_hz"] = f.configure->cycle_rate_hz;
         j["scales"] = scales_json(f.configure->scales);
     }
-    if (f.state_command) j["command"] = command_name(*f.state_command);
+    if (f.state_command) j["command"] = proto::to_string(*f.state_command);
     if (f.status_report) {
         j["state"] = state_name(static_cast<unsigned>(f.status_report->state), false);
         j["reason"] = static_cast<int>(f.status_report->reason);
-        j["reason_name"] = reason_name(f.status_report->reason);
+        j["reason_name"] = proto::to_string(f.status_report->reason);
         j["result"] = static_cast<int>(f.status_report->result);
-        j["result_name"] = result_name(f.status_report->result);
+        j["result_name"] = proto::to_string(f.status_report->result);
         j["fault_bits"] = f.status_report->fault_bits;
         j["faults"] = proto::fault_text(f.status_report->fault_bits);
         j["saturation_count"] = f.status_report->saturation_count;
@@ -330,11 +301,11 @@ std::string management_text(const DecodedFrame& f) {
                       w.torque);
         return b;
     }
-    if (f.state_command) return std::string(" command ") + command_name(*f.state_command);
+    if (f.state_command) return std::string(" command ") + proto::to_string(*f.state_command);
     if (f.status_report) {
         const proto::StatusReport& r = *f.status_report;
         std::snprintf(b, sizeof b, " state %s reason %s result %s faults %s saturations %u",
-                      state_name(static_cast<unsigned>(r.state), false), reason_name(r.reason), result_name(r.result),
+                      state_name(static_cast<unsigned>(r.state), false), proto::to_string(r.reason), proto::to_string(r.result),
                       proto::fault_text(r.fault_bits).c_str(), r.saturation_count);
         return b;
     }

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "can_replay.hpp"
+#include "ethertype_option.hpp"
 #include "frame.hpp"
 #include "pacing.hpp"
 #include "selection.hpp"
@@ -44,18 +45,6 @@ void on_stop(int) { g_stop = 1; }
 int fail(const std::string& msg) {
     spdlog::error("{}", msg);
     return 2;
-}
-
-bool parse_ethertype(const std::string& s, std::uint16_t& out) {
-    try {
-        std::size_t pos = 0;
-        const unsigned long v = std::stoul(s, &pos, 0);
-        if (pos != s.size() || v < 0x0600 || v > 0xFFFF) return false;
-        out = static_cast<std::uint16_t>(v);
-        return true;
-    } catch (const std::exception&) {
-        return false;
-    }
 }
 
 std::string serial_of(const proto::DiscoveryReply& d) {
@@ -196,7 +185,7 @@ int main(int argc, char** argv) {
         }
     }
     proto::ProtocolConfig cfg;
-    if (!ethertype_text.empty() && !parse_ethertype(ethertype_text, cfg.ethertype))
+    if (!ethertype_text.empty() && !vdc::dump::parse_ethertype(ethertype_text, cfg.ethertype))
         return fail("--ethertype '" + ethertype_text + "': expected a number in 0x0600..0xFFFF");
     replay::Pacing pacing;
     if (timed) pacing = {replay::Pacing::Mode::timed, speed, 0.0};

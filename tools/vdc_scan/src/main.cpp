@@ -11,7 +11,6 @@
 
 #include "vdcbus/drivers/bus_spec.hpp"
 #include "vdcbus/protocol/management.hpp"
-#include "vdcbus/robot/key_file.hpp"
 #include "vdcbus/station/module_text.hpp"
 #include "vdcbus/station/open_station.hpp"
 #include "vdcbus/station/station.hpp"
@@ -79,30 +78,16 @@ int main(int argc, char** argv) {
     if (const auto rc = vdc::support::parse_command_line(app, argc, argv)) return *rc;
     if (!vdc::support::open_program_log("vdc-scan", log_file)) return 2;
 
-    std::string why;
-    const auto bus = drv::parse_bus_spec(bus_text, why);
-    if (!bus) {
-        spdlog::error("--bus '{}': {}", bus_text, why);
-        return 2;
-    }
-    station::StationOptions so;
+    station::ToolBus tool;
     try {
-        if (!auth_key.empty()) so.key = load_bus_key(auth_key);
-    } catch (const std::exception& e) {
-        spdlog::error("--auth-key: {}", e.what());
-        return 2;
-    }
-    station::OpenedBus opened;
-    try {
-        opened = station::open_station(*bus);
-    } catch (const std::exception& e) {
+        tool = station::open_tool_bus(bus_text, auth_key, timeout_ms);
+    } catch (const station::ToolBusError& e) {
         spdlog::error("{}", e.what());
-        return 1;
+        return e.exit_code();
     }
-    so.identity = drv::station_bytes(opened.transport->local_address());
-    so.all = opened.all;
-    so.reply_timeout_ns = static_cast<std::int64_t>(timeout_ms * 1e6);
-    so.descriptor_chunk = station::descriptor_chunk_for(*opened.transport);
+    const auto* bus = &tool.spec;
+    station::OpenedBus& opened = tool.bus;
+    const station::StationOptions& so = tool.options;
     station::Station st(*opened.transport, so);
 
     auto found = st.discover(static_cast<std::int64_t>(wait_ms * 1e6));

@@ -165,8 +165,13 @@ Encoded encode_diagnostics_reply(std::span<std::uint8_t> out, const MessageConte
 Decoded<Management<DiagnosticsReply>> decode_diagnostics_reply(const MessageView& msg);
 Decoded<Management<DiagnosticsReply>> decode_diagnostics_reply(std::span<const std::uint8_t> msg);
 
-// "unconfigured", "configured", "enabled", "stopped", "fault".
+// The wire names of the management enums, as the tools print them: "unconfigured" ... "fault";
+// "enable" ... "reset"; "configure_reply" ... "fault_cleared"; "accepted", "rejected_invalid",
+// "rejected_state".
 const char* to_string(ModuleState s) noexcept;
+const char* to_string(StateCommandCode c) noexcept;
+const char* to_string(ReportReason r) noexcept;
+const char* to_string(ReportResult r) noexcept;
 
 // Copy a C string into a fixed NUL-padded field (truncating) and read one back as a view.
 template <std::size_t N>
